@@ -1,0 +1,7 @@
+"""``python -m fxst.cli``."""
+
+import sys
+
+from fxst.cli import main
+
+sys.exit(main())

@@ -1,0 +1,40 @@
+"""Argument helpers shared by the sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+__all__ = ["float_list", "positive_float", "gain_pair"]
+
+
+def float_list(text: str) -> tuple[float, ...]:
+    """``"1.5,0.2"`` → ``(1.5, 0.2)``; every value finite."""
+    try:
+        vals = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a comma-separated list of numbers (e.g. 1.5,0.2)") from None
+    if not all(math.isfinite(x) for x in vals):
+        raise argparse.ArgumentTypeError(f"{text!r} has a value that is not finite")
+    return vals
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0."""
+    try:
+        val = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(val) and val > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+    return val
+
+
+def gain_pair(text: str) -> tuple[str, str]:
+    """``"ks1=300"`` → ``("ks1", "300")``."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip() or not value.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE (e.g. ks1=300 or "
+                                         "ks1=300,400)")
+    return name.strip(), value.strip()

@@ -1,0 +1,134 @@
+"""``fxst run``: simulate one scenario, print its metrics, optionally write a run directory."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from tabulate import tabulate
+
+from fxst.cli.common import float_list, gain_pair, positive_float
+from fxst.disturbance import zero as zero_disturbance
+from fxst.perturbation import NO_PERTURBATION
+from fxst.rundir import prepare_out_dir, read_config, write_run
+from fxst.scenario import Scenario, resolve
+from fxst.simulation import RunResult, simulate
+
+__all__ = ["add_parser", "scenario_from_args", "print_metrics"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``fxst run``."""
+    p = sub.add_parser("run", help="simulate one scenario (default: the paper's section 5.1)",
+                       description="Simulate one closed-loop run. With no options: the paper's "
+                       "section 5.1 (Table 1 arm, perturbation and disturbance, xd = [sin 3t, "
+                       "cos 3t], x0 = [1.5, 0.2], v0 = [0.1, 0.1], 5 s) with FixTC.")
+    add_scenario_arguments(p)
+    p.add_argument("--out", metavar="DIR", help="write trajectory.npz, metrics.json and "
+                   "config.json to DIR")
+    p.add_argument("--force", action="store_true", help="overwrite a run already in --out")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.set_defaults(func=run_command)
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """The options that define a scenario (shared with commands that simulate)."""
+    p.add_argument("--config", metavar="FILE", help="start from a run's config.json (or its "
+                   "folder); the options below override it")
+    p.add_argument("--robot", help="robot name or URDF path (default two_link)")
+    p.add_argument("--package-dir", action="append", default=None, metavar="DIR",
+                   help="folder for package:// meshes (repeatable)")
+    p.add_argument("--controller", help="controller name (see `fxst controllers`; default "
+                   "fixtc)")
+    p.add_argument("--gain", action="append", type=gain_pair, default=None, metavar="NAME=VALUE",
+                   help="override a gain or option, e.g. ks1=300 or ks1=300,400 (repeatable)")
+    p.add_argument("--gains-file", metavar="FILE", help="JSON object of gains")
+    p.add_argument("--x0", type=float_list, help="initial joint positions, rad, comma-separated")
+    p.add_argument("--v0", type=float_list, help="initial joint velocities, rad/s")
+    p.add_argument("--duration", type=positive_float, help="simulated time, s (default 5)")
+    p.add_argument("--dt", type=positive_float, help="plant (RK4) step, s (default 1e-4)")
+    p.add_argument("--control-period", type=positive_float,
+                   help="control period, s, a whole multiple of --dt (default 1e-4)")
+    p.add_argument("--no-perturbation", action="store_true", help="true plant = nominal model")
+    p.add_argument("--no-disturbance", action="store_true", help="d(t) = 0")
+    p.add_argument("--convergence-tol", type=positive_float,
+                   help="tolerance of the convergence time, rad (default 1e-3)")
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """The scenario the options describe (not yet resolved against the robot)."""
+    s = read_config(args.config) if args.config else Scenario()
+    changes: dict = {}
+    if args.robot is not None:
+        changes["robot"] = args.robot
+        if args.config is None or args.robot != s.robot:
+            changes.update(x0=None, v0=None, reference=None, perturbation=None,
+                           disturbance=None)
+    if args.package_dir:
+        changes["package_dirs"] = tuple(str(Path(d).resolve()) for d in args.package_dir)
+    if args.controller is not None:
+        changes["controller"] = args.controller
+        if args.config is not None and args.controller != s.controller:
+            changes["gains"] = {}
+    gains = dict(changes.get("gains", s.gains))
+    if args.gains_file:
+        try:
+            data = json.loads(Path(args.gains_file).read_text())
+        except FileNotFoundError:
+            raise ValueError(f"gains file not found: {args.gains_file!r}") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"gains file {args.gains_file!r} is not JSON: {exc}") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"gains file {args.gains_file!r} must hold a JSON object")
+        gains.update(data)
+    for name, value in args.gain or ():
+        gains[name] = value
+    changes["gains"] = gains
+    for opt, field in (("x0", "x0"), ("v0", "v0"), ("duration", "duration_s"), ("dt", "dt_s"),
+                       ("control_period", "control_period_s"),
+                       ("convergence_tol", "convergence_tol_rad")):
+        if getattr(args, opt) is not None:
+            changes[field] = getattr(args, opt)
+    if args.no_perturbation:
+        changes["perturbation"] = NO_PERTURBATION
+    s = s.replace(**changes)
+    if args.no_disturbance:
+        s = s.replace(disturbance=None)
+        resolved, robot = resolve(s)
+        s = s.replace(disturbance=zero_disturbance(robot.nv))
+    return s
+
+
+def print_metrics(result: RunResult, file=sys.stdout) -> None:
+    """A short table of the metrics, one row per joint."""
+    m, s = result.metrics, result.scenario
+    rows = []
+    for i, joint in enumerate(result.trajectory.joint_names):
+        rows.append([joint, m.convergence_time_s[i], m.accuracy_rad[i], m.energy_N2m2s[i],
+                     m.peak_torque_Nm[i], m.chattering_index_Nm[i]])
+    print(f"{s.robot} · {s.controller} · {s.duration_s:g} s · dt {s.dt_s:g} s · control "
+          f"period {s.control_period_s:g} s · wall {result.wall_time_s:.2f} s", file=file)
+    print(tabulate(rows, headers=["joint", f"conv. time (s, tol {m.convergence_tol_rad:g} rad)",
+                                  f"accuracy (rad, last {m.accuracy_window_fraction:.0%})",
+                                  "energy ∫u²dt (N²m²s)", "peak |u| (N·m)",
+                                  "chattering (N·m)"], floatfmt=".4g"), file=file)
+    if not result.ok:
+        print(f"FAILED: {result.trajectory.failure}", file=file)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``fxst run``."""
+    scenario = scenario_from_args(args)
+    scenario, robot = resolve(scenario)
+    out = prepare_out_dir(args.out, args.force) if args.out else None
+    result = simulate(scenario, robot)
+    if args.json:
+        print(json.dumps(result.metrics.to_dict(), indent=2))
+    else:
+        print_metrics(result)
+    if out is not None:
+        write_run(result, out)
+        print(f"wrote {out}/trajectory.npz, metrics.json, config.json")
+    return 0 if result.ok else 1

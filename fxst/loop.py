@@ -1,0 +1,217 @@
+"""The fixed-step closed loop: RK4 plant, zero-order-hold control, controller state on the
+control clock.
+
+One plant step is ``dt`` (s); the control period is ``m · dt`` for an integer ``m ≥ 1``. At each
+control tick ``t_k = k m dt`` the controller measures ``(q, v)``, returns ``u_k``, and its own
+state advances by explicit Euler, ``x_{k+1} = x_k + m dt ẋ_k``; ``u_k`` is held while the true
+(perturbed, disturbed) plant is integrated over ``m`` RK4 steps, the perturbation and ``d(t)``
+evaluated at each RK4 stage time. Configurations are advanced with ``pin.integrate``.
+
+Everything is column-batched: ``N`` runs advance in lock-step (``N = 1`` for one run). A column
+whose state diverges (non-finite, or ``|v|`` above ``v_max``) or whose controller fails is
+frozen and marked failed with its reason and time; the others go on.
+
+Recorded at every ``record_every``-th tick (shapes ``(K, n, N)``): ``q, v, q_ref, v_ref, e, u,
+s, eta_hat, eta`` with ``η = aba_true(q, v, u + d) − aba_nominal(q, v, u)``, the lumped
+uncertainty of (2) computed from the true plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from fxst.controllers.base import Controller, ControlOutput
+from fxst.disturbance import Disturbance
+from fxst.dynamics import Dynamics
+from fxst.perturbation import Perturbation, PerturbedModel
+from fxst.reference import Reference
+
+__all__ = ["LoopResult", "run_loop", "steps_per_period", "control_ticks"]
+
+RECORDED = ("q", "v", "q_ref", "v_ref", "e", "u", "s", "eta_hat", "eta")
+
+
+@dataclass(frozen=True)
+class LoopResult:
+    """Raw output of :func:`run_loop` (arrays ``(K, n, N)``, ``t`` ``(K,)``).
+
+    ``failed[j]`` is the reason column ``j`` failed ("" when it did not), ``t_fail[j]`` the time
+    (s, NaN when it did not).
+    """
+
+    t: np.ndarray
+    arrays: dict[str, np.ndarray]
+    failed: tuple[str, ...]
+    t_fail: np.ndarray
+
+
+def steps_per_period(dt: float, control_period: float) -> int:
+    """The integer ``m`` with ``control_period = m · dt``; ValueError when there is none."""
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"plant step dt={dt!r} must be a positive number of seconds")
+    if not (np.isfinite(control_period) and control_period > 0):
+        raise ValueError(f"control period {control_period!r} must be a positive number of "
+                         "seconds")
+    m = int(round(control_period / dt))
+    if m < 1 or abs(m * dt - control_period) > 1e-9 * control_period:
+        raise ValueError(f"control period {control_period:g} s is not a whole multiple of the "
+                         f"plant step {dt:g} s")
+    return m
+
+
+def control_ticks(duration: float, control_period: float) -> int:
+    """The number of control periods in ``duration``; ValueError unless it is whole."""
+    n = int(round(duration / control_period))
+    if n < 1 or abs(n * control_period - duration) > 1e-9 * max(duration, 1.0):
+        raise ValueError(f"duration {duration!r} s must be a positive whole multiple of the "
+                         f"control period {control_period:g} s")
+    return n
+
+
+def run_loop(model: pin.Model, controller: Controller, reference: Reference,
+             perturbation: Perturbation, disturbance: Disturbance, theta0: np.ndarray,
+             v0: np.ndarray, duration: float, dt: float, control_period: float,
+             record_every: int = 1, v_max: float = 1e4) -> LoopResult:
+    """Simulate ``N`` closed-loop runs in lock-step.
+
+    Args:
+        model: the nominal Pinocchio model (the controller's); the plant is a perturbed copy.
+        theta0: initial tangent coordinates at neutral (rad), ``(nv, N)``; ``q0 = neutral ⊕ θ0``.
+        v0: initial velocity (rad/s), ``(nv, N)``.
+        duration, dt, control_period: horizon, plant step, control period (s).
+        record_every: keep one control tick in this many.
+        v_max: a column with ``max |v|`` above this (rad/s) is marked diverged.
+    """
+    m = steps_per_period(dt, control_period)
+    n_ticks = control_ticks(duration, control_period)
+    nominal = Dynamics(model)
+    nv = nominal.nv
+    theta0 = np.asarray(theta0, dtype=float).reshape(nv, -1)
+    n_runs = theta0.shape[1]
+    v = np.array(np.broadcast_to(np.asarray(v0, dtype=float).reshape(nv, -1), (nv, n_runs)))
+    neutral = pin.neutral(model)[:, None]
+    q = nominal.integrate(np.repeat(neutral, n_runs, axis=1), theta0)
+
+    plant = PerturbedModel(model, perturbation)
+    true = Dynamics(plant.model)
+    perturbed = not perturbation.is_zero
+    if len(disturbance.terms) != nv:
+        raise ValueError(f"disturbance has {len(disturbance.terms)} terms; the robot has {nv} "
+                         "joints")
+    if reference.nv != nv:
+        raise ValueError(f"reference has {reference.nv} joints; the robot has {nv}")
+
+    # everything that depends on t alone is sampled once, up front
+    n_steps = n_ticks * m
+    t_half = np.arange(2 * n_steps + 1) * (dt / 2.0)         # plant stage times, index 2i (+1)
+    d_half = (disturbance.sample(t_half) if not disturbance.is_zero
+              else np.zeros((len(t_half), nv)))[:, :, None]
+    th, dth, ddth = reference.sample(t_half[::2 * m])         # control ticks
+    if nominal.euclidean:
+        q_ref = th[:, :, None] + neutral[None]
+    else:
+        q_ref = np.stack([nominal.integrate(neutral, x[:, None]) for x in th])
+    v_ref, a_ref = dth[:, :, None], ddth[:, :, None]
+
+    if perturbed:
+        plant.precompute(t_half)
+
+    at_index = plant.at_index if perturbed else (lambda h: None)
+    if n_runs == 1:  # the same call as Dynamics.aba, without its dispatch (hot path)
+        aba, true_model, true_data = pin.aba, true.model, true.data
+
+        def accel(h: int, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+            """True acceleration at half-step index ``h`` (time ``h dt / 2``)."""
+            at_index(h)
+            return aba(true_model, true_data, q, v, u + d_half[h])[:, None]
+    else:
+        def accel(h: int, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+            """True acceleration at half-step index ``h`` (time ``h dt / 2``)."""
+            at_index(h)
+            return true.aba(q, v, u + d_half[h])
+
+    integrate = (lambda q, dv: q + dv) if nominal.euclidean else nominal.integrate
+    rec: dict[str, list] = {k: [] for k in RECORDED}
+    t_rec: list[float] = []
+    failed = [""] * n_runs
+    t_fail = np.full(n_runs, np.nan)
+    alive = np.ones(n_runs, dtype=bool)
+    frozen: tuple[np.ndarray, np.ndarray] | None = None
+
+    def fail(cols: np.ndarray, reason: str, t: float) -> None:
+        nonlocal frozen
+        for j in np.flatnonzero(cols & alive):
+            failed[j] = reason
+            t_fail[j] = t
+        alive[cols] = False
+        frozen = (q_good.copy(), v_good.copy())
+
+    e = nominal.difference(q_ref[0], q)
+    x = controller.reset(nominal, q, v, e, v - v_ref[0])
+    name = getattr(controller, "name", type(controller).__name__)
+    h2, h6 = dt / 2.0, dt / 6.0
+    zeros = np.zeros((nv, n_runs))
+    no_signal = zeros
+    q_good, v_good = q, v
+    for k in range(n_ticks + 1):
+        i0 = k * m
+        t = t_half[2 * i0]
+        qr, vr, ar = q_ref[k], v_ref[k], a_ref[k]
+        if k:
+            e = nominal.difference(qr, q)
+        de = v - vr
+        try:
+            out = controller.law(t, q, v, e, de, ar, x)
+            u = out.u
+            if getattr(u, "shape", None) != (nv, n_runs):
+                raise ValueError(f"torque has shape {getattr(u, 'shape', None)}, expected "
+                                 f"{(nv, n_runs)}")
+        except Exception as exc:  # a user controller may raise anything: the run is failed
+            fail(alive, f"controller {name!r} raised {type(exc).__name__}: {exc}", t)
+            out = ControlOutput(u=zeros)
+            u = zeros
+        a1 = accel(2 * i0, q, v, u)
+        if k % record_every == 0:
+            a_nom = out.a_cmd if out.a_cmd is not None else nominal.aba(q, v, u)
+            for key, val in (("q", q), ("v", v), ("q_ref", qr), ("v_ref", vr), ("e", e),
+                             ("u", u), ("s", out.s), ("eta_hat", out.eta_hat),
+                             ("eta", a1 - a_nom)):
+                rec[key].append(no_signal if val is None else val)
+            t_rec.append(t)
+        if k == n_ticks:
+            break
+        q_good, v_good = q, v
+        try:
+            x = x + control_period * controller.derivative(t, q, v, e, de, u, x, out)
+        except Exception as exc:
+            fail(alive, f"controller {name!r} raised {type(exc).__name__}: {exc}", t)
+        for j in range(m):
+            h = 2 * (i0 + j)
+            if j:
+                a1 = accel(h, q, v, u)
+            v2 = v + h2 * a1
+            a2 = accel(h + 1, integrate(q, h2 * v), v2, u)
+            v3 = v + h2 * a2
+            a3 = accel(h + 1, integrate(q, h2 * v2), v3, u)
+            v4 = v + dt * a3
+            a4 = accel(h + 2, integrate(q, dt * v3), v4, u)
+            q = integrate(q, h6 * (v + 2.0 * (v2 + v3) + v4))
+            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        if not np.abs(v).max() < v_max and (
+                diverged := ~(np.abs(v).max(axis=0) < v_max) & alive).any():
+            bad_u = diverged & ~np.isfinite(u).all(axis=0)
+            if bad_u.any():
+                fail(bad_u, f"controller {name!r} returned a non-finite torque", t)
+            fail(diverged, f"state diverged (|v| > {v_max:g} rad/s or not finite)",
+                 t_half[2 * (i0 + m)])
+        if frozen is not None:
+            q[:, ~alive] = frozen[0][:, ~alive]
+            v[:, ~alive] = frozen[1][:, ~alive]
+        if frozen is not None and not alive.any():
+            break  # every column failed: keep what was recorded so far
+    arrays = {k: np.array(v_list) if v_list else np.zeros((0, nv, n_runs))
+              for k, v_list in rec.items()}
+    return LoopResult(t=np.array(t_rec), arrays=arrays, failed=tuple(failed), t_fail=t_fail)

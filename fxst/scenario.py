@@ -1,0 +1,147 @@
+"""A scenario: everything that defines one closed-loop run, serialisable to ``config.json``.
+
+Fields left ``None`` take the robot's defaults in :func:`resolve`; for ``two_link`` these are the
+paper's section 5.1 (Table 1 perturbation and disturbance, ``xd = [sin 3t, cos 3t]``,
+``x0 = [1.5, 0.2]``, ``v0 = [0.1, 0.1]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from fxst import disturbance as dist_mod
+from fxst import perturbation as pert_mod
+from fxst.controllers.base import get_controller, set_params
+from fxst.disturbance import Disturbance
+from fxst.perturbation import Perturbation
+from fxst.reference import Reference, section51
+from fxst.robot import Robot, load_robot
+from fxst.schedule import Sinusoid
+
+__all__ = ["Scenario", "ScenarioError", "resolve", "robot_defaults"]
+
+
+class ScenarioError(ValueError):
+    """A scenario value that is not accepted (the message names it and what is accepted)."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run. Times in s; ``x0`` in rad (tangent coordinates at neutral), ``v0`` in rad/s."""
+
+    robot: str = "two_link"
+    controller: str = "fixtc"
+    gains: dict[str, Any] = field(default_factory=dict)
+    x0: tuple[float, ...] | None = None
+    v0: tuple[float, ...] | None = None
+    duration_s: float = 5.0
+    dt_s: float = 1e-4
+    control_period_s: float = 1e-4
+    perturbation: Perturbation | None = None
+    disturbance: Disturbance | None = None
+    reference: Reference | None = None
+    package_dirs: tuple[str, ...] = ()
+    convergence_tol_rad: float = 1e-3
+    accuracy_window_fraction: float = 0.2
+    v_max_rad_s: float = 1e4
+    record_every: int = 1
+
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with ``changes`` applied."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (perturbation, disturbance, reference as nested dicts)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for k in ("perturbation", "disturbance", "reference"):
+            d[k] = d[k].to_dict() if d[k] is not None else None
+        for k in ("x0", "v0", "package_dirs"):
+            d[k] = list(d[k]) if d[k] is not None else None
+        d["gains"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.gains.items()}
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Scenario:
+        """Inverse of :meth:`to_dict` (unknown keys are refused)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ScenarioError(f"unknown scenario key(s) {', '.join(sorted(unknown))}; "
+                                f"accepted: {', '.join(sorted(names))}")
+        kw = dict(d)
+        for k, typ in (("perturbation", Perturbation), ("disturbance", Disturbance),
+                       ("reference", Reference)):
+            if kw.get(k) is not None:
+                kw[k] = typ.from_dict(kw[k])
+        for k in ("x0", "v0", "package_dirs"):
+            if kw.get(k) is not None:
+                kw[k] = tuple(kw[k])
+        if "gains" in kw:
+            kw["gains"] = {k: tuple(v) if isinstance(v, list) else v
+                           for k, v in kw["gains"].items()}
+        return cls(**kw)
+
+
+def robot_defaults(robot: Robot) -> dict[str, Any]:
+    """Default ``x0, v0, reference, perturbation, disturbance`` for a robot.
+
+    ``two_link``: the paper's section 5.1. Any other arm: per-joint sinusoids of 0.3 rad at
+    1 rad/s around neutral, starting 0.2 rad off the reference, 5 % sinusoidal inertial
+    perturbation of every link, no disturbance.
+    """
+    if robot.name == "two_link":
+        return {"x0": (1.5, 0.2), "v0": (0.1, 0.1), "reference": section51(),
+                "perturbation": pert_mod.table1(), "disturbance": dist_mod.table1()}
+    nv = robot.nv
+    joints = robot.joint_names
+    return {
+        "x0": tuple([0.2] * nv), "v0": tuple([0.0] * nv),
+        "reference": Reference(tuple(Sinusoid(0.3, 1.0) for _ in range(nv)), "sinusoids"),
+        "perturbation": Perturbation(tuple(pert_mod.LinkPerturbation(j, Sinusoid(0.05),
+                                                                     Sinusoid(0.05))
+                                           for j in joints), "sinusoidal5pct"),
+        "disturbance": dist_mod.zero(nv),
+    }
+
+
+def _vector(name: str, value: tuple[float, ...], nv: int) -> tuple[float, ...]:
+    vals = tuple(float(x) for x in value)
+    if len(vals) != nv:
+        raise ScenarioError(f"{name} has {len(vals)} values {list(vals)}; the robot has {nv} "
+                            f"joints, so give {nv} comma-separated values")
+    if not all(math.isfinite(x) for x in vals):
+        raise ScenarioError(f"{name}={list(vals)} must be finite numbers")
+    return vals
+
+
+def resolve(scenario: Scenario, robot: Robot | None = None) -> tuple[Scenario, Robot]:
+    """Load the robot, fill in defaults and check every value; returns the full scenario.
+
+    Raises:
+        ScenarioError (or RobotError / ControllerError, both ValueError): a bad value.
+    """
+    robot = robot or load_robot(scenario.robot, scenario.package_dirs)
+    defaults = robot_defaults(robot)
+    changes = {k: defaults[k] for k in defaults if getattr(scenario, k) is None}
+    s = scenario.replace(**changes)
+    nv = robot.nv
+    s = s.replace(x0=_vector("x0", s.x0, nv), v0=_vector("v0", s.v0, nv))
+    cls = get_controller(s.controller)
+    set_params(cls.Params(), s.gains)  # validates names and values
+    for name in ("duration_s", "dt_s", "control_period_s"):
+        val = getattr(s, name)
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise ScenarioError(f"{name}={val!r} must be a positive number of seconds")
+    from fxst.loop import control_ticks, steps_per_period
+
+    try:
+        steps_per_period(s.dt_s, s.control_period_s)
+        control_ticks(s.duration_s, s.control_period_s)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    if s.record_every < 1:
+        raise ScenarioError(f"record_every={s.record_every!r} must be an integer >= 1")
+    return s, robot
