@@ -39,13 +39,15 @@ class LoopResult:
     """Raw output of :func:`run_loop` (arrays ``(K, n, N)``, ``t`` ``(K,)``).
 
     ``failed[j]`` is the reason column ``j`` failed ("" when it did not), ``t_fail[j]`` the time
-    (s, NaN when it did not).
+    (s, NaN when it did not); ``saturated_s`` ``(nv, N)`` the time (s) each joint's torque was
+    clipped (None without an effort limit).
     """
 
     t: np.ndarray
     arrays: dict[str, np.ndarray]
     failed: tuple[str, ...]
     t_fail: np.ndarray
+    saturated_s: np.ndarray | None = None
 
 
 def steps_per_period(dt: float, control_period: float) -> int:
@@ -74,7 +76,8 @@ def control_ticks(duration: float, control_period: float) -> int:
 def run_loop(model: pin.Model, controller: Controller, reference: Reference,
              perturbation: Perturbation, disturbance: Disturbance, theta0: np.ndarray,
              v0: np.ndarray, duration: float, dt: float, control_period: float,
-             record_every: int = 1, v_max: float = 1e4) -> LoopResult:
+             record_every: int = 1, v_max: float = 1e4,
+             effort_limit: np.ndarray | None = None) -> LoopResult:
     """Simulate ``N`` closed-loop runs in lock-step.
 
     Args:
@@ -84,6 +87,9 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
         duration, dt, control_period: horizon, plant step, control period (s).
         record_every: keep one control tick in this many.
         v_max: a column with ``max |v|`` above this (rad/s) is marked diverged.
+        effort_limit: if given, ``(nv,)`` torque limits (N·m): the applied torque is the law's
+            clipped to ``±effort_limit`` (recorded ``u`` is the applied one), and the time each
+            joint spends saturated is counted in ``LoopResult.saturated_s``.
     """
     m = steps_per_period(dt, control_period)
     n_ticks = control_ticks(duration, control_period)
@@ -156,6 +162,10 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
     zeros = np.zeros((nv, n_runs))
     no_signal = zeros
     q_good, v_good = q, v
+    limit = None
+    if effort_limit is not None:
+        limit = np.asarray(effort_limit, dtype=float).reshape(nv, 1)
+        saturated = np.zeros((nv, n_runs))
     for k in range(n_ticks + 1):
         i0 = k * m
         t = t_half[2 * i0]
@@ -173,9 +183,14 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
             fail(alive, f"controller {name!r} raised {type(exc).__name__}: {exc}", t)
             out = ControlOutput(u=zeros)
             u = zeros
+        if limit is not None and (clipped := np.abs(u) > limit).any():
+            u = np.clip(u, -limit, limit)
+            if k < n_ticks:
+                saturated += control_period * clipped
         a1 = accel(2 * i0, q, v, u)
         if k % record_every == 0:
-            a_nom = out.a_cmd if out.a_cmd is not None else nominal.aba(q, v, u)
+            a_nom = (out.a_cmd if out.a_cmd is not None and u is out.u
+                     else nominal.aba(q, v, u))
             for key, val in (("q", q), ("v", v), ("q_ref", qr), ("v_ref", vr), ("e", e),
                              ("u", u), ("s", out.s), ("eta_hat", out.eta_hat),
                              ("eta", a1 - a_nom)):
@@ -214,4 +229,5 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
             break  # every column failed: keep what was recorded so far
     arrays = {k: np.array(v_list) if v_list else np.zeros((0, nv, n_runs))
               for k, v_list in rec.items()}
-    return LoopResult(t=np.array(t_rec), arrays=arrays, failed=tuple(failed), t_fail=t_fail)
+    return LoopResult(t=np.array(t_rec), arrays=arrays, failed=tuple(failed), t_fail=t_fail,
+                      saturated_s=saturated if limit is not None else None)

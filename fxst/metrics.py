@@ -73,12 +73,13 @@ class Metrics:
     chattering_index_Nm: tuple[float, ...]
     convergence_tol_rad: float
     accuracy_window_fraction: float
+    saturated_time_s: tuple[float, ...] | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready dict with the definitions (inf written as None)."""
         d = asdict(self)
         for k, v in d.items():
-            if isinstance(v, tuple):
+            if isinstance(v, tuple | list):
                 d[k] = [None if not np.isfinite(x) else float(x) for x in v]
         d["definitions"] = {
             "convergence_time_s": f"last time |e_i| > {self.convergence_tol_rad:g} rad "
@@ -89,13 +90,16 @@ class Metrics:
             "peak_torque_Nm": "max |u_i| over the run",
             "chattering_index_Nm": "RMS of the second difference of u_i (at the control "
                                    f"period) over the final {self.accuracy_window_fraction:.0%}",
+            "saturated_time_s": "time the torque of joint i was clipped at its URDF effort "
+                                "limit (null: no saturation applied)",
         }
         return d
 
 
 def compute_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray, tol: float = 1e-3,
-                    window: float = 0.2) -> Metrics:
-    """All metrics of one run; ``t`` ``(K,)``, ``e`` and ``u`` ``(K, n)``."""
+                    window: float = 0.2, saturated_s: np.ndarray | None = None) -> Metrics:
+    """All metrics of one run; ``t`` ``(K,)``, ``e`` and ``u`` ``(K, n)``; ``saturated_s``
+    ``(n,)`` the time each joint was saturated (s), if saturation was applied."""
     if not (tol > 0):
         raise ValueError(f"convergence tolerance {tol!r} must be > 0 rad")
     if not (0 < window <= 1):
@@ -106,4 +110,5 @@ def compute_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray, tol: float = 1e
 
     return Metrics(tup(convergence_time(t, e, tol)), tup(accuracy(t, e, window)),
                    tup(energy(t, u)), tup(peak(u)), tup(chattering_index(t, u, window)),
-                   float(tol), float(window))
+                   float(tol), float(window),
+                   tup(saturated_s) if saturated_s is not None else None)

@@ -30,7 +30,11 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True)
 class Scenario:
-    """One run. Times in s; ``x0`` in rad (tangent coordinates at neutral), ``v0`` in rad/s."""
+    """One run. Times in s; ``x0`` in rad (tangent coordinates at neutral), ``v0`` in rad/s.
+
+    ``saturate``: clip the applied torque at the URDF's effort limits (the time spent saturated
+    is reported in the metrics).
+    """
 
     robot: str = "two_link"
     controller: str = "fixtc"
@@ -48,6 +52,7 @@ class Scenario:
     accuracy_window_fraction: float = 0.2
     v_max_rad_s: float = 1e4
     record_every: int = 1
+    saturate: bool = False
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with ``changes`` applied."""

@@ -77,13 +77,15 @@ def simulate(scenario: Scenario | None = None, robot: Robot | None = None) -> Ru
     t0 = time.perf_counter()
     raw = run_loop(robot.model, controller, s.reference, s.perturbation, s.disturbance,
                    np.array(s.x0)[:, None], np.array(s.v0)[:, None], s.duration_s, s.dt_s,
-                   s.control_period_s, record_every=s.record_every, v_max=s.v_max_rad_s)
+                   s.control_period_s, record_every=s.record_every, v_max=s.v_max_rad_s,
+                   effort_limit=np.array(robot.model.effortLimit) if s.saturate else None)
     wall = time.perf_counter() - t0
     arr = {k: v[:, :, 0] for k, v in raw.arrays.items()}
     traj = Trajectory(t=raw.t, joint_names=robot.joint_names, failure=raw.failed[0], **arr)
+    saturated = raw.saturated_s[:, 0] if raw.saturated_s is not None else None
     if len(traj.t) >= 2:
         metrics = compute_metrics(traj.t, traj.e, traj.u, s.convergence_tol_rad,
-                                  s.accuracy_window_fraction)
+                                  s.accuracy_window_fraction, saturated)
     else:
         nan = tuple([float("nan")] * robot.nv)
         metrics = Metrics(nan, nan, nan, nan, nan, s.convergence_tol_rad,

@@ -90,3 +90,17 @@ def test_diverging_run_is_marked_failed():
                           v_max_rad_s=5.0))
     assert not r.ok and "diverged" in r.trajectory.failure
     assert r.trajectory.t[-1] < 3.0
+
+
+def test_saturation_clips_and_is_reported(two_link):
+    limit = 2000.0
+    model = two_link.model.copy()
+    model.effortLimit[:] = limit
+    from fxst.robot import Robot
+
+    robot = Robot("two_link", two_link.urdf_path, model, two_link.package_dirs)
+    r = simulate(Scenario(duration_s=1.0, saturate=True), robot)
+    assert np.abs(r.trajectory.u).max() <= limit
+    sat = r.metrics.saturated_time_s
+    assert sat is not None and sat[0] > 0
+    assert simulate(Scenario(duration_s=0.2)).metrics.saturated_time_s is None

@@ -53,6 +53,8 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="control period, s, a whole multiple of --dt (default 1e-4)")
     p.add_argument("--no-perturbation", action="store_true", help="true plant = nominal model")
     p.add_argument("--no-disturbance", action="store_true", help="d(t) = 0")
+    p.add_argument("--saturate", action="store_true", default=None,
+                   help="clip the torque at the URDF effort limits (time saturated is reported)")
     p.add_argument("--convergence-tol", type=positive_float,
                    help="tolerance of the convergence time, rad (default 1e-3)")
 
@@ -91,6 +93,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                        ("convergence_tol", "convergence_tol_rad")):
         if getattr(args, opt) is not None:
             changes[field] = getattr(args, opt)
+    if args.saturate:
+        changes["saturate"] = True
     if args.no_perturbation:
         changes["perturbation"] = NO_PERTURBATION
     s = s.replace(**changes)
