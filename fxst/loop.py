@@ -11,6 +11,14 @@ Everything is column-batched: ``N`` runs advance in lock-step (``N = 1`` for one
 whose state diverges (non-finite, or ``|v|`` above ``v_max``) or whose controller fails is
 frozen and marked failed with its reason and time; the others go on.
 
+Backends (:mod:`fxst.dynamics`): one run calls ``pin.aba`` / ``pin.rnea`` directly; a batch
+(``N > 1``) goes through ``pin.abaInParallel`` / ``pin.rneaInParallel`` over a ``pin.ModelPool``
+for the plant and for the nominal model. The perturbation depends on ``t`` only, so at each RK4
+stage the perturbed inertials are copied into every model of the plant's pool and serve all
+``N`` columns. Both backends run ABA in the ``WORLD`` convention (that of ``abaInParallel``),
+so a batch column and the same run alone are the same computation: equal to 1e-12 in the tests,
+bit for bit with the shipped controllers (whose numpy arithmetic is column by column).
+
 Recorded at every ``record_every``-th tick (shapes ``(K, n, N)``): ``q, v, q_ref, v_ref, e, u,
 s, eta_hat, eta`` with ``η = aba_true(q, v, u + d) − aba_nominal(q, v, u)``, the lumped
 uncertainty of (2) computed from the true plant.
@@ -18,20 +26,24 @@ uncertainty of (2) computed from the true plant.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from fxst.controllers.base import Controller, ControlOutput
+from fxst.controllers.base import Controller, ControllerError, ControlOutput
 from fxst.disturbance import Disturbance
-from fxst.dynamics import Dynamics
+from fxst.dynamics import ABA_CONVENTION, Dynamics, PoolDynamics, default_threads
 from fxst.perturbation import Perturbation, PerturbedModel
 from fxst.reference import Reference
 
 __all__ = ["LoopResult", "run_loop", "steps_per_period", "control_ticks"]
 
 RECORDED = ("q", "v", "q_ref", "v_ref", "e", "u", "s", "eta_hat", "eta")
+#: Default OpenMP threads of a batch: one per this many columns, up to the cores (measured on
+#: 2 cores: 2 threads on 16 columns ran 5-10x slower than 1 while another process was busy).
+COLUMNS_PER_THREAD = 128
 
 
 @dataclass(frozen=True)
@@ -77,7 +89,9 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
              perturbation: Perturbation, disturbance: Disturbance, theta0: np.ndarray,
              v0: np.ndarray, duration: float, dt: float, control_period: float,
              record_every: int = 1, v_max: float = 1e4,
-             effort_limit: np.ndarray | None = None) -> LoopResult:
+             effort_limit: np.ndarray | None = None, *, record: bool = True,
+             on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
+             backend: str = "auto", threads: int | None = None) -> LoopResult:
     """Simulate ``N`` closed-loop runs in lock-step.
 
     Args:
@@ -90,19 +104,34 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
         effort_limit: if given, ``(nv,)`` torque limits (N·m): the applied torque is the law's
             clipped to ``±effort_limit`` (recorded ``u`` is the applied one), and the time each
             joint spends saturated is counted in ``LoopResult.saturated_s``.
+        record: False records nothing (``LoopResult.arrays`` are empty): for sweeps that keep
+            only :class:`fxst.running_metrics.RunningMetrics` fed through ``on_tick``.
+        on_tick: called at every control tick ``k`` (time ``t`` s) as ``on_tick(k, t, e, u)``
+            with the error ``e`` (rad) and the applied torque ``u`` (N·m), ``(nv, N)`` each.
+        backend: ``"serial"`` (``pin.aba`` / ``pin.rnea`` per column), ``"pool"``
+            (:class:`fxst.dynamics.PoolDynamics`), or ``"auto"``: serial for ``N = 1``, pool
+            for ``N > 1``.
+        threads: OpenMP threads of the pool backend (default: the cores, but at most one per
+            ``COLUMNS_PER_THREAD`` columns — smaller batches lose more to the threads'
+            spin-waiting than they gain).
     """
     m = steps_per_period(dt, control_period)
     n_ticks = control_ticks(duration, control_period)
-    nominal = Dynamics(model)
-    nv = nominal.nv
+    nv = model.nv
     theta0 = np.asarray(theta0, dtype=float).reshape(nv, -1)
     n_runs = theta0.shape[1]
+    if backend not in ("auto", "serial", "pool"):
+        raise ValueError(f"backend {backend!r} is not one of 'auto', 'serial', 'pool'")
+    use_pool = backend == "pool" or (backend == "auto" and n_runs > 1)
+    if use_pool and threads is None:
+        threads = min(default_threads(), max(1, n_runs // COLUMNS_PER_THREAD))
+    nominal = PoolDynamics(model, threads) if use_pool else Dynamics(model)
     v = np.array(np.broadcast_to(np.asarray(v0, dtype=float).reshape(nv, -1), (nv, n_runs)))
     neutral = pin.neutral(model)[:, None]
     q = nominal.integrate(np.repeat(neutral, n_runs, axis=1), theta0)
 
     plant = PerturbedModel(model, perturbation)
-    true = Dynamics(plant.model)
+    true = PoolDynamics(plant.model, threads) if use_pool else Dynamics(plant.model)
     perturbed = not perturbation.is_zero
     if len(disturbance.terms) != nv:
         raise ValueError(f"disturbance has {len(disturbance.terms)} terms; the robot has {nv} "
@@ -126,13 +155,25 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
         plant.precompute(t_half)
 
     at_index = plant.at_index if perturbed else (lambda h: None)
-    if n_runs == 1:  # the same call as Dynamics.aba, without its dispatch (hot path)
-        aba, true_model, true_data = pin.aba, true.model, true.data
+    if use_pool:
+        # one perturbed model per stage time serves every column: copy it into the pool
+        joint_ids = tuple(plant.model.getJointId(lp.joint) for lp in perturbation.links)
+        pool_aba, sync, synced = true.aba, true.sync_inertias, [-1]
+
+        def accel(h: int, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
+            """True acceleration at half-step index ``h`` (time ``h dt / 2``)."""
+            if perturbed and h != synced[0]:  # RK4's two mid-point stages share h
+                at_index(h)
+                sync(joint_ids)
+                synced[0] = h
+            return pool_aba(q, v, u + d_half[h])
+    elif n_runs == 1:  # the same call as Dynamics.aba, without its dispatch (hot path)
+        aba, true_model, true_data, world = pin.aba, true.model, true.data, ABA_CONVENTION
 
         def accel(h: int, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
             """True acceleration at half-step index ``h`` (time ``h dt / 2``)."""
             at_index(h)
-            return aba(true_model, true_data, q, v, u + d_half[h])[:, None]
+            return aba(true_model, true_data, q, v, u + d_half[h], world)[:, None]
     else:
         def accel(h: int, q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
             """True acceleration at half-step index ``h`` (time ``h dt / 2``)."""
@@ -156,8 +197,15 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
         frozen = (q_good.copy(), v_good.copy())
 
     e = nominal.difference(q_ref[0], q)
-    x = controller.reset(nominal, q, v, e, v - v_ref[0])
     name = getattr(controller, "name", type(controller).__name__)
+    try:
+        x = controller.reset(nominal, q, v, e, v - v_ref[0])
+    except ControllerError:
+        raise  # a gain this robot does not accept: bad input, not a failed run
+    except Exception as exc:  # a user controller may raise anything: every run fails at t = 0
+        reason = f"controller {name!r} raised {type(exc).__name__} in reset: {exc}"
+        return LoopResult(t=np.zeros(0), arrays={k: np.zeros((0, nv, n_runs)) for k in RECORDED},
+                          failed=(reason,) * n_runs, t_fail=np.zeros(n_runs))
     h2, h6 = dt / 2.0, dt / 6.0
     zeros = np.zeros((nv, n_runs))
     no_signal = zeros
@@ -188,7 +236,9 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
             if k < n_ticks:
                 saturated += control_period * clipped
         a1 = accel(2 * i0, q, v, u)
-        if k % record_every == 0:
+        if on_tick is not None:
+            on_tick(k, t, e, u)
+        if record and k % record_every == 0:
             a_nom = (out.a_cmd if out.a_cmd is not None and u is out.u
                      else nominal.aba(q, v, u))
             for key, val in (("q", q), ("v", v), ("q_ref", qr), ("v_ref", vr), ("e", e),

@@ -18,7 +18,8 @@ import pinocchio as pin
 
 from fxst.schedule import Sinusoid
 
-__all__ = ["LinkPerturbation", "Perturbation", "PerturbedModel", "table1", "NO_PERTURBATION"]
+__all__ = ["LinkPerturbation", "Perturbation", "PerturbedModel", "table1", "NO_PERTURBATION",
+           "sinusoidal", "constant", "seeded_random", "from_spec", "PRESETS"]
 
 
 @dataclass(frozen=True)
@@ -94,6 +95,100 @@ def table1(joints: tuple[str, str] = ("joint1", "joint2")) -> Perturbation:
         LinkPerturbation(j1, Sinusoid(0.5 / 10.0), Sinusoid(0.083 / 0.83)),
         LinkPerturbation(j2, Sinusoid(0.25 / 5.0), Sinusoid.cosine(0.03 / 0.83)),
     ), "table1")
+
+
+def _check_relative(relative: float, what: str) -> float:
+    r = float(relative)
+    if not (np.isfinite(r) and -1.0 < r < 1.0):
+        raise ValueError(f"{what} relative change {relative!r} must be a fraction in (-1, 1) "
+                         "(0.05 is 5 %)")
+    return r
+
+
+def sinusoidal(joints: tuple[str, ...] | list[str], relative: float = 0.05,
+               frequency_rad_s: float = 1.0) -> Perturbation:
+    """Every link's mass and inertia scaled by ``1 + relative · sin(frequency · t)``: Table 1's
+    schedule (5 % of m1, ``sin t``) for any number of links. The default of the n-DOF arms."""
+    r = _check_relative(relative, "sinusoidal")
+    if not (np.isfinite(frequency_rad_s) and frequency_rad_s > 0):
+        raise ValueError(f"sinusoidal frequency {frequency_rad_s!r} must be > 0 rad/s")
+    s = Sinusoid(r, float(frequency_rad_s))
+    return Perturbation(tuple(LinkPerturbation(j, s, s) for j in joints),
+                        f"sinusoidal:{r:g}:{frequency_rad_s:g}")
+
+
+def constant(joints: tuple[str, ...] | list[str], relative: float) -> Perturbation:
+    """Every link's mass and inertia scaled by the constant ``1 + relative``."""
+    r = _check_relative(relative, "constant")
+    s = Sinusoid(offset=r)
+    return Perturbation(tuple(LinkPerturbation(j, s, s) for j in joints), f"constant:{r:g}")
+
+
+def seeded_random(joints: tuple[str, ...] | list[str], relative: float = 0.05, seed: int = 0
+           ) -> Perturbation:
+    """Each link's mass and inertia scaled by its own constant factor drawn uniformly in
+    ``[1 − relative, 1 + relative]`` (seeded: the same seed gives the same plant), in the spirit
+    of roboticstoolbox's ``perturb(p)``. Draw order: link by link, mass then inertia."""
+    r = abs(_check_relative(relative, "random"))
+    rng = np.random.default_rng(int(seed))
+    links = []
+    for j in joints:
+        dm, di = rng.uniform(-r, r, 2)
+        links.append(LinkPerturbation(j, Sinusoid(offset=float(dm)), Sinusoid(offset=float(di))))
+    return Perturbation(tuple(links), f"random:{r:g}:{int(seed)}")
+
+
+#: the presets :func:`from_spec` accepts, with their arguments
+PRESETS = {
+    "none": "the true plant is the nominal model",
+    "table1": "the paper's Table 1 (two_link's joint1, joint2)",
+    "sinusoidal[:P[:W]]": "every link's mass and inertia x (1 + P sin(W t)), default P=0.05, W=1",
+    "constant:P": "every link's mass and inertia x (1 + P)",
+    "random:P[:SEED]": "every link's mass and inertia x its own constant factor in "
+                       "[1-P, 1+P], seeded (default SEED=0)",
+}
+
+
+def _number(text: str, spec: str) -> float:
+    t = text.strip()
+    try:
+        return float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
+    except ValueError:
+        raise ValueError(f"perturbation {spec!r}: {text!r} is not a number (give 0.05 or "
+                         "5%)") from None
+
+
+def from_spec(spec: str, joints: tuple[str, ...] | list[str]) -> Perturbation:
+    """A perturbation from its text form (``fxst run --perturbation``), for the links carried by
+    ``joints``. P may be a fraction (0.05) or a percentage (5%); see :data:`PRESETS`."""
+    kind, *args = spec.strip().split(":")
+    kind = kind.lower()
+    max_args = {"none": 0, "table1": 0, "sinusoidal": 2, "constant": 1, "random": 2}
+    if kind not in max_args:
+        raise ValueError(f"unknown perturbation {spec!r}; accepted: {', '.join(PRESETS)}")
+    if len(args) > max_args[kind] or (kind == "constant" and not args):
+        raise ValueError(f"perturbation {spec!r} does not match "
+                         f"{next(k for k in PRESETS if k.startswith(kind))}")
+    if kind == "none":
+        return NO_PERTURBATION
+    if kind == "table1":
+        if len(joints) != 2:
+            raise ValueError(f"perturbation 'table1' is for a 2-joint arm; the robot has "
+                             f"{len(joints)} joints")
+        return table1(tuple(joints))
+    if kind == "random":
+        p = _number(args[0], spec) if args else 0.05
+        try:
+            seed = int(args[1]) if len(args) > 1 else 0
+        except ValueError:
+            raise ValueError(f"perturbation {spec!r}: seed {args[1]!r} is not an "
+                             "integer") from None
+        return seeded_random(joints, p, seed)
+    if kind == "constant":
+        return constant(joints, _number(args[0], spec))
+    p = _number(args[0], spec) if args else 0.05
+    w = _number(args[1], spec) if len(args) > 1 else 1.0
+    return sinusoidal(joints, p, w)
 
 
 class PerturbedModel:

@@ -13,13 +13,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from fxst import disturbance as dist_mod
+from fxst import joint_limits
 from fxst import perturbation as pert_mod
-from fxst.controllers.base import get_controller, set_params
+from fxst.controllers.base import default_params, get_controller, set_params
+from fxst.controllers.plugins import canonical_spec
 from fxst.disturbance import Disturbance
 from fxst.perturbation import Perturbation
 from fxst.reference import Reference, section51
 from fxst.robot import Robot, load_robot
-from fxst.schedule import Sinusoid
+from fxst.sensors import SensorModel
 
 __all__ = ["Scenario", "ScenarioError", "resolve", "robot_defaults"]
 
@@ -33,10 +35,13 @@ class Scenario:
     """One run. Times in s; ``x0`` in rad (tangent coordinates at neutral), ``v0`` in rad/s.
 
     ``saturate``: clip the applied torque at the URDF's effort limits (the time spent saturated
-    is reported in the metrics).
+    is reported in the metrics). ``sensors``: what the controller measures (encoder
+    quantisation, noise); ``None`` is the true state. ``joints``: the joints to drive, the
+    others locked (``None``: the catalogue's choice, see :mod:`fxst.catalog`).
     """
 
     robot: str = "two_link"
+    joints: tuple[str, ...] | None = None
     controller: str = "fixtc"
     gains: dict[str, Any] = field(default_factory=dict)
     x0: tuple[float, ...] | None = None
@@ -53,6 +58,7 @@ class Scenario:
     v_max_rad_s: float = 1e4
     record_every: int = 1
     saturate: bool = False
+    sensors: SensorModel | None = None
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with ``changes`` applied."""
@@ -63,7 +69,8 @@ class Scenario:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         for k in ("perturbation", "disturbance", "reference"):
             d[k] = d[k].to_dict() if d[k] is not None else None
-        for k in ("x0", "v0", "package_dirs"):
+        d["sensors"] = dataclasses.asdict(self.sensors) if self.sensors is not None else None
+        for k in ("x0", "v0", "package_dirs", "joints"):
             d[k] = list(d[k]) if d[k] is not None else None
         d["gains"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.gains.items()}
         return d
@@ -81,9 +88,11 @@ class Scenario:
                        ("reference", Reference)):
             if kw.get(k) is not None:
                 kw[k] = typ.from_dict(kw[k])
-        for k in ("x0", "v0", "package_dirs"):
+        for k in ("x0", "v0", "package_dirs", "joints"):
             if kw.get(k) is not None:
                 kw[k] = tuple(kw[k])
+        if kw.get("sensors") is not None:
+            kw["sensors"] = SensorModel(**kw["sensors"])
         if "gains" in kw:
             kw["gains"] = {k: tuple(v) if isinstance(v, list) else v
                            for k, v in kw["gains"].items()}
@@ -93,22 +102,23 @@ class Scenario:
 def robot_defaults(robot: Robot) -> dict[str, Any]:
     """Default ``x0, v0, reference, perturbation, disturbance`` for a robot.
 
-    ``two_link``: the paper's section 5.1. Any other arm: per-joint sinusoids of 0.3 rad at
-    1 rad/s around neutral, starting 0.2 rad off the reference, 5 % sinusoidal inertial
-    perturbation of every link, no disturbance.
+    ``two_link``: the paper's section 5.1. Any other arm (:mod:`fxst.joint_limits`): per-joint
+    sinusoids around the home configuration (the SRDF posture, else mid-range), amplitude and
+    frequency inside the URDF's position and velocity limits; ``x0`` 0.2 rad (0.01 m) off the
+    reference, ``v0 = 0``; every link's mass and inertia ×(1 + 0.05 sin t)
+    (:func:`fxst.perturbation.sinusoidal`); no disturbance.
     """
-    if robot.name == "two_link":
+    if robot.name == "two_link" and robot.nv == 2:
         return {"x0": (1.5, 0.2), "v0": (0.1, 0.1), "reference": section51(),
                 "perturbation": pert_mod.table1(), "disturbance": dist_mod.table1()}
-    nv = robot.nv
-    joints = robot.joint_names
+    reference = joint_limits.default_reference(robot.model, robot.home)
+    theta_ref0 = reference(0.0)[0]
+    x0 = theta_ref0 + joint_limits.default_initial_offset(robot.model, robot.home)
     return {
-        "x0": tuple([0.2] * nv), "v0": tuple([0.0] * nv),
-        "reference": Reference(tuple(Sinusoid(0.3, 1.0) for _ in range(nv)), "sinusoids"),
-        "perturbation": Perturbation(tuple(pert_mod.LinkPerturbation(j, Sinusoid(0.05),
-                                                                     Sinusoid(0.05))
-                                           for j in joints), "sinusoidal5pct"),
-        "disturbance": dist_mod.zero(nv),
+        "x0": tuple(float(x) for x in x0), "v0": tuple([0.0] * robot.nv),
+        "reference": reference,
+        "perturbation": pert_mod.sinusoidal(robot.joint_names, 0.05),
+        "disturbance": dist_mod.zero(robot.nv),
     }
 
 
@@ -128,14 +138,15 @@ def resolve(scenario: Scenario, robot: Robot | None = None) -> tuple[Scenario, R
     Raises:
         ScenarioError (or RobotError / ControllerError, both ValueError): a bad value.
     """
-    robot = robot or load_robot(scenario.robot, scenario.package_dirs)
+    robot = robot or load_robot(scenario.robot, scenario.package_dirs, scenario.joints)
     defaults = robot_defaults(robot)
     changes = {k: defaults[k] for k in defaults if getattr(scenario, k) is None}
     s = scenario.replace(**changes)
     nv = robot.nv
     s = s.replace(x0=_vector("x0", s.x0, nv), v0=_vector("v0", s.v0, nv))
     cls = get_controller(s.controller)
-    set_params(cls.Params(), s.gains)  # validates names and values
+    s = s.replace(controller=canonical_spec(s.controller))  # a plug-in file's absolute path
+    set_params(default_params(cls), s.gains)  # validates names and values
     for name in ("duration_s", "dt_s", "control_period_s"):
         val = getattr(s, name)
         if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):

@@ -12,6 +12,7 @@ from fxst.loop import run_loop
 from fxst.metrics import Metrics, compute_metrics
 from fxst.robot import Robot
 from fxst.scenario import Scenario, resolve
+from fxst.sensors import Measured
 
 __all__ = ["Trajectory", "RunResult", "simulate"]
 
@@ -74,6 +75,8 @@ def simulate(scenario: Scenario | None = None, robot: Robot | None = None) -> Ru
     """
     s, robot = resolve(scenario or Scenario(), robot)
     controller = get_controller(s.controller)(**s.gains)
+    if s.sensors is not None:
+        controller = Measured(controller, s.sensors)
     t0 = time.perf_counter()
     raw = run_loop(robot.model, controller, s.reference, s.perturbation, s.disturbance,
                    np.array(s.x0)[:, None], np.array(s.v0)[:, None], s.duration_s, s.dt_s,

@@ -12,6 +12,11 @@ import numpy as np
 
 __all__ = ["GeneralizedSuperTwisting"]
 
+# Σ_k a[..., k] b[k] row by row, the same bits whatever the number of rows (``a @ b`` goes
+# through BLAS gemv, whose rounding depends on the row count: a batch of runs would then not
+# reproduce each run alone). numpy < 2 has no vecdot: einsum's loop is row-wise too.
+_vecdot = getattr(np, "vecdot", lambda a, b: np.einsum("...k,k->...", a, b))
+
 
 @dataclass(frozen=True)
 class GeneralizedSuperTwisting:
@@ -44,14 +49,14 @@ class GeneralizedSuperTwisting:
 
     def f1(self, s: np.ndarray) -> np.ndarray:
         """``f1(S)`` (Lemma 1), same shape as ``s``."""
-        return np.sign(s) * (np.abs(s)[..., None] ** self._p1 @ self._c1)
+        return np.sign(s) * _vecdot(np.abs(s)[..., None] ** self._p1, self._c1)
 
     def f2(self, s: np.ndarray) -> np.ndarray:
         """``f2(S) = f1'(S) f1(S)`` (Lemma 1), same shape as ``s``; ``f2(0) = 0``."""
-        return np.sign(s) * (np.abs(s)[..., None] ** self._p2 @ self._c2)
+        return np.sign(s) * _vecdot(np.abs(s)[..., None] ** self._p2, self._c2)
 
     def f1_f2(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Both functions, sharing ``|S|`` and ``sign(S)``."""
         powers = np.abs(s)[..., None] ** self._p12
         sg = np.sign(s)
-        return sg * (powers @ self._c1_9), sg * (powers @ self._c2_9)
+        return sg * _vecdot(powers, self._c1_9), sg * _vecdot(powers, self._c2_9)

@@ -94,5 +94,8 @@ def test_console_script_no_traceback():
     proc = subprocess.run([sys.executable, "-m", "fxst.cli", "run", "--controller", "bogus"],
                           capture_output=True, text=True)
     assert proc.returncode == 2
+    from fxst.controllers import controller_names
+
     assert proc.stderr.strip() == ("fxst run: error: unknown controller 'bogus'; accepted: "
-                                   "finitetc, fixtc, pid")
+                                   f"{', '.join(controller_names())}, or package.module:Class, "
+                                   "or path/to/file.py:Class")

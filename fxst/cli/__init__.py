@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 __all__ = ["main", "ArgumentParser", "UsageError", "COMMANDS"]
 
-COMMANDS = ["run", "controllers"]
+COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep"]
 
 
 class UsageError(Exception):

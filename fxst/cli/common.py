@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-__all__ = ["float_list", "positive_float", "gain_pair"]
+__all__ = ["float_list", "positive_float", "gain_pair", "name_list"]
 
 
 def float_list(text: str) -> tuple[float, ...]:
@@ -38,3 +38,12 @@ def gain_pair(text: str) -> tuple[str, str]:
         raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE (e.g. ks1=300 or "
                                          "ks1=300,400)")
     return name.strip(), value.strip()
+
+
+def name_list(text: str) -> tuple[str, ...]:
+    """``"j1, j2"`` → ``("j1", "j2")``; at least one non-empty name."""
+    names = tuple(x.strip() for x in text.split(",") if x.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of names "
+                                         "(e.g. joint1,joint2)")
+    return names

@@ -9,11 +9,16 @@ from pathlib import Path
 
 from tabulate import tabulate
 
-from fxst.cli.common import float_list, gain_pair, positive_float
+from fxst.catalog import find_entry
+from fxst.cli import UsageError
+from fxst.cli.common import float_list, gain_pair, name_list, positive_float
 from fxst.disturbance import zero as zero_disturbance
+from fxst.joint_limits import reference_violations, with_sinusoids
 from fxst.perturbation import NO_PERTURBATION
+from fxst.perturbation import from_spec as perturbation_from_spec
+from fxst.robot import load_robot
 from fxst.rundir import prepare_out_dir, read_config, write_run
-from fxst.scenario import Scenario, resolve
+from fxst.scenario import Scenario, resolve, robot_defaults
 from fxst.simulation import RunResult, simulate
 
 __all__ = ["add_parser", "scenario_from_args", "print_metrics"]
@@ -30,6 +35,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "config.json to DIR")
     p.add_argument("--force", action="store_true", help="overwrite a run already in --out")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.add_argument("--view", action="store_true", help="then play the run in the browser "
+                   "(meshcat on 127.0.0.1, as `fxst view`; Ctrl-C to stop)")
     p.set_defaults(func=run_command)
 
 
@@ -40,8 +47,11 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robot", help="robot name or URDF path (default two_link)")
     p.add_argument("--package-dir", action="append", default=None, metavar="DIR",
                    help="folder for package:// meshes (repeatable)")
+    p.add_argument("--joints", type=name_list, metavar="J1,J2,...",
+                   help="the joints to drive, comma-separated; the others are locked at the "
+                   "home configuration (default: all but gripper, finger and mimic joints)")
     p.add_argument("--controller", help="controller name (see `fxst controllers`; default "
-                   "fixtc)")
+                   "fixtc), or your own: package.module:Class or path/to/file.py:Class")
     p.add_argument("--gain", action="append", type=gain_pair, default=None, metavar="NAME=VALUE",
                    help="override a gain or option, e.g. ks1=300 or ks1=300,400 (repeatable)")
     p.add_argument("--gains-file", metavar="FILE", help="JSON object of gains")
@@ -52,6 +62,15 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--control-period", type=positive_float,
                    help="control period, s, a whole multiple of --dt (default 1e-4)")
     p.add_argument("--no-perturbation", action="store_true", help="true plant = nominal model")
+    p.add_argument("--perturbation", metavar="SPEC",
+                   help="link mass/inertia schedule of the true plant: none, table1, "
+                   "sinusoidal[:P[:W]], constant:P, random:P[:SEED] (P a fraction or a "
+                   "percentage: 0.05 or 5%%; default sinusoidal:0.05 for the n-DOF arms)")
+    p.add_argument("--ref-amplitude", type=float_list, metavar="A",
+                   help="reference sinusoid amplitude(s), rad (m for prismatic joints): one "
+                   "value or one per joint")
+    p.add_argument("--ref-frequency", type=float_list, metavar="W",
+                   help="reference sinusoid frequency(ies), rad/s: one value or one per joint")
     p.add_argument("--no-disturbance", action="store_true", help="d(t) = 0")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip the torque at the URDF effort limits (time saturated is reported)")
@@ -64,8 +83,16 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     s = read_config(args.config) if args.config else Scenario()
     changes: dict = {}
     if args.robot is not None:
-        changes["robot"] = args.robot
-        if args.config is None or args.robot != s.robot:
+        robot_arg = args.robot
+        if find_entry(robot_arg) is None and Path(robot_arg).is_file():
+            robot_arg = str(Path(robot_arg).resolve())  # config.json reruns from anywhere
+        changes["robot"] = robot_arg
+        if args.config is None or robot_arg != s.robot:
+            changes.update(x0=None, v0=None, reference=None, perturbation=None,
+                           disturbance=None, joints=None)
+    if args.joints is not None:
+        changes["joints"] = args.joints
+        if args.config is not None and args.joints != s.joints:
             changes.update(x0=None, v0=None, reference=None, perturbation=None,
                            disturbance=None)
     if args.package_dir:
@@ -96,8 +123,21 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     if args.saturate:
         changes["saturate"] = True
     if args.no_perturbation:
+        if args.perturbation is not None:
+            raise UsageError("give --no-perturbation or --perturbation, not both")
         changes["perturbation"] = NO_PERTURBATION
     s = s.replace(**changes)
+    if args.perturbation is not None or args.ref_amplitude or args.ref_frequency:
+        robot = load_robot(s.robot, s.package_dirs, s.joints)
+        if args.perturbation is not None:
+            s = s.replace(perturbation=perturbation_from_spec(args.perturbation,
+                                                              robot.joint_names))
+        if args.ref_amplitude or args.ref_frequency:
+            base = s.reference or robot_defaults(robot)["reference"]
+            s = s.replace(reference=with_sinusoids(base, args.ref_amplitude,
+                                                   args.ref_frequency))
+            for msg in reference_violations(s.reference, robot.model, s.duration_s):
+                sys.stderr.write(f"fxst run: warning: {msg}\n")
     if args.no_disturbance:
         s = s.replace(disturbance=None)
         resolved, robot = resolve(s)
@@ -105,8 +145,9 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     return s
 
 
-def print_metrics(result: RunResult, file=sys.stdout) -> None:
-    """A short table of the metrics, one row per joint."""
+def print_metrics(result: RunResult, file=None) -> None:
+    """A short table of the metrics, one row per joint (to ``file``, default stdout)."""
+    file = file if file is not None else sys.stdout  # looked up now: stdout may be replaced
     m, s = result.metrics, result.scenario
     rows = []
     for i, joint in enumerate(result.trajectory.joint_names):
@@ -131,8 +172,16 @@ def run_command(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result.metrics.to_dict(), indent=2))
     else:
+        if robot.locked_joints:
+            print(f"{robot.name}: {robot.nv} driven joints; locked at home: "
+                  f"{', '.join(robot.locked_joints)}")
         print_metrics(result)
     if out is not None:
         write_run(result, out)
         print(f"wrote {out}/trajectory.npz, metrics.json, config.json")
+    if args.view:
+        from fxst.cli.view import play_live
+        from fxst.viewer import motion_from_result
+
+        play_live(motion_from_result(result, robot), port=None, speed=1.0)
     return 0 if result.ok else 1

@@ -23,7 +23,7 @@ import numpy as np
 from fxst.dynamics import Dynamics
 
 __all__ = ["ControlOutput", "Controller", "ControllerBase", "ControllerError", "register",
-           "get_controller", "controller_names", "make_controller"]
+           "get_controller", "controller_names", "make_controller", "NoParams", "default_params"]
 
 
 class ControllerError(ValueError):
@@ -65,6 +65,19 @@ class Controller(Protocol):
                    u: np.ndarray, x: np.ndarray, out: ControlOutput) -> np.ndarray: ...
 
 
+@dataclasses.dataclass(frozen=True)
+class NoParams:
+    """The (empty) gains of a controller that declares no ``Params``."""
+
+
+def default_params(cls: type) -> Any:
+    """The default ``Params`` of controller class ``cls`` (``NoParams()`` when it has none)."""
+    params_cls = getattr(cls, "Params", None)
+    if isinstance(params_cls, type) and dataclasses.is_dataclass(params_cls):
+        return params_cls()
+    return NoParams()
+
+
 class ControllerBase:
     """Convenience base: a frozen ``Params`` dataclass of gains and options, and per-joint gains.
 
@@ -73,7 +86,7 @@ class ControllerBase:
     """
 
     name: ClassVar[str] = ""
-    Params: ClassVar[type] = object
+    Params: ClassVar[type] = NoParams
 
     def __init__(self, params: Any = None, **overrides: Any) -> None:
         base = params if params is not None else self.Params()
@@ -163,17 +176,28 @@ def register(cls: type) -> type:
 
 
 def controller_names() -> list[str]:
-    """Names of the registered controllers."""
-    return sorted(_REGISTRY)
+    """Names of the registered controllers and of the installed ``fxst.controllers`` plug-ins."""
+    from fxst.controllers.plugins import plugin_entry_points
+
+    return sorted(set(_REGISTRY) | set(plugin_entry_points()))
 
 
 def get_controller(name: str) -> type:
-    """The controller class registered as ``name``."""
-    try:
+    """The controller class for ``name``: registered, an installed entry point, or a spec
+    ``package.module:Class`` / ``path/to/file.py:Class`` (see :mod:`fxst.controllers.plugins`).
+    """
+    if name in _REGISTRY:
         return _REGISTRY[name]
-    except KeyError:
+    from fxst.controllers import plugins
+
+    if plugins.is_spec(name):
+        return plugins.load_spec(name)
+    cls = plugins.load_entry_point(name)
+    if cls is None:
         raise ControllerError(f"unknown controller {name!r}; accepted: "
-                              f"{', '.join(controller_names())}") from None
+                              f"{', '.join(controller_names())}, or package.module:Class, "
+                              "or path/to/file.py:Class")
+    return cls
 
 
 def make_controller(name: str, **gains: Any) -> Controller:

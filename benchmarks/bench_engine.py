@@ -1,0 +1,129 @@
+"""Time the batched engine on the paper's FixTC scenario (section 5.1, 2-link, RK4, plant step
+1e-4 s): µs per simulated plant step per run for N = 1, 16, 256, 1024 runs in lock-step, with 1
+and with all-cores OpenMP threads, and the peak memory of a 1024-run sweep without stored
+trajectories.
+
+Targets (2-core machine): ≤ 2.3 µs per step per run at N ≥ 256; ≤ 2 GB for the 1024-run sweep.
+The initial states are uniform in the box of ``fixed_time_sweep.toml``; runs keep online metrics
+only (no trajectory), as a sweep does. N = 1 is also timed on the single-run path
+(``fxst.simulate``: ``pin.aba`` directly), the baseline of the speed-up column. Timings are the
+best of ``--repeat``; the load average is printed because other processes on the machine
+distort them (OpenMP threads spin-wait: on a busy machine 2 threads can be slower than 1).
+
+Usage: ``python benchmarks/bench_engine.py [--duration 0.2] [--repeat 3] [--sizes 1,16,256,1024]
+[--memory-duration 5] [--no-memory]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+from tabulate import tabulate
+
+from fxst import Scenario, load_robot, simulate
+from fxst.controllers import get_controller
+from fxst.dynamics import default_threads
+from fxst.loop import run_loop
+from fxst.running_metrics import RunningMetrics
+from fxst.scenario import resolve
+
+LOW, HIGH = np.array([-2.0, -2.5]), np.array([2.0, 2.5])
+
+
+def time_batch(robot, s: Scenario, n: int, threads: int, repeat: int) -> float:
+    """Best wall time (s) of ``n`` FixTC runs in lock-step through the pool backend."""
+    x0 = np.random.default_rng(0).uniform(LOW, HIGH, (n, 2)).T
+    best = np.inf
+    for _ in range(repeat):
+        controller = get_controller("fixtc")()
+        metrics = RunningMetrics(2, n, s.duration_s)
+        t0 = time.perf_counter()
+        run_loop(robot.model, controller, s.reference, s.perturbation, s.disturbance, x0,
+                 np.array(s.v0)[:, None], s.duration_s, s.dt_s, s.control_period_s,
+                 record=False, on_tick=metrics.update, backend="pool", threads=threads)
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def memory_child(n: int, duration: float) -> None:
+    """Run an ``n``-run sweep (one chunk, this process) and print its peak RSS as JSON."""
+    from fxst.sweep import SweepSpec, run_sweep
+
+    spec = SweepSpec.from_dict({"duration": duration, "chunk_size": n, "x0": {
+        "sample": "uniform", "count": n, "low": LOW.tolist(), "high": HIGH.tolist(),
+        "seed": 0}})
+    with tempfile.TemporaryDirectory() as tmp, open(os.devnull, "w") as quiet:
+        t0 = time.perf_counter()
+        run_sweep(spec, os.path.join(tmp, "out"), workers=1, progress=False, plot=False,
+                  stream=quiet)
+        wall = time.perf_counter() - t0
+    rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(json.dumps({"runs": n, "duration_s": duration, "peak_rss_MB": rss_kb / 1024,
+                      "wall_s": wall}))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=0.2, help="simulated s per timing")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--sizes", default="1,16,256,1024")
+    ap.add_argument("--memory-duration", type=float, default=5.0,
+                    help="simulated s of the 1024-run memory check")
+    ap.add_argument("--no-memory", action="store_true")
+    ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.memory_child:
+        memory_child(args.memory_child, args.memory_duration)
+        return
+    robot = load_robot("two_link")
+    s, _ = resolve(Scenario(duration_s=args.duration), robot)
+    steps = int(round(args.duration / s.dt_s))
+    cores = default_threads()
+    load = os.getloadavg()
+    t_single = np.inf
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        simulate(s, robot)
+        t_single = min(t_single, time.perf_counter() - t0)
+    single_us = t_single / steps * 1e6
+    thread_counts = sorted({1, cores})
+    rows = [["1 (fxst.simulate)", "-", single_us, 1.0]]
+    best_large = np.inf
+    for n in (int(x) for x in args.sizes.split(",")):
+        for th in thread_counts:
+            us = time_batch(robot, s, n, th, args.repeat) / steps / n * 1e6
+            rows.append([n, th, us, single_us / us])
+            if n >= 256:
+                best_large = min(best_large, us)
+    print(f"two_link, section 5.1, FixTC, RK4 at dt = {s.dt_s:g} s, {args.duration:g} s "
+          f"({steps} steps) per timing, best of {args.repeat}; {cores} cores, load average "
+          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at start, "
+          f"{os.getloadavg()[0]:.2f} at end")
+    print(tabulate(rows, headers=["runs N", "OpenMP threads", "µs / step / run",
+                                  "speed-up vs single run"], floatfmt=".3f"))
+    if np.isfinite(best_large):
+        print(f"best at N >= 256: {best_large:.2f} µs per step per run (target <= 2.3): "
+              f"{'met' if best_large <= 2.3 else 'NOT met'}")
+    if not args.no_memory:
+        n = 1024
+        out = subprocess.run([sys.executable, __file__, "--memory-child", str(n),
+                              "--memory-duration", str(args.memory_duration)],
+                             capture_output=True, text=True, check=True)
+        mem = json.loads(out.stdout.strip().splitlines()[-1])
+        per_step = mem["wall_s"] / (mem["duration_s"] / s.dt_s) / n * 1e6
+        print(f"{n}-run sweep of {mem['duration_s']:g} s (one chunk, one process, no "
+              f"trajectories): peak RSS {mem['peak_rss_MB']:.0f} MB (target <= 2048): "
+              f"{'met' if mem['peak_rss_MB'] <= 2048 else 'NOT met'}; wall "
+              f"{mem['wall_s']:.1f} s = {per_step:.2f} µs per step per run")
+
+
+if __name__ == "__main__":
+    main()

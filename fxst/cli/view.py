@@ -1,0 +1,105 @@
+"""``fxst view``: play a run in the browser with meshcat (live), or write it as one HTML file."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import webbrowser
+
+from fxst.cli.common import positive_float
+
+__all__ = ["add_parser", "add_view_arguments", "port_number", "play_live"]
+
+
+def port_number(text: str) -> int:
+    """A TCP port, 0 to 65535 (0: any free port)."""
+    try:
+        val = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (0 to 65535; 0 picks "
+                                         "a free one)") from None
+    if not 0 <= val <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (0 to 65535; 0 picks "
+                                         "a free one)")
+    return val
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``fxst view``."""
+    p = sub.add_parser("view", help="see a run in the browser (meshcat), live or as an HTML file",
+                       description="Play a run directory in the browser with meshcat: the arm, "
+                       "a translucent ghost at the reference q_ref(t), the end-effector's actual "
+                       "and reference paths. Live (default): starts meshcat on 127.0.0.1, prints "
+                       "the URL and serves until Ctrl-C. With --html: writes one self-contained "
+                       "HTML file (opens offline) and exits.")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (trajectory.npz, "
+                   "config.json), e.g. written by `fxst run --out`")
+    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation to "
+                   "FILE instead of serving")
+    p.add_argument("--force", action="store_true", help="overwrite --html FILE if it exists")
+    add_view_arguments(p)
+    p.set_defaults(func=view_command)
+
+
+def add_view_arguments(p: argparse.ArgumentParser) -> None:
+    """The playback options (shared with ``fxst run --view``)."""
+    p.add_argument("--speed", type=positive_float, default=1.0,
+                   help="playback speed, × real time (default 1)")
+    p.add_argument("--port", type=port_number, default=None,
+                   help="web port of the live viewer on 127.0.0.1 (default: first free from "
+                   "7000; 0: any free port)")
+    p.add_argument("--open", action="store_true", help="open the live viewer in the default "
+                   "web browser")
+
+
+def play_live(source, port: int | None, speed: float, open_browser: bool = False,
+              file=sys.stdout) -> int:
+    """Serve ``source`` (run folder, RunResult or Motion) on 127.0.0.1 until Ctrl-C; stop the
+    server cleanly then. Returns the exit status (0)."""
+    from fxst.viewer import serve
+
+    live = serve(source, port=port, speed=speed)
+    try:
+        info = live.info
+        print(f"meshcat: {live.url}", file=file)
+        print(f"playing {info.frames} frames, {info.playback_s:.3g} s at {info.speed:g}× real "
+              "time, looped; Ctrl-C to stop", file=file, flush=True)
+        if open_browser:
+            webbrowser.open(live.url, new=2)
+        while live.server.running:
+            time.sleep(0.2)
+        raise RuntimeError("the meshcat server stopped unexpectedly")
+    except KeyboardInterrupt:
+        print("stopped", file=file, flush=True)
+        return 0
+    finally:
+        live.close()
+
+
+def view_command(args: argparse.Namespace) -> int:
+    """``fxst view``."""
+    from fxst.viewer import check_html_target, load_motion, write_html
+
+    if args.html is not None:
+        if args.port is not None:
+            raise ValueError("--port is for the live viewer; --html writes a file and serves "
+                             "nothing")
+        if args.open:
+            raise ValueError("--open is for the live viewer; --html writes a file and serves "
+                             "nothing")
+        check_html_target(args.html, args.force)
+    elif args.force:
+        raise ValueError("--force applies to --html FILE only")
+    motion = load_motion(args.run_dir)
+    if motion.truncated_at_s is not None:
+        print(f"note: the run failed at t = {motion.truncated_at_s:g} s; showing it up to there",
+              file=sys.stderr)
+    if args.html is None:
+        return play_live(motion, args.port, args.speed, args.open)
+    info = write_html(motion, args.html, speed=args.speed, force=args.force)
+    size_mb = os.path.getsize(args.html) / 1e6
+    print(f"wrote {args.html} ({size_mb:.2f} MB, {info.frames} frames, {info.playback_s:.3g} s "
+          f"at {info.speed:g}× real time)")
+    return 0

@@ -1,0 +1,455 @@
+"""A sweep specification: the axes whose product (or zip) is the set of runs.
+
+Read from TOML (``tomllib``) or built from ``fxst sweep`` flags, into one canonical form (what
+``sweep.json`` holds, compared on resume). Keys (times in s, states in rad and rad/s):
+
+=====================  =====================================================================
+``duration``           horizon (s), default 5
+``dt``                 plant step (s): a number or a list (an axis), default 1e-4
+``control_period``     control period (s), a whole multiple of every ``dt``; default ``= dt``
+``robot``              robot name or URDF path, or a list (an axis); default ``two_link``
+``controller``         controller name or a list (an axis); default ``fixtc``
+``perturbation_scale`` factor on the robot's default perturbation (Table 1 for ``two_link``):
+                       a number or a list; default 1
+``disturbance_scale``  factor on the robot's default disturbance; default 1
+``[gains]``            ``name = value`` (fixed) or ``name = [v1, v2]`` (an axis), for every
+                       controller of the sweep; a per-joint value is a string ``"300,400"`` or a
+                       nested list ``[[300, 400]]``; ``[gains.<controller>]`` for one controller
+``[x0]``, ``[v0]``     initial states: ``sample = "grid" | "uniform" | "lhs"`` with ``low``,
+                       ``high``, ``count``, ``seed``; or a vector ``x0 = [1.5, 0.2]``, or a list
+                       of vectors; default the robot's
+``combine``            ``"product"`` (default) or ``"zip"`` (axes of equal length, or 1)
+``saturate``           clip torques at the URDF effort limits (default false)
+``convergence_tol``    tolerance of the convergence time (rad), default 1e-3
+``accuracy_window``    final fraction of the run for accuracy and chattering, default 0.2
+``v_max``              ``|v|`` (rad/s) beyond which a run is marked diverged, default 1e4
+``trajectory_every``   keep every k-th control tick of each run's trajectory (0: none)
+``chunk_size``         runs per batch (and per Parquet part), default 256
+``package_dirs``       folders for ``package://`` meshes
+``description``        free text
+=====================  =====================================================================
+
+Run ids are the positions in the expansion (product: ``robot`` slowest, then ``controller``,
+``dt``, ``perturbation_scale``, ``disturbance_scale``, gains by name, ``v0``, ``x0`` fastest).
+Runs that differ only in their initial state share a plant and a controller and are batched
+together, ``chunk_size`` at a time: the chunks are a function of the spec alone, so a resumed
+sweep computes exactly the chunks an uninterrupted one does.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fxst.controllers.base import ControllerError, get_controller, set_params
+from fxst.robot import Robot, load_robot
+from fxst.scenario import Scenario, robot_defaults
+from fxst.sweep.sampling import SamplingError, StateSet
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+__all__ = ["SweepError", "SweepSpec", "RunPoint", "Chunk", "Plan", "load_spec", "plan"]
+
+COMBINE = ("product", "zip")
+_KEYS = ("description", "duration", "dt", "control_period", "robot", "controller",
+         "perturbation_scale", "disturbance_scale", "gains", "x0", "v0", "combine", "saturate",
+         "convergence_tol", "accuracy_window", "v_max", "trajectory_every", "chunk_size",
+         "package_dirs")
+
+
+class SweepError(ValueError):
+    """A sweep specification that is not accepted (the message names the value)."""
+
+
+def _number(key: str, raw: Any, positive: bool = True) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
+        raise SweepError(f"{key}={raw!r} must be a finite number")
+    if positive and not raw > 0:
+        raise SweepError(f"{key}={raw!r} must be > 0")
+    return float(raw)
+
+
+def _axis(key: str, raw: Any) -> tuple:
+    """A value or a list of values → a non-empty tuple."""
+    vals = tuple(raw) if isinstance(raw, list | tuple) else (raw,)
+    if not vals:
+        raise SweepError(f"axis {key!r} is empty; give at least one value")
+    return vals
+
+
+def _number_axis(key: str, raw: Any, positive: bool = True, nonneg: bool = False) -> tuple:
+    vals = tuple(_number(key, x, positive and not nonneg) for x in _axis(key, raw))
+    if nonneg and any(x < 0 for x in vals):
+        raise SweepError(f"{key}={list(vals)} must be >= 0")
+    return vals
+
+
+def _str_axis(key: str, raw: Any) -> tuple[str, ...]:
+    vals = _axis(key, raw)
+    if not all(isinstance(x, str) and x.strip() for x in vals):
+        raise SweepError(f"{key}={list(vals)!r} must be names (strings)")
+    if len(set(vals)) != len(vals):
+        raise SweepError(f"{key}={list(vals)!r} lists a value twice")
+    return tuple(x.strip() for x in vals)
+
+
+def _int(key: str, raw: Any, low: int) -> int:
+    if isinstance(raw, bool) or not isinstance(raw, int) or raw < low:
+        raise SweepError(f"{key}={raw!r} must be an integer >= {low}")
+    return raw
+
+
+def _gain_value(name: str, raw: Any) -> Any:
+    """One gain value: number, string, bool, or a per-joint list of numbers (a tuple)."""
+    if isinstance(raw, list | tuple):
+        if not raw or not all(isinstance(x, int | float) and not isinstance(x, bool)
+                              for x in raw):
+            raise SweepError(f"gain {name}={raw!r}: a per-joint value is a list of numbers")
+        return tuple(float(x) for x in raw)
+    if isinstance(raw, bool | str):
+        return raw
+    if isinstance(raw, int | float):
+        return float(raw)
+    raise SweepError(f"gain {name}={raw!r} is not a number, string, boolean or list")
+
+
+def _gain_axes(where: str, table: Any) -> dict[str, tuple]:
+    if not isinstance(table, dict):
+        raise SweepError(f"{where} must be a table of name = value(s)")
+    out = {}
+    for name, raw in table.items():
+        out[name] = tuple(_gain_value(name, v) for v in _axis(f"{where}.{name}", raw))
+    return out
+
+
+def _json_value(v: Any) -> Any:
+    return list(v) if isinstance(v, tuple) else v
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """The canonical sweep specification (see the module docstring for the keys)."""
+
+    duration_s: float = 5.0
+    dt_s: tuple[float, ...] = (1e-4,)
+    control_period_s: float | None = None
+    robot: tuple[str, ...] = ("two_link",)
+    controller: tuple[str, ...] = ("fixtc",)
+    perturbation_scale: tuple[float, ...] = (1.0,)
+    disturbance_scale: tuple[float, ...] = (1.0,)
+    gains: dict[str, tuple] = field(default_factory=dict)
+    controller_gains: dict[str, dict[str, tuple]] = field(default_factory=dict)
+    x0: StateSet | None = None
+    v0: StateSet | None = None
+    combine: str = "product"
+    saturate: bool = False
+    convergence_tol_rad: float = 1e-3
+    accuracy_window_fraction: float = 0.2
+    v_max_rad_s: float = 1e4
+    trajectory_every: int = 0
+    chunk_size: int = 256
+    package_dirs: tuple[str, ...] = ()
+    description: str = ""
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SweepSpec:
+        """From a TOML table (or :meth:`to_dict`); unknown keys and bad values are refused."""
+        if not isinstance(d, dict):
+            raise SweepError("a sweep spec is a table of keys")
+        unknown = sorted(set(d) - set(_KEYS))
+        if unknown:
+            raise SweepError(f"unknown sweep key{'s' if len(unknown) > 1 else ''} "
+                             f"{', '.join(map(repr, unknown))} (not an axis or a setting); "
+                             f"accepted: {', '.join(_KEYS)}")
+        kw: dict[str, Any] = {}
+        if "description" in d:
+            if not isinstance(d["description"], str):
+                raise SweepError(f"description={d['description']!r} must be a string")
+            kw["description"] = d["description"]
+        if "duration" in d:
+            kw["duration_s"] = _number("duration", d["duration"])
+        if "dt" in d:
+            kw["dt_s"] = _number_axis("dt", d["dt"])
+        if d.get("control_period") is not None:
+            kw["control_period_s"] = _number("control_period", d["control_period"])
+        for key in ("robot", "controller"):
+            if key in d:
+                kw[key] = _str_axis(key, d[key])
+        for key in ("perturbation_scale", "disturbance_scale"):
+            if key in d:
+                kw[key] = _number_axis(key, d[key], nonneg=True)
+        if "gains" in d:
+            table = d["gains"]
+            if not isinstance(table, dict):
+                raise SweepError("gains must be a table of name = value(s)")
+            shared = {k: v for k, v in table.items() if not isinstance(v, dict)}
+            per = {k: v for k, v in table.items() if isinstance(v, dict)}
+            kw["gains"] = _gain_axes("gains", shared)
+            kw["controller_gains"] = {c: _gain_axes(f"gains.{c}", t) for c, t in per.items()}
+        try:
+            for key in ("x0", "v0"):
+                if d.get(key) is not None:
+                    kw[key] = StateSet.from_spec(key, d[key])
+        except SamplingError as exc:
+            raise SweepError(str(exc)) from None
+        if "combine" in d:
+            if d["combine"] not in COMBINE:
+                raise SweepError(f"combine={d['combine']!r} is not one of {', '.join(COMBINE)}")
+            kw["combine"] = d["combine"]
+        if "saturate" in d:
+            if not isinstance(d["saturate"], bool):
+                raise SweepError(f"saturate={d['saturate']!r} must be true or false")
+            kw["saturate"] = d["saturate"]
+        if "convergence_tol" in d:
+            kw["convergence_tol_rad"] = _number("convergence_tol", d["convergence_tol"])
+        if "accuracy_window" in d:
+            w = _number("accuracy_window", d["accuracy_window"])
+            if not w <= 1:
+                raise SweepError(f"accuracy_window={w!r} must be a fraction in (0, 1]")
+            kw["accuracy_window_fraction"] = w
+        if "v_max" in d:
+            kw["v_max_rad_s"] = _number("v_max", d["v_max"])
+        if "trajectory_every" in d:
+            kw["trajectory_every"] = _int("trajectory_every", d["trajectory_every"], 0)
+        if "chunk_size" in d:
+            kw["chunk_size"] = _int("chunk_size", d["chunk_size"], 1)
+        if "package_dirs" in d:
+            dirs = _axis("package_dirs", d["package_dirs"]) if d["package_dirs"] else ()
+            if not all(isinstance(x, str) for x in dirs):
+                raise SweepError(f"package_dirs={d['package_dirs']!r} must be folder paths")
+            kw["package_dirs"] = tuple(dirs)
+        spec = cls(**kw)
+        for c in spec.controller_gains:
+            if c not in spec.controller:
+                raise SweepError(f"[gains.{c}] names controller {c!r}, which is not in the "
+                                 f"sweep's controller axis {list(spec.controller)}")
+        return spec
+
+    def to_dict(self) -> dict[str, Any]:
+        """The canonical JSON-ready form, every key present (``from_dict`` inverts it)."""
+        gains: dict[str, Any] = {k: [_json_value(x) for x in v] for k, v in self.gains.items()}
+        for c, table in self.controller_gains.items():
+            gains[c] = {k: [_json_value(x) for x in v] for k, v in table.items()}
+        return {
+            "description": self.description, "duration": self.duration_s,
+            "dt": list(self.dt_s), "control_period": self.control_period_s,
+            "robot": list(self.robot), "controller": list(self.controller),
+            "perturbation_scale": list(self.perturbation_scale),
+            "disturbance_scale": list(self.disturbance_scale), "gains": gains,
+            "x0": self.x0.to_dict() if self.x0 else None,
+            "v0": self.v0.to_dict() if self.v0 else None,
+            "combine": self.combine, "saturate": self.saturate,
+            "convergence_tol": self.convergence_tol_rad,
+            "accuracy_window": self.accuracy_window_fraction, "v_max": self.v_max_rad_s,
+            "trajectory_every": self.trajectory_every, "chunk_size": self.chunk_size,
+            "package_dirs": list(self.package_dirs),
+        }
+
+    def canonical_json(self) -> str:
+        """:meth:`to_dict` as sorted JSON: equal strings ⇔ the same sweep."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read a TOML spec file; a missing file or one that is not TOML is a :class:`SweepError`."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise SweepError(f"sweep spec not found: {str(path)!r}") from None
+    except IsADirectoryError:
+        raise SweepError(f"sweep spec {str(path)!r} is a folder, not a TOML file") from None
+    except UnicodeDecodeError:
+        raise SweepError(f"sweep spec {str(path)!r} is not TOML (not UTF-8 text)") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(f"sweep spec {str(path)!r} is not TOML: {exc}") from None
+    return SweepSpec.from_dict(data)
+
+
+# -- expansion -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RunPoint:
+    """One run of the sweep: its id, the scenario (resolved), and its axis values.
+
+    ``key`` is what the run shares with the others of its batch (all but the initial state).
+    """
+
+    run_id: int
+    scenario: Scenario
+    values: dict[str, Any]
+    key: tuple
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Runs computed together in one batch (same plant and controller), by run id."""
+
+    chunk_id: int
+    run_ids: tuple[int, ...]
+    robot: str
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The expanded sweep: runs in id order, their chunks, the robots they use, the gain
+    names (column ``gain_<name>`` each) and the largest number of joints."""
+
+    spec: SweepSpec
+    runs: tuple[RunPoint, ...]
+    chunks: tuple[Chunk, ...]
+    robots: dict[str, Robot]
+    gain_names: tuple[str, ...]
+    nv_max: int
+
+
+def _check_gains(spec: SweepSpec) -> None:
+    for c in spec.controller:
+        try:
+            params = get_controller(c).Params()
+        except ControllerError as exc:
+            raise SweepError(str(exc)) from None
+        axes = {**spec.gains, **spec.controller_gains.get(c, {})}
+        accepted = [f for f in getattr(params, "__dataclass_fields__", {})]
+        for name, values in axes.items():
+            if name not in accepted:
+                where = "gains" if name in spec.gains else f"gains.{c}"
+                hint = ""
+                if where == "gains" and len(spec.controller) > 1:
+                    hint = (f" (a gain of one controller goes under [gains.<controller>], "
+                            f"flag --gain <controller>.{name}=VALUE)")
+                raise SweepError(f"unknown gain {name!r} in [{where}] for controller {c!r}"
+                                 f"{hint}; accepted: {', '.join(accepted)}")
+            for v in values:
+                try:
+                    set_params(params, {name: v})
+                except ControllerError as exc:
+                    raise SweepError(f"controller {c!r}: {exc}") from None
+
+
+def _default_scaled(defaults: dict, key: str, factor: float) -> Any:
+    base = defaults[key]
+    return base if factor == 1.0 else base.scaled(factor)
+
+
+def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None) -> Plan:
+    """Expand ``spec`` into runs and chunks, checking every value first.
+
+    Raises:
+        SweepError: an axis or value that is not accepted (the message names it).
+    """
+    from fxst.scenario import ScenarioError, resolve
+
+    _check_gains(spec)
+    robots = dict(robots or {})
+    for r in spec.robot:
+        if r not in robots:
+            try:
+                robots[r] = load_robot(r, spec.package_dirs)
+            except ValueError as exc:
+                raise SweepError(str(exc)) from None
+    for key in ("x0", "v0"):
+        states = getattr(spec, key)
+        for r in spec.robot:
+            if states is not None and states.dim != robots[r].nv:
+                raise SweepError(f"{key} vectors have {states.dim} values; robot {r!r} has "
+                                 f"{robots[r].nv} joints")
+    x0s = spec.x0.points() if spec.x0 else None
+    v0s = spec.v0.points() if spec.v0 else None
+    gain_names = tuple(dict.fromkeys([*spec.gains, *(n for t in spec.controller_gains.values()
+                                                      for n in t)]))
+
+    def rows_for(robot: str, ctrl: str) -> dict[str, tuple]:
+        """Every axis as an ordered dict name → values, for one robot and controller."""
+        axes: dict[str, tuple] = {"dt_s": spec.dt_s,
+                                  "perturbation_scale": spec.perturbation_scale,
+                                  "disturbance_scale": spec.disturbance_scale}
+        table = {**spec.gains, **spec.controller_gains.get(ctrl, {})}
+        for name in sorted(table):
+            axes[f"gain_{name}"] = table[name]
+        axes["v0"] = tuple(map(tuple, v0s)) if v0s is not None else (None,)
+        axes["x0"] = tuple(map(tuple, x0s)) if x0s is not None else (None,)
+        return axes
+
+    combos: list[dict[str, Any]] = []
+    if spec.combine == "product":
+        for r, c in itertools.product(spec.robot, spec.controller):
+            axes = rows_for(r, c)
+            for vals in itertools.product(*axes.values()):
+                combos.append({"robot": r, "controller": c, **dict(zip(axes, vals, strict=True))})
+    else:
+        lengths = {"robot": len(spec.robot), "controller": len(spec.controller),
+                   "dt": len(spec.dt_s), "perturbation_scale": len(spec.perturbation_scale),
+                   "disturbance_scale": len(spec.disturbance_scale),
+                   "x0": len(x0s) if x0s is not None else 1,
+                   "v0": len(v0s) if v0s is not None else 1}
+        lengths.update({f"gains.{n}": len(v) for n, v in spec.gains.items()})
+        lengths.update({f"gains.{c}.{n}": len(v) for c, t in spec.controller_gains.items()
+                        for n, v in t.items()})
+        n = max(lengths.values())
+        bad = {k: m for k, m in lengths.items() if m not in (1, n)}
+        if bad:
+            raise SweepError(f"combine = 'zip' needs axes of one length ({n}) or of length 1; "
+                             f"these differ: {', '.join(f'{k} ({m})' for k, m in bad.items())}")
+
+        def at(values: tuple, i: int) -> Any:
+            return values[0] if len(values) == 1 else values[i]
+
+        for i in range(n):
+            r, c = at(spec.robot, i), at(spec.controller, i)
+            axes = rows_for(r, c)
+            combos.append({"robot": r, "controller": c,
+                           **{k: at(v, i) for k, v in axes.items()}})
+
+    runs: list[RunPoint] = []
+    resolved: dict[tuple, Scenario] = {}
+    for run_id, combo in enumerate(combos):
+        r, c = combo["robot"], combo["controller"]
+        gains = {k[5:]: v for k, v in combo.items() if k.startswith("gain_")}
+        key = (r, c, combo["dt_s"], combo["perturbation_scale"], combo["disturbance_scale"],
+               tuple(sorted(gains.items())))
+        base = resolved.get(key)
+        if base is None:
+            robot = robots[r]
+            defaults = robot_defaults(robot)
+            dt = combo["dt_s"]
+            s = Scenario(robot=r, controller=c, gains=gains, duration_s=spec.duration_s,
+                         dt_s=dt, control_period_s=spec.control_period_s or dt,
+                         perturbation=_default_scaled(defaults, "perturbation",
+                                                      combo["perturbation_scale"]),
+                         disturbance=_default_scaled(defaults, "disturbance",
+                                                     combo["disturbance_scale"]),
+                         package_dirs=spec.package_dirs,
+                         convergence_tol_rad=spec.convergence_tol_rad,
+                         accuracy_window_fraction=spec.accuracy_window_fraction,
+                         v_max_rad_s=spec.v_max_rad_s, saturate=spec.saturate)
+            try:
+                base, _ = resolve(s, robot)
+            except (ScenarioError, ControllerError, ValueError) as exc:
+                raise SweepError(f"runs with robot={r!r}, controller={c!r}, dt={dt:g}: "
+                                 f"{exc}") from None
+            resolved[key] = base
+        x0 = combo["x0"] if combo["x0"] is not None else base.x0
+        v0 = combo["v0"] if combo["v0"] is not None else base.v0
+        combo["x0"], combo["v0"] = tuple(float(x) for x in x0), tuple(float(x) for x in v0)
+        runs.append(RunPoint(run_id, base.replace(x0=combo["x0"], v0=combo["v0"]), combo, key))
+
+    groups: dict[tuple, list[int]] = {}
+    for run in runs:
+        groups.setdefault(run.key, []).append(run.run_id)
+    chunks = []
+    for key, ids in groups.items():
+        for i in range(0, len(ids), spec.chunk_size):
+            chunks.append(Chunk(len(chunks), tuple(ids[i:i + spec.chunk_size]), key[0]))
+    nv_max = max(robots[r].nv for r in spec.robot)
+    return Plan(spec, tuple(runs), tuple(chunks), {r: robots[r] for r in spec.robot},
+                gain_names, nv_max)
+
