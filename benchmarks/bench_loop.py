@@ -9,7 +9,7 @@ torque "controller", which no controller can beat). Target for FixTC: ≤ 60 µs
 from __future__ import annotations
 
 import argparse
-import time
+import timeit
 
 import numpy as np
 from tabulate import tabulate
@@ -38,12 +38,7 @@ class ZeroTorque:
 
 def best_time(fn, repeat: int) -> float:
     """Best wall time (s) of ``repeat`` calls."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return min(timeit.repeat(fn, number=1, repeat=repeat))
 
 
 def main() -> None:

@@ -19,9 +19,8 @@ import argparse
 import os
 import subprocess
 import sys
-import time
+import timeit
 
-import numpy as np
 from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
@@ -33,12 +32,7 @@ COLD = ("import time; t0 = time.perf_counter(); from fxst import load_robot; "
 
 def best_time(fn, repeat: int) -> float:
     """Best wall time (s) of ``repeat`` calls."""
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return min(timeit.repeat(fn, number=1, repeat=repeat))
 
 
 def cold_load_s(name: str, repeat: int) -> float:

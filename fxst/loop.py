@@ -232,6 +232,10 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
             out = ControlOutput(u=zeros)
             u = zeros
         if limit is not None and (clipped := np.abs(u) > limit).any():
+            bad = ~np.isfinite(u).all(axis=0)
+            if bad.any():  # clipping would hide it: a non-finite torque fails its column
+                fail(bad, f"controller {name!r} returned a non-finite torque", t)
+                u = np.where(bad, 0.0, u)
             u = np.clip(u, -limit, limit)
             if k < n_ticks:
                 saturated += control_period * clipped

@@ -60,10 +60,10 @@ class Tracker(ControllerBase):
             return ControlOutput(u=u[:1])
         if mode == "array":
             return u
-        if mode == "nan" and t >= 0.05:
+        if mode in ("nan", "inf") and t >= 0.05:
             u = u.copy()
             j = min(1, u.shape[1] - 1)
-            u[:, j] = np.nan  # the second run of a batch only (or the run alone)
+            u[:, j] = np.nan if mode == "nan" else np.inf  # the second run of a batch only
         return ControlOutput(u=u, a_cmd=a)
 
     def derivative(self, t, q, v, e, de, u, x, out):
@@ -257,6 +257,13 @@ def test_failing_controller_marks_the_run_failed(plugin_dir, capsys, mode, reaso
     assert metrics["status"] == "failed" and metrics["failure"].startswith(reason)
     with np.load(out / "trajectory.npz") as z:
         assert len(z["t"]) == 0 or z["t"][-1] <= t_fail + 1e-3
+
+
+def test_infinite_torque_fails_even_when_saturation_would_clip_it(plugin_dir, capsys):
+    code, stdout, _ = run_cli(capsys, "run", *SHORT, "--controller", "./my_ctl.py:Tracker",
+                              "--gain", "mode=inf", "--saturate")
+    assert code == 1
+    assert "FAILED: controller 'tracker' returned a non-finite torque" in stdout
 
 
 def test_in_a_batch_only_the_bad_column_fails(plugin_dir):

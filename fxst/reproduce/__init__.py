@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from fxst.metrics import convergence_time
 from fxst.reproduce import analysis, figures, studies
-from fxst.reproduce.paper import FIGURES, INITIAL_STATES, PEAK_TORQUE_NM
+from fxst.reproduce.paper import FIGURES, INITIAL_STATES, PEAK_TORQUE_NM, TABLE3
 from fxst.reproduce.report import write_report
 from fxst.reproduce.runs import run_many
 from fxst.reproduce.table3 import table3_rows, write_table3
@@ -153,6 +153,9 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
         "oscillation": analysis.oscillation(
             {**paper, **{f"fixtc_dt={r.scenario.dt_s:g}": r for r in floor_runs}}),
         "accuracy_floor": [_summary_of(r) for r in floor_runs],
+        "accuracy_floor_fit": analysis.step_power_law(
+            [r.scenario.control_period_s for r in floor_runs],
+            [r.metrics.accuracy_rad[0] for r in floor_runs], TABLE3["fixtc"]["accuracy_rad"][0]),
         "control_period_1ms": _summary_of(coarse_run),
     }
     stage_done("disagreements")
@@ -188,7 +191,8 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
     write_report(summary, out)
     stage_done("report")
     bar.close()
-    summary["wall_time_s"]["total"] = sum(v for k, v in timings.items() if k != "total")
+    timings["total"] = sum(timings.values())
+    summary["wall_time_s"] = dict(timings)
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     say(f"  total: {summary['wall_time_s']['total']:.1f} s → {out}")
     return summary

@@ -18,7 +18,7 @@ from fxst.simulation import RunResult
 from fxst.sliding import surface_and_psi
 
 __all__ = ["initial_torque", "torque_at_start", "energy_breakdown", "oscillation",
-           "extrema_per_second"]
+           "extrema_per_second", "step_power_law"]
 
 
 def torque_at_start(scenario: Scenario, robot: Robot, **gains: float) -> dict:
@@ -103,6 +103,18 @@ def energy_breakdown(run: RunResult, robot: Robot, after_s: float = 0.5) -> dict
             "after_smoothed_1ms": integral(late, smooth),
             "exact_tracking_total": integral(everything, ff),
             "exact_tracking_after": integral(late, ff)}
+
+
+def step_power_law(steps: list[float], accuracy: list[float], target: float) -> dict:
+    """Fit ``accuracy = c · step^p`` (log-log least squares) and invert it at ``target`` (rad):
+    the step (s) that would give the paper's accuracy."""
+    x, y = np.log(np.asarray(steps)), np.log(np.asarray(accuracy))
+    ok = np.isfinite(y)
+    if ok.sum() < 2:
+        return {"exponent": None, "step_for_paper_accuracy_s": None}
+    p, logc = np.polyfit(x[ok], y[ok], 1)
+    return {"exponent": float(p), "step_for_paper_accuracy_s":
+            float(np.exp((np.log(target) - logc) / p))}
 
 
 def extrema_per_second(t: np.ndarray, u: np.ndarray, window: float = 0.2) -> list[float]:

@@ -99,51 +99,43 @@ def fig_tracking(runs: Mapping[str, RunResult], path: Path, title: str) -> Path:
     return save(fig, path)
 
 
-def fig_error(runs: Mapping[str, RunResult], path: Path, title: str) -> Path:
-    """Figures 4 and 8: ``|e_i|`` on a log scale (rad), the first second linear in an inset."""
+def _abs_log(runs: Mapping[str, RunResult], key: str, symbol: str, unit: str,
+             ylim: tuple[float, float], path: Path, title: str, tol: float | None) -> Path:
+    """``|trajectory.<key>_i|`` of each run on a log scale, the first second linear in an
+    inset; one panel per joint."""
     fig, axes = _joint_axes(title)
     for i, ax in enumerate(axes):
         inset = ax.inset_axes([0.55, 0.6, 0.42, 0.35])
         for name, r in runs.items():
             tr = r.trajectory
-            ax.semilogy(tr.t, np.maximum(np.abs(tr.e[:, i]), FLOOR), color=COLORS.get(name),
-                        lw=0.8, label=CONTROLLERS.get(name, name))
+            y = getattr(tr, key)[:, i]
+            ax.semilogy(tr.t, np.maximum(np.abs(y), FLOOR), color=COLORS.get(name), lw=0.7,
+                        label=CONTROLLERS.get(name, name), zorder=ZORDER.get(name, 2))
             early = tr.t <= 1.0
-            inset.plot(tr.t[early], tr.e[early, i], color=COLORS.get(name), lw=0.8)
-        inset.set_title("e (rad), first 1 s", fontsize=7)
+            inset.plot(tr.t[early], y[early], color=COLORS.get(name), lw=0.8)
+        inset.set_title(f"{symbol} ({unit}), first 1 s", fontsize=7)
         inset.tick_params(labelsize=6)
         inset.grid(True, alpha=0.3)
-        ax.axhline(1e-3, color="gray", lw=0.8, ls="--")
+        if tol is not None:
+            ax.axhline(tol, color="gray", lw=0.8, ls="--")
         ax.set_title(f"joint {i + 1}")
         ax.set_xlabel("time (s)")
-        ax.set_ylabel(f"|e{i + 1}| (rad, log scale)")
-        ax.set_ylim(1e-13, 10)
+        ax.set_ylabel(f"|{symbol}{i + 1}| ({unit}, log scale)")
+        ax.set_ylim(*ylim)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="lower left")
     return save(fig, path)
+
+
+def fig_error(runs: Mapping[str, RunResult], path: Path, title: str) -> Path:
+    """Figures 4 and 8: ``|e_i|`` on a log scale (rad), the first second linear in an inset,
+    the convergence tolerance 1e-3 rad dashed."""
+    return _abs_log(runs, "e", "e", "rad", (1e-13, 10), path, title, 1e-3)
 
 
 def fig_sliding(runs: Mapping[str, RunResult], path: Path, title: str) -> Path:
     """Figures 5 and 9: ``|S_i|`` on a log scale (rad/s), the first second linear in an inset."""
-    fig, axes = _joint_axes(title)
-    for i, ax in enumerate(axes):
-        inset = ax.inset_axes([0.55, 0.6, 0.42, 0.35])
-        for name, r in runs.items():
-            tr = r.trajectory
-            ax.semilogy(tr.t, np.maximum(np.abs(tr.s[:, i]), FLOOR), color=COLORS.get(name),
-                        lw=0.6, label=CONTROLLERS.get(name, name), zorder=ZORDER.get(name, 2))
-            early = tr.t <= 1.0
-            inset.plot(tr.t[early], tr.s[early, i], color=COLORS.get(name), lw=0.8)
-        inset.set_title("S (rad/s), first 1 s", fontsize=7)
-        inset.tick_params(labelsize=6)
-        inset.grid(True, alpha=0.3)
-        ax.set_title(f"joint {i + 1}")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel(f"|S{i + 1}| (rad/s, log scale)")
-        ax.set_ylim(1e-10, 1e3)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="lower left")
-    return save(fig, path)
+    return _abs_log(runs, "s", "S", "rad/s", (1e-10, 1e3), path, title, None)
 
 
 def fig_control(runs: Mapping[str, RunResult], path: Path, title: str) -> Path:

@@ -26,6 +26,11 @@ def g(x: Any, digits: int = 3) -> str:
     return f"{x:.{digits}g}"
 
 
+def _worst(values: list) -> float | None:
+    """The largest of per-joint values; None if any is None (not converged, failed)."""
+    return None if any(v is None for v in values) else max(values)
+
+
 def _figures_section() -> list[str]:
     lines = ["## The paper's figures, regenerated", ""]
     for _, (name, cap) in sorted(FIGURES.items()):
@@ -136,9 +141,11 @@ def _disagreements(s: dict) -> list[str]:
         tabulate(rows, headers=["step (s)", "accuracy (rad, u1, u2)", "chattering (N·m)"],
                  tablefmt="github"),
         "",
-        "The error floor falls steeply with the step: the discrete super-twisting oscillation of "
-        "S (amplitude ∝ T_c²·ks1²) maps through the 3/5-power surface to the error. The paper's "
-        "2e-10 corresponds to a smaller step than 1e-4 s (it does not state its solver or step). "
+        f"A log-log fit gives accuracy ∝ T_c^{g(d['accuracy_floor_fit']['exponent'])}: the "
+        "discrete super-twisting oscillation of S, which shrinks with the control period, "
+        "mapped to e through the surface. By the same fit the paper's 2e-10 rad (joint 1) "
+        f"needs a step of about {g(d['accuracy_floor_fit']['step_for_paper_accuracy_s'])} s; the "
+        "paper does not state its solver or step. "
         f"With a control period of 1e-3 s (plant step 1e-4 s) the run "
         f"{'fails: ' + coarse['failure'] if not coarse['ok'] else 'stays bounded'}: with "
         "ks1 = 500 the first control period overshoots S(0) ≈ 13 rad/s (T_c·ks1·f1(S0) ≈ 35 "
@@ -166,6 +173,24 @@ def _studies(s: dict) -> list[str]:
                                 "chattering (N·m)", "status"], tablefmt="github"),
         "",
     ]
+    if all(k in ab for k in ("fixtc", "fixtc_no_observer", "fixtc_linear_st", "fixtc_sign")):
+        full = _worst(ab["fixtc"]["accuracy_rad"])
+        no_obs = _worst(ab["fixtc_no_observer"]["accuracy_rad"])
+        ratio = no_obs / full if full and no_obs else float("nan")
+        effect = ("changes it little: at Table 2's gains the super-twisting integral χ absorbs η "
+                  "by itself, and the observer's contribution does not show in this scenario"
+                  if 0.5 < ratio < 2 else f"changes it by a factor {g(ratio)}")
+        lin, sgn = ab["fixtc_linear_st"], ab["fixtc_sign"]
+        lines += [
+            f"Removing the observer (accuracy {g(no_obs)} rad against {g(full)} rad) {effect}. "
+            "Replacing the fixed-time surface and the generalized f1, f2 by a linear surface and "
+            f"conventional super-twisting gives {g(_worst(lin['accuracy_rad']))} rad, converged at "
+            f"{g(_worst(lin['convergence_time_s']))} s: the surface and the reaching law carry the "
+            "accuracy and the speed. The sign reaching law on the fixed-time surface reaches "
+            f"{g(_worst(sgn['accuracy_rad']))} rad with a chattering index of "
+            f"{g(_worst(sgn['chattering_index_Nm']))} N·m against FixTC's "
+            f"{g(_worst(ab['fixtc']['chattering_index_Nm']))}: the super-twisting integral is what "
+            "keeps the torque continuous.", ""]
     ob = st["observer"]
     lines += [
         "### Observer quality",
@@ -186,21 +211,40 @@ def _studies(s: dict) -> list[str]:
         "",
     ]
     ft = st["fixed_time"]
-    lines += ["### The fixed-time claim", "", "![fixed time](fig_fixed_time.png)", ""]
+    lines += ["### The fixed-time claim", "", "![fixed time](fig_fixed_time.png)", "",
+              f"Convergence time (|e_i| < 1e-3 rad on both joints, recorded every "
+              f"{g(ft['controllers']['fixtc']['record_period_s'])} s) of "
+              f"{len(ft['initial_error_norm_rad'])} initial states, x0 = x_d(0) + r (cos φ, "
+              "sin φ), r log-uniform in [0.01, 5] rad, φ uniform (seeded), v0 = [0.1, 0.1] rad/s; "
+              "fastest – slowest per range of the initial error:", ""]
+    headers = ["initial error (rad)"] + [CONTROLLERS[n] for n in ft["controllers"]]
     rows = []
-    for name, d in ft["controllers"].items():
-        ct = [x for x in d["convergence_time_s"] if x is not None]
-        fails = sum(1 for f in d["failed"] if f)
-        rows.append([CONTROLLERS[name], len(d["failed"]), fails, g(min(ct) if ct else None),
-                     g(max(ct) if ct else None)])
+    names = list(ft["controllers"])
+    for k, b in enumerate(ft["controllers"][names[0]]["by_initial_error"]):
+        lo, hi = b["initial_error_rad"]
+        cells = [f"[{g(lo)}, {g(hi) if hi is not None else '∞'})"]
+        for n in names:
+            bb = ft["controllers"][n]["by_initial_error"][k]
+            cells.append(f"{g(bb['min_s'])} – {g(bb['max_s'])} s ({bb['states']} states)"
+                         if bb["states"] else "—")
+        rows.append(cells)
+    fails = {n: sum(1 for f in d["failed"] if f) for n, d in ft["controllers"].items()}
+    slow = ft["controllers"]["fixtc"]["slowest"]
+    lines += [tabulate(rows, headers=headers, tablefmt="github"), ""]
     lines += [
-        tabulate(rows, headers=["controller", "initial states", "failed", "fastest (s)",
-                                "slowest (s)"], tablefmt="github"),
-        "",
-        f"Initial errors from 0.01 to 5 rad (log-uniform, seeded). The Lemma 3 bound "
-        f"({g(ft['lemma3_bound_s'])} s) covers the sliding phase only; the reaching phase adds "
-        "to it. FixTC's convergence time levels off as the initial error grows, FiniteTC's keeps "
-        "growing — the qualitative claim of Figure 11 holds; the times are not equal.",
+        f"Failed runs: {', '.join(f'{CONTROLLERS[n]} {k}' for n, k in fails.items())}. "
+        f"The Lemma 3 bound ({g(ft['lemma3_bound_s'])} s) covers the sliding phase on S = 0 only; "
+        "the reaching phase adds to it, and no bound on the whole is stated for the discrete "
+        "loop. Read the table against the paper's claim that FixTC's convergence time does not "
+        "depend on the initial state: over each range the spread of FixTC's times against "
+        "FiniteTC's is the measure of it. "
+        + (f"FixTC's slowest state (‖e0‖ = {g(slow['initial_error_rad'])} rad) takes "
+           f"{g(slow['convergence_time_s'])} s: max |S| is "
+           + ", ".join(f"{g(v)} rad/s at {k} s" for k, v in slow["max_abs_S_at"].items())
+           + " — with a large S(0) the super-twisting integral χ (χ̇ = −ks2 f2(S), "
+           "f2 ∝ |S|^(2α2−1) = |S|^2.2) winds up in the first milliseconds, and S returns to "
+           "zero slowly after it: the reaching time grows with the initial error there."
+           if slow else ""),
         "",
     ]
     ss = st["step_size"]

@@ -139,10 +139,30 @@ def fixed_time_claim(robot: Robot, sizes: StudySizes, seed: int = 0) -> dict:
             ct = convergence_time(raw.t, e[:, :, j], s.convergence_tol_rad)
             times.append(float(ct.max()) if np.isfinite(ct).all() else None)
             accs.append(float(accuracy(raw.t, e[:, :, j]).max()))
+        ct_arr = np.array([np.nan if x is None else x for x in times])
+        bins = []
+        for lo, hi in FIXED_TIME_BINS:
+            sel = (r >= lo) & (r < hi) & np.isfinite(ct_arr)
+            bins.append({"initial_error_rad": [lo, hi], "states": int(sel.sum()),
+                         "min_s": float(ct_arr[sel].min()) if sel.any() else None,
+                         "max_s": float(ct_arr[sel].max()) if sel.any() else None})
+        slow = int(np.nanargmax(ct_arr)) if np.isfinite(ct_arr).any() else None
+        slowest = None
+        if slow is not None:
+            sj = raw.arrays["s"][:, :, slow]
+            at = {f"{tt:g}": float(np.abs(sj[np.searchsorted(raw.t, tt)]).max())
+                  for tt in (0.0, 0.05, 0.2, 0.5) if tt <= raw.t[-1]}
+            slowest = {"initial_error_rad": float(r[slow]), "x0": x0[:, slow].tolist(),
+                       "convergence_time_s": float(ct_arr[slow]), "max_abs_S_at": at}
         out["controllers"][name] = {"convergence_time_s": times, "accuracy_rad": accs,
                                     "failed": list(raw.failed),
-                                    "record_period_s": every * s.control_period_s}
+                                    "record_period_s": every * s.control_period_s,
+                                    "by_initial_error": bins, "slowest": slowest}
     return out
+
+
+#: Initial-error bins (rad) of the fixed-time summary.
+FIXED_TIME_BINS = ((0.0, 0.1), (0.1, 1.0), (1.0, 4.0), (4.0, np.inf))
 
 
 def step_size_study(sizes: StudySizes, workers: int | None, progress: bool) -> dict:
