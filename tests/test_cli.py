@@ -99,3 +99,19 @@ def test_console_script_no_traceback():
     assert proc.stderr.strip() == ("fxst run: error: unknown controller 'bogus'; accepted: "
                                    f"{', '.join(controller_names())}, or package.module:Class, "
                                    "or path/to/file.py:Class")
+
+
+def test_sensor_options_limit_accuracy_and_rerun(tmp_path, capsys):
+    out = tmp_path / "enc"
+    code, _, _ = run_cli(capsys, "run", "--duration", "1", "--encoder-counts", "65536",
+                         "--v-noise", "1e-3", "--out", str(out))
+    assert code == 0
+    config = json.loads((out / "config.json").read_text())["scenario"]
+    assert config["sensors"]["encoder_counts_per_rev"] == 65536
+    metrics = json.loads((out / "metrics.json").read_text())
+    # one count is 2π/65536 ≈ 9.6e-5 rad: far from the 1e-9 of exact measurements
+    assert 1e-6 < max(metrics["accuracy_rad"]) < 1e-3
+    out2 = tmp_path / "enc2"
+    assert run_cli(capsys, "run", "--config", str(out), "--out", str(out2))[0] == 0
+    with np.load(out / "trajectory.npz") as a, np.load(out2 / "trajectory.npz") as b:
+        np.testing.assert_array_equal(a["u"], b["u"])

@@ -19,6 +19,7 @@ from fxst.perturbation import from_spec as perturbation_from_spec
 from fxst.robot import load_robot
 from fxst.rundir import prepare_out_dir, read_config, write_run
 from fxst.scenario import Scenario, resolve, robot_defaults
+from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
 
 __all__ = ["add_parser", "scenario_from_args", "print_metrics"]
@@ -74,6 +75,13 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-disturbance", action="store_true", help="d(t) = 0")
     p.add_argument("--saturate", action="store_true", default=None,
                    help="clip the torque at the URDF effort limits (time saturated is reported)")
+    p.add_argument("--encoder-counts", type=int, metavar="COUNTS",
+                   help="the controller sees q quantised to 2π/COUNTS rad (e.g. 65536)")
+    p.add_argument("--q-noise", type=positive_float, metavar="RAD",
+                   help="white noise on the measured q, standard deviation in rad")
+    p.add_argument("--v-noise", type=positive_float, metavar="RAD_S",
+                   help="white noise on the measured v, standard deviation in rad/s")
+    p.add_argument("--sensor-seed", type=int, default=0, help="seed of the noise (default 0)")
     p.add_argument("--convergence-tol", type=positive_float,
                    help="tolerance of the convergence time, rad (default 1e-3)")
 
@@ -122,6 +130,12 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             changes[field] = getattr(args, opt)
     if args.saturate:
         changes["saturate"] = True
+    if args.encoder_counts is not None or args.q_noise or args.v_noise:
+        if args.encoder_counts is not None and args.encoder_counts < 1:
+            raise ValueError(f"--encoder-counts {args.encoder_counts} must be a positive "
+                             "number of counts per revolution")
+        changes["sensors"] = SensorModel(args.encoder_counts or 0, args.q_noise or 0.0,
+                                         args.v_noise or 0.0, args.sensor_seed)
     if args.no_perturbation:
         if args.perturbation is not None:
             raise UsageError("give --no-perturbation or --perturbation, not both")

@@ -278,11 +278,11 @@ def fig_step_size(study: Mapping, path: Path) -> Path:
         ch = np.array([max(r["chattering_index_Nm"]) if r["ok"] else np.nan for r in runs])
         line, = acc_ax.loglog(xs[ok], acc[ok], "o-", label=label)
         ch_ax.loglog(xs[ok], ch[ok], "o-", color=line.get_color(), label=label)
-        for x in xs[~ok]:
+        for k, x in enumerate(xs[~ok]):
             for ax in (acc_ax, ch_ax):
                 ax.axvline(x, color=line.get_color(), ls=":", lw=1)
                 ax.plot([x], [ax.get_ylim()[1] if ax.has_data() else 1], "x",
-                        color=line.get_color())
+                        color=line.get_color(), label="diverged" if k == 0 else None)
     acc_ax.set_xlabel("step (s)")
     acc_ax.set_ylabel("accuracy max |e_i|, final 20 % (rad)")
     ch_ax.set_xlabel("step (s)")
