@@ -207,8 +207,7 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
         return LoopResult(t=np.zeros(0), arrays={k: np.zeros((0, nv, n_runs)) for k in RECORDED},
                           failed=(reason,) * n_runs, t_fail=np.zeros(n_runs))
     h2, h6 = dt / 2.0, dt / 6.0
-    zeros = np.zeros((nv, n_runs))
-    no_signal = zeros
+    zeros = np.zeros((nv, n_runs))  # the torque of a failed law; the signal a law lacks
     q_good, v_good = q, v
     limit = None
     if effort_limit is not None:
@@ -248,7 +247,7 @@ def run_loop(model: pin.Model, controller: Controller, reference: Reference,
             for key, val in (("q", q), ("v", v), ("q_ref", qr), ("v_ref", vr), ("e", e),
                              ("u", u), ("s", out.s), ("eta_hat", out.eta_hat),
                              ("eta", a1 - a_nom)):
-                rec[key].append(no_signal if val is None else val)
+                rec[key].append(zeros if val is None else val)
             t_rec.append(t)
         if k == n_ticks:
             break

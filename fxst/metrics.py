@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["Metrics", "compute_metrics", "convergence_time", "accuracy", "energy",
+__all__ = ["Metrics", "compute_metrics", "check_settings", "convergence_time", "accuracy", "energy",
            "peak", "chattering_index"]
 
 
@@ -96,14 +96,19 @@ class Metrics:
         return d
 
 
-def compute_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray, tol: float = 1e-3,
-                    window: float = 0.2, saturated_s: np.ndarray | None = None) -> Metrics:
-    """All metrics of one run; ``t`` ``(K,)``, ``e`` and ``u`` ``(K, n)``; ``saturated_s``
-    ``(n,)`` the time each joint was saturated (s), if saturation was applied."""
+def check_settings(tol: float, window: float) -> None:
+    """ValueError unless ``tol > 0`` (rad) and ``window`` is a fraction in ``(0, 1]``."""
     if not (tol > 0):
         raise ValueError(f"convergence tolerance {tol!r} must be > 0 rad")
     if not (0 < window <= 1):
         raise ValueError(f"accuracy window {window!r} must be a fraction in (0, 1]")
+
+
+def compute_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray, tol: float = 1e-3,
+                    window: float = 0.2, saturated_s: np.ndarray | None = None) -> Metrics:
+    """All metrics of one run; ``t`` ``(K,)``, ``e`` and ``u`` ``(K, n)``; ``saturated_s``
+    ``(n,)`` the time each joint was saturated (s), if saturation was applied."""
+    check_settings(tol, window)
 
     def tup(a: np.ndarray) -> tuple[float, ...]:
         return tuple(float(x) for x in a)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fxst.metrics import Metrics
+from fxst.metrics import Metrics, check_settings
 
 __all__ = ["RunningMetrics"]
 
@@ -35,10 +35,7 @@ class RunningMetrics:
 
     def __init__(self, nv: int, n_runs: int, duration: float, tol: float = 1e-3,
                  window: float = 0.2) -> None:
-        if not (tol > 0):
-            raise ValueError(f"convergence tolerance {tol!r} must be > 0 rad")
-        if not (0 < window <= 1):
-            raise ValueError(f"accuracy window {window!r} must be a fraction in (0, 1]")
+        check_settings(tol, window)
         self.tol, self.window, self.duration = float(tol), float(window), float(duration)
         # the test of fxst.metrics._window, with t[0] = 0 and t[-1] = duration
         self.window_start = self.duration - self.window * self.duration - 1e-12

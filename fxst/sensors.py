@@ -70,7 +70,7 @@ class Measured:
         if not nominal.euclidean:
             raise ValueError("sensor models need a Euclidean configuration space (nq == nv)")
         self._rng = np.random.default_rng(self.sensors.seed)
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._last: tuple[np.ndarray, ...] | None = None  # q, v, e, ė as measured
         qm, vm = self._measure(q, v)
         return self.inner.reset(nominal, qm, vm, e + (qm - q), de + (vm - v))
 

@@ -366,16 +366,7 @@ def test_html_plays_offline_in_chromium(browser, robot_name, two_link_run, ur5_r
     write_html(run_dir, html)
     url = html.resolve().as_uri()
     context = browser.new_context(viewport={"width": 800, "height": 600}, offline=True)
-    requested: list[str] = []
-
-    def block(route):
-        if route.request.url == url or route.request.url.startswith("data:"):
-            route.continue_()
-        else:
-            requested.append(route.request.url)
-            route.abort()
-
-    context.route("**/*", block)
+    requested = _block_requests(context, lambda u: u == url or u.startswith("data:"))
     page = context.new_page()
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -406,6 +397,22 @@ def test_html_plays_offline_in_chromium(browser, robot_name, two_link_run, ur5_r
     context.close()
 
 
+def _block_requests(context, allowed) -> list[str]:
+    """Abort every request of ``context`` whose URL ``allowed(url)`` rejects; returns the list
+    the aborted URLs are appended to."""
+    requested: list[str] = []
+
+    def block(route):
+        if allowed(route.request.url):
+            route.continue_()
+        else:
+            requested.append(route.request.url)
+            route.abort()
+
+    context.route("**/*", block)
+    return requested
+
+
 def _children(pid: int) -> list[str]:
     return [c for f in glob.glob(f"/proc/{pid}/task/*/children")
             for c in open(f).read().split()]
@@ -424,16 +431,8 @@ def test_live_view_in_chromium_then_ctrl_c(browser, two_link_run, two_link):
         assert _children(proc.pid) == []  # the server runs in the process: nothing to leave
 
         context = browser.new_context(viewport={"width": 800, "height": 600})
-        requested: list[str] = []
-
-        def block(route):
-            if route.request.url.startswith(f"http://127.0.0.1:{port}/"):
-                route.continue_()
-            else:
-                requested.append(route.request.url)
-                route.abort()
-
-        context.route("**/*", block)
+        requested = _block_requests(
+            context, lambda u: u.startswith(f"http://127.0.0.1:{port}/"))
         page = context.new_page()
         page.goto(url)
         nodes = _node_names(two_link, ARM_NODE) + _node_names(two_link, REFERENCE_NODE, True)
