@@ -30,13 +30,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from fxst.errors import RobotError
+
 __all__ = ["Robot", "RobotError", "RobotWarning", "UrdfJoint", "UrdfInfo", "robots_dir",
            "inspect_urdf", "resolve_mesh", "check_dynamics", "reduce_model",
            "mid_range_configuration", "unlimited_where_unset", "load_urdf", "load_robot"]
 
-
-class RobotError(ValueError):
-    """A robot name or URDF file that cannot be used (the message says why)."""
 
 
 class RobotWarning(UserWarning):

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from fxst.errors import OutDirError
 from fxst.scenario import Scenario
 from fxst.simulation import RunResult
 
@@ -24,9 +25,6 @@ __all__ = ["RUN_FILES", "OutDirError", "prepare_out_dir", "write_run", "read_run
 
 RUN_FILES = ("trajectory.npz", "metrics.json", "config.json")
 
-
-class OutDirError(ValueError):
-    """An output folder that cannot be used (the message says why and what to do)."""
 
 
 def versions() -> dict[str, str]:

@@ -18,6 +18,7 @@ from fxst import perturbation as pert_mod
 from fxst.controllers.base import default_params, get_controller, set_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.disturbance import Disturbance
+from fxst.errors import ScenarioError
 from fxst.perturbation import Perturbation
 from fxst.reference import Reference, section51
 from fxst.robot import Robot, load_robot
@@ -25,9 +26,6 @@ from fxst.sensors import SensorModel
 
 __all__ = ["Scenario", "ScenarioError", "resolve", "robot_defaults"]
 
-
-class ScenarioError(ValueError):
-    """A scenario value that is not accepted (the message names it and what is accepted)."""
 
 
 @dataclass(frozen=True)

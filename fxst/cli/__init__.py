@@ -12,13 +12,12 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from fxst.errors import UsageError
+
 __all__ = ["main", "ArgumentParser", "UsageError", "COMMANDS"]
 
 COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep"]
 
-
-class UsageError(Exception):
-    """Bad input found after parsing: reported as one line, exit status 2."""
 
 
 class ArgumentParser(argparse.ArgumentParser):

@@ -21,13 +21,11 @@ from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from fxst.dynamics import Dynamics
+from fxst.errors import ControllerError
 
 __all__ = ["ControlOutput", "Controller", "ControllerBase", "ControllerError", "register",
            "get_controller", "controller_names", "make_controller", "NoParams", "default_params"]
 
-
-class ControllerError(ValueError):
-    """Unknown controller or gain, or a gain value that is not accepted."""
 
 
 class ControlOutput(NamedTuple):

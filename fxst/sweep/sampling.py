@@ -14,14 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from fxst.errors import SamplingError
+
 __all__ = ["SAMPLES", "SamplingError", "StateSet"]
 
 #: The accepted values of ``sample``.
 SAMPLES = ("grid", "uniform", "lhs", "list")
 
-
-class SamplingError(ValueError):
-    """A state-set description that is not accepted (the message names the value)."""
 
 
 def _floats(name: str, value: Any) -> tuple[float, ...]:

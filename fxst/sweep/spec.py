@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any
 
 from fxst.controllers.base import ControllerError, get_controller, set_params
+from fxst.errors import SweepError
 from fxst.robot import Robot, load_robot
 from fxst.scenario import Scenario, robot_defaults
 from fxst.sweep.sampling import SamplingError, StateSet
@@ -64,9 +65,6 @@ _KEYS = ("description", "duration", "dt", "control_period", "robot", "controller
          "convergence_tol", "accuracy_window", "v_max", "trajectory_every", "chunk_size",
          "package_dirs")
 
-
-class SweepError(ValueError):
-    """A sweep specification that is not accepted (the message names the value)."""
 
 
 def _number(key: str, raw: Any, positive: bool = True) -> float:

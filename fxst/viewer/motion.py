@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fxst.errors import MotionError
 from fxst.robot import Robot, load_robot
 from fxst.rundir import read_run
 from fxst.simulation import RunResult
@@ -23,9 +24,6 @@ __all__ = ["Motion", "MotionError", "make_motion", "load_motion", "motion_from_r
 DEFAULT_FPS = 60.0
 """Frames per second of playback (the plant step is down-sampled to this)."""
 
-
-class MotionError(ValueError):
-    """A trajectory the viewer cannot play (the message says which array and why)."""
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,8 @@ import tornado.netutil
 import tornado.web
 import zmq
 
+from fxst.errors import PortInUseError
+
 with warnings.catch_warnings():  # meshcat 0.3.2 imports pyzmq's deprecated zmq.eventloop.ioloop
     warnings.filterwarnings("ignore", message="zmq.eventloop.ioloop is deprecated",
                             category=DeprecationWarning)
@@ -45,9 +47,6 @@ DEFAULT_PORT = 7000
 _PORT_TRIES = 100
 _REPLY_TIMEOUT_MS = 60_000
 
-
-class PortInUseError(ValueError):
-    """The web port asked for is already taken on 127.0.0.1."""
 
 
 def _bind_web_sockets(port: int | None) -> list[socket.socket]:
