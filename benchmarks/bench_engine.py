@@ -84,7 +84,7 @@ def main() -> None:
         memory_child(args.memory_child, args.memory_duration)
         return
     robot = load_robot("two_link")
-    s, _ = resolve(Scenario(duration_s=args.duration), robot)
+    s = resolve(Scenario(duration_s=args.duration), robot).scenario
     steps = int(round(args.duration / s.dt_s))
     cores = default_threads()
     load = os.getloadavg()

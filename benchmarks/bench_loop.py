@@ -49,7 +49,7 @@ def main() -> None:
     robot = load_robot("two_link")
     base = Scenario(duration_s=args.duration)
     steps = int(round(args.duration / base.dt_s))
-    s, _ = resolve(base, robot)
+    s = resolve(base, robot).scenario
 
     def baseline() -> None:
         run_loop(robot.model, ZeroTorque(), s.reference, s.perturbation, s.disturbance,

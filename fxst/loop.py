@@ -32,13 +32,14 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from fxst.clock import control_ticks, steps_per_period
 from fxst.controllers.base import Controller, ControllerError, ControlOutput
 from fxst.disturbance import Disturbance
 from fxst.dynamics import ABA_CONVENTION, Dynamics, PoolDynamics, default_threads
 from fxst.perturbation import Perturbation, PerturbedModel
 from fxst.reference import Reference
 
-__all__ = ["LoopResult", "run_loop", "steps_per_period", "control_ticks"]
+__all__ = ["LoopResult", "run_loop"]
 
 RECORDED = ("q", "v", "q_ref", "v_ref", "e", "u", "s", "eta_hat", "eta")
 #: Default OpenMP threads of a batch: one per this many columns, up to the cores (measured on
@@ -60,29 +61,6 @@ class LoopResult:
     failed: tuple[str, ...]
     t_fail: np.ndarray
     saturated_s: np.ndarray | None = None
-
-
-def steps_per_period(dt: float, control_period: float) -> int:
-    """The integer ``m`` with ``control_period = m · dt``; ValueError when there is none."""
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"plant step dt={dt!r} must be a positive number of seconds")
-    if not (np.isfinite(control_period) and control_period > 0):
-        raise ValueError(f"control period {control_period!r} must be a positive number of "
-                         "seconds")
-    m = int(round(control_period / dt))
-    if m < 1 or abs(m * dt - control_period) > 1e-9 * control_period:
-        raise ValueError(f"control period {control_period:g} s is not a whole multiple of the "
-                         f"plant step {dt:g} s")
-    return m
-
-
-def control_ticks(duration: float, control_period: float) -> int:
-    """The number of control periods in ``duration``; ValueError unless it is whole."""
-    n = int(round(duration / control_period))
-    if n < 1 or abs(n * control_period - duration) > 1e-9 * max(duration, 1.0):
-        raise ValueError(f"duration {duration!r} s must be a positive whole multiple of the "
-                         f"control period {control_period:g} s")
-    return n
 
 
 def run_loop(model: pin.Model, controller: Controller, reference: Reference,

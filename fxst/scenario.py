@@ -15,6 +15,7 @@ from typing import Any
 from fxst import disturbance as dist_mod
 from fxst import joint_limits
 from fxst import perturbation as pert_mod
+from fxst.clock import control_ticks, steps_per_period
 from fxst.controllers.base import default_params, get_controller, set_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.disturbance import Disturbance
@@ -24,7 +25,7 @@ from fxst.reference import Reference, section51
 from fxst.robot import Robot, load_robot
 from fxst.sensors import SensorModel
 
-__all__ = ["Scenario", "ScenarioError", "resolve", "robot_defaults"]
+__all__ = ["Scenario", "ScenarioError", "ResolvedRun", "resolve", "robot_defaults"]
 
 
 
@@ -32,7 +33,9 @@ __all__ = ["Scenario", "ScenarioError", "resolve", "robot_defaults"]
 class Scenario:
     """One run. Times in s; ``x0`` in rad (tangent coordinates at neutral), ``v0`` in rad/s.
 
-    ``saturate``: clip the applied torque at the URDF's effort limits (the time spent saturated
+    ``control_period_s``: the control period, a whole multiple of ``dt_s`` (``None``: equal to
+    ``dt_s``, the same rule as ``fxst sweep``). ``saturate``: clip the applied torque at the
+    URDF's effort limits (the time spent saturated
     is reported in the metrics). ``sensors``: what the controller measures (encoder
     quantisation, noise); ``None`` is the true state. ``joints``: the joints to drive, the
     others locked (``None``: the catalogue's choice, see :mod:`fxst.catalog`).
@@ -46,7 +49,7 @@ class Scenario:
     v0: tuple[float, ...] | None = None
     duration_s: float = 5.0
     dt_s: float = 1e-4
-    control_period_s: float = 1e-4
+    control_period_s: float | None = None
     perturbation: Perturbation | None = None
     disturbance: Disturbance | None = None
     reference: Reference | None = None
@@ -130,32 +133,70 @@ def _vector(name: str, value: tuple[float, ...], nv: int) -> tuple[float, ...]:
     return vals
 
 
-def resolve(scenario: Scenario, robot: Robot | None = None) -> tuple[Scenario, Robot]:
-    """Load the robot, fill in defaults and check every value; returns the full scenario.
+@dataclass(frozen=True)
+class ResolvedRun:
+    """A scenario checked once and completed: what the engine takes.
+
+    Attributes:
+        scenario: every field filled in (no ``None`` left but ``sensors``), checked.
+        robot: the loaded robot (its nominal Pinocchio model is the controller's).
+        controller_cls: the controller class (built-in, entry point or plug-in).
+        params: the controller's parsed ``Params`` (its defaults with ``scenario.gains``).
+        steps_per_period: plant steps per control period ``m`` (``T_c = m dt``).
+        n_ticks: control periods in the horizon (``duration = n_ticks T_c``).
+    """
+
+    scenario: Scenario
+    robot: Robot
+    controller_cls: type
+    params: Any
+    steps_per_period: int
+    n_ticks: int
+
+    def make_controller(self) -> Any:
+        """A fresh controller instance with the resolved gains."""
+        from fxst.controllers.base import ControllerBase
+
+        if isinstance(self.controller_cls, type) and issubclass(self.controller_cls,
+                                                                ControllerBase):
+            return self.controller_cls(self.params)
+        return self.controller_cls(**self.scenario.gains)
+
+    @property
+    def effort_limit(self) -> tuple[float, ...] | None:
+        """The URDF effort limits (N·m) when the scenario saturates, else ``None``."""
+        if not self.scenario.saturate:
+            return None
+        return tuple(float(x) for x in self.robot.model.effortLimit)
+
+
+def resolve(scenario: Scenario, robot: Robot | None = None) -> ResolvedRun:
+    """Load the robot, fill in defaults and check every value, once.
 
     Raises:
-        ScenarioError (or RobotError / ControllerError, both ValueError): a bad value.
+        ScenarioError (or RobotError / ControllerError, all :class:`fxst.errors.FxstError`):
+        a bad value.
     """
     robot = robot or load_robot(scenario.robot, scenario.package_dirs, scenario.joints)
     defaults = robot_defaults(robot)
-    changes = {k: defaults[k] for k in defaults if getattr(scenario, k) is None}
+    changes: dict[str, Any] = {k: defaults[k] for k in defaults if getattr(scenario, k) is None}
     s = scenario.replace(**changes)
     nv = robot.nv
+    assert s.x0 is not None and s.v0 is not None
     s = s.replace(x0=_vector("x0", s.x0, nv), v0=_vector("v0", s.v0, nv))
     cls = get_controller(s.controller)
     s = s.replace(controller=canonical_spec(s.controller))  # a plug-in file's absolute path
-    set_params(default_params(cls), s.gains)  # validates names and values
+    params = set_params(default_params(cls), s.gains)  # validates names and values
+    if s.control_period_s is None:
+        s = s.replace(control_period_s=s.dt_s)
     for name in ("duration_s", "dt_s", "control_period_s"):
         val = getattr(s, name)
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+        if isinstance(val, bool) or not (isinstance(val, (int, float)) and math.isfinite(val)
+                                         and val > 0):
             raise ScenarioError(f"{name}={val!r} must be a positive number of seconds")
-    from fxst.loop import control_ticks, steps_per_period
-
-    try:
-        steps_per_period(s.dt_s, s.control_period_s)
-        control_ticks(s.duration_s, s.control_period_s)
-    except ValueError as exc:
-        raise ScenarioError(str(exc)) from None
-    if s.record_every < 1:
+    m = steps_per_period(s.dt_s, s.control_period_s)
+    n_ticks = control_ticks(s.duration_s, s.control_period_s)
+    if isinstance(s.record_every, bool) or not isinstance(s.record_every, int) \
+            or s.record_every < 1:
         raise ScenarioError(f"record_every={s.record_every!r} must be an integer >= 1")
-    return s, robot
+    return ResolvedRun(s, robot, cls, params, m, n_ticks)

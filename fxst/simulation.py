@@ -73,7 +73,8 @@ def simulate(scenario: Scenario | None = None, robot: Robot | None = None) -> Ru
         scenario: what to run; ``None`` fields take the robot's defaults.
         robot: an already loaded robot (skips loading ``scenario.robot``).
     """
-    s, robot = resolve(scenario or Scenario(), robot)
+    run = resolve(scenario or Scenario(), robot)
+    s, robot = run.scenario, run.robot
     controller = get_controller(s.controller)(**s.gains)
     if s.sensors is not None:
         controller = Measured(controller, s.sensors)

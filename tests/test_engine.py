@@ -86,7 +86,7 @@ def test_sync_inertias_reaches_every_thread_model(two_link, states):
 
 def _scenarios(robot, controller, duration=0.4, **kw):
     return [resolve(Scenario(controller=controller, duration_s=duration, x0=x, **kw),
-                    robot)[0] for x in X0S]
+                    robot).scenario for x in X0S]
 
 
 def _assert_same_run(batch, j, single):
@@ -133,7 +133,7 @@ def test_batch_equals_single_runs_under_saturation(two_link):
 
 
 def test_pool_backend_with_one_run_is_the_serial_path(two_link):
-    s, _ = resolve(Scenario(duration_s=0.2), two_link)
+    s = resolve(Scenario(duration_s=0.2), two_link).scenario
     from fxst.controllers import get_controller
 
     out = {}

@@ -274,7 +274,7 @@ def test_in_a_batch_only_the_bad_column_fails(plugin_dir):
     arm = load_robot("two_link")
     spec = "./my_ctl.py:Tracker"
     runs = [resolve(Scenario(controller=spec, gains={"mode": "nan", "k": 30}, x0=x0,
-                             duration_s=0.3), arm)[0]
+                             duration_s=0.3), arm).scenario
             for x0 in ((1.5, 0.2), (0.5, 0.5), (-0.5, 1.0))]
     batch = simulate_batch(runs, arm)
     assert batch.failure[0] == batch.failure[2] == ""

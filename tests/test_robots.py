@@ -470,7 +470,7 @@ def test_inspect_urdf_reads_mimic_joints():
 
 
 def test_resolve_fills_n_dof_defaults(planar3):
-    s, robot = resolve(Scenario(robot=str(planar3)))
+    s = resolve(Scenario(robot=str(planar3))).scenario
     assert len(s.x0) == 3 and s.perturbation.name == "sinusoidal:0.05:1"
     assert s.disturbance.is_zero and s.reference.nv == 3
     np.testing.assert_allclose(np.array(s.x0) - [j.offset for j in s.reference.joints], 0.2)

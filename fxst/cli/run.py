@@ -154,7 +154,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                 sys.stderr.write(f"fxst run: warning: {msg}\n")
     if args.no_disturbance:
         s = s.replace(disturbance=None)
-        resolved, robot = resolve(s)
+        robot = resolve(s).robot
         s = s.replace(disturbance=zero_disturbance(robot.nv))
     return s
 
@@ -180,7 +180,8 @@ def print_metrics(result: RunResult, file=None) -> None:
 def run_command(args: argparse.Namespace) -> int:
     """``fxst run``."""
     scenario = scenario_from_args(args)
-    scenario, robot = resolve(scenario)
+    run = resolve(scenario)
+    scenario, robot = run.scenario, run.robot
     out = prepare_out_dir(args.out, args.force) if args.out else None
     result = simulate(scenario, robot)
     if args.json:

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from fxst.clock import control_ticks
 from fxst.controllers import FixTC
 from fxst.dynamics import Dynamics
-from fxst.loop import control_ticks
 from fxst.perturbation import PerturbedModel
 from fxst.robot import Robot
 from fxst.scenario import Scenario, resolve
@@ -27,7 +27,8 @@ def torque_at_start(scenario: Scenario, robot: Robot, **gains: float) -> dict:
     Returns ``u`` (N·m) and the contributions ``M0 a_term`` of each acceleration term of
     ``a_cmd = ẍd − Ψ ė − ks1 f1(S) + χ − η̂`` (``χ(0) = 0``, ``η̂(0) = 0``), plus ``S(0)``.
     """
-    s, robot = resolve(scenario.replace(gains={**scenario.gains, **gains}), robot)
+    run = resolve(scenario.replace(gains={**scenario.gains, **gains}), robot)
+    s, robot = run.scenario, run.robot
     nominal = Dynamics(robot.model)
     ctrl = FixTC(**s.gains)
     q = np.array(s.x0)[:, None]
@@ -65,7 +66,7 @@ def initial_torque(scenario: Scenario, robot: Robot, paper_peak_Nm: float) -> di
     per_ks1 = np.array(base["reaching_term_Nm"]) / k0
     target = paper_peak_Nm * np.sign(base["u_Nm"][0])
     ks1_match = float((target - rest[0]) / per_ks1[0])
-    s, robot = resolve(scenario, robot)
+    s = resolve(scenario, robot).scenario
     th, dth, _ = s.reference(0.0)
     on_ref = torque_at_start(scenario.replace(x0=tuple(th), v0=tuple(dth)), robot)
     return {"table2": base, "without_alpha2_term": no_a2, "ks1_for_paper_peak": ks1_match,

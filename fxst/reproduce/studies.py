@@ -119,7 +119,8 @@ def fixed_time_claim(robot: Robot, sizes: StudySizes, seed: int = 0) -> dict:
     n = sizes.fixed_time_states
     r = np.exp(rng.uniform(math.log(0.01), math.log(5.0), n))
     phi = rng.uniform(0, 2 * math.pi, n)
-    s, robot = resolve(Scenario(duration_s=sizes.fixed_time_duration_s), robot)
+    run = resolve(Scenario(duration_s=sizes.fixed_time_duration_s), robot)
+    s, robot = run.scenario, run.robot
     th0 = np.array(s.reference(0.0)[0])
     x0 = th0[:, None] + np.vstack([r * np.cos(phi), r * np.sin(phi)])
     out = {"initial_error_norm_rad": r.tolist(), "x0": x0.T.tolist(),

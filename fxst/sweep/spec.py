@@ -430,7 +430,7 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None) -> Plan:
                          accuracy_window_fraction=spec.accuracy_window_fraction,
                          v_max_rad_s=spec.v_max_rad_s, saturate=spec.saturate)
             try:
-                base, _ = resolve(s, robot)
+                base = resolve(s, robot).scenario
             except (ScenarioError, ControllerError, ValueError) as exc:
                 raise SweepError(f"runs with robot={r!r}, controller={c!r}, dt={dt:g}: "
                                  f"{exc}") from None

@@ -46,7 +46,7 @@ def batch_scenarios() -> tuple[list[Scenario], object]:
     rng = np.random.default_rng(20261215)
     x0s = rng.uniform(-2.0, 2.0, (64, 2))
     scen = [resolve(Scenario(controller="fixtc", duration_s=1.0,
-                             x0=(float(a), float(b))), robot)[0] for a, b in x0s]
+                             x0=(float(a), float(b))), robot).scenario for a, b in x0s]
     return scen, robot
 
 
