@@ -29,10 +29,8 @@ import numpy as np
 from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
-from fxst.controllers import get_controller
 from fxst.dynamics import default_threads
-from fxst.loop import run_loop
-from fxst.running_metrics import RunningMetrics
+from fxst.engine import run_batch
 from fxst.scenario import resolve
 
 LOW, HIGH = np.array([-2.0, -2.5]), np.array([2.0, 2.5])
@@ -42,13 +40,10 @@ def time_batch(robot, s: Scenario, n: int, threads: int, repeat: int) -> float:
     """Best wall time (s) of ``n`` FixTC runs in lock-step through the pool backend."""
     x0 = np.random.default_rng(0).uniform(LOW, HIGH, (n, 2)).T
     best = np.inf
+    run = resolve(s, robot)
     for _ in range(repeat):
-        controller = get_controller("fixtc")()
-        metrics = RunningMetrics(2, n, s.duration_s)
         t0 = time.perf_counter()
-        run_loop(robot.model, controller, s.reference, s.perturbation, s.disturbance, x0,
-                 np.array(s.v0)[:, None], s.duration_s, s.dt_s, s.control_period_s,
-                 record=False, on_tick=metrics.update, backend="pool", threads=threads)
+        run_batch(run, x0=x0, backend="pool", threads=threads)  # online metrics, no record
         best = min(best, time.perf_counter() - t0)
     return best
 

@@ -16,7 +16,7 @@ from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
 from fxst.controllers import ControlOutput
-from fxst.loop import run_loop
+from fxst.engine import run_batch
 from fxst.scenario import resolve
 
 
@@ -49,12 +49,10 @@ def main() -> None:
     robot = load_robot("two_link")
     base = Scenario(duration_s=args.duration)
     steps = int(round(args.duration / base.dt_s))
-    s = resolve(base, robot).scenario
+    run = resolve(base, robot)
 
     def baseline() -> None:
-        run_loop(robot.model, ZeroTorque(), s.reference, s.perturbation, s.disturbance,
-                 np.array(s.x0)[:, None], np.array(s.v0)[:, None], s.duration_s, s.dt_s,
-                 s.control_period_s)
+        run_batch(run, controller=ZeroTorque(), record_every=1)
 
     t_base = best_time(baseline, args.repeat)
     rows = [["plant only (zero torque)", t_base / steps * 1e6, t_base, 1.0]]

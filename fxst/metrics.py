@@ -1,25 +1,40 @@
-"""Metrics over a recorded trajectory, as plain functions, and their immutable result.
+"""The metrics of a run: their definitions as plain functions over a trajectory, and the
+immutable result.
 
-Definitions (the paper defines none; these are the [choice]s of EQUATIONS.md):
+These functions are the *definitions*; a run's metrics are accumulated online, tick by tick,
+by :class:`fxst.running_metrics.RunningMetrics` (whatever is recorded) and equal these functions
+applied to the trajectory sampled at every control tick (to rounding: sums are taken in
+another order). ``t`` is ``(K,)`` in s, ``e`` ``(K, n)`` in rad, ``u`` ``(K, n)`` in N·m (the
+applied torque); ``K`` control ticks, ``t[0] = 0``, ``t[-1]`` the horizon. The paper defines
+none of them; each is a [choice] of ``docs/metrics.md``:
 
-- convergence time (s): the last recorded time at which ``|e_i| > tol`` (``0`` if never;
-  ``inf`` if the last sample still exceeds it);
+- convergence time (s): the last tick at which ``|e_i| > tol`` (``0`` if never; ``inf`` if the
+  last tick still exceeds it);
 - accuracy (rad): ``max |e_i|`` over the final ``window`` fraction of the run;
-- energy (N²·m²·s): ``∫ u_i² dt`` over the whole run (trapezoidal rule);
+- energy (N²·m²·s): ``∫ u_i² dt`` (trapezoidal rule over the ticks);
 - peak torque (N·m): ``max |u_i|``;
 - chattering index (N·m): RMS of the second difference ``u_i[k+1] − 2 u_i[k] + u_i[k−1]`` over
-  the final window, with ``u`` at the control period. A smooth torque gives ~``T_c² ü``; a
-  torque that flips every sample gives ~4× its amplitude.
+  the final window;
+- IAE (rad·s) ``∫|e_i| dt``, ISE (rad²·s) ``∫e_i² dt``, ITAE (rad·s²) ``∫ t |e_i| dt``
+  (trapezoidal rule over the ticks);
+- RMSE (rad): ``sqrt(mean_k e_i[k]²)`` over the ticks; max error (rad): ``max_k |e_i[k]|``;
+- total variation (N·m): ``Σ_k |u_i[k] − u_i[k−1]|``;
+- the same IAE, ISE, ITAE, RMSE and max error on the error norm ``‖e[k]‖₂`` (one number a run).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+import dataclasses
+import math
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Metrics", "compute_metrics", "check_settings", "convergence_time", "accuracy", "energy",
-           "peak", "chattering_index"]
+from fxst.errors import ScenarioError
+
+__all__ = ["Metrics", "compute_metrics", "check_settings", "convergence_time", "accuracy",
+           "energy", "peak", "chattering_index", "iae", "ise", "itae", "rmse", "max_abs_error",
+           "total_variation", "DEFINITIONS"]
 
 
 def convergence_time(t: np.ndarray, e: np.ndarray, tol: float = 1e-3) -> np.ndarray:
@@ -33,19 +48,24 @@ def convergence_time(t: np.ndarray, e: np.ndarray, tol: float = 1e-3) -> np.ndar
     return out
 
 
-def _window(t: np.ndarray, window: float) -> np.ndarray:
+def in_window(t: np.ndarray, window: float) -> np.ndarray:
+    """The ticks in the final ``window`` fraction of ``[t[0], t[-1]]``, ``(K,)`` bool."""
     return t >= t[-1] - window * (t[-1] - t[0]) - 1e-12
 
 
 def accuracy(t: np.ndarray, e: np.ndarray, window: float = 0.2) -> np.ndarray:
     """``max |e_i|`` over the final ``window`` fraction of the run (rad), ``(n,)``."""
-    return np.abs(e[_window(t, window)]).max(axis=0)
+    return np.abs(e[in_window(t, window)]).max(axis=0)
+
+
+def _trapezoid(t: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """``∫ f dt`` by the trapezoidal rule over the ticks, ``(n,)``."""
+    return (0.5 * (f[1:] + f[:-1]) * np.diff(t)[:, None]).sum(axis=0)
 
 
 def energy(t: np.ndarray, u: np.ndarray) -> np.ndarray:
     """``∫ u_i² dt`` (N²·m²·s), ``(n,)``, trapezoidal rule."""
-    u2 = u ** 2
-    return (0.5 * (u2[1:] + u2[:-1]) * np.diff(t)[:, None]).sum(axis=0)
+    return _trapezoid(t, u ** 2)
 
 
 def peak(u: np.ndarray) -> np.ndarray:
@@ -54,66 +74,155 @@ def peak(u: np.ndarray) -> np.ndarray:
 
 
 def chattering_index(t: np.ndarray, u: np.ndarray, window: float = 0.2) -> np.ndarray:
-    """RMS of ``Δ²u_i`` over the final window (N·m), ``(n,)``."""
-    w = u[_window(t, window)]
+    """RMS of ``Δ²u_i`` over the final window (N·m), ``(n,)``; NaN with fewer than 3 ticks."""
+    w = u[in_window(t, window)]
     if len(w) < 3:
         return np.full(u.shape[1], np.nan)
     d2 = w[2:] - 2.0 * w[1:-1] + w[:-2]
     return np.sqrt((d2 ** 2).mean(axis=0))
 
 
+def iae(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Integral of the absolute error ``∫|e_i| dt`` (rad·s), ``(n,)``, trapezoidal rule."""
+    return _trapezoid(t, np.abs(e))
+
+
+def ise(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Integral of the squared error ``∫e_i² dt`` (rad²·s), ``(n,)``, trapezoidal rule."""
+    return _trapezoid(t, e ** 2)
+
+
+def itae(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Integral of time times the absolute error ``∫ t |e_i| dt`` (rad·s²), ``(n,)``."""
+    return _trapezoid(t, t[:, None] * np.abs(e))
+
+
+def rmse(e: np.ndarray) -> np.ndarray:
+    """Root mean square error over the ticks (rad), ``(n,)``."""
+    return np.sqrt((e ** 2).mean(axis=0))
+
+
+def max_abs_error(e: np.ndarray) -> np.ndarray:
+    """``max_k |e_i[k]|`` over the whole run (rad), ``(n,)``."""
+    return np.abs(e).max(axis=0)
+
+
+def total_variation(u: np.ndarray) -> np.ndarray:
+    """``Σ_k |u_i[k] − u_i[k−1]|`` (N·m), ``(n,)``."""
+    return np.abs(np.diff(u, axis=0)).sum(axis=0)
+
+
+#: Each metric field's definition (``metrics.json`` carries them; ``docs/metrics.md``).
+DEFINITIONS = {
+    "convergence_time_s": "last control tick with |e_i| > {tol:g} rad (0: never; \"inf\": "
+                          "still above it at the end)",
+    "accuracy_rad": "max |e_i| over the final {window:.0%} of the run",
+    "energy_N2m2s": "integral of u_i^2 dt over the run (trapezoidal over the control ticks)",
+    "peak_torque_Nm": "max |u_i| over the run",
+    "chattering_index_Nm": "RMS of the second difference of u_i (at the control period) over "
+                           "the final {window:.0%}",
+    "iae_rad_s": "IAE: integral of |e_i| dt (trapezoidal over the control ticks)",
+    "ise_rad2_s": "ISE: integral of e_i^2 dt (trapezoidal)",
+    "itae_rad_s2": "ITAE: integral of t |e_i| dt (trapezoidal)",
+    "rmse_rad": "RMSE: sqrt of the mean of e_i^2 over the control ticks",
+    "max_abs_error_rad": "max |e_i| over the whole run",
+    "total_variation_Nm": "total variation of the torque: sum over ticks of |u_i[k] - u_i[k-1]|",
+    "iae_norm_rad_s": "IAE of the error norm ||e||_2",
+    "ise_norm_rad2_s": "ISE of the error norm (the sum of the joints' ISE, to rounding)",
+    "itae_norm_rad_s2": "ITAE of the error norm",
+    "rmse_norm_rad": "RMS of ||e||_2 over the control ticks",
+    "max_error_norm_rad": "max ||e||_2 over the run",
+    "saturated_time_s": "time the torque of joint i was clipped at its URDF effort limit "
+                        "(null: no saturation applied)",
+}
+
+
 @dataclass(frozen=True)
 class Metrics:
-    """Per-joint metrics of one run (tuples of length n) and the definitions used."""
+    """The metrics of one run (see the module docstring): per-joint tuples of length n, scalars
+    on the error norm, and the settings of the definitions (tolerance rad, window fraction).
+
+    A failed run has NaN everywhere (its metrics are not defined).
+    """
 
     convergence_time_s: tuple[float, ...]
     accuracy_rad: tuple[float, ...]
     energy_N2m2s: tuple[float, ...]
     peak_torque_Nm: tuple[float, ...]
     chattering_index_Nm: tuple[float, ...]
+    iae_rad_s: tuple[float, ...]
+    ise_rad2_s: tuple[float, ...]
+    itae_rad_s2: tuple[float, ...]
+    rmse_rad: tuple[float, ...]
+    max_abs_error_rad: tuple[float, ...]
+    total_variation_Nm: tuple[float, ...]
+    iae_norm_rad_s: float
+    ise_norm_rad2_s: float
+    itae_norm_rad_s2: float
+    rmse_norm_rad: float
+    max_error_norm_rad: float
     convergence_tol_rad: float
     accuracy_window_fraction: float
     saturated_time_s: tuple[float, ...] | None = None
 
+    @classmethod
+    def undefined(cls, nv: int, tol: float, window: float, saturate: bool = False) -> Metrics:
+        """The metrics of a failed run: NaN everywhere."""
+        nan = tuple([math.nan] * nv)
+        kw = {f.name: (nan if f.type.startswith("tuple") else math.nan)
+              for f in dataclasses.fields(cls) if f.name in DEFINITIONS}
+        kw["saturated_time_s"] = nan if saturate else None
+        return cls(convergence_tol_rad=float(tol), accuracy_window_fraction=float(window), **kw)
+
+    @property
+    def ok(self) -> bool:
+        """False for the metrics of a failed run (NaN accuracy)."""
+        return not any(math.isnan(x) for x in self.accuracy_rad)
+
     def to_dict(self) -> dict:
-        """JSON-ready dict with the definitions (inf written as None)."""
-        d = asdict(self)
-        for k, v in d.items():
-            if isinstance(v, tuple | list):
-                d[k] = [None if not np.isfinite(x) else float(x) for x in v]
-        d["definitions"] = {
-            "convergence_time_s": f"last time |e_i| > {self.convergence_tol_rad:g} rad "
-                                  "(null: not converged by the end)",
-            "accuracy_rad": f"max |e_i| over the final {self.accuracy_window_fraction:.0%} "
-                            "of the run",
-            "energy_N2m2s": "integral of u_i^2 dt over the run (trapezoidal)",
-            "peak_torque_Nm": "max |u_i| over the run",
-            "chattering_index_Nm": "RMS of the second difference of u_i (at the control "
-                                   f"period) over the final {self.accuracy_window_fraction:.0%}",
-            "saturated_time_s": "time the torque of joint i was clipped at its URDF effort "
-                                "limit (null: no saturation applied)",
-        }
+        """JSON-ready dict with the definitions: ``inf`` written as the string ``"inf"``, NaN
+        (a failed run) as ``null``."""
+        def enc(x: float) -> float | str | None:
+            if math.isnan(x):
+                return None
+            return float(x) if math.isfinite(x) else ("inf" if x > 0 else "-inf")
+
+        d: dict = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, tuple):
+                d[f.name] = [enc(x) for x in v]
+            else:
+                d[f.name] = enc(v) if f.name in DEFINITIONS and v is not None else v
+        d["definitions"] = {k: v.format(tol=self.convergence_tol_rad,
+                                        window=self.accuracy_window_fraction)
+                            for k, v in DEFINITIONS.items()}
         return d
 
 
 def check_settings(tol: float, window: float) -> None:
-    """ValueError unless ``tol > 0`` (rad) and ``window`` is a fraction in ``(0, 1]``."""
-    if not (tol > 0):
-        raise ValueError(f"convergence tolerance {tol!r} must be > 0 rad")
+    """ScenarioError unless ``tol > 0`` (rad) and ``window`` is a fraction in ``(0, 1]``."""
+    if not (tol > 0 and math.isfinite(tol)):
+        raise ScenarioError(f"convergence tolerance {tol!r} must be a finite number > 0 rad")
     if not (0 < window <= 1):
-        raise ValueError(f"accuracy window {window!r} must be a fraction in (0, 1]")
+        raise ScenarioError(f"accuracy window {window!r} must be a fraction in (0, 1]")
 
 
 def compute_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray, tol: float = 1e-3,
                     window: float = 0.2, saturated_s: np.ndarray | None = None) -> Metrics:
-    """All metrics of one run; ``t`` ``(K,)``, ``e`` and ``u`` ``(K, n)``; ``saturated_s``
-    ``(n,)`` the time each joint was saturated (s), if saturation was applied."""
+    """Every metric of one run from its trajectory at every control tick: ``t`` ``(K,)``,
+    ``e`` and ``u`` ``(K, n)``; ``saturated_s`` ``(n,)`` the time each joint was saturated (s),
+    if saturation was applied. The reference definition of what the loop accumulates."""
     check_settings(tol, window)
 
     def tup(a: np.ndarray) -> tuple[float, ...]:
         return tuple(float(x) for x in a)
 
-    return Metrics(tup(convergence_time(t, e, tol)), tup(accuracy(t, e, window)),
-                   tup(energy(t, u)), tup(peak(u)), tup(chattering_index(t, u, window)),
-                   float(tol), float(window),
-                   tup(saturated_s) if saturated_s is not None else None)
+    norm = np.linalg.norm(e, axis=1)[:, None]
+    return Metrics(
+        tup(convergence_time(t, e, tol)), tup(accuracy(t, e, window)), tup(energy(t, u)),
+        tup(peak(u)), tup(chattering_index(t, u, window)), tup(iae(t, e)), tup(ise(t, e)),
+        tup(itae(t, e)), tup(rmse(e)), tup(max_abs_error(e)), tup(total_variation(u)),
+        float(iae(t, norm)[0]), float(ise(t, norm)[0]), float(itae(t, norm)[0]),
+        float(rmse(norm)[0]), float(max_abs_error(norm)[0]), float(tol), float(window),
+        tup(saturated_s) if saturated_s is not None else None)

@@ -1,22 +1,28 @@
 """Measurement models: what the controller sees of the true state.
 
-:class:`Measured` wraps any controller so that it sees ``q`` quantised like an incremental
-encoder and ``q``, ``v`` with white Gaussian noise; the plant is unchanged. Seeded, so runs stay
-deterministic. Noise is drawn once per control tick.
+A :class:`Sensor` (a part of the loop, :mod:`fxst.loop`) turns the true ``(q, v)`` into the
+measured ``(q_m, v_m)`` at every control tick: the joint positions quantised like an incremental
+encoder, then white Gaussian noise on positions and velocities. The controller computes with
+the measured state (its error is ``e_m = q_m ⊖ q_ref``, ``ė_m = v_m − v_ref``); the plant,
+the metrics and the recorded ``e`` use the true state. On a continuous joint (``nq ≠ nv``,
+(cos, sin) in Pinocchio) quantisation and noise act on its angle, the tangent coordinate at
+neutral.
+
+Seeded, so runs are deterministic. One draw per tick is shared by the columns of a batch, so a
+run gives the same numbers alone or in a batch (the columns of a batch share the seed).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from fxst.controllers.base import Controller, ControlOutput
 from fxst.dynamics import Dynamics
+from fxst.errors import ScenarioError
 
-__all__ = ["SensorModel", "Measured"]
+__all__ = ["SensorModel", "Sensor"]
 
 
 @dataclass(frozen=True)
@@ -26,9 +32,9 @@ class SensorModel:
     Attributes:
         encoder_counts_per_rev: counts per revolution (e.g. ``2**16``); 0 for none. The
             resolution is ``2π / counts`` rad.
-        q_noise_rad: standard deviation of the white noise on ``q`` (rad).
-        v_noise_rad_s: standard deviation of the white noise on ``v`` (rad/s).
-        seed: seed of the noise generator.
+        q_noise_rad: standard deviation of the white noise on ``q`` (rad), ≥ 0.
+        v_noise_rad_s: standard deviation of the white noise on ``v`` (rad/s), ≥ 0.
+        seed: seed of the noise generator, an integer ≥ 0.
     """
 
     encoder_counts_per_rev: int = 0
@@ -36,51 +42,57 @@ class SensorModel:
     v_noise_rad_s: float = 0.0
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        for name in ("encoder_counts_per_rev", "seed"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int) or val < 0:
+                raise ScenarioError(f"sensors {name}={val!r} must be an integer >= 0")
+        for name in ("q_noise_rad", "v_noise_rad_s"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int | float) or \
+                    not (math.isfinite(val) and val >= 0):
+                raise ScenarioError(f"sensors {name}={val!r} must be a finite number >= 0")
+
     @property
     def resolution_rad(self) -> float:
         """One encoder count in rad (0 without quantisation)."""
         c = self.encoder_counts_per_rev
         return 2.0 * math.pi / c if c else 0.0
 
+    @property
+    def is_ideal(self) -> bool:
+        """True when the controller sees the true state."""
+        return not (self.encoder_counts_per_rev or self.q_noise_rad or self.v_noise_rad_s)
 
-class Measured:
-    """A controller that sees measured instead of true states (Euclidean joints only).
 
-    The tracking error it sees is ``e + (q_m − q)`` and ``ė + (v_m − v)``.
+class Sensor:
+    """The measurement of one run (or batch): :meth:`measure` at every control tick.
+
+    Args:
+        model: what is measured (counts and noise levels).
+        dynamics: the configuration space (``integrate`` / ``difference`` and ``euclidean``).
     """
 
-    def __init__(self, inner: Controller, sensors: SensorModel) -> None:
-        self.inner = inner
-        self.sensors = sensors
-        self.name = f"{getattr(inner, 'name', type(inner).__name__)}+sensors"
-        self.params: Any = getattr(inner, "params", None)
+    def __init__(self, model: SensorModel, dynamics: Dynamics) -> None:
+        self.model = model
+        self.dynamics = dynamics
+        self._rng = np.random.default_rng(model.seed)
+        self._neutral: np.ndarray | None = None
+        if not dynamics.euclidean:
+            import pinocchio as pin
 
-    def _measure(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s, rng = self.sensors, self._rng
-        qm = q
+            self._neutral = pin.neutral(dynamics.model)[:, None]
+
+    def measure(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The measured ``(q_m, v_m)`` of the true ``(q, v)`` (``(nq, N)``, ``(nv, N)``)."""
+        s, rng, nv = self.model, self._rng, v.shape[0]
+        theta = q if self._neutral is None else self.dynamics.difference(
+            np.repeat(self._neutral, q.shape[1], axis=1), q)
         if s.resolution_rad:
-            qm = np.round(q / s.resolution_rad) * s.resolution_rad
+            theta = np.round(theta / s.resolution_rad) * s.resolution_rad
         if s.q_noise_rad:
-            qm = qm + rng.normal(0.0, s.q_noise_rad, q.shape)
-        vm = v + rng.normal(0.0, s.v_noise_rad_s, v.shape) if s.v_noise_rad_s else v
-        return qm, vm
-
-    def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
-              de: np.ndarray) -> np.ndarray:
-        if not nominal.euclidean:
-            raise ValueError("sensor models need a Euclidean configuration space (nq == nv)")
-        self._rng = np.random.default_rng(self.sensors.seed)
-        self._last: tuple[np.ndarray, ...] | None = None  # q, v, e, ė as measured
-        qm, vm = self._measure(q, v)
-        return self.inner.reset(nominal, qm, vm, e + (qm - q), de + (vm - v))
-
-    def law(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-            a_ref: np.ndarray, x: np.ndarray) -> ControlOutput:
-        qm, vm = self._measure(q, v)
-        self._last = (qm, vm, e + (qm - q), de + (vm - v))
-        return self.inner.law(t, qm, vm, self._last[2], self._last[3], a_ref, x)
-
-    def derivative(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-                   u: np.ndarray, x: np.ndarray, out: ControlOutput) -> np.ndarray:
-        qm, vm, em, dem = self._last
-        return self.inner.derivative(t, qm, vm, em, dem, u, x, out)
+            theta = theta + rng.normal(0.0, s.q_noise_rad, (nv, 1))
+        vm = v + rng.normal(0.0, s.v_noise_rad_s, (nv, 1)) if s.v_noise_rad_s else v
+        if self._neutral is None:
+            return theta, vm
+        return self.dynamics.integrate(np.repeat(self._neutral, q.shape[1], axis=1), theta), vm

@@ -1,4 +1,4 @@
-"""Run a :class:`~fxst.scenario.Scenario`: the loop, its trajectory and metrics as results."""
+"""Run a :class:`~fxst.scenario.Scenario`: one column of the engine, its trajectory and metrics."""
 
 from __future__ import annotations
 
@@ -7,12 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.controllers.base import get_controller
-from fxst.loop import run_loop
-from fxst.metrics import Metrics, compute_metrics
+from fxst.engine import run_batch
+from fxst.metrics import Metrics
 from fxst.robot import Robot
-from fxst.scenario import Scenario, resolve
-from fxst.sensors import Measured
+from fxst.scenario import ResolvedRun, Scenario, resolve
 
 __all__ = ["Trajectory", "RunResult", "simulate"]
 
@@ -21,9 +19,10 @@ __all__ = ["Trajectory", "RunResult", "simulate"]
 class Trajectory:
     """A recorded run: ``t`` ``(K,)`` in s and ``(K, n)`` arrays (``q``/``q_ref`` ``(K, nq)``).
 
-    ``q, q_ref`` rad; ``v, v_ref, e`` rad/s and rad (``e = q ⊖ q_ref``); ``u`` N·m (without
-    the disturbance); ``s`` rad/s (zeros where the controller has none); ``eta_hat`` and ``eta``
-    rad/s² (the observer's estimate, zeros where none, and the true lumped uncertainty).
+    ``q, q_ref`` rad; ``v, v_ref, e`` rad/s and rad (``e = q ⊖ q_ref``); ``u`` N·m (the applied
+    torque, without the disturbance); ``s`` rad/s (zeros where the controller has none);
+    ``eta_hat`` and ``eta`` rad/s² (the observer's estimate, zeros where none, and the true
+    lumped uncertainty). Every ``record_every``-th control tick.
     """
 
     t: np.ndarray
@@ -53,7 +52,11 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class RunResult:
-    """A finished run: the resolved scenario, its trajectory and metrics, the wall time (s)."""
+    """A finished run: the resolved scenario, its trajectory and metrics, the wall time (s).
+
+    The metrics are accumulated at every control tick, whatever ``record_every`` kept of the
+    trajectory; a failed run's metrics are NaN.
+    """
 
     scenario: Scenario
     trajectory: Trajectory
@@ -66,32 +69,21 @@ class RunResult:
         return self.trajectory.ok
 
 
-def simulate(scenario: Scenario | None = None, robot: Robot | None = None) -> RunResult:
+def simulate(scenario: Scenario | ResolvedRun | None = None, robot: Robot | None = None
+             ) -> RunResult:
     """Simulate one scenario (default: the paper's section 5.1 with FixTC).
 
     Args:
-        scenario: what to run; ``None`` fields take the robot's defaults.
+        scenario: what to run (``None`` fields take the robot's defaults), or an already
+            resolved run.
         robot: an already loaded robot (skips loading ``scenario.robot``).
     """
-    run = resolve(scenario or Scenario(), robot)
-    s, robot = run.scenario, run.robot
-    controller = get_controller(s.controller)(**s.gains)
-    if s.sensors is not None:
-        controller = Measured(controller, s.sensors)
+    run = scenario if isinstance(scenario, ResolvedRun) else resolve(scenario or Scenario(),
+                                                                     robot)
+    s = run.scenario
     t0 = time.perf_counter()
-    raw = run_loop(robot.model, controller, s.reference, s.perturbation, s.disturbance,
-                   np.array(s.x0)[:, None], np.array(s.v0)[:, None], s.duration_s, s.dt_s,
-                   s.control_period_s, record_every=s.record_every, v_max=s.v_max_rad_s,
-                   effort_limit=np.array(robot.model.effortLimit) if s.saturate else None)
+    res = run_batch(run, record_every=s.record_every)
     wall = time.perf_counter() - t0
-    arr = {k: v[:, :, 0] for k, v in raw.arrays.items()}
-    traj = Trajectory(t=raw.t, joint_names=robot.joint_names, failure=raw.failed[0], **arr)
-    saturated = raw.saturated_s[:, 0] if raw.saturated_s is not None else None
-    if len(traj.t) >= 2:
-        metrics = compute_metrics(traj.t, traj.e, traj.u, s.convergence_tol_rad,
-                                  s.accuracy_window_fraction, saturated)
-    else:
-        nan = tuple([float("nan")] * robot.nv)
-        metrics = Metrics(nan, nan, nan, nan, nan, s.convergence_tol_rad,
-                          s.accuracy_window_fraction)
-    return RunResult(s, traj, metrics, wall)
+    arr = {k: v[:, :, 0] for k, v in res.arrays.items()}
+    traj = Trajectory(t=res.t, joint_names=run.robot.joint_names, failure=res.failure[0], **arr)
+    return RunResult(s, traj, res.metrics[0], wall)

@@ -17,15 +17,15 @@ import pytest
 from fxst import Scenario, simulate
 from fxst.controllers.base import ControlOutput
 from fxst.dynamics import PoolDynamics
-from fxst.loop import run_loop
-from fxst.metrics import compute_metrics
+from fxst.engine import run_batch
+from fxst.metrics import Metrics, compute_metrics
 from fxst.running_metrics import RunningMetrics
 from fxst.scenario import resolve
 from fxst.sweep.batch import simulate_batch
 
 X0S = [(1.5, 0.2), (-1.0, 2.0), (0.3, -2.4), (2.0, 2.5), (-2.0, -2.5)]
-METRICS = ("convergence_time_s", "accuracy_rad", "energy_N2m2s", "peak_torque_Nm",
-           "chattering_index_Nm", "saturated_time_s")
+METRICS = tuple(f.name for f in dataclasses.fields(Metrics)
+                if f.name not in ("convergence_tol_rad", "accuracy_window_fraction"))
 
 
 def close(a, b, tol=1e-12):
@@ -133,17 +133,11 @@ def test_batch_equals_single_runs_under_saturation(two_link):
 
 
 def test_pool_backend_with_one_run_is_the_serial_path(two_link):
-    s = resolve(Scenario(duration_s=0.2), two_link).scenario
-    from fxst.controllers import get_controller
-
-    out = {}
-    for backend in ("serial", "pool"):
-        out[backend] = run_loop(two_link.model, get_controller("fixtc")(), s.reference,
-                                s.perturbation, s.disturbance, np.array(s.x0)[:, None],
-                                np.array(s.v0)[:, None], s.duration_s, s.dt_s,
-                                s.control_period_s, backend=backend, threads=1)
+    run = resolve(Scenario(duration_s=0.2), two_link)
+    out = {b: run_batch(run, backend=b, threads=1, record_every=1) for b in ("serial", "pool")}
     for key in ("q", "v", "u", "eta"):
-        close(out["pool"].arrays[key], out["serial"].arrays[key])
+        np.testing.assert_array_equal(out["pool"].arrays[key], out["serial"].arrays[key])
+    assert out["pool"].metrics == out["serial"].metrics
 
 
 class NaNAfter:
@@ -181,11 +175,11 @@ def test_diverging_runs_are_frozen_and_the_others_go_on(two_link):
 
     # a non-finite torque in one column: that column fails, the others run to the end
     s = base[0]
-    raw = run_loop(two_link.model, NaNAfter(), s.reference, s.perturbation, s.disturbance,
-                   np.array([x.x0 for x in base]).T, np.array([x.v0 for x in base]).T,
-                   s.duration_s, s.dt_s, s.control_period_s, threads=1)
-    assert raw.failed[0] == raw.failed[2] == ""
-    assert "non-finite torque" in raw.failed[1] and raw.t_fail[1] == pytest.approx(0.05)
+    raw = run_batch(resolve(s, two_link), controller=NaNAfter(),
+                    x0=np.array([x.x0 for x in base]).T, v0=np.array([x.v0 for x in base]).T,
+                    threads=1, record_every=1)
+    assert raw.failure[0] == raw.failure[2] == ""
+    assert "non-finite torque" in raw.failure[1] and raw.t_fail_s[1] == pytest.approx(0.05)
     assert raw.t[-1] == pytest.approx(s.duration_s)
     assert np.isfinite(raw.arrays["q"]).all()
 

@@ -212,8 +212,7 @@ def _studies(s: dict) -> list[str]:
     ]
     ft = st["fixed_time"]
     lines += ["### The fixed-time claim", "", "![fixed time](fig_fixed_time.png)", "",
-              f"Convergence time (|e_i| < 1e-3 rad on both joints, recorded every "
-              f"{g(ft['controllers']['fixtc']['record_period_s'])} s) of "
+              "Convergence time (|e_i| < 1e-3 rad on both joints, at every control tick) of "
               f"{len(ft['initial_error_norm_rad'])} initial states, x0 = x_d(0) + r (cos φ, "
               "sin φ), r log-uniform in [0.01, 5] rad, φ uniform (seeded), v0 = [0.1, 0.1] rad/s; "
               "fastest – slowest per range of the initial error:", ""]

@@ -11,10 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.controllers import get_controller
 from fxst.disturbance import Disturbance, DisturbanceTerm
-from fxst.loop import run_loop
-from fxst.metrics import accuracy, convergence_time
+from fxst.engine import run_batch
 from fxst.perturbation import NO_PERTURBATION
 from fxst.reference import Reference
 from fxst.reproduce.runs import run_many
@@ -125,21 +123,19 @@ def fixed_time_claim(robot: Robot, sizes: StudySizes, seed: int = 0) -> dict:
     x0 = th0[:, None] + np.vstack([r * np.cos(phi), r * np.sin(phi)])
     out = {"initial_error_norm_rad": r.tolist(), "x0": x0.T.tolist(),
            "lemma3_bound_s": lemma3_bound(5, 5, 5, 3, 5, 3), "controllers": {}}
-    every = 10
+    every = 10  # the recorded S of the slowest run; the metrics are taken at every tick
     for name in ("fixtc", "finitetc"):
-        raw = run_loop(robot.model, get_controller(name)(), s.reference, s.perturbation,
-                       s.disturbance, x0, np.array(s.v0)[:, None], s.duration_s, s.dt_s,
-                       s.control_period_s, record_every=every, v_max=s.v_max_rad_s)
-        e = raw.arrays["e"]
+        raw = run_batch(resolve(s.replace(controller=name), robot), x0=x0,
+                        record_every=every)
         times, accs = [], []
         for j in range(n):
-            if raw.failed[j]:
+            if raw.failure[j]:
                 times.append(None)
                 accs.append(None)
                 continue
-            ct = convergence_time(raw.t, e[:, :, j], s.convergence_tol_rad)
+            ct = np.array(raw.metrics[j].convergence_time_s)
             times.append(float(ct.max()) if np.isfinite(ct).all() else None)
-            accs.append(float(accuracy(raw.t, e[:, :, j]).max()))
+            accs.append(float(max(raw.metrics[j].accuracy_rad)))
         ct_arr = np.array([np.nan if x is None else x for x in times])
         bins = []
         for lo, hi in FIXED_TIME_BINS:
@@ -156,8 +152,7 @@ def fixed_time_claim(robot: Robot, sizes: StudySizes, seed: int = 0) -> dict:
             slowest = {"initial_error_rad": float(r[slow]), "x0": x0[:, slow].tolist(),
                        "convergence_time_s": float(ct_arr[slow]), "max_abs_S_at": at}
         out["controllers"][name] = {"convergence_time_s": times, "accuracy_rad": accs,
-                                    "failed": list(raw.failed),
-                                    "record_period_s": every * s.control_period_s,
+                                    "failed": list(raw.failure),
                                     "by_initial_error": bins, "slowest": slowest}
     return out
 

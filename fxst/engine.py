@@ -1,0 +1,126 @@
+"""The one engine entry: a resolved run and ``N`` initial states → the loop's parts → results.
+
+:func:`run_batch` builds the parts of :mod:`fxst.loop` from a :class:`fxst.scenario.ResolvedRun`
+(nominal dynamics, plant, actuator, sensor, clock, recorder, metrics) and runs them. A single
+run (:func:`fxst.simulate`) is a batch of one column; a sweep's chunk
+(:func:`fxst.sweep.batch.simulate_batch`) and the reproduction's studies call the same entry.
+
+Backends: ``"serial"`` (``pin.aba`` / ``pin.rnea`` per column), ``"pool"`` (Pinocchio's
+``ModelPool`` batch calls), ``"auto"``: serial for ``N = 1``, pool for ``N > 1``. A column's
+numbers are the same on either backend and in any batch (tested).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from fxst.actuator import Actuator, Saturation
+from fxst.clock import Clock
+from fxst.controllers.base import Controller
+from fxst.dynamics import Dynamics, PoolDynamics, default_threads
+from fxst.errors import ScenarioError
+from fxst.loop import run_loop
+from fxst.metrics import Metrics
+from fxst.plant import PinocchioPlant
+from fxst.recorder import Recorder, check_memory
+from fxst.running_metrics import RunningMetrics
+from fxst.scenario import ResolvedRun
+from fxst.sensors import Sensor
+
+__all__ = ["EngineResult", "run_batch", "COLUMNS_PER_THREAD", "BACKENDS"]
+
+#: Default OpenMP threads of a batch: one per this many columns, up to the cores (measured on
+#: 2 cores: 2 threads on 16 columns ran 5-10x slower than 1 while another process was busy).
+COLUMNS_PER_THREAD = 128
+BACKENDS = ("auto", "serial", "pool")
+
+
+@dataclass(frozen=True)
+class EngineResult:
+    """``N`` runs of one resolved scenario.
+
+    Attributes:
+        metrics: per column, accumulated online at every control tick (NaN for a failed run).
+        failure: per column, ``""`` or why it failed; ``t_fail_s`` ``(N,)`` when (s, NaN if not).
+        e0: initial tracking error ``q0 ⊖ q_ref(0)`` (rad), ``(N, nv)``.
+        t: recorded times (s), ``(K,)``; ``arrays`` the recorded signals ``(K, n, N)`` (see
+            :data:`fxst.recorder.RECORDED`), both empty when nothing was recorded.
+        saturated_s: ``(nv, N)`` time each joint was clipped (s), None without saturation.
+    """
+
+    metrics: tuple[Metrics, ...]
+    failure: tuple[str, ...]
+    t_fail_s: np.ndarray
+    e0: np.ndarray
+    t: np.ndarray
+    arrays: dict[str, np.ndarray]
+    saturated_s: np.ndarray | None
+
+
+def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
+              controller: Controller | None = None, record_every: int | None = None,
+              on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
+              backend: str = "auto", threads: int | None = None) -> EngineResult:
+    """Simulate ``run`` from ``N`` initial states in lock-step.
+
+    Args:
+        run: the resolved scenario (robot, controller, gains, plant, clock).
+        x0: initial tangent coordinates at neutral (rad), ``(nv, N)``; default the scenario's.
+        v0: initial velocities (rad/s), ``(nv, N)`` or ``(nv, 1)``; default the scenario's.
+        controller: a controller instance to use instead of the scenario's (tests, baselines).
+        record_every: keep every k-th control tick of the trajectory (None: keep none).
+        on_tick: called at every control tick as ``on_tick(k, t, e, u)`` (``(nv, N)`` each).
+        backend: one of :data:`BACKENDS`.
+        threads: OpenMP threads of the pool backend (default: the cores, at most one per
+            :data:`COLUMNS_PER_THREAD` columns).
+
+    Raises:
+        ScenarioError: a bad backend, initial state or a record that cannot fit in memory.
+    """
+    s, robot = run.scenario, run.robot
+    model, nv = robot.model, robot.nv
+    x0 = np.asarray(s.x0 if x0 is None else x0, dtype=float).reshape(nv, -1)
+    n_runs = x0.shape[1]
+    v0 = np.array(np.broadcast_to(np.asarray(s.v0 if v0 is None else v0, dtype=float)
+                                  .reshape(nv, -1), (nv, n_runs)))
+    if backend not in BACKENDS:
+        raise ScenarioError(f"backend {backend!r} is not one of {', '.join(BACKENDS)}")
+    assert s.control_period_s is not None  # resolved
+    clock = Clock(s.dt_s, run.steps_per_period, run.n_ticks)
+    check_memory(clock.n_ticks, record_every, model.nq, nv, n_runs, clock.control_period)
+    use_pool = backend == "pool" or (backend == "auto" and n_runs > 1)
+    if use_pool and threads is None:
+        threads = min(default_threads(), max(1, n_runs // COLUMNS_PER_THREAD))
+    nominal = PoolDynamics(model, threads) if use_pool else Dynamics(model)
+    assert s.perturbation is not None and s.disturbance is not None and s.reference is not None
+    plant = PinocchioPlant(model, s.perturbation, s.disturbance, clock, n_runs=n_runs,
+                           pool=use_pool, threads=threads or 1)
+    saturation = (Saturation(run.effort_limit, clock.n_ticks)
+                  if run.effort_limit is not None else None)
+    actuator = Actuator((saturation,) if saturation is not None else ())
+    sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
+              else None)
+    recorder = Recorder(model.nq, nv, n_runs, clock.n_ticks, record_every)
+    metrics = RunningMetrics(nv, n_runs, s.duration_s, s.convergence_tol_rad,
+                             s.accuracy_window_fraction)
+    neutral = np.repeat(pin.neutral(model)[:, None], n_runs, axis=1)
+    q0 = nominal.integrate(neutral, x0)
+    out = run_loop(nominal=nominal, controller=controller or run.make_controller(),
+                   plant=plant, actuator=actuator, sensor=sensor, reference=s.reference,
+                   clock=clock, q0=q0, v0=v0, recorder=recorder, metrics=metrics,
+                   v_max=s.v_max_rad_s, on_tick=on_tick)
+    sat = actuator.saturated_s()
+    per_run = []
+    for j in range(n_runs):
+        if out.failed[j]:
+            per_run.append(Metrics.undefined(nv, s.convergence_tol_rad,
+                                             s.accuracy_window_fraction, sat is not None))
+        else:
+            per_run.append(metrics.metrics(j, sat[:, j] if sat is not None else None))
+    return EngineResult(tuple(per_run), out.failed, out.t_fail, out.e0.T.copy(), recorder.t,
+                        recorder.arrays(), sat)
+

@@ -1,0 +1,50 @@
+"""Which columns of a batch failed, why and when; the state they are frozen at.
+
+A column fails when its controller raises or returns a bad torque, or when its state diverges;
+it is then frozen at its last good state (so it cannot poison a batch call) and marked with the
+reason and time. The other columns go on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["FailureTracker"]
+
+
+class FailureTracker:
+    """The failures of ``n_runs`` columns.
+
+    Attributes:
+        alive: ``(N,)`` bool, the columns still running.
+        reasons: per column, ``""`` or why it failed.
+        t_fail: ``(N,)`` time of the failure (s), NaN for a column that did not fail.
+    """
+
+    def __init__(self, n_runs: int) -> None:
+        self.alive = np.ones(n_runs, dtype=bool)
+        self.reasons = [""] * n_runs
+        self.t_fail = np.full(n_runs, np.nan)
+        self.frozen: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def any_failed(self) -> bool:
+        """True once some column has failed."""
+        return self.frozen is not None
+
+    def fail(self, cols: np.ndarray, reason: str, t: float, q_good: np.ndarray,
+             v_good: np.ndarray) -> None:
+        """Mark the columns ``cols`` (``(N,)`` bool) that are still alive as failed at ``t`` (s)
+        and remember the state ``(q_good, v_good)`` they are frozen at."""
+        for j in np.flatnonzero(cols & self.alive):
+            self.reasons[j] = reason
+            self.t_fail[j] = t
+        self.alive[cols] = False
+        self.frozen = (q_good.copy(), v_good.copy())
+
+    def restore(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Put the failed columns of ``q, v`` back to their frozen state (in place)."""
+        if self.frozen is not None:
+            dead = ~self.alive
+            q[:, dead] = self.frozen[0][:, dead]
+            v[:, dead] = self.frozen[1][:, dead]

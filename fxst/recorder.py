@@ -1,0 +1,113 @@
+"""What a run keeps of its trajectory: every ``record_every``-th control tick, preallocated.
+
+The arrays (:data:`RECORDED`) are ``(K, n, N)``: ``q`` and ``q_ref`` ``(K, nq, N)`` (rad), the
+others ``(K, nv, N)`` — ``v, v_ref`` rad/s, ``e`` rad, ``u`` N·m (applied), ``s`` rad/s,
+``eta_hat, eta`` rad/s². Their size is known before the run starts: :func:`record_bytes`
+gives it, and :func:`check_memory` refuses a run whose record (plus the engine's working set)
+would not fit in the memory available, naming the options that would make it fit.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from fxst.errors import ScenarioError
+
+__all__ = ["RECORDED", "Recorder", "record_bytes", "check_memory", "available_memory_bytes"]
+
+RECORDED = ("q", "v", "q_ref", "v_ref", "e", "u", "s", "eta_hat", "eta")
+#: The share of the available memory a run's record may take.
+MEMORY_SHARE = 0.8
+
+
+def recorded_ticks(n_ticks: int, record_every: int) -> int:
+    """Ticks kept of ``n_ticks + 1`` (``k = 0 … n_ticks``) when keeping one in ``record_every``."""
+    return n_ticks // record_every + 1
+
+
+def record_bytes(n_ticks: int, record_every: int | None, nq: int, nv: int, n_runs: int) -> int:
+    """Bytes of the recorded arrays (``record_every = None``: nothing recorded)."""
+    if record_every is None:
+        return 0
+    k = recorded_ticks(n_ticks, record_every)
+    return 8 * k * n_runs * (2 * nq + 7 * nv) + 8 * k
+
+
+def available_memory_bytes() -> int | None:
+    """``MemAvailable`` of ``/proc/meminfo`` (bytes), or None where it cannot be read."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
+def check_memory(n_ticks: int, record_every: int | None, nq: int, nv: int, n_runs: int,
+                 control_period_s: float) -> None:
+    """ScenarioError when the record of this run cannot fit in the memory available.
+
+    The message gives the size, what is available, and the ``record_every`` that would fit.
+    The limit can be set with ``FXST_MAX_RECORD_BYTES`` (bytes).
+    """
+    need = record_bytes(n_ticks, record_every, nq, nv, n_runs)
+    if need == 0:
+        return
+    env = os.environ.get("FXST_MAX_RECORD_BYTES", "").strip()
+    avail = available_memory_bytes()
+    limit = int(float(env)) if env else (int(MEMORY_SHARE * avail) if avail else None)
+    if limit is None or need <= limit:
+        return
+    assert record_every is not None
+    per_tick = need / recorded_ticks(n_ticks, record_every)
+    fit = max(1, int(np.ceil(n_ticks * per_tick / max(limit, 1.0))))
+    raise ScenarioError(
+        f"the trajectory of {n_runs} run(s) over {n_ticks} control ticks "
+        f"({n_ticks * control_period_s:g} s) would take {need / 2**30:.1f} GiB, more than the "
+        f"{limit / 2**30:.1f} GiB available to it; record fewer ticks (record_every >= {fit}, "
+        "fxst run --record-every), shorten the run, or keep no trajectory (fxst sweep keeps none "
+        "by default)")
+
+
+class Recorder:
+    """Preallocated arrays for the ticks ``k`` with ``k % record_every == 0``.
+
+    Args:
+        nq, nv, n_runs: shapes of the signals.
+        n_ticks: control ticks of the horizon (``k = 0 … n_ticks``).
+        record_every: keep one tick in this many (``None``: keep nothing).
+    """
+
+    def __init__(self, nq: int, nv: int, n_runs: int, n_ticks: int,
+                 record_every: int | None) -> None:
+        self.every = record_every
+        k = recorded_ticks(n_ticks, record_every) if record_every is not None else 0
+        dims = {"q": nq, "q_ref": nq}
+        self._arrays = {key: np.empty((k, dims.get(key, nv), n_runs)) for key in RECORDED}
+        self._t = np.empty(k)
+        self._n = 0
+
+    def wants(self, k: int) -> bool:
+        """True when tick ``k`` is to be recorded."""
+        return self.every is not None and k % self.every == 0
+
+    def record(self, t: float, signals: dict[str, np.ndarray]) -> None:
+        """Keep the signals of one tick at time ``t`` (s); every key of :data:`RECORDED`."""
+        i = self._n
+        self._t[i] = t
+        for key, arr in self._arrays.items():
+            arr[i] = signals[key]
+        self._n = i + 1
+
+    @property
+    def t(self) -> np.ndarray:
+        """Recorded times (s), ``(K,)``."""
+        return self._t[:self._n]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded arrays, ``(K, n, N)`` each (views, trimmed to the ticks recorded)."""
+        return {key: arr[:self._n] for key, arr in self._arrays.items()}
