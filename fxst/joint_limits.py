@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from fxst.errors import ScenarioError
 from fxst.reference import Reference
 from fxst.schedule import Sinusoid
 
@@ -138,7 +139,7 @@ def with_sinusoids(reference: Reference, amplitude: tuple[float, ...] | None = N
     value for every joint, or one per joint. Offsets (home) and phases are kept.
 
     Raises:
-        ValueError: a wrong count, a negative amplitude or a non-positive frequency.
+        ScenarioError: a wrong count, a negative amplitude or a non-positive frequency.
     """
     n = reference.nv
 
@@ -146,15 +147,15 @@ def with_sinusoids(reference: Reference, amplitude: tuple[float, ...] | None = N
         if vals is None:
             return [None] * n
         if len(vals) not in (1, n):
-            raise ValueError(f"{what} has {len(vals)} values; give 1 or {n} (one per joint)")
+            raise ScenarioError(f"{what} has {len(vals)} values; give 1 or {n} (one per joint)")
         return [float(v) for v in vals] * (n if len(vals) == 1 else 1)
 
     amps = per_joint(amplitude, "--ref-amplitude")
     freqs = per_joint(frequency_rad_s, "--ref-frequency")
     if any(a is not None and not (np.isfinite(a) and a >= 0) for a in amps):
-        raise ValueError(f"--ref-amplitude {list(amplitude or ())} must be >= 0 (rad or m)")
+        raise ScenarioError(f"--ref-amplitude {list(amplitude or ())} must be >= 0 (rad or m)")
     if any(w is not None and not (np.isfinite(w) and w > 0) for w in freqs):
-        raise ValueError(f"--ref-frequency {list(frequency_rad_s or ())} must be > 0 rad/s")
+        raise ScenarioError(f"--ref-frequency {list(frequency_rad_s or ())} must be > 0 rad/s")
     joints = tuple(Sinusoid(s.amplitude if a is None else a, s.frequency_rad_s if w is None else w,
                             s.phase_rad, s.offset)
                    for s, a, w in zip(reference.joints, amps, freqs, strict=True))

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from fxst.errors import ScenarioError
 from fxst.schedule import Sinusoid
 
 __all__ = ["LinkPerturbation", "Perturbation", "PerturbedModel", "table1", "NO_PERTURBATION",
@@ -100,7 +101,7 @@ def table1(joints: tuple[str, str] = ("joint1", "joint2")) -> Perturbation:
 def _check_relative(relative: float, what: str) -> float:
     r = float(relative)
     if not (np.isfinite(r) and -1.0 < r < 1.0):
-        raise ValueError(f"{what} relative change {relative!r} must be a fraction in (-1, 1) "
+        raise ScenarioError(f"{what} relative change {relative!r} must be a fraction in (-1, 1) "
                          "(0.05 is 5 %)")
     return r
 
@@ -111,7 +112,7 @@ def sinusoidal(joints: tuple[str, ...] | list[str], relative: float = 0.05,
     schedule (5 % of m1, ``sin t``) for any number of links. The default of the n-DOF arms."""
     r = _check_relative(relative, "sinusoidal")
     if not (np.isfinite(frequency_rad_s) and frequency_rad_s > 0):
-        raise ValueError(f"sinusoidal frequency {frequency_rad_s!r} must be > 0 rad/s")
+        raise ScenarioError(f"sinusoidal frequency {frequency_rad_s!r} must be > 0 rad/s")
     s = Sinusoid(r, float(frequency_rad_s))
     return Perturbation(tuple(LinkPerturbation(j, s, s) for j in joints),
                         f"sinusoidal:{r:g}:{frequency_rad_s:g}")
@@ -154,7 +155,7 @@ def _number(text: str, spec: str) -> float:
     try:
         return float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
     except ValueError:
-        raise ValueError(f"perturbation {spec!r}: {text!r} is not a number (give 0.05 or "
+        raise ScenarioError(f"perturbation {spec!r}: {text!r} is not a number (give 0.05 or "
                          "5%)") from None
 
 
@@ -165,15 +166,15 @@ def from_spec(spec: str, joints: tuple[str, ...] | list[str]) -> Perturbation:
     kind = kind.lower()
     max_args = {"none": 0, "table1": 0, "sinusoidal": 2, "constant": 1, "random": 2}
     if kind not in max_args:
-        raise ValueError(f"unknown perturbation {spec!r}; accepted: {', '.join(PRESETS)}")
+        raise ScenarioError(f"unknown perturbation {spec!r}; accepted: {', '.join(PRESETS)}")
     if len(args) > max_args[kind] or (kind == "constant" and not args):
-        raise ValueError(f"perturbation {spec!r} does not match "
+        raise ScenarioError(f"perturbation {spec!r} does not match "
                          f"{next(k for k in PRESETS if k.startswith(kind))}")
     if kind == "none":
         return NO_PERTURBATION
     if kind == "table1":
         if len(joints) != 2:
-            raise ValueError(f"perturbation 'table1' is for a 2-joint arm; the robot has "
+            raise ScenarioError(f"perturbation 'table1' is for a 2-joint arm; the robot has "
                              f"{len(joints)} joints")
         return table1(tuple(joints))
     if kind == "random":
@@ -181,7 +182,7 @@ def from_spec(spec: str, joints: tuple[str, ...] | list[str]) -> Perturbation:
         try:
             seed = int(args[1]) if len(args) > 1 else 0
         except ValueError:
-            raise ValueError(f"perturbation {spec!r}: seed {args[1]!r} is not an "
+            raise ScenarioError(f"perturbation {spec!r}: seed {args[1]!r} is not an "
                              "integer") from None
         return seeded_random(joints, p, seed)
     if kind == "constant":
@@ -205,7 +206,7 @@ class PerturbedModel:
         self._items = []
         for lp in perturbation.links:
             if not self.model.existJointName(lp.joint):
-                raise ValueError(f"perturbation names joint {lp.joint!r}, which the robot does "
+                raise ScenarioError(f"perturbation names joint {lp.joint!r}, which the robot does "
                                  f"not have; joints: {', '.join(list(model.names)[1:])}")
             jid = self.model.getJointId(lp.joint)
             # a live reference into the copy's inertias: edited in place below

@@ -2,28 +2,40 @@
 ``add_parser(subparsers)`` (which sets ``func``) — add a module name to ``COMMANDS`` to add one.
 
 Bad input is one line on stderr (``fxst <command>: error: …``) and exit status 2, never a
-traceback.
+traceback: exactly :class:`fxst.errors.FxstError` and the ``OSError`` of a file the user named
+(``"<file>: <reason>"``). Any other exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 
-from fxst.errors import UsageError
+from fxst.errors import FxstError, UsageError
 
-__all__ = ["main", "ArgumentParser", "UsageError", "COMMANDS"]
+__all__ = ["main", "ArgumentParser", "UsageError", "COMMANDS", "NEGATIVE_NUMBER"]
 
 COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep"]
 
+NEGATIVE_NUMBER = re.compile(r"^-(\.?\d|inf|nan)", re.IGNORECASE)
+"""An argument that starts like a negative number (``-0.5,0.2``, ``-1e-4``, ``-.5``, ``-inf``):
+an option's value, never an option (no fxst option name starts with a digit)."""
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse with one-line errors (the usage is in ``--help``)."""
+    """argparse with one-line errors (the usage is in ``--help``) and negative numbers as
+    values: ``--x0 -0.5,0.2`` and ``--dt -1e-4`` give the option its value (which its type may
+    then refuse), as ``--x0=-0.5,0.2`` does."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        message = " ".join(message.split())  # one line, whatever argparse composed
         sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
         raise SystemExit(2)
 
@@ -41,6 +53,14 @@ def build_parser() -> ArgumentParser:
     return parser
 
 
+def one_line(exc: BaseException) -> str:
+    """The first non-empty line of an error's message (its class name if it has none)."""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return f"{exc.filename}: {exc.strerror or exc}"
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``fxst`` console script; returns the exit status."""
     parser = build_parser()
@@ -51,12 +71,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    prog = f"fxst {args.command}"
     try:
         return int(args.func(args) or 0)
-    except (UsageError, ValueError, OSError) as exc:
-        prog = f"fxst {args.command}"
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        sys.stderr.write(f"{prog}: error: {msg}\n")
+    except FxstError as exc:
+        sys.stderr.write(f"{prog}: error: {one_line(exc)}\n")
+        return 2
+    except OSError as exc:
+        if exc.filename is None:  # not a file the user named: a bug, keep its traceback
+            raise
+        sys.stderr.write(f"{prog}: error: {one_line(exc)}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")

@@ -19,6 +19,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from fxst.errors import OutDirError
 from fxst.robot import Robot
 from fxst.simulation import RunResult
 from fxst.viewer.motion import (
@@ -76,7 +77,7 @@ def write_html(source: Source, path: str | Path, speed: float = 1.0, force: bool
         p.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(p, page)
     except OSError as exc:
-        raise ValueError(f"cannot write --html {str(path)!r}: {exc.strerror or exc}") from None
+        raise OutDirError(f"cannot write --html {str(path)!r}: {exc.strerror or exc}") from None
     return info
 
 
@@ -85,19 +86,21 @@ def check_html_target(path: str | Path, force: bool) -> Path:
     created only when the file is written).
 
     Raises:
-        ValueError: ``path`` is a folder, exists (without ``force``), or cannot be written.
+        OutDirError: ``path`` is empty, a folder, exists (without ``force``), or cannot be written.
     """
+    if not str(path).strip():
+        raise OutDirError(f"--html {str(path)!r} is empty; give a file name, e.g. run.html")
     p = Path(path)
     if p.is_dir():
-        raise ValueError(f"--html {str(path)!r} is a folder; give a file name, e.g. run.html")
+        raise OutDirError(f"--html {str(path)!r} is a folder; give a file name, e.g. run.html")
     if p.exists() and not force:
-        raise ValueError(f"--html {str(path)!r} already exists; use --force to overwrite it or "
+        raise OutDirError(f"--html {str(path)!r} already exists; use --force to overwrite it or "
                          "choose another name")
     folder = p.absolute().parent
     while not folder.exists():
         folder = folder.parent
     if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
-        raise ValueError(f"--html {str(path)!r} cannot be written: {str(folder)!r} is not a "
+        raise OutDirError(f"--html {str(path)!r} cannot be written: {str(folder)!r} is not a "
                          "writable folder")
     return p
 

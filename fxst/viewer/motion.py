@@ -128,9 +128,9 @@ def frame_indices(t: np.ndarray, speed: float = 1.0, fps: float = DEFAULT_FPS) -
         ``(F,)`` increasing int indices into ``t``.
     """
     if not (math.isfinite(speed) and speed > 0):
-        raise ValueError(f"speed {speed!r} must be a positive finite number (1 = real time)")
+        raise MotionError(f"speed {speed!r} must be a positive finite number (1 = real time)")
     if not (math.isfinite(fps) and fps > 0):
-        raise ValueError(f"fps {fps!r} must be a positive finite number")
+        raise MotionError(f"fps {fps!r} must be a positive finite number")
     t = np.asarray(t, dtype=float)
     if t.size <= 1:
         return np.zeros(t.size, dtype=int)

@@ -54,7 +54,7 @@ def _bind_web_sockets(port: int | None) -> list[socket.socket]:
     first free port from :data:`DEFAULT_PORT` on."""
     if port is not None:
         if not (isinstance(port, int) and 0 <= port <= 65535):
-            raise ValueError(f"port {port!r} is not a TCP port number (0 to 65535; 0 picks a "
+            raise PortInUseError(f"port {port!r} is not a TCP port number (0 to 65535; 0 picks a "
                              "free one)")
         try:
             return tornado.netutil.bind_sockets(port, address=HOST, family=socket.AF_INET)
@@ -62,13 +62,13 @@ def _bind_web_sockets(port: int | None) -> list[socket.socket]:
             if exc.errno == errno.EADDRINUSE:
                 raise PortInUseError(f"port {port} on {HOST} is already in use; choose another "
                                      "--port, or --port 0 for any free one") from None
-            raise ValueError(f"cannot listen on {HOST}:{port}: {exc.strerror or exc}") from None
+            raise PortInUseError(f"cannot listen on {HOST}:{port}: {exc.strerror or exc}") from None
     for p in range(DEFAULT_PORT, DEFAULT_PORT + _PORT_TRIES):
         try:
             return tornado.netutil.bind_sockets(p, address=HOST, family=socket.AF_INET)
         except OSError as exc:
             if exc.errno != errno.EADDRINUSE:
-                raise ValueError(f"cannot listen on {HOST}:{p}: {exc.strerror or exc}") from None
+                raise PortInUseError(f"cannot listen on {HOST}:{p}: {exc.strerror or exc}") from None
     raise PortInUseError(f"ports {DEFAULT_PORT}-{DEFAULT_PORT + _PORT_TRIES - 1} on {HOST} are "
                          "all in use; choose a --port, or --port 0 for any free one")
 
