@@ -42,6 +42,7 @@ from fxst.robot import (
     Robot,
     RobotError,
     UrdfInfo,
+    build_model_quietly,
     check_dynamics,
     inspect_urdf,
     mid_range_configuration,
@@ -248,8 +249,11 @@ def load(name_or_path: str, package_dirs: tuple[str, ...] = (),
         joints: the joints to drive (the others are locked); None: the default choice.
     Raises:
         RobotError: unknown name (with the close matches), a robot that is not a fixed-base
-            arm, or a URDF that cannot be used.
+            arm, a URDF that cannot be used, a package folder that does not exist, a joint
+            named twice.
     """
+    check_package_dirs(package_dirs)
+    check_joint_names(joints)
     entry = find_entry(name_or_path)
     if entry is not None:
         urdf, srdf, dirs = _entry_files(entry)
@@ -266,6 +270,37 @@ def load(name_or_path: str, package_dirs: tuple[str, ...] = (),
     hint = f" (did you mean {', '.join(close)}?)" if close else ""
     raise RobotError(f"unknown robot {name_or_path!r}{hint}; known: {', '.join(names)}, "
                      "or a path to a .urdf file")
+
+
+def check_package_dirs(package_dirs: tuple[str, ...] | list[str]) -> None:
+    """Every folder given for meshes exists.
+
+    Raises:
+        RobotError: naming the first that is not a folder.
+    """
+    for d in package_dirs:
+        if not str(d).strip() or not Path(d).is_dir():
+            what = "is a file" if Path(d).is_file() else "does not exist"
+            raise RobotError(f"--package-dir {str(d)!r} {what}; give a folder that holds the "
+                             "meshes' packages")
+
+
+def check_joint_names(joints: tuple[str, ...] | list[str] | None) -> None:
+    """The joints to drive are named once each.
+
+    Raises:
+        RobotError: naming the joint given twice (or an empty name).
+    """
+    if joints is None:
+        return
+    seen: set[str] = set()
+    for j in joints:
+        if not isinstance(j, str) or not j.strip():
+            raise RobotError(f"--joints {list(joints)!r} has an empty joint name")
+        if j in seen:
+            raise RobotError(f"--joints {','.join(joints)} names joint {j!r} twice; give each "
+                             "joint to drive once")
+        seen.add(j)
 
 
 def auto_locked_joints(info: UrdfInfo, movable: list[str]) -> tuple[str, ...]:
@@ -329,18 +364,15 @@ def load_path(path: str | Path, name: str | None = None, package_dirs: tuple[str
         j = floating[0]
         raise RobotError(f"{where} has a {j.type} joint {j.name!r}: a floating-base or mobile "
                          f"robot; fxst drives fixed-base arms only; {_arms_hint()}")
-    try:
-        full = pin.buildModelFromUrdf(str(path))
-    except (RuntimeError, ValueError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotError(f"cannot parse {where}: {first}") from None
+    full = build_model_quietly(path, where)
     unlimited_where_unset(full)
     movable = list(full.names[1:])
     if not movable:
         raise RobotError(f"{where} has no moving joint")
 
     if joints is not None:
-        driven = list(dict.fromkeys(joints))
+        check_joint_names(joints)
+        driven = list(joints)
         if not driven:
             raise RobotError(f"--joints is empty; {where} has joints {', '.join(movable)}")
         for j in driven:

@@ -21,11 +21,15 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import tempfile
 import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -34,7 +38,10 @@ from fxst.errors import RobotError
 
 __all__ = ["Robot", "RobotError", "RobotWarning", "UrdfJoint", "UrdfInfo", "robots_dir",
            "inspect_urdf", "resolve_mesh", "check_dynamics", "reduce_model",
-           "mid_range_configuration", "unlimited_where_unset", "load_urdf", "load_robot"]
+           "mid_range_configuration", "unlimited_where_unset", "load_urdf", "load_robot",
+           "parser_messages", "build_model_quietly"]
+
+T = TypeVar("T")
 
 
 
@@ -111,7 +118,7 @@ class Robot:
 
         Meshes listed in :attr:`missing_meshes` are left out, with a :class:`RobotWarning`.
         """
-        full = pin.buildModelFromUrdf(str(self.urdf_path))
+        full = build_model_quietly(self.urdf_path, f"URDF {str(self.urdf_path)!r}")
         dirs = list(self.package_dirs)
         if self.missing_meshes:
             warnings.warn(f"{self.name}: {len(self.missing_meshes)} mesh file(s) not found "
@@ -289,6 +296,56 @@ def _urdf_without_missing_meshes(path: Path, package_dirs: list[str], missing: s
                 if mesh is not None and mesh.get("filename", "") in missing:
                     link.remove(el)
     return ET.tostring(root, encoding="unicode")
+
+
+# -- Pinocchio's URDF parser, without its stderr ----------------------------------------------
+
+def parser_messages(fn: Callable[[], T]) -> tuple[T | None, BaseException | None, list[str]]:
+    """Call ``fn()`` with the process's stderr (file descriptor 2) captured: urdfdom, inside
+    Pinocchio, prints its reasons (``Error: ...``) there, not in the exception it raises.
+
+    Returns:
+        ``(result, None, lines)`` or ``(None, exc, lines)`` for a ``RuntimeError`` /
+        ``ValueError`` of the parser; ``lines``: what it printed, one stripped line each.
+        Other exceptions propagate (after stderr is restored).
+    """
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as tmp:
+        saved = os.dup(2)
+        try:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                result, error = fn(), None
+            except (RuntimeError, ValueError) as exc:  # the parser's own: reported by the caller
+                result, error = None, exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode("utf-8", errors="replace")
+    return result, error, [line.strip() for line in text.splitlines() if line.strip()]
+
+
+def _parser_reason(error: BaseException, lines: list[str]) -> str:
+    """The parser's first ``Error:`` line without its prefix, else the exception's first line."""
+    for line in lines:
+        if line.lower().startswith("error:"):
+            return " ".join(line[len("error:"):].split())
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def build_model_quietly(path: str | Path, where: str) -> pin.Model:
+    """``pin.buildModelFromUrdf(path)`` with urdfdom's stderr lines turned into the reason.
+
+    Raises:
+        RobotError: ``cannot parse <where>: <urdfdom's reason>``, one line.
+    """
+    model, error, lines = parser_messages(lambda: pin.buildModelFromUrdf(str(path)))
+    if error is not None or model is None:
+        raise RobotError(f"cannot parse {where}: "
+                         f"{_parser_reason(error or RuntimeError('no model'), lines)}")
+    return model
 
 
 # -- the model as Pinocchio built it ----------------------------------------------------------

@@ -208,6 +208,9 @@ def read_config(path: str | Path) -> Scenario:
         ScenarioError: a key missing, unknown or of the wrong type (the message names the file
             and the key).
     """
+    if not str(path).strip():
+        raise OutDirError(f"--config {str(path)!r} is empty; give a config.json or its run "
+                          "folder")
     p = Path(path)
     if p.is_dir():
         p = p / "config.json"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -74,6 +75,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     prog = f"fxst {args.command}"
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:  # the reader of stdout went away (fxst ... | head): not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes at exit
+        os.close(devnull)
+        return 141
     except FxstError as exc:
         sys.stderr.write(f"{prog}: error: {one_line(exc)}\n")
         return 2

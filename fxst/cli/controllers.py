@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import inspect
+import re
 import sys
 
 from tabulate import tabulate
@@ -18,7 +19,16 @@ from fxst.controllers import ControllerError, controller_names, default_params, 
 from fxst.controllers.base import params_to_dict
 from fxst.controllers.plugins import FILE_MODULE_PREFIX, plugin_entry_points
 
-__all__ = ["add_parser", "controllers_command", "controller_source"]
+__all__ = ["add_parser", "controllers_command", "controller_source", "plain_text"]
+
+_RST_ROLE = re.compile(r":[a-z]+(?::[a-z]+)?:`~?([^`]+)`")
+_RST_LITERAL = re.compile(r"``(.+?)``", re.DOTALL)
+
+
+def plain_text(doc: str) -> str:
+    """A docstring as a terminal shows it: RST literals ````x```` and roles ``:func:`x``` →
+    ``x``."""
+    return _RST_LITERAL.sub(r"\1", _RST_ROLE.sub(r"\1", doc))
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -59,7 +69,7 @@ def _gains(cls: type) -> str:
 
 def _first_line(text: str | None) -> str:
     """The first paragraph of a docstring, on one line."""
-    text = inspect.cleandoc(text or "")
+    text = plain_text(inspect.cleandoc(text or ""))
     return " ".join(text.split("\n\n")[0].split())
 
 
@@ -94,7 +104,7 @@ def _describe(spec: str) -> int:
     else:
         doc = inspect.getdoc(cls)
     if doc:
-        print(doc + "\n")
+        print(plain_text(doc) + "\n")
     params = params_to_dict(default_params(cls))
     if params:
         print(tabulate(params.items(), headers=["gain / option", "default"]))

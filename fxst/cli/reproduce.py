@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from fxst.cli.common import positive_float
+from fxst.errors import UsageError
 
 __all__ = ["add_parser"]
 
@@ -30,7 +31,7 @@ def reproduce_command(args: argparse.Namespace) -> int:
     from fxst.reproduce import reproduce
 
     if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers {args.workers} must be >= 1")
+        raise UsageError(f"--workers {args.workers} must be >= 1 (processes)")
     reproduce(args.out, duration_s=args.duration, studies_on=not args.no_studies,
               quick=args.quick, force=args.force, workers=args.workers)
     return 0

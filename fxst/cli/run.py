@@ -7,12 +7,14 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 from tabulate import tabulate
 
 from fxst.catalog import find_entry
-from fxst.cli import UsageError
 from fxst.cli.common import float_list, gain_pair, name_list, positive_float
+from fxst.cli.view import add_view_arguments
 from fxst.disturbance import zero as zero_disturbance
+from fxst.errors import ScenarioError, UsageError
 from fxst.joint_limits import reference_violations, with_sinusoids
 from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
@@ -37,7 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="overwrite a run already in --out")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.add_argument("--view", action="store_true", help="then play the run in the browser "
-                   "(meshcat on 127.0.0.1, as `fxst view`; Ctrl-C to stop)")
+                   "(meshcat on 127.0.0.1, as `fxst view`; Ctrl-C to stop); with --port, "
+                   "--speed, --open")
+    add_view_arguments(p, speed_default=None)
     p.set_defaults(func=run_command)
 
 
@@ -61,7 +65,9 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=positive_float, help="simulated time, s (default 5)")
     p.add_argument("--dt", type=positive_float, help="plant (RK4) step, s (default 1e-4)")
     p.add_argument("--control-period", type=positive_float,
-                   help="control period, s, a whole multiple of --dt (default 1e-4)")
+                   help="control period, s, a whole multiple of --dt (default: equal to --dt, "
+                   "as in fxst sweep; with --config, the file's unless it equals the file's "
+                   "step and --dt changes that)")
     p.add_argument("--no-perturbation", action="store_true", help="true plant = nominal model")
     p.add_argument("--perturbation", metavar="SPEC",
                    help="link mass/inertia schedule of the true plant: none, table1, "
@@ -88,7 +94,7 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario the options describe (not yet resolved against the robot)."""
-    s = read_config(args.config) if args.config else Scenario()
+    s = read_config(args.config) if args.config is not None else Scenario()
     changes: dict = {}
     if args.robot is not None:
         robot_arg = args.robot
@@ -114,11 +120,15 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         try:
             data = json.loads(Path(args.gains_file).read_text())
         except FileNotFoundError:
-            raise ValueError(f"gains file not found: {args.gains_file!r}") from None
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"gains file {args.gains_file!r} is not JSON: {exc}") from None
+            raise UsageError(f"--gains-file {args.gains_file!r} not found") from None
+        except IsADirectoryError:
+            raise UsageError(f"--gains-file {args.gains_file!r} is a folder, not a JSON file") \
+                from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise UsageError(f"--gains-file {args.gains_file!r} is not JSON: {exc}") from None
         if not isinstance(data, dict):
-            raise ValueError(f"gains file {args.gains_file!r} must hold a JSON object")
+            raise UsageError(f"--gains-file {args.gains_file!r} must hold a JSON object of "
+                             'gains, e.g. {"ks1": 300}')
         gains.update(data)
     for name, value in args.gain or ():
         gains[name] = value
@@ -128,11 +138,14 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                        ("convergence_tol", "convergence_tol_rad")):
         if getattr(args, opt) is not None:
             changes[field] = getattr(args, opt)
+    if args.dt is not None and args.control_period is None and args.config is not None \
+            and s.control_period_s in (None, s.dt_s):
+        changes["control_period_s"] = None  # the file's period was its step: follow --dt
     if args.saturate:
         changes["saturate"] = True
     if args.encoder_counts is not None or args.q_noise or args.v_noise:
         if args.encoder_counts is not None and args.encoder_counts < 1:
-            raise ValueError(f"--encoder-counts {args.encoder_counts} must be a positive "
+            raise UsageError(f"--encoder-counts {args.encoder_counts} must be a positive "
                              "number of counts per revolution")
         changes["sensors"] = SensorModel(args.encoder_counts or 0, args.q_noise or 0.0,
                                          args.v_noise or 0.0, args.sensor_seed)
@@ -177,13 +190,44 @@ def print_metrics(result: RunResult, file=None) -> None:
         print(f"FAILED: {result.trajectory.failure}", file=file)
 
 
+def check_view_options(args: argparse.Namespace) -> None:
+    """``--port``, ``--speed``, ``--open`` only with ``--view``."""
+    if args.view:
+        return
+    for opt, given in (("--port", args.port is not None), ("--speed", args.speed is not None),
+                       ("--open", args.open)):
+        if given:
+            raise UsageError(f"{opt} is for the viewer; add --view (or use fxst view RUN_DIR)")
+
+
+def check_sizes(scenario: Scenario, nv: int) -> None:
+    """The reference and disturbance (from --config) have one entry per joint of the robot."""
+    if scenario.reference is not None and scenario.reference.nv != nv:
+        raise ScenarioError(f"the reference has {scenario.reference.nv} joints; the robot has "
+                            f"{nv}, so give {nv} (or leave reference null for the default)")
+    if scenario.disturbance is not None and len(scenario.disturbance.terms) != nv:
+        raise ScenarioError(f"the disturbance has {len(scenario.disturbance.terms)} terms; the "
+                            f"robot has {nv} joints, so give {nv} (or leave disturbance null)")
+
+
 def run_command(args: argparse.Namespace) -> int:
     """``fxst run``."""
+    check_view_options(args)
     scenario = scenario_from_args(args)
     run = resolve(scenario)
     scenario, robot = run.scenario, run.robot
-    out = prepare_out_dir(args.out, args.force) if args.out else None
-    result = simulate(scenario, robot)
+    check_sizes(scenario, robot.nv)
+    out_existed = args.out is not None and Path(args.out).exists()
+    out = prepare_out_dir(args.out, args.force) if args.out is not None else None
+    try:
+        with np.errstate(all="ignore"):  # a diverging run is reported as FAILED, not warned
+            result = simulate(scenario, robot)
+        if out is not None:
+            write_run(result, out)
+    except BaseException:
+        if out is not None and not out_existed:
+            _remove_if_empty(out)  # leave no empty run folder behind
+        raise
     if args.json:
         print(json.dumps(result.metrics.to_dict(), indent=2))
     else:
@@ -192,11 +236,24 @@ def run_command(args: argparse.Namespace) -> int:
                   f"{', '.join(robot.locked_joints)}")
         print_metrics(result)
     if out is not None:
-        write_run(result, out)
         print(f"wrote {out}/trajectory.npz, metrics.json, config.json")
     if args.view:
-        from fxst.cli.view import play_live
-        from fxst.viewer import motion_from_result
-
-        play_live(motion_from_result(result, robot), port=None, speed=1.0)
+        play_live(result, robot, port=args.port, speed=args.speed or 1.0, open_browser=args.open)
     return 0 if result.ok else 1
+
+
+def play_live(result: RunResult, robot, *, port: int | None, speed: float,
+              open_browser: bool) -> int:
+    """Play a finished run in the live viewer (``fxst run --view``)."""
+    from fxst.cli import view
+    from fxst.viewer import motion_from_result
+
+    return view.play_live(motion_from_result(result, robot), port, speed, open_browser,
+                          prog="fxst run")
+
+
+def _remove_if_empty(folder: Path) -> None:
+    try:
+        folder.rmdir()  # only an empty folder: a file in it keeps it
+    except OSError:
+        pass

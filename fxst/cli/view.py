@@ -3,14 +3,36 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import time
+import warnings
 import webbrowser
+from collections.abc import Iterator
 
 from fxst.cli.common import positive_float
+from fxst.errors import UsageError
 
-__all__ = ["add_parser", "add_view_arguments", "port_number", "play_live"]
+__all__ = ["add_parser", "add_view_arguments", "port_number", "play_live", "one_line_warnings"]
+
+
+@contextlib.contextmanager
+def one_line_warnings(prog: str, file=None) -> Iterator[None]:
+    """Print each warning raised inside the block as one line ``<prog>: warning: <message>``
+    (e.g. a mesh file that cannot be found), not as the ``warnings`` module's two lines."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("default")
+        try:
+            yield
+        finally:
+            out = file if file is not None else sys.stderr
+            seen = set()
+            for w in caught:
+                msg = " ".join(str(w.message).split())
+                if msg not in seen:
+                    seen.add(msg)
+                    print(f"{prog}: warning: {msg}", file=out, flush=True)
 
 
 def port_number(text: str) -> int:
@@ -43,9 +65,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=view_command)
 
 
-def add_view_arguments(p: argparse.ArgumentParser) -> None:
-    """The playback options (shared with ``fxst run --view``)."""
-    p.add_argument("--speed", type=positive_float, default=1.0,
+def add_view_arguments(p: argparse.ArgumentParser, speed_default: float | None = 1.0) -> None:
+    """The playback options (shared with ``fxst run --view``, which leaves ``speed`` ``None``
+    when not given, to refuse it without ``--view``)."""
+    p.add_argument("--speed", type=positive_float, default=speed_default,
                    help="playback speed, × real time (default 1)")
     p.add_argument("--port", type=port_number, default=None,
                    help="web port of the live viewer on 127.0.0.1 (default: first free from "
@@ -55,12 +78,15 @@ def add_view_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def play_live(source, port: int | None, speed: float, open_browser: bool = False,
-              file=sys.stdout) -> int:
+              file=None, prog: str = "fxst view") -> int:
     """Serve ``source`` (run folder, RunResult or Motion) on 127.0.0.1 until Ctrl-C; stop the
-    server cleanly then. Returns the exit status (0)."""
+    server cleanly then. Returns the exit status (0). Warnings (a missing mesh) are one line
+    each on stderr, ``<prog>: warning: ...``."""
     from fxst.viewer import serve
 
-    live = serve(source, port=port, speed=speed)
+    file = file if file is not None else sys.stdout  # looked up now: stdout may be replaced
+    with one_line_warnings(prog):
+        live = serve(source, port=port, speed=speed)
     try:
         info = live.info
         print(f"meshcat: {live.url}", file=file)
@@ -84,21 +110,22 @@ def view_command(args: argparse.Namespace) -> int:
 
     if args.html is not None:
         if args.port is not None:
-            raise ValueError("--port is for the live viewer; --html writes a file and serves "
+            raise UsageError("--port is for the live viewer; --html writes a file and serves "
                              "nothing")
         if args.open:
-            raise ValueError("--open is for the live viewer; --html writes a file and serves "
+            raise UsageError("--open is for the live viewer; --html writes a file and serves "
                              "nothing")
         check_html_target(args.html, args.force)
     elif args.force:
-        raise ValueError("--force applies to --html FILE only")
+        raise UsageError("--force applies to --html FILE only")
     motion = load_motion(args.run_dir)
     if motion.truncated_at_s is not None:
         print(f"note: the run failed at t = {motion.truncated_at_s:g} s; showing it up to there",
               file=sys.stderr)
     if args.html is None:
         return play_live(motion, args.port, args.speed, args.open)
-    info = write_html(motion, args.html, speed=args.speed, force=args.force)
+    with one_line_warnings("fxst view"):
+        info = write_html(motion, args.html, speed=args.speed, force=args.force)
     size_mb = os.path.getsize(args.html) / 1e6
     print(f"wrote {args.html} ({size_mb:.2f} MB, {info.frames} frames, {info.playback_s:.3g} s "
           f"at {info.speed:g}× real time)")
