@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -200,14 +201,27 @@ def check_view_options(args: argparse.Namespace) -> None:
             raise UsageError(f"{opt} is for the viewer; add --view (or use fxst view RUN_DIR)")
 
 
-def check_sizes(scenario: Scenario, nv: int) -> None:
-    """The reference and disturbance (from --config) have one entry per joint of the robot."""
+def check_sizes(scenario: Scenario, joint_names: tuple[str, ...], params: object = None) -> None:
+    """Per-joint values fit the robot: the reference and disturbance (from --config) have one
+    entry per joint, the perturbation names its joints, a per-joint gain has 1 or n values."""
+    nv = len(joint_names)
     if scenario.reference is not None and scenario.reference.nv != nv:
         raise ScenarioError(f"the reference has {scenario.reference.nv} joints; the robot has "
                             f"{nv}, so give {nv} (or leave reference null for the default)")
     if scenario.disturbance is not None and len(scenario.disturbance.terms) != nv:
         raise ScenarioError(f"the disturbance has {len(scenario.disturbance.terms)} terms; the "
                             f"robot has {nv} joints, so give {nv} (or leave disturbance null)")
+    if scenario.perturbation is not None:
+        for lp in scenario.perturbation.links:
+            if lp.joint not in joint_names:
+                raise ScenarioError(f"the perturbation names joint {lp.joint!r}, which the robot "
+                                    f"does not drive; its joints: {', '.join(joint_names)}")
+    parsed = ({f.name: getattr(params, f.name) for f in dataclasses.fields(params)}
+              if dataclasses.is_dataclass(params) else {})
+    for name, value in parsed.items():
+        if isinstance(value, tuple | list) and len(value) not in (1, nv):
+            raise ScenarioError(f"gain {name}={list(value)} has {len(value)} values; the robot "
+                                f"has {nv} joints, so give 1 or {nv}")
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -216,7 +230,7 @@ def run_command(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     run = resolve(scenario)
     scenario, robot = run.scenario, run.robot
-    check_sizes(scenario, robot.nv)
+    check_sizes(scenario, robot.joint_names, run.params)
     out_existed = args.out is not None and Path(args.out).exists()
     out = prepare_out_dir(args.out, args.force) if args.out is not None else None
     try:

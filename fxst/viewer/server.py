@@ -68,7 +68,8 @@ def _bind_web_sockets(port: int | None) -> list[socket.socket]:
             return tornado.netutil.bind_sockets(p, address=HOST, family=socket.AF_INET)
         except OSError as exc:
             if exc.errno != errno.EADDRINUSE:
-                raise PortInUseError(f"cannot listen on {HOST}:{p}: {exc.strerror or exc}") from None
+                raise PortInUseError(f"cannot listen on {HOST}:{p}: {exc.strerror or exc}") \
+                    from None
     raise PortInUseError(f"ports {DEFAULT_PORT}-{DEFAULT_PORT + _PORT_TRIES - 1} on {HOST} are "
                          "all in use; choose a --port, or --port 0 for any free one")
 
