@@ -115,3 +115,166 @@ def test_sensor_options_limit_accuracy_and_rerun(tmp_path, capsys):
     assert run_cli(capsys, "run", "--config", str(out), "--out", str(out2))[0] == 0
     with np.load(out / "trajectory.npz") as a, np.load(out2 / "trajectory.npz") as b:
         np.testing.assert_array_equal(a["u"], b["u"])
+
+
+# -- one error family; negative numbers; the control period; files; messages ----------------
+
+def test_a_bug_keeps_its_traceback(monkeypatch):
+    """Only FxstError (and OSError of a named file) is bad input: a ValueError from inside fxst
+    is a bug and propagates."""
+    import fxst.cli.run
+
+    def broken(*args, **kwargs):
+        raise ValueError("an internal bug")
+
+    monkeypatch.setattr(fxst.cli.run, "simulate", broken)
+    with pytest.raises(ValueError, match="an internal bug"):
+        main(["run", *SHORT])
+
+
+def test_negative_numbers_are_option_values(tmp_path, capsys):
+    out = tmp_path / "neg"
+    code, _, err = run_cli(capsys, "run", "--x0", "-0.5,0.2", "--v0", "-0.1,-.2",
+                           "--duration", "0.05", "--out", str(out))
+    assert code == 0, err
+    scenario = json.loads((out / "config.json").read_text())["scenario"]
+    assert scenario["x0"] == [-0.5, 0.2] and scenario["v0"] == [-0.1, -0.2]
+    code, _, err = run_cli(capsys, "run", "--dt", "-1e-4")
+    assert code == 2 and "--dt: '-1e-4' must be a positive" in err
+
+
+def test_dt_alone_sets_the_control_period(tmp_path, capsys):
+    """--dt 1e-3 alone is not refused for a control period the user never set: the period
+    follows the step (FixTC may diverge at 1 ms: that is a run result, exit 1, not bad input)."""
+    out = tmp_path / "coarse"
+    code, stdout, err = run_cli(capsys, "run", "--dt", "1e-3", "--duration", "0.1",
+                                "--out", str(out))
+    assert code in (0, 1) and "error" not in err, err
+    assert code == 0 or "FAILED:" in stdout
+    scenario = json.loads((out / "config.json").read_text())["scenario"]
+    assert scenario["dt_s"] == 1e-3 and scenario["control_period_s"] == 1e-3
+    # from a config whose period was its step, --dt moves both
+    out2 = tmp_path / "rerun"
+    code, _, err = run_cli(capsys, "run", "--config", str(out), "--dt", "5e-4",
+                           "--out", str(out2))
+    assert code in (0, 1), err
+    scenario = json.loads((out2 / "config.json").read_text())["scenario"]
+    assert scenario["dt_s"] == 5e-4 and scenario["control_period_s"] == 5e-4
+    assert "default: equal to --dt" in " ".join(
+        subprocess.run([sys.executable, "-m", "fxst.cli", "run", "--help"], capture_output=True,
+                       text=True).stdout.split())
+
+
+def test_failed_run_metrics_json_says_failed(tmp_path, capsys):
+    """x0 = 1e300 diverges: metrics.json has status 'failed', the reason, null metrics; and the
+    CLI path prints no numpy warning."""
+    out = tmp_path / "diverged"
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code, stdout, err = run_cli(capsys, "run", "--x0", "1e300,0", "--duration", "0.05",
+                                    "--out", str(out))
+    assert code == 1 and "FAILED:" in stdout
+    assert [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)] == []
+    assert "Warning" not in err
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["status"] == "failed" and "non-finite" in doc["failure"]
+    assert doc["accuracy_rad"] is None and doc["convergence_time_s"] is None
+    assert doc["convergence_tol_rad"] == 1e-3  # a setting, not a measurement
+    assert "status" in doc["definitions"] and "failure" in doc["definitions"]
+    ok = tmp_path / "ok"
+    assert run_cli(capsys, "run", *SHORT, "--out", str(ok))[0] == 0
+    doc = json.loads((ok / "metrics.json").read_text())
+    assert doc["status"] == "ok" and doc["failure"] == "" and len(doc["accuracy_rad"]) == 2
+
+
+def test_full_disk_names_the_file_and_leaves_nothing(tmp_path, capsys, monkeypatch):
+    import errno
+    import os
+
+    import fxst.rundir
+
+    real_fdopen = os.fdopen
+
+    class FullDisk:
+        def __init__(self, fd):
+            self.f = real_fdopen(fd, "wb")
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            self.f.close()
+
+        def write(self, data):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(fxst.rundir.os, "fdopen", lambda fd, mode: FullDisk(fd))
+    out = tmp_path / "new_run"
+    code, _, err = run_cli(capsys, "run", *SHORT, "--out", str(out))
+    assert code == 2
+    assert err.strip() == (f"fxst run: error: {out / 'trajectory.npz'}: "
+                           "No space left on device"), err
+    assert not out.exists()  # no empty run folder left behind
+    # an existing run, overwritten with --force on a full disk, stays as it was
+    monkeypatch.undo()
+    old = tmp_path / "old_run"
+    assert run_cli(capsys, "run", *SHORT, "--out", str(old))[0] == 0
+    before = {p.name: p.read_bytes() for p in old.iterdir()}
+    monkeypatch.setattr(fxst.rundir.os, "fdopen", lambda fd, mode: FullDisk(fd))
+    code, _, err = run_cli(capsys, "run", *SHORT, "--controller", "pid", "--force",
+                           "--out", str(old))
+    assert code == 2 and "trajectory.npz: No space left on device" in err
+    assert {p.name: p.read_bytes() for p in old.iterdir()} == before
+
+
+def test_urdf_parser_lines_do_not_reach_stderr(tmp_path, capfd):
+    """urdfdom prints 'Error: ...' on file descriptor 2; fxst's one line carries the reason."""
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text('<robot name="b"><link name="base"/><link name="l1"><inertial><mass '
+                    'value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" '
+                    'iyz="0"/></inertial></link><joint name="j1" type="revolute"><parent '
+                    'link="base"/><child link="l1"/><axis xyz="0 0 1"/></joint></robot>')
+    code = main(["run", "--robot", str(urdf)])
+    _, err = capfd.readouterr()
+    assert code == 2
+    assert err.strip().splitlines() == [
+        f"fxst run: error: cannot parse URDF {str(urdf)!r}: Joint [j1] is of type REVOLUTE but "
+        "it does not specify limits"]
+
+
+def test_controllers_print_no_rst_markup(capsys):
+    assert main(["controllers"]) == 0
+    listing = capsys.readouterr().out
+    assert "``" not in listing and "fixtc" in listing
+    for name in ("fixtc", "pid", "finitetc", "stsmc", "ctc", "ntsmc", "fixtc_st"):
+        assert main(["controllers", name]) == 0
+        text = capsys.readouterr().out
+        assert "``" not in text and ":func:`" not in text and name in text
+
+
+def test_plain_text_strips_rst():
+    from fxst.cli.controllers import plain_text
+
+    assert plain_text("``S = e`` and :func:`fxst.simulate` or :class:`~fxst.Scenario`") == \
+        "S = e and fxst.simulate or fxst.Scenario"
+
+
+def test_run_view_options_need_view(capsys):
+    for argv in (["--port", "0"], ["--speed", "2"], ["--open"]):
+        code, _, err = run_cli(capsys, "run", *argv)
+        assert code == 2 and argv[0] in err and "--view" in err
+
+
+def test_config_schema_accepts_a_run_and_its_optional_keys(tmp_path, capsys):
+    from fxst.config import OPTIONAL_KEYS, scenario_from_config
+    from fxst.scenario import Scenario
+
+    out = tmp_path / "run"
+    assert run_cli(capsys, "run", *SHORT, "--out", str(out))[0] == 0
+    doc = json.loads((out / "config.json").read_text())
+    assert scenario_from_config(doc) == Scenario.from_dict(doc["scenario"])
+    for key in OPTIONAL_KEYS:  # an older config.json without them still reads
+        del doc["scenario"][key]
+    assert scenario_from_config(doc).x0 == (1.5, 0.2)

@@ -474,3 +474,16 @@ def test_resolve_fills_n_dof_defaults(planar3):
     assert len(s.x0) == 3 and s.perturbation.name == "sinusoidal:0.05:1"
     assert s.disturbance.is_zero and s.reference.nv == 3
     np.testing.assert_allclose(np.array(s.x0) - [j.offset for j in s.reference.joints], 0.2)
+
+
+def test_view_missing_mesh_warning_is_one_line(tmp_path, capsys):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(planar_urdf(mesh="package://nowhere/meshes/link1.stl"))
+    run = tmp_path / "run"
+    assert run_cli(capsys, "run", "--robot", str(urdf), "--duration", "0.05", "--out",
+                   str(run))[0] == 0
+    code, stdout, err = run_cli(capsys, "view", str(run), "--html", str(tmp_path / "v.html"))
+    assert code == 0 and "wrote" in stdout
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fxst view: warning: ")
+    assert "1 mesh file(s) not found" in lines[0] and "RobotWarning" not in err
