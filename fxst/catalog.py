@@ -361,8 +361,8 @@ def load_path(path: str | Path, name: str | None = None, package_dirs: tuple[str
     info = inspect_urdf(path, dirs)
     floating = [j for j in info.joints if j.type in ("floating", "planar")]
     if floating:
-        j = floating[0]
-        raise RobotError(f"{where} has a {j.type} joint {j.name!r}: a floating-base or mobile "
+        fj = floating[0]
+        raise RobotError(f"{where} has a {fj.type} joint {fj.name!r}: a floating-base or mobile "
                          f"robot; fxst drives fixed-base arms only; {_arms_hint()}")
     full = build_model_quietly(path, where)
     unlimited_where_unset(full)

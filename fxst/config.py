@@ -215,8 +215,8 @@ def check_scenario_dict(d: Any, key: str = "scenario") -> None:
                             f"{', '.join(SCHEMA)}")
     missing = [k for k in REQUIRED_KEYS if k not in d]
     if missing:
-        raise ScenarioError(f"{key} has no {', '.join(missing)}; a run's config.json has "
-                            f"{', '.join(REQUIRED_KEYS)} (write one with fxst run --out DIR)")
+        raise ScenarioError(f"{key} has no {', '.join(missing)}: not a run's config.json, which "
+                            "has every field of the run (write one with fxst run --out DIR)")
     for k, v in d.items():
         SCHEMA[k](f"{key}.{k}", v)
 

@@ -162,9 +162,9 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                                                               robot.joint_names))
         if args.ref_amplitude or args.ref_frequency:
             base = s.reference or robot_defaults(robot)["reference"]
-            s = s.replace(reference=with_sinusoids(base, args.ref_amplitude,
-                                                   args.ref_frequency))
-            for msg in reference_violations(s.reference, robot.model, s.duration_s):
+            reference = with_sinusoids(base, args.ref_amplitude, args.ref_frequency)
+            s = s.replace(reference=reference)
+            for msg in reference_violations(reference, robot.model, s.duration_s):
                 sys.stderr.write(f"fxst run: warning: {msg}\n")
     if args.no_disturbance:
         s = s.replace(disturbance=None)
