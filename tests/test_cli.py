@@ -278,3 +278,58 @@ def test_config_schema_accepts_a_run_and_its_optional_keys(tmp_path, capsys):
     for key in OPTIONAL_KEYS:  # an older config.json without them still reads
         del doc["scenario"][key]
     assert scenario_from_config(doc).x0 == (1.5, 0.2)
+
+
+def test_run_view_takes_port_and_speed(monkeypatch, capsys):
+    """fxst run --view --port P --speed S serves the run with them (the server replaced by a
+    stand-in that stops at once, as Ctrl-C would)."""
+    from types import SimpleNamespace
+
+    import fxst.viewer
+
+    calls = []
+
+    class Stopped:
+        @property
+        def running(self):
+            raise KeyboardInterrupt
+
+    class FakeLive:
+        url = "http://127.0.0.1:7123/static/"
+        server = Stopped()
+
+        def __init__(self, speed):
+            self.info = SimpleNamespace(frames=3, playback_s=1.0, speed=speed)
+
+        def close(self):
+            calls.append("closed")
+
+    def fake_serve(source, port=None, speed=1.0):
+        calls.append((port, speed, len(source.t)))
+        return FakeLive(speed)
+
+    monkeypatch.setattr(fxst.viewer, "serve", fake_serve)
+    code, stdout, err = run_cli(capsys, "run", *SHORT, "--view", "--port", "7123",
+                                "--speed", "0.25")
+    assert code == 0, err
+    assert calls[0][:2] == (7123, 0.25) and calls[0][2] > 1 and calls[-1] == "closed"
+    assert "meshcat: http://127.0.0.1:7123/static/" in stdout and "0.25× real time" in stdout
+
+
+def test_damaged_trajectory_files_are_motion_errors(tmp_path, capsys):
+    """Cut at any point, or with bytes flipped, a trajectory.npz is one MotionError naming it."""
+    from fxst.errors import MotionError
+    from fxst.rundir import read_trajectory
+
+    out = tmp_path / "run"
+    assert run_cli(capsys, "run", *SHORT, "--out", str(out))[0] == 0
+    data = (out / "trajectory.npz").read_bytes()
+    assert set(read_trajectory(out / "trajectory.npz")) >= {"t", "q", "q_ref"}
+    bad = tmp_path / "bad.npz"
+    flipped = bytearray(data)
+    flipped[len(data) // 3: len(data) // 3 + 64] = bytes(64)
+    for content in [data[: int(len(data) * f)] for f in (0.05, 0.3, 0.5, 0.8, 0.99)] + [
+            bytes(flipped), b"PK\x03\x04" + bytes(100)]:
+        bad.write_bytes(content)
+        with pytest.raises(MotionError, match="bad.npz is not a readable trajectory file"):
+            read_trajectory(bad)

@@ -22,7 +22,9 @@ def one_line_warnings(prog: str, file=None) -> Iterator[None]:
     """Print each warning raised inside the block as one line ``<prog>: warning: <message>``
     (e.g. a mesh file that cannot be found), not as the ``warnings`` module's two lines."""
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("default")
+        for category in (DeprecationWarning, PendingDeprecationWarning):  # libraries' own
+            warnings.simplefilter("ignore", category)
+        warnings.simplefilter("default", UserWarning)  # fxst's RobotWarning among them
         try:
             yield
         finally:
