@@ -29,7 +29,7 @@ from fxst.scenario import Scenario
 from fxst.simulation import RunResult
 
 __all__ = ["RUN_FILES", "OutDirError", "prepare_out_dir", "write_run", "read_run", "read_config",
-           "read_trajectory", "metrics_document", "versions", "atomic_write_bytes",
+           "read_trajectory", "metrics_document", "metrics_json", "versions", "atomic_write_bytes",
            "atomic_write_text", "atomic_write_files", "METRIC_SETTINGS"]
 
 RUN_FILES = ("trajectory.npz", "metrics.json", "config.json")
@@ -169,6 +169,12 @@ def metrics_document(result: RunResult) -> dict[str, Any]:
     return doc
 
 
+def metrics_json(result: RunResult) -> str:
+    """:func:`metrics_document` as standard JSON (a non-finite number written as ``null``): the
+    text of ``metrics.json`` and of ``fxst run --json``."""
+    return _json(_finite(metrics_document(result)))
+
+
 def write_run(result: RunResult, path: str | Path) -> Path:
     """Write the run directory of ``result`` (into a folder checked by :func:`prepare_out_dir`):
     all three files, or none of them.
@@ -182,7 +188,7 @@ def write_run(result: RunResult, path: str | Path) -> Path:
     config = {"scenario": result.scenario.to_dict(), "versions": versions()}
     atomic_write_files({
         p / "trajectory.npz": buf.getvalue(),
-        p / "metrics.json": _json(_finite(metrics_document(result))).encode("utf-8"),
+        p / "metrics.json": metrics_json(result).encode("utf-8"),
         p / "config.json": _json(config).encode("utf-8"),
     })
     return p

@@ -333,3 +333,9 @@ def test_damaged_trajectory_files_are_motion_errors(tmp_path, capsys):
         bad.write_bytes(content)
         with pytest.raises(MotionError, match="bad.npz is not a readable trajectory file"):
             read_trajectory(bad)
+
+
+def test_json_output_is_the_metrics_document(capsys):
+    code, stdout, _ = run_cli(capsys, "run", "--x0", "1e300,0", "--duration", "0.05", "--json")
+    doc = json.loads(stdout)  # standard JSON: no NaN
+    assert code == 1 and doc["status"] == "failed" and doc["peak_torque_Nm"] is None

@@ -20,7 +20,7 @@ from fxst.joint_limits import reference_violations, with_sinusoids
 from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
 from fxst.robot import load_robot
-from fxst.rundir import prepare_out_dir, read_config, write_run
+from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import Scenario, resolve, robot_defaults
 from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
@@ -38,7 +38,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="write trajectory.npz, metrics.json and "
                    "config.json to DIR")
     p.add_argument("--force", action="store_true", help="overwrite a run already in --out")
-    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON (as "
+                   "metrics.json: status, failure, metrics, definitions)")
     p.add_argument("--view", action="store_true", help="then play the run in the browser "
                    "(meshcat on 127.0.0.1, as `fxst view`; Ctrl-C to stop); with --port, "
                    "--speed, --open")
@@ -243,7 +244,7 @@ def run_command(args: argparse.Namespace) -> int:
             _remove_if_empty(out)  # leave no empty run folder behind
         raise
     if args.json:
-        print(json.dumps(result.metrics.to_dict(), indent=2))
+        print(metrics_json(result), end="")
     else:
         if robot.locked_joints:
             print(f"{robot.name}: {robot.nv} driven joints; locked at home: "
