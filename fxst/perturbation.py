@@ -102,7 +102,7 @@ def _check_relative(relative: float, what: str) -> float:
     r = float(relative)
     if not (np.isfinite(r) and -1.0 < r < 1.0):
         raise ScenarioError(f"{what} relative change {relative!r} must be a fraction in (-1, 1) "
-                         "(0.05 is 5 %)")
+                            "(0.05 is 5 %)")
     return r
 
 
@@ -156,7 +156,7 @@ def _number(text: str, spec: str) -> float:
         return float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
     except ValueError:
         raise ScenarioError(f"perturbation {spec!r}: {text!r} is not a number (give 0.05 or "
-                         "5%)") from None
+                            "5%)") from None
 
 
 def from_spec(spec: str, joints: tuple[str, ...] | list[str]) -> Perturbation:
@@ -169,13 +169,13 @@ def from_spec(spec: str, joints: tuple[str, ...] | list[str]) -> Perturbation:
         raise ScenarioError(f"unknown perturbation {spec!r}; accepted: {', '.join(PRESETS)}")
     if len(args) > max_args[kind] or (kind == "constant" and not args):
         raise ScenarioError(f"perturbation {spec!r} does not match "
-                         f"{next(k for k in PRESETS if k.startswith(kind))}")
+                            f"{next(k for k in PRESETS if k.startswith(kind))}")
     if kind == "none":
         return NO_PERTURBATION
     if kind == "table1":
         if len(joints) != 2:
             raise ScenarioError(f"perturbation 'table1' is for a 2-joint arm; the robot has "
-                             f"{len(joints)} joints")
+                                f"{len(joints)} joints")
         return table1(tuple(joints))
     if kind == "random":
         p = _number(args[0], spec) if args else 0.05
@@ -183,7 +183,7 @@ def from_spec(spec: str, joints: tuple[str, ...] | list[str]) -> Perturbation:
             seed = int(args[1]) if len(args) > 1 else 0
         except ValueError:
             raise ScenarioError(f"perturbation {spec!r}: seed {args[1]!r} is not an "
-                             "integer") from None
+                                "integer") from None
         return seeded_random(joints, p, seed)
     if kind == "constant":
         return constant(joints, _number(args[0], spec))
@@ -207,7 +207,7 @@ class PerturbedModel:
         for lp in perturbation.links:
             if not self.model.existJointName(lp.joint):
                 raise ScenarioError(f"perturbation names joint {lp.joint!r}, which the robot does "
-                                 f"not have; joints: {', '.join(list(model.names)[1:])}")
+                                    f"not have; joints: {', '.join(list(model.names)[1:])}")
             jid = self.model.getJointId(lp.joint)
             # a live reference into the copy's inertias: edited in place below
             live = self.model.inertias[jid]
