@@ -10,8 +10,9 @@ Observer for Uncertain Manipulators* (Sensors 2025) on Pinocchio models.
 
 from importlib.metadata import PackageNotFoundError, version
 
+from fxst.catalog import load_robot, load_urdf
 from fxst.controllers import controller_names, get_controller, make_controller, register
-from fxst.robot import Robot, load_robot, load_urdf
+from fxst.robot import Robot
 from fxst.scenario import Scenario
 from fxst.simulation import RunResult, Trajectory, simulate
 

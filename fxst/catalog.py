@@ -53,7 +53,7 @@ from fxst.robot import (
 
 __all__ = ["CatalogEntry", "ERD_ARMS", "NOT_ARMS", "GRIPPER_PATTERN", "catalogue",
            "available_robots", "find_entry", "erd_share", "erd_version", "load", "load_path",
-           "auto_locked_joints"]
+           "auto_locked_joints", "load_robot", "load_urdf"]
 
 ERD = "example-robot-data"
 
@@ -426,3 +426,33 @@ def load_path(path: str | Path, name: str | None = None, package_dirs: tuple[str
     return Robot(name=name or str(path), urdf_path=path.resolve(), model=model,
                  package_dirs=dirs, locked_joints=lock, q_locked=tuple(map(float, q_full)),
                  q_home=tuple(map(float, q_home)), missing_meshes=info.missing_meshes)
+
+
+def load_urdf(path: str | Path, name: str | None = None,
+              package_dirs: tuple[str, ...] | list[str] = (),
+              joints: tuple[str, ...] | list[str] | None = None) -> Robot:
+    """Build a :class:`Robot` from a URDF file (fixed base: the URDF's root is welded to the world).
+
+    The URDF's folder is searched for relative mesh paths after ``package_dirs``. Gripper, finger
+    and mimic joints are locked unless ``joints`` names the joints to drive
+    (see :func:`fxst.catalog.load`).
+
+    Raises:
+        RobotError: the file is missing, not a URDF, has a bad inertial, a floating base or
+            wheels, or Pinocchio cannot parse it.
+    """
+    return load_path(path, name=name, package_dirs=tuple(package_dirs),
+                             joints=tuple(joints) if joints is not None else None)
+
+
+def load_robot(name_or_path: str | Path, package_dirs: tuple[str, ...] | list[str] = (),
+               joints: tuple[str, ...] | list[str] | None = None) -> Robot:
+    """Load a robot by catalogue name (``"two_link"``, ``"ur5"``, ...) or by URDF path.
+
+    Args:
+        name_or_path: a name from :func:`fxst.catalog.available_robots` or a ``.urdf`` path.
+        package_dirs: extra folders for ``package://`` mesh URIs.
+        joints: the joints to drive (the others are locked); None: the catalogue's choice.
+    """
+    return load(str(name_or_path), package_dirs=tuple(package_dirs),
+                        joints=tuple(joints) if joints is not None else None)

@@ -38,7 +38,7 @@ from fxst.errors import RobotError
 
 __all__ = ["Robot", "RobotError", "RobotWarning", "UrdfJoint", "UrdfInfo", "robots_dir",
            "inspect_urdf", "resolve_mesh", "check_dynamics", "reduce_model",
-           "mid_range_configuration", "unlimited_where_unset", "load_urdf", "load_robot",
+           "mid_range_configuration", "unlimited_where_unset",
            "parser_messages", "build_model_quietly"]
 
 T = TypeVar("T")
@@ -432,37 +432,3 @@ def check_dynamics(model: pin.Model, q_home: np.ndarray, where: str) -> None:
         raise RobotError(f"{where}: the mass matrix M(q) is not positive definite at the home "
                          f"configuration (smallest eigenvalue {eig:.3g}); a joint moves no "
                          "inertia") from None
-
-
-def load_urdf(path: str | Path, name: str | None = None,
-              package_dirs: tuple[str, ...] | list[str] = (),
-              joints: tuple[str, ...] | list[str] | None = None) -> Robot:
-    """Build a :class:`Robot` from a URDF file (fixed base: the URDF's root is welded to the world).
-
-    The URDF's folder is searched for relative mesh paths after ``package_dirs``. Gripper, finger
-    and mimic joints are locked unless ``joints`` names the joints to drive
-    (see :func:`fxst.catalog.load`).
-
-    Raises:
-        RobotError: the file is missing, not a URDF, has a bad inertial, a floating base or
-            wheels, or Pinocchio cannot parse it.
-    """
-    from fxst import catalog  # local import: the catalogue builds on this module
-
-    return catalog.load_path(path, name=name, package_dirs=tuple(package_dirs),
-                             joints=tuple(joints) if joints is not None else None)
-
-
-def load_robot(name_or_path: str | Path, package_dirs: tuple[str, ...] | list[str] = (),
-               joints: tuple[str, ...] | list[str] | None = None) -> Robot:
-    """Load a robot by catalogue name (``"two_link"``, ``"ur5"``, ...) or by URDF path.
-
-    Args:
-        name_or_path: a name from :func:`fxst.catalog.available_robots` or a ``.urdf`` path.
-        package_dirs: extra folders for ``package://`` mesh URIs.
-        joints: the joints to drive (the others are locked); None: the catalogue's choice.
-    """
-    from fxst import catalog  # local import: the catalogue builds on this module
-
-    return catalog.load(str(name_or_path), package_dirs=tuple(package_dirs),
-                        joints=tuple(joints) if joints is not None else None)

@@ -15,14 +15,16 @@ from typing import Any
 from fxst import disturbance as dist_mod
 from fxst import joint_limits
 from fxst import perturbation as pert_mod
+from fxst.catalog import load_robot
 from fxst.clock import control_ticks, steps_per_period
 from fxst.controllers.base import default_params, get_controller, set_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.disturbance import Disturbance
 from fxst.errors import ScenarioError
 from fxst.perturbation import Perturbation
+from fxst.recorder import check_memory
 from fxst.reference import Reference, section51
-from fxst.robot import Robot, load_robot
+from fxst.robot import Robot
 from fxst.sensors import SensorModel
 
 __all__ = ["Scenario", "ScenarioError", "ResolvedRun", "resolve", "robot_defaults"]
@@ -199,4 +201,5 @@ def resolve(scenario: Scenario, robot: Robot | None = None) -> ResolvedRun:
     if isinstance(s.record_every, bool) or not isinstance(s.record_every, int) \
             or s.record_every < 1:
         raise ScenarioError(f"record_every={s.record_every!r} must be an integer >= 1")
+    check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, s.control_period_s)
     return ResolvedRun(s, robot, cls, params, m, n_ticks)

@@ -8,7 +8,7 @@ A URDF you wrote or exported is read three ways, as a CI job checks robot descri
    ``ROS_PACKAGE_PATH``); joints without limits, mimic joints, floating or planar joints and
    massless links are listed;
 2. by fxst's own checks (:func:`fxst.robot.inspect_urdf`: masses and inertias, and through
-   :func:`fxst.robot.load_robot` the floating-base and wheel refusals, ``mass > 0`` for every
+   :func:`fxst.catalog.load_robot` the floating-base and wheel refusals, ``mass > 0`` for every
    moving body and ``M(q)`` positive definite, :func:`fxst.robot.check_dynamics`);
 3. by Pinocchio (``pin.buildModelFromUrdf``).
 
@@ -27,8 +27,9 @@ from pathlib import Path
 
 import pinocchio as pin
 
+from fxst.catalog import load_robot
 from fxst.errors import RobotError
-from fxst.robot import Robot, inspect_urdf, load_robot, resolve_mesh
+from fxst.robot import Robot, inspect_urdf, resolve_mesh
 
 __all__ = ["SEVERITIES", "Finding", "UrdfReport", "check_urdf"]
 

@@ -7,9 +7,10 @@ import sys
 
 import pytest
 
+from fxst.catalog import load_robot
 from fxst.cli import main
 from fxst.errors import RobotError
-from fxst.robot import load_robot, robots_dir
+from fxst.robot import robots_dir
 from fxst.urdf_check import check_urdf
 
 TWO_LINK = robots_dir() / "two_link" / "two_link.urdf"

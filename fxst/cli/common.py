@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-__all__ = ["float_list", "positive_float", "gain_pair", "name_list"]
+__all__ = ["float_list", "positive_float", "positive_int", "gain_pair", "name_list"]
 
 
 def float_list(text: str) -> tuple[float, ...]:
@@ -28,6 +28,17 @@ def positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not (math.isfinite(val) and val > 0):
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+    return val
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1."""
+    try:
+        val = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if val < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 1")
     return val
 
 

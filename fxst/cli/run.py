@@ -11,15 +11,14 @@ from pathlib import Path
 import numpy as np
 from tabulate import tabulate
 
-from fxst.catalog import find_entry
-from fxst.cli.common import float_list, gain_pair, name_list, positive_float
+from fxst.catalog import find_entry, load_robot
+from fxst.cli.common import float_list, gain_pair, name_list, positive_float, positive_int
 from fxst.cli.view import add_view_arguments
 from fxst.disturbance import zero as zero_disturbance
 from fxst.errors import ScenarioError, UsageError
 from fxst.joint_limits import reference_violations, with_sinusoids
 from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
-from fxst.robot import load_robot
 from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import Scenario, resolve, robot_defaults
 from fxst.sensors import SensorModel
@@ -92,6 +91,9 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sensor-seed", type=int, default=0, help="seed of the noise (default 0)")
     p.add_argument("--convergence-tol", type=positive_float,
                    help="tolerance of the convergence time, rad (default 1e-3)")
+    p.add_argument("--record-every", type=positive_int, metavar="K",
+                   help="keep every K-th control tick of the trajectory (default 1); the "
+                   "metrics are taken at every tick whatever K is")
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
@@ -137,7 +139,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     changes["gains"] = gains
     for opt, field in (("x0", "x0"), ("v0", "v0"), ("duration", "duration_s"), ("dt", "dt_s"),
                        ("control_period", "control_period_s"),
-                       ("convergence_tol", "convergence_tol_rad")):
+                       ("convergence_tol", "convergence_tol_rad"),
+                       ("record_every", "record_every")):
         if getattr(args, opt) is not None:
             changes[field] = getattr(args, opt)
     if args.dt is not None and args.control_period is None and args.config is not None \
@@ -180,14 +183,19 @@ def print_metrics(result: RunResult, file=None) -> None:
     m, s = result.metrics, result.scenario
     rows = []
     for i, joint in enumerate(result.trajectory.joint_names):
-        rows.append([joint, m.convergence_time_s[i], m.accuracy_rad[i], m.energy_N2m2s[i],
-                     m.peak_torque_Nm[i], m.chattering_index_Nm[i]])
+        rows.append([joint, m.convergence_time_s[i], m.accuracy_rad[i], m.iae_rad_s[i],
+                     m.rmse_rad[i], m.max_abs_error_rad[i], m.energy_N2m2s[i],
+                     m.peak_torque_Nm[i], m.total_variation_Nm[i], m.chattering_index_Nm[i]])
+    rows.append(["‖e‖₂", "", "", m.iae_norm_rad_s, m.rmse_norm_rad, m.max_error_norm_rad,
+                 "", "", "", ""])
     print(f"{s.robot} · {s.controller} · {s.duration_s:g} s · dt {s.dt_s:g} s · control "
           f"period {s.control_period_s:g} s · wall {result.wall_time_s:.2f} s", file=file)
     print(tabulate(rows, headers=["joint", f"conv. time (s, tol {m.convergence_tol_rad:g} rad)",
                                   f"accuracy (rad, last {m.accuracy_window_fraction:.0%})",
-                                  "energy ∫u²dt (N²m²s)", "peak |u| (N·m)",
+                                  "IAE ∫|e|dt (rad·s)", "RMSE (rad)", "max |e| (rad)",
+                                  "energy ∫u²dt (N²m²s)", "peak |u| (N·m)", "TV Σ|Δu| (N·m)",
                                   "chattering (N·m)"], floatfmt=".4g"), file=file)
+    print("ISE, ITAE and every definition: --json or metrics.json (docs/metrics.md)", file=file)
     if not result.ok:
         print(f"FAILED: {result.trajectory.failure}", file=file)
 

@@ -46,9 +46,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fxst.catalog import load_robot
 from fxst.controllers.base import ControllerError, get_controller, set_params
 from fxst.errors import SweepError
-from fxst.robot import Robot, load_robot
+from fxst.robot import Robot
 from fxst.scenario import Scenario, robot_defaults
 from fxst.sweep.sampling import SamplingError, StateSet
 
