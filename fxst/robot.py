@@ -37,7 +37,7 @@ import pinocchio as pin
 from fxst.errors import RobotError
 
 __all__ = ["Robot", "RobotError", "RobotWarning", "UrdfJoint", "UrdfInfo", "robots_dir",
-           "inspect_urdf", "resolve_mesh", "check_dynamics", "reduce_model",
+           "inspect_urdf", "read_urdf_root", "resolve_mesh", "check_dynamics", "reduce_model",
            "mid_range_configuration", "unlimited_where_unset",
            "parser_messages", "build_model_quietly"]
 
@@ -245,14 +245,11 @@ def resolve_mesh(uri: str, package_dirs: tuple[str, ...] | list[str]) -> Path | 
     return None
 
 
-def inspect_urdf(path: str | Path, package_dirs: tuple[str, ...] | list[str] = ()) -> UrdfInfo:
-    """Read and check a URDF file before Pinocchio builds it (see the module docstring).
+def read_urdf_root(path: str | Path) -> ET.Element:
+    """The ``<robot>`` element of a URDF file.
 
-    Args:
-        path: the URDF file.
-        package_dirs: folders for ``package://`` and relative mesh URIs.
     Raises:
-        RobotError: missing file, not XML, not a ``<robot>``, a link with a bad mass or inertia.
+        RobotError: the file is missing, not XML, or its root is not ``<robot>``.
     """
     p = Path(path)
     where = f"URDF {str(path)!r}"
@@ -268,6 +265,21 @@ def inspect_urdf(path: str | Path, package_dirs: tuple[str, ...] | list[str] = (
     if root.tag != "robot":
         raise RobotError(f"{where} is not a URDF: its root element is <{root.tag}>, "
                          "expected <robot>")
+    return root
+
+
+def inspect_urdf(path: str | Path, package_dirs: tuple[str, ...] | list[str] = ()) -> UrdfInfo:
+    """Read and check a URDF file before Pinocchio builds it (see the module docstring).
+
+    Args:
+        path: the URDF file.
+        package_dirs: folders for ``package://`` and relative mesh URIs.
+    Raises:
+        RobotError: missing file, not XML, not a ``<robot>``, a link with a bad mass or inertia.
+    """
+    p = Path(path)
+    where = f"URDF {str(path)!r}"
+    root = read_urdf_root(p)
     for link in root.findall("link"):
         _check_inertial(link, where)
     joints = []

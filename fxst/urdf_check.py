@@ -21,7 +21,6 @@ imports trimesh (~0.5–1 s), which robot loading never pays.
 from __future__ import annotations
 
 import logging
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,7 +28,7 @@ import pinocchio as pin
 
 from fxst.catalog import load_robot
 from fxst.errors import RobotError
-from fxst.robot import Robot, inspect_urdf, resolve_mesh
+from fxst.robot import Robot, inspect_urdf, read_urdf_root, resolve_mesh
 
 __all__ = ["SEVERITIES", "Finding", "UrdfReport", "check_urdf"]
 
@@ -68,22 +67,6 @@ class UrdfReport:
     def count(self, severity: str) -> int:
         """How many findings have ``severity``."""
         return sum(f.severity == severity for f in self.findings)
-
-
-def _check_is_urdf(path: Path) -> None:
-    """Raise :class:`RobotError` unless ``path`` is a file holding XML with a ``<robot>`` root."""
-    if not path.is_file():
-        raise RobotError(f"URDF file not found: {str(path)!r}"
-                         + (" (it is a folder)" if path.is_dir() else ""))
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise RobotError(f"{str(path)!r} is not a URDF: it is not XML ({exc})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RobotError(f"cannot read {str(path)!r}: {exc}") from None
-    if root.tag != "robot":
-        raise RobotError(f"{str(path)!r} is not a URDF: its root element is <{root.tag}>, "
-                         "expected <robot>")
 
 
 def _yourdfpy_findings(path: Path, dirs: tuple[str, ...]) -> list[Finding]:
@@ -156,7 +139,7 @@ def check_urdf(path: str | Path, *, package_dirs: tuple[str, ...] = ()) -> UrdfR
         RobotError: the file is not there, is not XML, or its root is not ``<robot>``.
     """
     p = Path(path)
-    _check_is_urdf(p)
+    read_urdf_root(p)
     dirs = tuple(str(d) for d in package_dirs) + (str(p.resolve().parent),)
     found = _yourdfpy_findings(p, dirs)
 

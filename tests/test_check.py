@@ -131,7 +131,7 @@ def test_revolute_joint_without_limit_element_is_refused(tmp_path):
 
 @pytest.mark.parametrize("content, needle", [
     (None, "URDF file not found"),
-    ("this is not <xml", "is not a URDF: it is not XML"),
+    ("this is not <xml", "is not XML"),
     ('<sdf version="1.6"/>', "its root element is <sdf>, expected <robot>"),
 ])
 def test_not_a_urdf_is_exit_2_one_line(tmp_path, capsys, content, needle):
