@@ -339,3 +339,30 @@ def test_json_output_is_the_metrics_document(capsys):
     code, stdout, _ = run_cli(capsys, "run", "--x0", "1e300,0", "--duration", "0.05", "--json")
     doc = json.loads(stdout)  # standard JSON: no NaN
     assert code == 1 and doc["status"] == "failed" and doc["peak_torque_Nm"] is None
+
+
+def test_one_run_loads_the_robot_once_and_resolves_once(monkeypatch, capsys):
+    """`fxst run` validates once: one robot load, one resolve, whatever options need the
+    robot before resolving (--perturbation, --no-disturbance)."""
+    import fxst.catalog
+    import fxst.cli.run
+    import fxst.scenario
+
+    calls = {"load": 0, "resolve": 0}
+    load, resolve = fxst.catalog.load, fxst.scenario.resolve
+
+    def counted_load(*a, **k):
+        calls["load"] += 1
+        return load(*a, **k)
+
+    def counted_resolve(*a, **k):
+        calls["resolve"] += 1
+        return resolve(*a, **k)
+
+    monkeypatch.setattr(fxst.catalog, "load", counted_load)
+    monkeypatch.setattr(fxst.cli.run, "resolve", counted_resolve)
+    monkeypatch.setattr("fxst.simulation.resolve", counted_resolve)
+    assert main(["run", "--duration", "0.01", "--perturbation", "table1",
+                 "--no-disturbance"]) == 0
+    assert calls == {"load": 1, "resolve": 1}
+    assert "joint1" in capsys.readouterr().out

@@ -19,6 +19,7 @@ from fxst.errors import ScenarioError, UsageError
 from fxst.joint_limits import reference_violations, with_sinusoids
 from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
+from fxst.robot import Robot
 from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import Scenario, resolve, robot_defaults
 from fxst.sensors import SensorModel
@@ -96,8 +97,9 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                    "metrics are taken at every tick whatever K is")
 
 
-def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """The scenario the options describe (not yet resolved against the robot)."""
+def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None]:
+    """The scenario the options describe (not yet resolved), and the robot when an option
+    needed it loaded (else ``None``: :func:`fxst.scenario.resolve` loads it)."""
     s = read_config(args.config) if args.config is not None else Scenario()
     changes: dict = {}
     if args.robot is not None:
@@ -159,8 +161,12 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             raise UsageError("give --no-perturbation or --perturbation, not both")
         changes["perturbation"] = NO_PERTURBATION
     s = s.replace(**changes)
-    if args.perturbation is not None or args.ref_amplitude or args.ref_frequency:
+    robot: Robot | None = None  # loaded once, only when an option needs it before resolve
+    if args.perturbation is not None or args.ref_amplitude or args.ref_frequency \
+            or args.no_disturbance:
         robot = load_robot(s.robot, s.package_dirs, s.joints)
+    if robot is not None and (args.perturbation is not None or args.ref_amplitude
+                              or args.ref_frequency):
         if args.perturbation is not None:
             s = s.replace(perturbation=perturbation_from_spec(args.perturbation,
                                                               robot.joint_names))
@@ -170,11 +176,9 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             s = s.replace(reference=reference)
             for msg in reference_violations(reference, robot.model, s.duration_s):
                 sys.stderr.write(f"fxst run: warning: {msg}\n")
-    if args.no_disturbance:
-        s = s.replace(disturbance=None)
-        robot = resolve(s).robot
+    if robot is not None and args.no_disturbance:
         s = s.replace(disturbance=zero_disturbance(robot.nv))
-    return s
+    return s, robot
 
 
 def print_metrics(result: RunResult, file=None) -> None:
@@ -236,15 +240,15 @@ def check_sizes(scenario: Scenario, joint_names: tuple[str, ...], params: object
 def run_command(args: argparse.Namespace) -> int:
     """``fxst run``."""
     check_view_options(args)
-    scenario = scenario_from_args(args)
-    run = resolve(scenario)
+    scenario, loaded = scenario_from_args(args)
+    run = resolve(scenario, loaded)  # the robot is loaded once, the scenario checked once
     scenario, robot = run.scenario, run.robot
     check_sizes(scenario, robot.joint_names, run.params)
     out_existed = args.out is not None and Path(args.out).exists()
     out = prepare_out_dir(args.out, args.force) if args.out is not None else None
     try:
         with np.errstate(all="ignore"):  # a diverging run is reported as FAILED, not warned
-            result = simulate(scenario, robot)
+            result = simulate(run)
         if out is not None:
             write_run(result, out)
     except BaseException:
