@@ -83,21 +83,19 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     """
     s, robot = run.scenario, run.robot
     model, nv = robot.model, robot.nv
-    x0 = np.asarray(s.x0 if x0 is None else x0, dtype=float).reshape(nv, -1)
+    x0 = np.asarray(run.x0 if x0 is None else x0, dtype=float).reshape(nv, -1)
     n_runs = x0.shape[1]
-    v0 = np.array(np.broadcast_to(np.asarray(s.v0 if v0 is None else v0, dtype=float)
+    v0 = np.array(np.broadcast_to(np.asarray(run.v0 if v0 is None else v0, dtype=float)
                                   .reshape(nv, -1), (nv, n_runs)))
     if backend not in BACKENDS:
         raise ScenarioError(f"backend {backend!r} is not one of {', '.join(BACKENDS)}")
-    assert s.control_period_s is not None  # resolved
     clock = Clock(s.dt_s, run.steps_per_period, run.n_ticks)
     check_memory(clock.n_ticks, record_every, model.nq, nv, n_runs, clock.control_period)
     use_pool = backend == "pool" or (backend == "auto" and n_runs > 1)
     if use_pool and threads is None:
         threads = min(default_threads(), max(1, n_runs // COLUMNS_PER_THREAD))
     nominal = PoolDynamics(model, threads) if use_pool else Dynamics(model)
-    assert s.perturbation is not None and s.disturbance is not None and s.reference is not None
-    plant = PinocchioPlant(model, s.perturbation, s.disturbance, clock, n_runs=n_runs,
+    plant = PinocchioPlant(model, run.perturbation, run.disturbance, clock, n_runs=n_runs,
                            pool=use_pool, threads=threads or 1)
     saturation = (Saturation(run.effort_limit, clock.n_ticks)
                   if run.effort_limit is not None else None)
@@ -110,7 +108,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     neutral = np.repeat(pin.neutral(model)[:, None], n_runs, axis=1)
     q0 = nominal.integrate(neutral, x0)
     out = run_loop(nominal=nominal, controller=controller or run.make_controller(),
-                   plant=plant, actuator=actuator, sensor=sensor, reference=s.reference,
+                   plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
                    clock=clock, q0=q0, v0=v0, recorder=recorder, metrics=metrics,
                    v_max=s.v_max_rad_s, on_tick=on_tick)
     sat = actuator.saturated_s()

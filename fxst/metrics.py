@@ -169,10 +169,9 @@ class Metrics:
     def undefined(cls, nv: int, tol: float, window: float, saturate: bool = False) -> Metrics:
         """The metrics of a failed run: NaN everywhere."""
         nan = tuple([math.nan] * nv)
-        kw = {f.name: (nan if f.type.startswith("tuple") else math.nan)
-              for f in dataclasses.fields(cls) if f.name in DEFINITIONS}
-        kw["saturated_time_s"] = nan if saturate else None
-        return cls(convergence_tol_rad=float(tol), accuracy_window_fraction=float(window), **kw)
+        n = math.nan
+        return cls(nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan, n, n, n, n, n,
+                   float(tol), float(window), nan if saturate else None)
 
     @property
     def ok(self) -> bool:

@@ -90,7 +90,7 @@ class PinocchioPlant:
         if pool:
             self.accel = self._accel_pool  # type: ignore[method-assign]
         elif n_runs == 1:
-            self.accel = self._single_run_accel()  # type: ignore[method-assign]
+            self.accel = self._single_run_accel()  # type: ignore[method-assign,assignment]
         else:
             self.accel = self._accel_serial  # type: ignore[method-assign]
 

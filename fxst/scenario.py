@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 from fxst import disturbance as dist_mod
 from fxst import joint_limits
@@ -146,6 +146,8 @@ class ResolvedRun:
         params: the controller's parsed ``Params`` (its defaults with ``scenario.gains``).
         steps_per_period: plant steps per control period ``m`` (``T_c = m dt``).
         n_ticks: control periods in the horizon (``duration = n_ticks T_c``).
+        x0, v0, reference, perturbation, disturbance, control_period_s: the scenario's
+            fields, filled in (typed without ``None``).
     """
 
     scenario: Scenario
@@ -154,6 +156,12 @@ class ResolvedRun:
     params: Any
     steps_per_period: int
     n_ticks: int
+    x0: tuple[float, ...]
+    v0: tuple[float, ...]
+    reference: Reference
+    perturbation: Perturbation
+    disturbance: Disturbance
+    control_period_s: float
 
     def make_controller(self) -> Any:
         """A fresh controller instance with the resolved gains."""
@@ -172,6 +180,15 @@ class ResolvedRun:
         return tuple(float(x) for x in self.robot.model.effortLimit)
 
 
+T = TypeVar("T")
+
+
+def _given(value: T | None) -> T:
+    """A field that :func:`resolve` has filled in (never ``None`` there)."""
+    assert value is not None
+    return value
+
+
 def resolve(scenario: Scenario, robot: Robot | None = None) -> ResolvedRun:
     """Load the robot, fill in defaults and check every value, once.
 
@@ -184,22 +201,23 @@ def resolve(scenario: Scenario, robot: Robot | None = None) -> ResolvedRun:
     changes: dict[str, Any] = {k: defaults[k] for k in defaults if getattr(scenario, k) is None}
     s = scenario.replace(**changes)
     nv = robot.nv
-    assert s.x0 is not None and s.v0 is not None
-    s = s.replace(x0=_vector("x0", s.x0, nv), v0=_vector("v0", s.v0, nv))
+    x0, v0 = _vector("x0", _given(s.x0), nv), _vector("v0", _given(s.v0), nv)
+    s = s.replace(x0=x0, v0=v0)
     cls = get_controller(s.controller)
     s = s.replace(controller=canonical_spec(s.controller))  # a plug-in file's absolute path
     params = set_params(default_params(cls), s.gains)  # validates names and values
-    if s.control_period_s is None:
-        s = s.replace(control_period_s=s.dt_s)
+    period = s.dt_s if s.control_period_s is None else s.control_period_s
+    s = s.replace(control_period_s=period)
     for name in ("duration_s", "dt_s", "control_period_s"):
         val = getattr(s, name)
         if isinstance(val, bool) or not (isinstance(val, (int, float)) and math.isfinite(val)
                                          and val > 0):
             raise ScenarioError(f"{name}={val!r} must be a positive number of seconds")
-    m = steps_per_period(s.dt_s, s.control_period_s)
-    n_ticks = control_ticks(s.duration_s, s.control_period_s)
+    m = steps_per_period(s.dt_s, period)
+    n_ticks = control_ticks(s.duration_s, period)
     if isinstance(s.record_every, bool) or not isinstance(s.record_every, int) \
             or s.record_every < 1:
         raise ScenarioError(f"record_every={s.record_every!r} must be an integer >= 1")
-    check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, s.control_period_s)
-    return ResolvedRun(s, robot, cls, params, m, n_ticks)
+    check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, period)
+    return ResolvedRun(s, robot, cls, params, m, n_ticks, x0, v0, _given(s.reference),
+                       _given(s.perturbation), _given(s.disturbance), float(period))
