@@ -19,7 +19,7 @@ from fxst.cli import build_parser, main
 from fxst.cli.sweep import spec_from_args
 from fxst.sweep import SweepError, SweepSpec, load_spec, plan, read_runs, run_sweep
 from fxst.sweep.sampling import StateSet
-from fxst.sweep.store import METRIC_COLUMNS
+from fxst.sweep.store import METRIC_COLUMNS, METRIC_SCALARS
 
 SMALL = """
 duration = 0.2
@@ -138,10 +138,14 @@ def test_rows_hold_parameters_metrics_failures_and_trajectories(tmp_path, two_li
         s = Scenario.from_dict(json.loads(row["scenario"]))
         assert s.perturbation.name.startswith("table1") and s.x0 == (row["x0_j1"], row["x0_j2"])
         single = simulate(s, two_link)
-        for i in (1, 2):
-            for m in METRIC_COLUMNS[:-1]:
-                want = getattr(single.metrics, m)[i - 1]
-                assert row[f"{m}_j{i}"] == pytest.approx(want, rel=1e-12, abs=1e-300)
+        for m in METRIC_COLUMNS:  # every per-joint field of Metrics (None: not applied)
+            values = getattr(single.metrics, m)
+            for i in (1, 2):
+                want = np.nan if values is None else values[i - 1]
+                assert row[f"{m}_j{i}"] == pytest.approx(want, rel=1e-12, abs=1e-300,
+                                                         nan_ok=True)
+        for m in METRIC_SCALARS:  # every scalar field (norm metrics, settings)
+            assert row[m] == pytest.approx(getattr(single.metrics, m), rel=1e-12, abs=1e-300)
         np.testing.assert_allclose(row[["e0_j1", "e0_j2"]].to_numpy(float),
                                    single.trajectory.e[0], rtol=0, atol=1e-15)
         chunk = np.load(out / "trajectories" / f"chunk-{row['chunk_id']:06d}.npz")

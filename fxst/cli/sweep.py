@@ -5,7 +5,11 @@
         --out results/ic-sweep
 
 Flags override the keys of the spec file (see :mod:`fxst.sweep.spec`). Rerunning the same
-command resumes an interrupted sweep; a different spec against the same ``--out`` is refused.
+command resumes an interrupted sweep; a different spec against the same ``--out``, or a second
+sweep while one runs in it, is refused.
+
+Exit status: 0 when every run is ok, 1 when some runs failed (the summary says how many; see
+the ``status`` / ``failure`` columns), 2 for bad input (one line on stderr, nothing written).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from fxst.cli.common import float_list, positive_float
+from fxst.errors import UsageError
 
 __all__ = ["add_parser", "spec_from_args"]
 
@@ -86,7 +91,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="Run the product (or zip) of axes — initial state, controller, gains, "
         "perturbation and disturbance scale, plant step, robot — with the batched engine. "
         "Writes DIR/runs.parquet (one row per run), DIR/sweep.json and DIR/convergence.png. "
-        "Rerun the same command to resume; flags override the spec file's keys.")
+        "Rerun the same command to resume; flags override the spec file's keys. Exit status: "
+        "0 every run ok, 1 some runs failed, 2 bad input.")
     # values such as -2:2,-2.5:2.5 start with "-digit": arguments, not options (as in 3.13)
     p._negative_number_matcher = re.compile(r"^-\.?\d")
     p.add_argument("spec", nargs="?", metavar="SPEC.toml", help="sweep spec (TOML)")
@@ -136,6 +142,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "tcp://host:8786, or 'local' for a LocalCluster")
     e.add_argument("--dask-workers", type=_nonneg_int, default=2,
                    help="worker processes of --dask local (default 2)")
+    e.add_argument("--dask-timeout", type=positive_float, default=10.0, metavar="S",
+                   help="give up connecting to the --dask scheduler after S seconds (default 10)")
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.add_argument("--no-plot", action="store_true", help="do not write convergence.png")
     p.set_defaults(func=sweep_command)
@@ -147,7 +155,7 @@ def _states(args: argparse.Namespace, key: str, base: Any) -> Any:
     given = [(s, r) for s, r in samplers if r is not None]
     fixed = getattr(args, key)
     if len(given) + (fixed is not None) > 1:
-        raise ValueError(f"give one of --{key}, --{key}-grid, --{key}-uniform, --{key}-lhs")
+        raise UsageError(f"give one of --{key}, --{key}-grid, --{key}-uniform, --{key}-lhs")
     out = base
     if fixed is not None:
         out = [list(v) for v in fixed]
@@ -161,7 +169,7 @@ def _states(args: argparse.Namespace, key: str, base: Any) -> Any:
     flag = "--count" if key == "x0" else "--v0-count"
     if count is not None or seed is not None:
         if not isinstance(out, dict) or out.get("sample", "list") == "list":
-            raise ValueError(f"{flag} / seed need sampled {key} (--{key}-grid, -uniform or "
+            raise UsageError(f"{flag} / seed need sampled {key} (--{key}-grid, -uniform or "
                              "-lhs, or a [x0] table with sample =)")
         out = dict(out)
         if count is not None:
@@ -170,7 +178,7 @@ def _states(args: argparse.Namespace, key: str, base: Any) -> Any:
             out["seed"] = seed
     if isinstance(out, dict) and out.get("sample") in ("uniform", "lhs", "grid") \
             and "count" not in out:
-        raise ValueError(f"sampled {key} needs {flag} N")
+        raise UsageError(f"sampled {key} needs {flag} N")
     return out
 
 
@@ -216,14 +224,15 @@ def spec_from_args(args: argparse.Namespace):  # -> SweepSpec
 
 
 def sweep_command(args: argparse.Namespace) -> int:
-    """``fxst sweep``."""
+    """``fxst sweep``: 0 when every run is ok, 1 when some failed (bad input raises)."""
     from fxst.sweep.runner import run_sweep
 
     spec = spec_from_args(args)
     for name in ("workers", "threads", "dask_workers"):
         if getattr(args, name) is not None and getattr(args, name) < 1:
-            raise ValueError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
-    run_sweep(spec, args.out, workers=args.workers, threads=args.threads, dask=args.dask,
-              dask_workers=args.dask_workers, progress=not args.no_progress,
-              plot=not args.no_plot)
-    return 0
+            raise UsageError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
+    outcome = run_sweep(spec, args.out, workers=args.workers, threads=args.threads,
+                        dask=args.dask, dask_workers=args.dask_workers,
+                        progress=not args.no_progress, plot=not args.no_plot,
+                        dask_timeout_s=args.dask_timeout)
+    return 0 if outcome.ok else 1

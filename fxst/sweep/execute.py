@@ -7,26 +7,60 @@ A task is one chunk: its scenarios and the pickled :class:`fxst.robot.Robot` (wi
 depend on where it runs, nor on its OpenMP threads (each column is computed by one thread, on its
 own copy of the model).
 
-Threads: the batch calls spin-wait between OpenMP regions, so threads are never oversubscribed:
-``workers × threads ≤ cores`` locally (default: one single-threaded worker process per core when
-there are at least as many chunks, else fewer workers with more threads each); one thread per
-task on Dask (``threads_per_worker = 1`` for a ``LocalCluster``).
+Local worker processes are supervised (:func:`run_local`): each worker is handed one chunk at a
+time over its own pipe, so the parent always knows which chunk a worker holds. A worker that
+dies (killed, out of memory, a plug-in calling ``os._exit``) is noticed at once through its
+process sentinel: its chunk is retried in a new worker, at most ``max_retries`` times (default
+2), after which the chunk's runs are returned as failed (:func:`lost_chunk_result`, ``failure``
+= ``"worker process died (exit code N) while running this chunk"``); the sweep finishes either
+way and never waits for a process that is gone. Workers die with the parent: each asks the
+kernel for ``SIGKILL`` when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``; the signal is
+tied to the parent's thread that started the worker, so call :func:`run_local` from a thread
+that lives as long as the sweep), and exits if the parent died before it asked. A Python
+exception inside a chunk is a bug: it is raised in the parent with the worker's traceback.
+
+Threads: ``fxst`` sets ``OMP_WAIT_POLICY=PASSIVE`` (unless set) before Pinocchio is loaded, so
+idle OpenMP threads sleep instead of spinning and a busy machine costs a fair share, not a
+multiple; the workers inherit it. Threads are still never oversubscribed: ``workers × threads ≤
+cores`` locally (default: one single-threaded worker process per core when there are at least as
+many chunks, else fewer workers with more threads each); one thread per task on Dask
+(``threads_per_worker = 1`` for a ``LocalCluster``).
 """
 
 from __future__ import annotations
 
+import ctypes
+import dataclasses
+import math
 import multiprocessing
+import os
 import signal
+import sys
+import traceback
+import typing
+from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from multiprocessing.connection import Connection, wait
+from typing import Any
+
+import numpy as np
 
 from fxst.dynamics import default_threads
+from fxst.errors import MissingExtraError, SweepError
+from fxst.metrics import Metrics
 from fxst.robot import Robot
 from fxst.scenario import Scenario
 from fxst.sweep.batch import BatchResult, simulate_batch
 
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
-           "check_dask_address"]
+           "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
+           "undefined_metrics", "MAX_RETRIES", "WorkerError"]
+
+#: How many times a chunk whose worker died is run again before its runs are marked failed.
+MAX_RETRIES = 2
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 @dataclass(frozen=True)
@@ -55,93 +89,384 @@ def local_layout(n_chunks: int, workers: int | None = None, threads: int | None 
     fewer chunks, one worker per chunk and the cores shared among them. ``workers = 1`` runs in
     this process, with threads ``None``: :func:`fxst.loop.run_loop`'s default (the cores, at
     most one per 128 runs). Values given are kept (``workers × threads`` may exceed the cores).
+
+    Raises:
+        SweepError: ``workers`` or ``threads`` below 1.
     """
     cores = cores or default_threads()
     if workers is None:
         workers = max(1, min(cores, n_chunks))
     if workers < 1:
-        raise ValueError(f"workers={workers!r} must be an integer >= 1")
+        raise SweepError(f"workers={workers!r} must be an integer >= 1")
     if threads is None:
         return workers, (None if workers == 1 else max(1, cores // workers))
     if threads < 1:
-        raise ValueError(f"threads={threads!r} must be an integer >= 1")
+        raise SweepError(f"threads={threads!r} must be an integer >= 1")
     return workers, threads
 
 
-def _ignore_sigint() -> None:
-    """Worker initializer: Ctrl-C is the parent's to handle (no traceback from each worker)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+# -- failed rows of a lost chunk ---------------------------------------------------------------
+
+def undefined_metrics(nv: int, tol: float, window: float, saturate: bool = False) -> Metrics:
+    """The :class:`fxst.metrics.Metrics` of a run that was never computed: NaN everywhere.
+
+    Built from the fields of ``Metrics`` (``Metrics.undefined`` when it has one), so metrics
+    added there need no change here: a tuple field is ``nv`` NaNs (``None`` when optional,
+    ``saturated_time_s`` NaNs with ``saturate``), a float field NaN, the settings given.
+    """
+    make = getattr(Metrics, "undefined", None)
+    if callable(make):
+        return typing.cast(Metrics, make(nv, tol, window, saturate))
+    nan_joints = tuple([math.nan] * nv)
+    hints = typing.get_type_hints(Metrics)
+    settings = {"convergence_tol_rad": float(tol), "accuracy_window_fraction": float(window)}
+    kw: dict[str, Any] = {}
+    for f in dataclasses.fields(Metrics):
+        hint = hints[f.name]
+        optional = type(None) in typing.get_args(hint)
+        is_tuple = typing.get_origin(hint) is tuple or any(
+            typing.get_origin(a) is tuple for a in typing.get_args(hint))
+        if f.name in settings:
+            kw[f.name] = settings[f.name]
+        elif f.name == "saturated_time_s":
+            kw[f.name] = nan_joints if saturate else None
+        elif is_tuple:
+            kw[f.name] = None if optional else nan_joints
+        else:
+            kw[f.name] = math.nan
+    return Metrics(**kw)
+
+
+def lost_chunk_result(task: ChunkTask, reason: str) -> BatchResult:
+    """The result of a chunk that could not be computed: every run failed with ``reason``, NaN
+    metrics, time of failure and initial error (``(N, nv)``) NaN, no trajectory."""
+    s0, nv, n = task.scenarios[0], task.robot.nv, len(task.scenarios)
+    m = undefined_metrics(nv, s0.convergence_tol_rad, s0.accuracy_window_fraction, s0.saturate)
+    return BatchResult(metrics=(m,) * n, failure=(reason,) * n, t_fail_s=np.full(n, np.nan),
+                       e0=np.full((n, nv), np.nan), t=np.zeros(0), trajectory={},
+                       wall_time_s=0.0)
+
+
+def _death_reason(exitcode: int | None, where: str = "this chunk") -> str:
+    """``"worker process died (exit code N) while running <where>"`` (with the signal's name
+    when it was killed by one)."""
+    code = f"exit code {exitcode}"
+    if exitcode is not None and exitcode < 0:
+        try:
+            code += f", {signal.Signals(-exitcode).name}"
+        except ValueError:
+            pass
+    return f"worker process died ({code}) while running {where}"
+
+
+# -- supervised local worker processes -----------------------------------------------------------
+
+class WorkerError(RuntimeError):
+    """An exception raised inside a worker process while it ran a chunk (a bug: the message
+    holds the worker's traceback)."""
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """Ask the kernel to SIGKILL this process when its parent dies (Linux); exit now if the
+    parent is already gone (it died before the request was made)."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: rely on the pipe
+            pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def _worker_main(conn: Connection, parent_pid: int) -> None:
+    """A worker: take a :class:`ChunkTask` from ``conn``, send progress and the result back,
+    until ``None`` (or the pipe closes)."""
+    _die_with_parent(parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    while True:
+        try:
+            task = conn.recv()
+        except (EOFError, OSError):
+            return
+        if task is None:
+            return
+        cid = task.chunk_id
+
+        def progress(fraction: float, cid: int = cid) -> None:
+            conn.send(("progress", cid, fraction))
+
+        try:
+            result = run_task(task, progress)[1]
+        except Exception as exc:  # sent to the parent, which raises it (a bug, not a failure)
+            conn.send(("error", cid, f"{type(exc).__name__}: {exc}", traceback.format_exc()))
+            return
+        conn.send(("done", cid, result))
+
+
+@dataclass
+class _Worker:
+    process: Any  # multiprocessing.context.SpawnProcess
+    conn: Connection
+    chunk: int | None = None
+    closed: bool = False  # its pipe is at end of file: it is exiting
+
+
+class _Supervisor:
+    """Worker processes handed one chunk at a time; see :func:`run_local`."""
+
+    def __init__(self, tasks: Sequence[ChunkTask], workers: int, max_retries: int,
+                 progress: Callable[[int, float], None] | None,
+                 on_event: Callable[[str], None]) -> None:
+        self.tasks = {t.chunk_id: t for t in tasks}
+        self.queue: deque[int] = deque(t.chunk_id for t in tasks)
+        self.n_workers = workers
+        self.max_retries = max_retries
+        self.progress = progress
+        self.on_event = on_event
+        self.attempts = dict.fromkeys(self.tasks, 0)
+        self.reported = dict.fromkeys(self.tasks, 0.0)  # progress reported of each attempt
+        self.workers: list[_Worker] = []
+        self.ctx = multiprocessing.get_context("spawn")  # no fork of a process with OpenMP
+        self.outstanding = len(self.tasks)
+
+    def _spawn(self) -> _Worker:
+        parent, child = self.ctx.Pipe(duplex=True)
+        proc = self.ctx.Process(target=_worker_main, args=(child, os.getpid()), daemon=True,
+                                name="fxst-sweep-worker")
+        proc.start()
+        child.close()
+        w = _Worker(proc, parent)
+        self.workers.append(w)
+        return w
+
+    def _assign(self) -> None:
+        """Hand queued chunks to idle workers, starting workers up to ``n_workers`` (all
+        started before any is sent a chunk: a send waits until the worker has started)."""
+        idle = sum(1 for w in self.workers if w.chunk is None and not w.closed)
+        while len(self.queue) > idle and len(self.workers) < self.n_workers:
+            self._spawn()
+            idle += 1
+        for w in self.workers:
+            if not self.queue:
+                return
+            if w.chunk is None and not w.closed:
+                self._send(w, self.queue.popleft())
+
+    def _send(self, w: _Worker, cid: int) -> None:
+        w.chunk = cid
+        self.attempts[cid] += 1
+        try:
+            w.conn.send(self.tasks[cid])
+        except (BrokenPipeError, ConnectionResetError, EOFError):
+            pass  # the worker is gone: its sentinel says so, and the chunk is charged to it
+
+    def _lost(self, w: _Worker) -> Iterator[tuple[int, BatchResult]]:
+        """``w`` has exited: retry its chunk, or return the chunk's runs as failed."""
+        self.workers.remove(w)
+        w.process.join()
+        code = w.process.exitcode
+        w.conn.close()
+        cid = w.chunk
+        if cid is None:  # it held no chunk (nothing was left to do)
+            return
+        if self.progress is not None and self.reported[cid]:
+            self.progress(cid, -self.reported[cid])  # that attempt's progress is lost
+        self.reported[cid] = 0.0
+        tries = self.attempts[cid]
+        if tries <= self.max_retries:
+            self.on_event(f"{_death_reason(code, f'chunk {cid}')}; running it again (attempt "
+                          f"{tries + 1} of {self.max_retries + 1})")
+            self.queue.appendleft(cid)
+            return
+        self.on_event(f"{_death_reason(code, f'chunk {cid}')}, {tries} times; its runs are "
+                      "marked failed")
+        reason = _death_reason(code)
+        self.outstanding -= 1
+        yield cid, lost_chunk_result(self.tasks[cid], reason)
+
+    def _message(self, w: _Worker) -> Iterator[tuple[int, BatchResult]]:
+        """Read what ``w`` sent (it may have died: then nothing is read)."""
+        while True:
+            try:
+                if not w.conn.poll():
+                    return
+                msg = w.conn.recv()
+            except (EOFError, OSError):
+                w.closed = True  # it is exiting: its sentinel says when it is gone
+                return
+            kind, cid = msg[0], msg[1]
+            if kind == "progress":
+                self.reported[cid] += msg[2]
+                if self.progress is not None:
+                    self.progress(cid, msg[2])
+            elif kind == "done":
+                w.chunk = None
+                self.outstanding -= 1
+                yield cid, msg[2]
+            else:  # "error": a bug in a chunk; its traceback is the worker's
+                raise WorkerError(f"chunk {cid} raised {msg[2]} in a worker process; the "
+                                  f"worker's traceback:\n{msg[3]}")
+
+    def run(self) -> Iterator[tuple[int, BatchResult]]:
+        try:
+            while self.outstanding:
+                self._assign()
+                if not self.workers:
+                    raise RuntimeError(f"bug: {self.outstanding} chunks outstanding, no worker")
+                ready = set(wait([w.conn for w in self.workers if not w.closed]
+                                 + [w.process.sentinel for w in self.workers]))
+                for w in list(self.workers):
+                    if w.conn in ready:
+                        yield from self._message(w)
+                for w in list(self.workers):
+                    if w.process.sentinel in ready:
+                        yield from self._message(w)  # what it sent before it died
+                        yield from self._lost(w)
+            for w in self.workers:
+                try:
+                    w.conn.send(None)
+                except OSError:
+                    pass
+            for w in self.workers:
+                w.process.join(timeout=5)
+        finally:  # done, Ctrl-C, a bug, or the consumer stopped: no worker outlives the sweep
+            for w in self.workers:
+                if w.process.is_alive():
+                    w.process.kill()
+            for w in self.workers:
+                w.process.join()
+                w.conn.close()
+            self.workers.clear()
+
+
+def _print_event(message: str) -> None:
+    print(f"fxst sweep: {message}", file=sys.stderr)
 
 
 def run_local(tasks: Sequence[ChunkTask], workers: int,
-              progress: Callable[[int, float], None] | None = None
+              progress: Callable[[int, float], None] | None = None, *,
+              max_retries: int = MAX_RETRIES, on_event: Callable[[str], None] | None = None
               ) -> Iterator[tuple[int, BatchResult]]:
-    """Run ``tasks`` here (``workers = 1``, with progress inside each chunk) or in ``workers``
-    spawned processes; yields ``(chunk_id, result)`` as chunks finish.
+    """Run ``tasks`` here (``workers = 1``) or in ``workers`` spawned, supervised processes;
+    yields ``(chunk_id, result)`` as chunks finish.
 
-    ``progress(chunk_id, fraction)`` reports the fraction of a chunk done since the last call.
+    Args:
+        progress: ``progress(chunk_id, fraction)`` reports the fraction of a chunk done since
+            the last call (from the workers too; negative when a worker died and the chunk's
+            progress so far is lost).
+        max_retries: with workers, how many times a chunk whose worker died is run again; then
+            its runs are yielded as failed (:func:`lost_chunk_result`).
+        on_event: called with a one-line note when a worker dies (default: printed on stderr).
+
+    Raises:
+        WorkerError: a chunk raised an exception in a worker (a bug; the worker's traceback).
     """
     if workers == 1:
         for task in tasks:
             cb = (lambda f, cid=task.chunk_id: progress(cid, f)) if progress else None
             yield run_task(task, cb)
         return
-    ctx = multiprocessing.get_context("spawn")  # no fork of a process with OpenMP threads
-    pool = ctx.Pool(workers, initializer=_ignore_sigint)
-    try:
-        yield from pool.imap_unordered(run_task, tasks, chunksize=1)
-        pool.close()
-    except BaseException:  # Ctrl-C, or the consumer stopped: the running chunks are dropped
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
+    if max_retries < 0:
+        raise SweepError(f"max_retries={max_retries!r} must be an integer >= 0")
+    if not tasks:
+        return
+    yield from _Supervisor(tasks, workers, max_retries, progress,
+                           on_event or _print_event).run()
 
+
+# -- Dask ----------------------------------------------------------------------------------------
 
 def check_dask_address(address: str) -> None:
-    """ValueError unless ``address`` is ``"local"`` or a scheduler URL (``tcp://host:port``)."""
+    """SweepError unless ``address`` is ``"local"`` or a scheduler URL (``tcp://host:port``)."""
     if address != "local" and not address.startswith(("tcp://", "tls://", "inproc://", "ws://",
                                                       "wss://")):
-        raise ValueError(f"--dask {address!r} is not a scheduler address (tcp://host:port) or "
+        raise SweepError(f"--dask {address!r} is not a scheduler address (tcp://host:port) or "
                          "'local'")
 
 
-def run_dask(tasks: Sequence[ChunkTask], address: str, n_workers: int = 2
-             ) -> Iterator[tuple[int, BatchResult]]:
+def _distributed() -> Any:
+    """The ``distributed`` module, or MissingExtraError naming the extra that installs it."""
+    try:
+        import distributed
+    except ImportError:
+        raise MissingExtraError("--dask needs the 'distributed' package, which is not "
+                                "installed: pip install 'fxst[dask]'") from None
+    return distributed
+
+
+@dataclass
+class DaskConnection:
+    """A connected Dask client (and the ``LocalCluster`` it started, if any); close it."""
+
+    address: str
+    client: Any
+    cluster: Any = None
+
+    def close(self) -> None:
+        """Close the client, and the cluster if this connection started it."""
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def connect_dask(address: str, n_workers: int = 2, *, timeout_s: float = 10.0
+                 ) -> DaskConnection:
+    """Connect to a scheduler (``tcp://host:8786``) or start a ``LocalCluster`` of ``n_workers``
+    single-threaded worker processes on the loopback interface (``"local"``).
+
+    Raises:
+        MissingExtraError: ``distributed`` is not installed.
+        SweepError: a bad address or worker count, or no scheduler answering at ``address``
+            within ``timeout_s`` s.
+    """
+    check_dask_address(address)
+    dist = _distributed()
+    if address == "local":
+        if n_workers < 1:
+            raise SweepError(f"--dask-workers {n_workers!r} must be an integer >= 1")
+        cluster = dist.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                    host="127.0.0.1", dashboard_address=None)
+        try:
+            return DaskConnection(address, dist.Client(cluster), cluster)
+        except BaseException:
+            cluster.close()
+            raise
+    try:
+        return DaskConnection(address, dist.Client(address, timeout=timeout_s))
+    except OSError as exc:  # includes TimeoutError and refused connections
+        raise SweepError(f"cannot reach the Dask scheduler at {address}: "
+                         f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                         ) from None
+
+
+def run_dask(tasks: Sequence[ChunkTask], address: str, n_workers: int = 2, *,
+             connection: DaskConnection | None = None) -> Iterator[tuple[int, BatchResult]]:
     """Run ``tasks`` on a Dask distributed cluster; yields ``(chunk_id, result)`` as they finish.
 
     Args:
         address: a scheduler address (``tcp://host:8786``), or ``"local"`` to start a
             ``LocalCluster`` of ``n_workers`` single-threaded worker processes on the loopback
             interface (shut down at the end).
+        connection: an open :func:`connect_dask` connection to use instead (left open).
+
+    A chunk whose workers Dask gave up on (``KilledWorker``: they died running it, after Dask's
+    own retries) is yielded as failed runs (:func:`lost_chunk_result`).
     """
+    dist = _distributed()
+    conn = connection if connection is not None else connect_dask(address, n_workers)
     try:
-        from distributed import Client, LocalCluster
-        from distributed import as_completed as dask_completed
-    except ImportError:  # pragma: no cover - a dependency of fxst
-        raise ValueError("--dask needs the 'distributed' package (pip install "
-                         "'dask[distributed]')") from None
-    cluster = None
-    if address == "local":
-        if n_workers < 1:
-            raise ValueError(f"--dask-workers {n_workers!r} must be an integer >= 1")
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
-        client = Client(cluster)
-    else:
-        check_dask_address(address)
+        futures = {conn.client.submit(run_task, t, pure=False): t for t in tasks}
         try:
-            client = Client(address, timeout=10)
-        except OSError as exc:
-            raise ValueError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
-    try:
-        futures = [client.submit(run_task, t, pure=False) for t in tasks]
-        try:
-            for fut in dask_completed(futures):
-                yield fut.result()
+            for fut in dist.as_completed(list(futures)):
+                try:
+                    yield fut.result()
+                except dist.KilledWorker:
+                    yield futures[fut].chunk_id, lost_chunk_result(
+                        futures[fut], "worker process died (Dask KilledWorker) while running "
+                        "this chunk")
         finally:
-            client.cancel(futures)
+            conn.client.cancel(list(futures))
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if connection is None:
+            conn.close()

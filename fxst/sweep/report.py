@@ -1,29 +1,51 @@
-"""What a finished sweep prints and draws: a summary per controller, and convergence time
-against initial error (the fixed-time question: is the convergence time bounded whatever
-``e(0)``?)."""
+"""What a finished sweep prints and draws: a summary per combination of the axes that vary,
+and convergence time against initial error (the fixed-time question: is the convergence time
+bounded whatever ``e(0)``?)."""
 
 from __future__ import annotations
 
 import io
+import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tabulate import tabulate
 
 from fxst.rundir import atomic_write_bytes
 
-__all__ = ["summary_rows", "summary_table", "plot_convergence"]
+__all__ = ["summary_axes", "summary_rows", "summary_table", "failure_note", "plot_convergence"]
 
-_HEADERS = ["controller", "runs", "failed", "not converged", "conv. time median (s)",
-            "conv. time p95 (s)", "conv. time max (s)", "accuracy median (rad)",
-            "|e(0)| range (rad)"]
+#: The run columns that are axes of a sweep (besides ``gain_<name>``), with their headers.
+AXIS_HEADERS = {"robot": "robot", "controller": "controller", "dt_s": "dt (s)",
+                "perturbation_scale": "perturbation ×", "disturbance_scale": "disturbance ×"}
+_STATS = ["runs", "failed", "not converged", "conv. time median (s)", "conv. time p95 (s)",
+          "conv. time max (s)", "accuracy median (rad)", "|e(0)| range (rad)"]
+
+
+def summary_axes(df) -> list[str]:
+    """The columns of ``df`` (the runs) that the summary groups by: ``controller`` always, and
+    every other axis column (robot, dt, perturbation and disturbance scale, each gain) that
+    takes more than one value in the sweep."""
+    candidates = [*AXIS_HEADERS, *sorted(c for c in df.columns if c.startswith("gain_"))]
+    return [c for c in candidates if c in df.columns
+            and (c == "controller" or df[c].nunique(dropna=False) > 1)]
+
+
+def _cell(value: Any) -> Any:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"  # that gain is not one of this controller's
+    return value
 
 
 def summary_rows(df) -> list[list]:
-    """One row per controller: counts, convergence-time quantiles (of the max over joints,
-    converged runs only), median accuracy and the range of ``|e(0)|``."""
+    """One row per combination of :func:`summary_axes`: the axis values, counts,
+    convergence-time quantiles (of the max over joints, converged runs only), median accuracy
+    and the range of ``|e(0)|``."""
+    axes = summary_axes(df)
     rows = []
-    for name, g in df.groupby("controller", sort=True):
+    for key, g in df.groupby(axes, sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
         ok = g[g["status"] == "ok"]
         t = ok["convergence_time_s_max"].to_numpy(dtype=float)
         conv = t[np.isfinite(t)]
@@ -33,7 +55,8 @@ def summary_rows(df) -> list[list]:
 
         acc = ok["accuracy_rad_max"].to_numpy(dtype=float)
         e0 = g["e0_norm_rad"].to_numpy(dtype=float)
-        rows.append([name, len(g), int((g["status"] != "ok").sum()),
+        e0 = e0[np.isfinite(e0)]  # NaN for runs never computed (their worker died)
+        rows.append([*(_cell(k) for k in key), len(g), int((g["status"] != "ok").sum()),
                      int(len(ok) - conv.size), q(0.5), q(0.95),
                      float(conv.max()) if conv.size else float("nan"),
                      float(np.median(acc)) if acc.size else float("nan"),
@@ -43,7 +66,20 @@ def summary_rows(df) -> list[list]:
 
 def summary_table(df) -> str:
     """:func:`summary_rows` as a text table."""
-    return tabulate(summary_rows(df), headers=_HEADERS, floatfmt=".4g")
+    headers = [AXIS_HEADERS.get(c, c.removeprefix("gain_")) for c in summary_axes(df)]
+    return tabulate(summary_rows(df), headers=[*headers, *_STATS], floatfmt=".4g")
+
+
+def failure_note(df) -> str:
+    """"" when every run is ok, else ``"N of M runs failed; see the status/failure columns"``
+    with the most common reasons."""
+    bad = df[df["status"] != "ok"] if len(df) else df
+    if not len(bad):
+        return ""
+    reasons = bad["failure"].str.split(":").str[0].value_counts()
+    top = "; ".join(f"{n}× {r}" for r, n in reasons.head(3).items())
+    return (f"{len(bad)} of {len(df)} runs failed; see the status/failure columns of "
+            f"runs.parquet ({top})")
 
 
 def plot_convergence(df, path: str | Path, tol_rad: float | None = None) -> Path:

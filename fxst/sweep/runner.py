@@ -1,5 +1,11 @@
-"""Run a sweep end to end: plan, open (or resume) the output, run the chunks that are not done
-(here, in local processes, or on Dask), commit each as it finishes, then summarise and plot.
+"""Run a sweep end to end: plan, check the output folder, connect to Dask (if asked), open (or
+resume) the output under its lock, run the chunks that are not done (here, in local processes,
+or on Dask), commit each as it finishes, then summarise and plot.
+
+Everything that can be refused is refused before the first file is written: the spec and its
+size, the options, the folder (a file, a foreign or other sweep's folder, not writable), the
+Dask scheduler (unreachable, or ``distributed`` not installed), the folder's lock (another sweep
+holds it).
 """
 
 from __future__ import annotations
@@ -13,9 +19,17 @@ from typing import TextIO
 from tqdm import tqdm
 
 from fxst.robot import Robot
-from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
-from fxst.sweep.report import plot_convergence, summary_table
-from fxst.sweep.spec import Plan, SweepSpec, plan
+from fxst.sweep.execute import (
+    ChunkTask,
+    DaskConnection,
+    check_dask_address,
+    connect_dask,
+    local_layout,
+    run_dask,
+    run_local,
+)
+from fxst.sweep.report import failure_note, plot_convergence, summary_table
+from fxst.sweep.spec import MAX_RUNS, Plan, SweepSpec, plan
 from fxst.sweep.store import SweepDir, read_runs
 
 __all__ = ["SweepOutcome", "run_sweep"]
@@ -34,8 +48,13 @@ class SweepOutcome:
     plot: Path | None
     wall_time_s: float
 
+    @property
+    def ok(self) -> bool:
+        """True when every run of the sweep is ok."""
+        return self.n_failed == 0
 
-def _tasks(p: Plan, chunk_ids: list[int], threads: int) -> list[ChunkTask]:
+
+def _tasks(p: Plan, chunk_ids: list[int], threads: int | None) -> list[ChunkTask]:
     spec = p.spec
     every = spec.trajectory_every or None
     return [ChunkTask(c.chunk_id, p.robots[c.robot],
@@ -46,20 +65,26 @@ def _tasks(p: Plan, chunk_ids: list[int], threads: int) -> list[ChunkTask]:
 def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
               threads: int | None = None, dask: str | None = None, dask_workers: int = 2,
               progress: bool = True, plot: bool = True, robots: dict[str, Robot] | None = None,
-              stream: TextIO | None = None) -> SweepOutcome:
+              stream: TextIO | None = None, max_runs: int = MAX_RUNS,
+              dask_timeout_s: float = 10.0) -> SweepOutcome:
     """Run (or resume) the sweep ``spec`` into the folder ``out``.
 
     Args:
         workers, threads: local worker processes and OpenMP threads per worker (default:
             :func:`fxst.sweep.execute.local_layout`); ignored with ``dask``.
         dask: ``"local"`` (a ``LocalCluster`` of ``dask_workers`` processes) or a scheduler
-            address ``tcp://host:port``; each task then uses ``threads`` (default 1) threads.
+            address ``tcp://host:port`` (given up after ``dask_timeout_s`` s); each task then
+            uses ``threads`` (default 1) threads.
         progress: show a progress bar (tqdm, on stderr).
         plot: write ``convergence.png`` at the end.
         stream: where the summary is printed (default ``sys.stdout``).
+        max_runs: refuse a spec with more runs (counted before anything is expanded).
 
-    Bad input (spec values, an output folder of a different spec) raises ``ValueError`` before
-    anything is written.
+    Bad input (spec values, an output folder of a different spec or not writable, another
+    sweep holding the folder, an unreachable scheduler) raises a
+    :class:`fxst.errors.FxstError` before anything is written; a write that fails later
+    (a full disk) an :class:`fxst.errors.OutDirError` naming the file, the chunks written
+    before kept. Failed runs do not raise: see :attr:`SweepOutcome.n_failed`.
     """
     t_start = time.perf_counter()
     stream = stream if stream is not None else sys.stdout
@@ -67,8 +92,29 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         check_dask_address(dask)
     else:
         local_layout(1, workers, threads)  # checks the values before anything is written
-    p = plan(spec, robots)
-    sdir = SweepDir.open(out, p)
+    p = plan(spec, robots, max_runs=max_runs)
+    SweepDir.check(out, p)
+    conn: DaskConnection | None = connect_dask(dask, dask_workers, timeout_s=dask_timeout_s) \
+        if dask is not None else None
+    try:
+        sdir = SweepDir.open(out, p)
+    except BaseException:
+        if conn is not None:
+            conn.close()
+        raise
+    try:
+        return _run(p, sdir, conn, t_start, stream, workers=workers, threads=threads,
+                    progress=progress, plot=plot)
+    finally:
+        sdir.close()
+        if conn is not None:
+            conn.close()
+
+
+def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
+         stream: TextIO, *, workers: int | None, threads: int | None, progress: bool,
+         plot: bool) -> SweepOutcome:
+    """The sweep once its folder is open (and locked)."""
     done = sdir.done_chunks()
     if done and (note := sdir.version_change()):
         print(f"warning: {note}", file=sys.stderr)
@@ -90,13 +136,16 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         counted[cid] += step
         bar.update(step)
 
+    def event(message: str) -> None:
+        tqdm.write(f"fxst sweep: {message}", file=sys.stderr)
+
     computed = 0
     try:
-        if dask is not None:
-            results = run_dask(_tasks(p, todo, threads or 1), dask, dask_workers)
+        if conn is not None:
+            results = run_dask(_tasks(p, todo, threads or 1), conn.address, connection=conn)
         else:
             n_workers, n_threads = local_layout(len(todo), workers, threads)
-            results = run_local(_tasks(p, todo, n_threads), n_workers, advance)
+            results = run_local(_tasks(p, todo, n_threads), n_workers, advance, on_event=event)
         for cid, result in results:
             chunk = p.chunks[cid]
             sdir.write_chunk(chunk, result)
@@ -116,8 +165,10 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     print(f"{len(df)} runs ({n_resumed} from before, {computed} now), {failed} failed, "
           f"in {sdir.path}/runs.parquet", file=stream)
     print(summary_table(df), file=stream)
+    if note := failure_note(df):
+        print(note, file=stream)
     png = None
     if plot and len(df):
-        png = plot_convergence(df, sdir.path / "convergence.png", spec.convergence_tol_rad)
+        png = plot_convergence(df, sdir.path / "convergence.png", p.spec.convergence_tol_rad)
         print(f"wrote {png}", file=stream)
     return SweepOutcome(len(p.runs), n_resumed, computed, failed, sdir.path, png, wall)

@@ -34,6 +34,12 @@ Run ids are the positions in the expansion (product: ``robot`` slowest, then ``c
 Runs that differ only in their initial state share a plant and a controller and are batched
 together, ``chunk_size`` at a time: the chunks are a function of the spec alone, so a resumed
 sweep computes exactly the chunks an uninterrupted one does.
+
+Size: a sweep has at most :data:`MAX_RUNS` (10⁶) runs, counted from the axes' sizes before
+anything is expanded (:func:`count_runs`); a larger one is refused naming its axes and their
+sizes. The expansion holds every run's scenario in memory (~1.3 kB and ~25 µs of planning per
+run, measured: 1.3 GB and ~25 s at the cap), and 10⁶ runs of 5 s at 1.7 µs per run-step are
+already a day of computing on two cores; split a larger study into several sweeps.
 """
 
 from __future__ import annotations
@@ -57,7 +63,11 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["SweepError", "SweepSpec", "RunPoint", "Chunk", "Plan", "load_spec", "plan"]
+__all__ = ["SweepError", "SweepSpec", "RunPoint", "Chunk", "Plan", "load_spec", "plan",
+           "count_runs", "MAX_RUNS"]
+
+#: The most runs a sweep may have (see the module docstring).
+MAX_RUNS = 10 ** 6
 
 COMBINE = ("product", "zip")
 _KEYS = ("description", "duration", "dt", "control_period", "robot", "controller",
@@ -338,14 +348,59 @@ def _default_scaled(defaults: dict, key: str, factor: float) -> Any:
     return base if factor == 1.0 else base.scaled(factor)
 
 
-def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None) -> Plan:
+def _state_size(states: StateSet | None) -> str:
+    if states is None:
+        return "1"
+    if states.sample == "grid":
+        counts = states.count * states.dim if len(states.count) == 1 else states.count
+        return f"{len(states)} ({' × '.join(map(str, counts))} grid)"
+    return f"{len(states)} ({states.sample})"
+
+
+def count_runs(spec: SweepSpec) -> tuple[int, dict[str, str]]:
+    """The number of runs of ``spec`` and each axis's size (text), without expanding anything.
+
+    Product: the sum over robots and controllers of ``dt × perturbation_scale ×
+    disturbance_scale × gains (that controller's) × v0 × x0``; zip: the longest axis.
+    """
+    sizes = {"robot": str(len(spec.robot)), "controller": str(len(spec.controller)),
+             "dt": str(len(spec.dt_s)), "perturbation_scale": str(len(spec.perturbation_scale)),
+             "disturbance_scale": str(len(spec.disturbance_scale))}
+    sizes.update({f"gains.{n}": str(len(v)) for n, v in spec.gains.items()})
+    sizes.update({f"gains.{c}.{n}": str(len(v)) for c, t in spec.controller_gains.items()
+                  for n, v in t.items()})
+    sizes["v0"], sizes["x0"] = _state_size(spec.v0), _state_size(spec.x0)
+    n_x0 = len(spec.x0) if spec.x0 is not None else 1
+    n_v0 = len(spec.v0) if spec.v0 is not None else 1
+    if spec.combine == "zip":
+        lengths = [len(spec.robot), len(spec.controller), len(spec.dt_s),
+                   len(spec.perturbation_scale), len(spec.disturbance_scale), n_x0, n_v0]
+        lengths += [len(v) for v in spec.gains.values()]
+        lengths += [len(v) for t in spec.controller_gains.values() for v in t.values()]
+        return max(lengths), sizes
+    common = len(spec.dt_s) * len(spec.perturbation_scale) * len(spec.disturbance_scale)
+    total = 0
+    for c in spec.controller:
+        table = {**spec.gains, **spec.controller_gains.get(c, {})}
+        total += common * math.prod(len(v) for v in table.values()) * n_v0 * n_x0
+    return total * len(spec.robot), sizes
+
+
+def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
+         max_runs: int = MAX_RUNS) -> Plan:
     """Expand ``spec`` into runs and chunks, checking every value first.
 
     Raises:
-        SweepError: an axis or value that is not accepted (the message names it).
+        SweepError: an axis or value that is not accepted (the message names it), or more than
+            ``max_runs`` runs (counted before anything is expanded).
     """
     from fxst.scenario import ScenarioError, resolve
 
+    n_runs, sizes = count_runs(spec)
+    if n_runs > max_runs:
+        axes = ", ".join(f"{k} {v}" for k, v in sizes.items() if v != "1")
+        raise SweepError(f"the sweep has {n_runs} runs, more than the {max_runs} accepted "
+                         f"(axes: {axes}); make an axis smaller or split the sweep")
     _check_gains(spec)
     robots = dict(robots or {})
     for r in spec.robot:

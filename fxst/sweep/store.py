@@ -2,6 +2,9 @@
 
 Layout of ``--out DIR``:
 
+- ``.lock``: an OS file lock (``fcntl.flock``) held for the whole sweep, its text the holder
+  (pid, host, start time); a second sweep into the same folder is refused at once, naming the
+  holder. The lock goes with its process (``kill -9`` included); the file stays;
 - ``sweep.json``: the canonical spec, the number of runs and chunks, the library versions;
   written first, and compared on every rerun (a different spec is refused);
 - ``runs.parquet/``: a Parquet dataset, one part ``chunk-NNNNNN.parquet`` per finished chunk,
@@ -15,36 +18,71 @@ Row columns: ``run_id``, ``chunk_id``, ``status`` (``ok`` / ``failed``), ``failu
 ``t_fail_s``, the run's parameters (``robot``, ``controller``, ``gains`` as JSON, ``gain_<name>``
 for every gain the spec names, ``dt_s``, ``control_period_s``, ``duration_s``,
 ``perturbation_scale``, ``disturbance_scale``, ``x0_jI`` rad, ``v0_jI`` rad/s), the initial error
-``e0_jI`` and its norm ``e0_norm_rad``, every metric of :mod:`fxst.metrics` per joint
-(``convergence_time_s_jI``, ``accuracy_rad_jI``, ``energy_N2m2s_jI``, ``peak_torque_Nm_jI``,
-``chattering_index_Nm_jI``, ``saturated_time_s_jI``; NaN for a failed run, inf for a time that
-never converged), the maxima over joints ``convergence_time_s_max``, ``accuracy_rad_max``, the
-``joints`` (names) and the full ``scenario`` (JSON, as ``config.json`` holds it). Joints are
-numbered from 1.
+``e0_jI`` and its norm ``e0_norm_rad``, the maxima over joints ``convergence_time_s_max``,
+``accuracy_rad_max``, then every field of :class:`fxst.metrics.Metrics`, read from the
+dataclass (:func:`metric_fields`; a field added there is a column here with no other change): a
+per-joint tuple as ``<field>_jI`` (``convergence_time_s_jI``, ``accuracy_rad_jI``, …,
+``saturated_time_s_jI``), a number as ``<field>`` (scalars on the error norm, the tolerance and
+window of the definitions); NaN for a failed run, inf for a time that never converged, null
+for a joint the robot does not have. Then the ``joints`` (names) and the full ``scenario``
+(JSON, as ``config.json`` holds it). Joints are numbered from 1.
+
+Nothing is half written: every file goes to a hidden name first and is renamed into place; a
+write that fails (a full disk) is :class:`fxst.errors.OutDirError` naming the file, and what was
+committed before stays (rerun to resume). :meth:`SweepDir.check` refuses a folder that is not
+writable before anything is computed.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import datetime
+import fcntl
 import io
 import json
+import os
+import socket
+import tempfile
+import time
+import typing
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fxst.rundir import OutDirError, atomic_write_bytes, atomic_write_text
+from fxst.errors import OutDirError
+from fxst.metrics import Metrics
+from fxst.rundir import atomic_write_bytes, atomic_write_text
 from fxst.sweep.batch import BatchResult
 from fxst.sweep.spec import Chunk, Plan
 
-__all__ = ["SweepDir", "METRIC_COLUMNS", "schema", "chunk_table", "read_runs", "sweep_versions"]
+__all__ = ["SweepDir", "SweepLock", "METRIC_COLUMNS", "METRIC_SCALARS", "metric_fields",
+           "schema", "chunk_table", "read_runs", "sweep_versions", "LOCK_NAME"]
 
 FORMAT = 1
-METRIC_COLUMNS = ("convergence_time_s", "accuracy_rad", "energy_N2m2s", "peak_torque_Nm",
-                  "chattering_index_Nm", "saturated_time_s")
 TRAJECTORY_ARRAYS = ("q", "v", "e", "u")
+LOCK_NAME = ".lock"
+
+
+def metric_fields() -> tuple[tuple[str, bool], ...]:
+    """``(name, per_joint)`` for every field of :class:`fxst.metrics.Metrics`, in order:
+    ``per_joint`` for a tuple field (optional or not), else a number."""
+    hints = typing.get_type_hints(Metrics)
+    out = []
+    for f in dataclasses.fields(Metrics):
+        hint = hints[f.name]
+        per_joint = typing.get_origin(hint) is tuple or any(
+            typing.get_origin(a) is tuple for a in typing.get_args(hint))
+        out.append((f.name, per_joint))
+    return tuple(out)
+
+
+#: The per-joint metrics (columns ``<name>_jI``) and the scalar ones (column ``<name>``).
+METRIC_COLUMNS = tuple(n for n, per_joint in metric_fields() if per_joint)
+METRIC_SCALARS = tuple(n for n, per_joint in metric_fields() if not per_joint)
 
 
 def sweep_versions() -> dict[str, str]:
@@ -95,8 +133,8 @@ def schema(plan: Plan) -> pa.Schema:
     for prefix in ("x0", "v0", "e0"):
         fields += [(f"{prefix}_j{i}", f64) for i in joints]
     fields += [("e0_norm_rad", f64), ("convergence_time_s_max", f64), ("accuracy_rad_max", f64)]
-    for m in METRIC_COLUMNS:
-        fields += [(f"{m}_j{i}", f64) for i in joints]
+    for name, per_joint in metric_fields():
+        fields += [(f"{name}_j{i}", f64) for i in joints] if per_joint else [(name, f64)]
     fields += [("joints", s), ("scenario", s)]
     return pa.schema(fields)
 
@@ -109,6 +147,7 @@ def chunk_table(plan: Plan, chunk: Chunk, result: BatchResult) -> pa.Table:
     robot = plan.robots[chunk.robot]
     joints = ",".join(robot.joint_names)
     nan = float("nan")
+    mfields = metric_fields()
     for j, run_id in enumerate(chunk.run_ids):
         run = plan.runs[run_id]
         s, vals = run.scenario, run.values
@@ -134,11 +173,11 @@ def chunk_table(plan: Plan, chunk: Chunk, result: BatchResult) -> pa.Table:
             row[f"v0_j{i + 1}"] = s.v0[i] if inside else None
             row[f"e0_j{i + 1}"] = float(e0[i]) if inside else None
         row["e0_norm_rad"] = float(np.linalg.norm(e0))
-        per = {"convergence_time_s": m.convergence_time_s, "accuracy_rad": m.accuracy_rad,
-               "energy_N2m2s": m.energy_N2m2s, "peak_torque_Nm": m.peak_torque_Nm,
-               "chattering_index_Nm": m.chattering_index_Nm,
-               "saturated_time_s": m.saturated_time_s}
-        for name, values in per.items():
+        for name, per_joint in mfields:
+            values = getattr(m, name)
+            if not per_joint:
+                row[name] = nan if values is None else float(values)
+                continue
             for i in range(plan.nv_max):
                 if values is None:
                     row[f"{name}_j{i + 1}"] = nan if i < len(s.x0) else None
@@ -152,23 +191,111 @@ def chunk_table(plan: Plan, chunk: Chunk, result: BatchResult) -> pa.Table:
                     schema=sch)
 
 
+def _writable(folder: Path) -> str:
+    """"" if a file can be created in ``folder`` (a probe, removed at once), else the reason."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".write-probe.")
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    os.close(fd)
+    os.unlink(probe)
+    return ""
+
+
+def _nearest_existing(p: Path) -> Path:
+    p = p.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+class SweepLock:
+    """The OS file lock on ``DIR/.lock`` (``fcntl.flock``, exclusive) that one sweep holds on
+    its folder; its text names the holder (``pid N on HOST since YYYY-MM-DD HH:MM:SS UTC``).
+
+    The lock is the kernel's: it goes with the file descriptor, so a killed sweep holds nothing
+    (the file stays, with its old text, and is taken over by the next sweep).
+    """
+
+    def __init__(self, path: Path, file: IO[str]) -> None:
+        self.path = path
+        self._file: IO[str] | None = file
+
+    @classmethod
+    def acquire(cls, folder: Path) -> SweepLock:
+        """Take the lock of ``folder`` (which exists) at once, or OutDirError naming who holds
+        it (pid, host, since when)."""
+        path = folder / LOCK_NAME
+        try:
+            f = open(path, "a+", encoding="utf-8")  # noqa: SIM115 - held until release()
+        except OSError as exc:
+            raise OutDirError(f"--out {str(folder)!r}: cannot create its lock file {path}: "
+                              f"{exc.strerror or exc}") from None
+        try:
+            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = cls._holder(f)
+            f.close()
+            raise OutDirError(f"--out {str(folder)!r} is in use by another sweep ({holder}); "
+                              "wait until it ends, or choose another folder") from None
+        except BaseException:
+            f.close()
+            raise
+        return cls(path, f)
+
+    @staticmethod
+    def _holder(f: IO[str], wait_s: float = 2.0) -> str:
+        """The holder's text (it writes it just after taking the lock: wait a moment)."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            f.seek(0)
+            text = f.read().strip()
+            if text or time.monotonic() > deadline:
+                return text.splitlines()[0] if text else "holder not known yet"
+            time.sleep(0.05)
+
+    def write_holder(self) -> None:
+        """Write this process as the holder (pid, host, now)."""
+        if self._file is None:
+            raise OutDirError(f"the lock {self.path} was released")
+        now = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+        text = f"pid {os.getpid()} on {socket.gethostname()} since {now}\n"
+        try:
+            self._file.seek(0)
+            self._file.truncate()
+            self._file.write(text)
+            self._file.flush()
+        except OSError as exc:
+            raise OutDirError(f"cannot write {self.path}: {exc.strerror or exc}") from None
+
+    def release(self) -> None:
+        """Give the lock up (closing the file does); again is a no-op."""
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
 class SweepDir:
     """The output folder of one sweep (see the module docstring).
 
-    :meth:`open` checks the folder against the plan before anything is written: a path that is a
-    file, a non-empty folder that is not a sweep, or a sweep of a different spec is refused
-    (:class:`fxst.rundir.OutDirError`, nothing touched).
+    :meth:`check` (called by :meth:`open`) looks at the folder against the plan without writing
+    anything: a path that is a file, a non-empty folder that is not a sweep, a sweep of a
+    different spec, or a folder where no file can be created is refused
+    (:class:`fxst.errors.OutDirError`, nothing touched). :meth:`open` then takes the folder's
+    lock (:class:`SweepLock`, held until :meth:`close`) and checks again under it.
     """
 
-    def __init__(self, path: Path, plan: Plan) -> None:
+    def __init__(self, path: Path, plan: Plan, lock: SweepLock | None = None) -> None:
         self.path = path
         self.plan = plan
         self.parts = path / "runs.parquet"
         self.trajectories = path / "trajectories"
+        self.lock = lock
 
-    @classmethod
-    def open(cls, path: str | Path, plan: Plan) -> SweepDir:
-        """Create (or reopen for resuming) the output folder of ``plan``."""
+    @staticmethod
+    def check(path: str | Path, plan: Plan) -> None:
+        """Refuse (OutDirError) a folder ``plan`` cannot be written to or resumed in; writes
+        nothing (but a probe file in a folder that exists, removed at once)."""
         p = Path(path)
         if p.exists() and not p.is_dir():
             raise OutDirError(f"--out {str(path)!r} is a file, not a folder")
@@ -187,19 +314,78 @@ class SweepDir:
                 raise OutDirError(f"--out {str(path)!r} holds a sweep of a different spec "
                                   f"(differs in: {', '.join(keys)}); rerun with the same spec "
                                   "to resume it, or choose another folder")
-        elif p.is_dir() and any(p.iterdir()):
+        elif p.is_dir() and any(not (c.name == LOCK_NAME or c.name.startswith(".sweep.json."))
+                                for c in p.iterdir()):
             raise OutDirError(f"--out {str(path)!r} is not empty and holds no sweep.json; "
                               "choose an empty or new folder")
+        # where files will be created: the folder (or the nearest folder above that exists),
+        # and its subfolders that exist
+        targets = [p if p.is_dir() else _nearest_existing(p)]
+        targets += [d for d in (p / "runs.parquet", p / "trajectories") if d.is_dir()]
+        for where in targets:
+            if why := _writable(where):
+                raise OutDirError(f"--out {str(path)!r} cannot be written: {where} is not "
+                                  f"writable ({why})")
+
+    @classmethod
+    def open(cls, path: str | Path, plan: Plan) -> SweepDir:
+        """Create (or reopen for resuming) the output folder of ``plan``, holding its lock.
+
+        A folder this call created is removed again if its first file cannot be written.
+        """
+        p = Path(path)
+        cls.check(p, plan)
+        created = not p.exists()
         try:
             p.mkdir(parents=True, exist_ok=True)
-            (p / "runs.parquet").mkdir(exist_ok=True)
         except OSError as exc:
             raise OutDirError(f"--out {str(path)!r} cannot be created: "
                               f"{exc.strerror or exc}") from None
-        out = cls(p, plan)
-        if not meta.is_file():
-            out.write_meta(status="running")
+        try:
+            lock = SweepLock.acquire(p)
+        except BaseException:
+            if created:
+                _remove_empty(p)
+            raise
+        try:
+            cls.check(p, plan)  # again: another sweep may have written it before we locked
+            lock.write_holder()
+            out = cls(p, plan, lock)
+            if not (p / "sweep.json").is_file():
+                out.write_meta(status="running")
+            try:
+                out.parts.mkdir(exist_ok=True)
+            except OSError as exc:
+                raise OutDirError(f"cannot create {out.parts}: {exc.strerror or exc}") from None
+        except BaseException:
+            lock.release()
+            if created:
+                _remove_empty(p)
+            raise
         return out
+
+    def close(self) -> None:
+        """Release the folder's lock (the files stay)."""
+        if self.lock is not None:
+            self.lock.release()
+
+    def __enter__(self) -> SweepDir:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _write(self, path: Path, data: bytes | str) -> None:
+        """Write a file through a hidden name and a rename; OutDirError naming it on failure."""
+        try:
+            if isinstance(data, str):
+                atomic_write_text(path, data)
+            else:
+                atomic_write_bytes(path, data)
+        except OSError as exc:
+            raise OutDirError(f"cannot write {path}: {exc.strerror or exc} (nothing of it is "
+                              "left behind; the chunks written before are kept: rerun the same "
+                              "command to go on)") from None
 
     def write_meta(self, **extra: Any) -> None:
         """(Re)write ``sweep.json``: the spec and sizes, the versions the sweep was started with
@@ -216,7 +402,7 @@ class SweepDir:
         data = {"format": FORMAT, "spec": json.loads(plan.spec.canonical_json()),
                 "n_runs": len(plan.runs), "n_chunks": len(plan.chunks), "versions": first,
                 "versions_last_session": now, **extra}
-        atomic_write_text(meta, json.dumps(data, indent=2) + "\n")
+        self._write(meta, json.dumps(data, indent=2) + "\n")
 
     def version_change(self) -> str:
         """"" or a one-line note naming the libraries whose versions differ from those the
@@ -251,17 +437,39 @@ class SweepDir:
         return done
 
     def write_chunk(self, chunk: Chunk, result: BatchResult) -> None:
-        """Commit one finished chunk: its trajectories (if recorded), then its part."""
+        """Commit one finished chunk: its trajectories (if recorded), then its part.
+
+        Raises:
+            OutDirError: a file could not be written (its name and the reason).
+        """
         if result.trajectory:
-            self.trajectories.mkdir(exist_ok=True)
+            try:
+                self.trajectories.mkdir(exist_ok=True)
+            except OSError as exc:
+                raise OutDirError(f"cannot create {self.trajectories}: "
+                                  f"{exc.strerror or exc}") from None
             buf = io.BytesIO()
             arrays = {k: result.trajectory[k] for k in TRAJECTORY_ARRAYS}
             np.savez_compressed(buf, run_id=np.array(chunk.run_ids), t=result.t, **arrays)
-            atomic_write_bytes(self.trajectories / f"chunk-{chunk.chunk_id:06d}.npz",
-                               buf.getvalue())
+            self._write(self.trajectories / f"chunk-{chunk.chunk_id:06d}.npz", buf.getvalue())
         sink = pa.BufferOutputStream()
         pq.write_table(chunk_table(self.plan, chunk, result), sink, compression="zstd")
-        atomic_write_bytes(self.part_path(chunk.chunk_id), sink.getvalue().to_pybytes())
+        self._write(self.part_path(chunk.chunk_id), sink.getvalue().to_pybytes())
+
+
+def _remove_empty(folder: Path) -> None:
+    """Remove a folder this session created and left with nothing but its lock (best effort:
+    a file someone else put there keeps it)."""
+    for name in ("runs.parquet", LOCK_NAME):
+        child = folder / name
+        try:
+            child.rmdir() if child.is_dir() else child.unlink(missing_ok=True)
+        except OSError:
+            pass
+    try:
+        folder.rmdir()
+    except OSError:
+        pass
 
 
 def read_runs(path: str | Path):  # -> pandas.DataFrame
@@ -277,5 +485,6 @@ def read_runs(path: str | Path):  # -> pandas.DataFrame
         import pandas as pd
 
         return pd.DataFrame()
-    table = pa.concat_tables([pq.read_table(f) for f in parts])
+    # parts of a sweep resumed by another fxst may lack newer metric columns: null there
+    table = pa.concat_tables([pq.read_table(f) for f in parts], promote_options="default")
     return table.to_pandas().sort_values("run_id", kind="stable").reset_index(drop=True)
