@@ -32,10 +32,13 @@ def summary_axes(df) -> list[str]:
             and (c == "controller" or df[c].nunique(dropna=False) > 1)]
 
 
-def _cell(value: Any) -> Any:
+def _cell(value: Any) -> str:
+    """An axis value as text: numbers as ``%g``, "–" for none (a gain of another controller)."""
     if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "–"  # that gain is not one of this controller's
-    return value
+        return "–"
+    if isinstance(value, float | np.floating):
+        return f"{value:g}"
+    return str(value)
 
 
 def summary_rows(df) -> list[list]:
