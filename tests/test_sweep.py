@@ -245,6 +245,7 @@ def test_killed_sweep_resumes_to_the_rows_of_an_uninterrupted_one(tmp_path):
 # -- parallel: local processes and Dask -------------------------------------------------------
 
 def test_processes_and_dask_local_cluster_give_the_local_rows(tmp_path, capsys):
+    pytest.importorskip("distributed", reason="Dask is the optional extra fxst[dask]")
     from distributed import Client, LocalCluster
 
     flags = ["--duration", "0.2", "--controller", "fixtc,finitetc", "--x0-uniform",

@@ -27,7 +27,14 @@ from fxst.cli import main
 from fxst.errors import MissingExtraError, OutDirError, SweepError
 from fxst.metrics import Metrics
 from fxst.sweep import SweepSpec, plan, read_runs
-from fxst.sweep.execute import ChunkTask, connect_dask, lost_chunk_result, undefined_metrics
+from fxst.sweep.execute import (
+    ChunkTask,
+    WorkerError,
+    connect_dask,
+    lost_chunk_result,
+    run_local,
+    undefined_metrics,
+)
 from fxst.sweep.spec import MAX_RUNS, count_runs
 from fxst.sweep.store import LOCK_NAME, SweepLock
 
@@ -425,8 +432,8 @@ def test_failed_runs_exit_1_and_the_summary_groups_by_every_varying_axis(tmp_pat
     out = tmp_path / "out"
     code = main(["sweep", "--out", str(out), "--duration", "0.05", "--controller", "fixtc,pid",
                  "--gain", "fixtc.ks1=300", "--gain", "fixtc.ks1=500",
-                 "--perturbation-scale", "0,1", "--x0", "0.2,0.1", "--v0", "0,0", "--v0", "2e4,0", "--no-progress",
-                 "--no-plot", "--workers", "1"])
+                 "--perturbation-scale", "0,1", "--x0", "0.2,0.1", "--v0", "0,0", "--v0",
+                 "2e4,0", "--no-progress", "--no-plot", "--workers", "1"])
     text = capsys.readouterr().out
     assert code == 1
     df = read_runs(out)
@@ -467,6 +474,17 @@ def test_a_lost_chunk_is_nan_runs_with_the_reason(two_link):
                 assert v == 0.2
             else:  # saturated_time_s too: saturation is on
                 assert all(math.isnan(x) for x in (v if isinstance(v, tuple) else (v,))), f.name
+
+
+def test_an_exception_in_a_worker_is_raised_with_its_traceback_and_stops_the_workers(two_link):
+    p = plan(SweepSpec.from_dict({"duration": 0.01, "x0": [[0.1, 0.0], [0.0, 0.1]],
+                                  "perturbation_scale": [1.0, 2.0]}), {"two_link": two_link})
+    good = ChunkTask(0, two_link, (p.runs[0].scenario,))
+    bad = ChunkTask(1, two_link, (p.runs[0].scenario, p.runs[3].scenario))  # not one batch
+    with pytest.raises(WorkerError, match=r"(?s)chunk 1 raised ValueError: a batch holds runs "
+                                          r"that differ only in x0.*Traceback.*simulate_batch"):
+        list(run_local([good, bad], 2))
+    assert workers_of(os.getpid()) == []  # none left running
 
 
 def test_fxst_sets_the_passive_openmp_policy_unless_told(tmp_path):

@@ -202,6 +202,11 @@ def _writable(folder: Path) -> str:
     return ""
 
 
+def _own_hidden(name: str) -> bool:
+    """A hidden file fxst makes in a sweep folder: the lock, a temporary sweep.json, a probe."""
+    return name == LOCK_NAME or name.startswith((".sweep.json.", ".write-probe."))
+
+
 def _nearest_existing(p: Path) -> Path:
     p = p.absolute()
     while not p.exists() and p != p.parent:
@@ -314,8 +319,7 @@ class SweepDir:
                 raise OutDirError(f"--out {str(path)!r} holds a sweep of a different spec "
                                   f"(differs in: {', '.join(keys)}); rerun with the same spec "
                                   "to resume it, or choose another folder")
-        elif p.is_dir() and any(not (c.name == LOCK_NAME or c.name.startswith(".sweep.json."))
-                                for c in p.iterdir()):
+        elif p.is_dir() and any(not _own_hidden(c.name) for c in p.iterdir()):
             raise OutDirError(f"--out {str(path)!r} is not empty and holds no sweep.json; "
                               "choose an empty or new folder")
         # where files will be created: the folder (or the nearest folder above that exists),
@@ -331,7 +335,8 @@ class SweepDir:
     def open(cls, path: str | Path, plan: Plan) -> SweepDir:
         """Create (or reopen for resuming) the output folder of ``plan``, holding its lock.
 
-        A folder this call created is removed again if its first file cannot be written.
+        A folder this call created is removed again if its first file cannot be written (not
+        when another sweep holds its lock: that sweep uses it).
         """
         p = Path(path)
         cls.check(p, plan)
@@ -341,12 +346,8 @@ class SweepDir:
         except OSError as exc:
             raise OutDirError(f"--out {str(path)!r} cannot be created: "
                               f"{exc.strerror or exc}") from None
-        try:
-            lock = SweepLock.acquire(p)
-        except BaseException:
-            if created:
-                _remove_empty(p)
-            raise
+        # refused: nothing is removed (even a folder this call made: the holder uses it now)
+        lock = SweepLock.acquire(p)
         try:
             cls.check(p, plan)  # again: another sweep may have written it before we locked
             lock.write_holder()
@@ -358,9 +359,9 @@ class SweepDir:
             except OSError as exc:
                 raise OutDirError(f"cannot create {out.parts}: {exc.strerror or exc}") from None
         except BaseException:
-            lock.release()
             if created:
-                _remove_empty(p)
+                _remove_empty(p)  # while holding the lock: no other sweep is in it
+            lock.release()
             raise
         return out
 
