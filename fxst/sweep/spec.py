@@ -48,6 +48,7 @@ import itertools
 import json
 import math
 import sys
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -322,7 +323,7 @@ class Plan:
 def _check_gains(spec: SweepSpec) -> None:
     for c in spec.controller:
         try:
-            params = get_controller(c).Params()
+            params = typing.cast(Any, get_controller(c)).Params()
         except ControllerError as exc:
             raise SweepError(str(exc)) from None
         axes = {**spec.gains, **spec.controller_gains.get(c, {})}
@@ -398,9 +399,9 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
 
     n_runs, sizes = count_runs(spec)
     if n_runs > max_runs:
-        axes = ", ".join(f"{k} {v}" for k, v in sizes.items() if v != "1")
+        listed = ", ".join(f"{k} {v}" for k, v in sizes.items() if v != "1")
         raise SweepError(f"the sweep has {n_runs} runs, more than the {max_runs} accepted "
-                         f"(axes: {axes}); make an axis smaller or split the sweep")
+                         f"(axes: {listed}); make an axis smaller or split the sweep")
     _check_gains(spec)
     robots = dict(robots or {})
     for r in spec.robot:
@@ -409,11 +410,11 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
                 robots[r] = load_robot(r, spec.package_dirs)
             except ValueError as exc:
                 raise SweepError(str(exc)) from None
-    for key in ("x0", "v0"):
-        states = getattr(spec, key)
+    for state_key in ("x0", "v0"):
+        states = getattr(spec, state_key)
         for r in spec.robot:
             if states is not None and states.dim != robots[r].nv:
-                raise SweepError(f"{key} vectors have {states.dim} values; robot {r!r} has "
+                raise SweepError(f"{state_key} vectors have {states.dim} values; robot {r!r} has "
                                  f"{robots[r].nv} joints")
     x0s = spec.x0.points() if spec.x0 else None
     v0s = spec.v0.points() if spec.v0 else None
@@ -490,15 +491,15 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
                 raise SweepError(f"runs with robot={r!r}, controller={c!r}, dt={dt:g}: "
                                  f"{exc}") from None
             resolved[key] = base
-        x0 = combo["x0"] if combo["x0"] is not None else base.x0
-        v0 = combo["v0"] if combo["v0"] is not None else base.v0
+        x0 = combo["x0"] if combo["x0"] is not None else (base.x0 or ())  # resolved: set
+        v0 = combo["v0"] if combo["v0"] is not None else (base.v0 or ())
         combo["x0"], combo["v0"] = tuple(float(x) for x in x0), tuple(float(x) for x in v0)
         runs.append(RunPoint(run_id, base.replace(x0=combo["x0"], v0=combo["v0"]), combo, key))
 
     groups: dict[tuple, list[int]] = {}
     for run in runs:
         groups.setdefault(run.key, []).append(run.run_id)
-    chunks = []
+    chunks: list[Chunk] = []
     for key, ids in groups.items():
         for i in range(0, len(ids), spec.chunk_size):
             chunks.append(Chunk(len(chunks), tuple(ids[i:i + spec.chunk_size]), key[0]))

@@ -167,10 +167,11 @@ def chunk_table(plan: Plan, chunk: Chunk, result: BatchResult) -> pa.Table:
         for name, typ in gain_types.items():
             row[f"gain_{name}"] = _gain_cell(vals.get(f"gain_{name}"), typ)
         e0 = result.e0[j]
+        x0, v0 = s.x0 or (), s.v0 or ()  # resolved: both set
         for i in range(plan.nv_max):
-            inside = i < len(s.x0)
-            row[f"x0_j{i + 1}"] = s.x0[i] if inside else None
-            row[f"v0_j{i + 1}"] = s.v0[i] if inside else None
+            inside = i < len(x0)
+            row[f"x0_j{i + 1}"] = x0[i] if inside else None
+            row[f"v0_j{i + 1}"] = v0[i] if inside else None
             row[f"e0_j{i + 1}"] = float(e0[i]) if inside else None
         row["e0_norm_rad"] = float(np.linalg.norm(e0))
         for name, per_joint in mfields:
@@ -180,7 +181,7 @@ def chunk_table(plan: Plan, chunk: Chunk, result: BatchResult) -> pa.Table:
                 continue
             for i in range(plan.nv_max):
                 if values is None:
-                    row[f"{name}_j{i + 1}"] = nan if i < len(s.x0) else None
+                    row[f"{name}_j{i + 1}"] = nan if i < len(x0) else None
                 else:
                     row[f"{name}_j{i + 1}"] = values[i] if i < len(values) else None
         row["convergence_time_s_max"] = float(np.max(m.convergence_time_s))
@@ -451,7 +452,8 @@ class SweepDir:
                                   f"{exc.strerror or exc}") from None
             buf = io.BytesIO()
             arrays = {k: result.trajectory[k] for k in TRAJECTORY_ARRAYS}
-            np.savez_compressed(buf, run_id=np.array(chunk.run_ids), t=result.t, **arrays)
+            np.savez_compressed(buf, run_id=np.array(chunk.run_ids), t=result.t,
+                                **arrays)  # type: ignore[arg-type]
             self._write(self.trajectories / f"chunk-{chunk.chunk_id:06d}.npz", buf.getvalue())
         sink = pa.BufferOutputStream()
         pq.write_table(chunk_table(self.plan, chunk, result), sink, compression="zstd")
