@@ -206,6 +206,26 @@ def test_plugin_that_kills_its_worker_fails_its_rows_and_the_sweep_ends(plugins)
     assert json.loads((out / "sweep.json").read_text())["status"] == "complete"
 
 
+def test_a_chunk_that_kills_its_dask_worker_is_failed_rows(plugins, monkeypatch, capsys):
+    pytest.importorskip("distributed", reason="Dask is the optional extra fxst[dask]")
+    import dask
+
+    from fxst.sweep import run_sweep
+
+    monkeypatch.chdir(plugins)
+    spec = SweepSpec.from_dict({"duration": 0.02, "controller": ["fixtc", "./laws.py:ExitLaw"],
+                                "x0": [[0.2, 0.1]]})
+    # no Dask retries; one single-threaded worker runs the tasks in the order submitted
+    # (fixtc first), so only the plug-in's task is on the worker when it dies
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        outcome = run_sweep(spec, plugins / "out", dask="local", dask_workers=1,
+                            progress=False, plot=False)
+    capsys.readouterr()
+    df = read_runs(plugins / "out")
+    assert outcome.n_failed == 1 and list(df["status"]) == ["ok", "failed"]
+    assert df["failure"][1] == "worker process died (Dask KilledWorker) while running this chunk"
+
+
 def test_a_worker_killed_mid_chunk_is_replaced_and_its_chunk_run_again(plugins):
     out = plugins / "out"
     proc = subprocess.Popen(fxst_cmd("--out", str(out), "--workers", "2", *slow_flags(8, 2)),

@@ -258,7 +258,7 @@ class _Supervisor:
         self.attempts[cid] += 1
         try:
             w.conn.send(self.tasks[cid])
-        except (BrokenPipeError, ConnectionResetError, EOFError):
+        except OSError:
             pass  # the worker is gone: its sentinel says so, and the chunk is charged to it
 
     def _lost(self, w: _Worker) -> Iterator[tuple[int, BatchResult]]:
