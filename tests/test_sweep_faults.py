@@ -278,7 +278,9 @@ def test_workers_die_with_their_parent(plugins):
 
 def test_two_sweeps_into_one_folder_one_runs_one_is_refused_naming_the_holder(plugins):
     out = plugins / "out"
-    cmd = fxst_cmd("--out", str(out), "--workers", "1", *slow_flags(4, 4, duration=1.5))
+    # the sweep that gets the lock lasts ~4 s: the other is refused even if it starts late
+    cmd = fxst_cmd("--out", str(out), "--workers", "1", *slow_flags(4, 4, duration=0.5),
+                   "--gain", "block_s=3")
     procs = [subprocess.Popen(cmd, cwd=plugins, env=env(), stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True) for _ in range(2)]
     try:
