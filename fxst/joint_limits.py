@@ -148,7 +148,8 @@ def with_sinusoids(reference: Reference, amplitude: tuple[float, ...] | None = N
             return [None] * n
         if len(vals) not in (1, n):
             raise ScenarioError(f"{what} has {len(vals)} values; give 1 or {n} (one per joint)")
-        return [float(v) for v in vals] * (n if len(vals) == 1 else 1)
+        out: list[float | None] = [float(v) for v in vals]
+        return out * (n if len(vals) == 1 else 1)
 
     amps = per_joint(amplitude, "--ref-amplitude")
     freqs = per_joint(frequency_rad_s, "--ref-frequency")

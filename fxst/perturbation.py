@@ -176,7 +176,7 @@ def from_spec(spec: str, joints: tuple[str, ...] | list[str]) -> Perturbation:
         if len(joints) != 2:
             raise ScenarioError(f"perturbation 'table1' is for a 2-joint arm; the robot has "
                                 f"{len(joints)} joints")
-        return table1(tuple(joints))
+        return table1((joints[0], joints[1]))
     if kind == "random":
         p = _number(args[0], spec) if args else 0.05
         try:

@@ -10,7 +10,7 @@ and prismatic joints and ``(cos θ, sin θ)`` for continuous ones.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,6 +25,7 @@ class Reference:
 
     joints: tuple[Sinusoid, ...]
     name: str = "custom"
+    _p: np.ndarray = field(init=False, repr=False, compare=False)  # (nv, 4) parameters
 
     def __post_init__(self) -> None:
         p = np.array([[s.offset, s.amplitude, s.frequency_rad_s, s.phase_rad]

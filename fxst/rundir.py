@@ -184,7 +184,7 @@ def write_run(result: RunResult, path: str | Path) -> Path:
     """
     p = Path(path)
     buf = io.BytesIO()
-    np.savez_compressed(buf, **result.trajectory.arrays())
+    np.savez_compressed(buf, **result.trajectory.arrays())  # type: ignore[arg-type]
     config = {"scenario": result.scenario.to_dict(), "versions": versions()}
     atomic_write_files({
         p / "trajectory.npz": buf.getvalue(),

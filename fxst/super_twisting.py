@@ -6,7 +6,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,6 +27,14 @@ class GeneralizedSuperTwisting:
     gamma3: float = 1.0
     alpha1: float = 0.7
     alpha2: float = 1.6
+    # derived in __post_init__ (exponents and coefficients of the sums below)
+    _p1: np.ndarray = field(init=False, repr=False, compare=False)
+    _c1: np.ndarray = field(init=False, repr=False, compare=False)
+    _p2: np.ndarray = field(init=False, repr=False, compare=False)
+    _c2: np.ndarray = field(init=False, repr=False, compare=False)
+    _p12: np.ndarray = field(init=False, repr=False, compare=False)
+    _c1_9: np.ndarray = field(init=False, repr=False, compare=False)
+    _c2_9: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         g1, g2, g3, a1, a2 = self.gamma1, self.gamma2, self.gamma3, self.alpha1, self.alpha2

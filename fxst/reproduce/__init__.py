@@ -41,7 +41,8 @@ ACCURACY_STEPS = (2e-4, 1e-4, 5e-5, 2e-5)
 def _summary_of(r: RunResult) -> dict[str, Any]:
     m = r.metrics.to_dict()
     m.pop("definitions")
-    return {"x0": list(r.scenario.x0), "duration_s": r.scenario.duration_s, "dt_s": r.scenario.dt_s,
+    return {"x0": list(r.scenario.x0 or ()), "duration_s": r.scenario.duration_s,
+            "dt_s": r.scenario.dt_s,
             "control_period_s": r.scenario.control_period_s, "ok": r.ok,
             "failure": r.trajectory.failure, "wall_time_s": r.wall_time_s, **m}
 
@@ -113,7 +114,7 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
              "finitetc": [paper["finitetc"]] + ic_runs[len(others):]}
     # order as the paper lists them
     for k in by_ic:
-        by_ic[k].sort(key=lambda r: INITIAL_STATES.index(tuple(r.scenario.x0)))
+        by_ic[k].sort(key=lambda r: INITIAL_STATES.index(tuple(r.scenario.x0 or ())))
     summary["runs"] = {k: _summary_of(r) for k, r in paper.items()}
     summary["initial_states"] = {k: [_summary_of(r) for r in v] for k, v in by_ic.items()}
     stage_done("paper runs")
@@ -154,7 +155,7 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
             {**paper, **{f"fixtc_dt={r.scenario.dt_s:g}": r for r in floor_runs}}),
         "accuracy_floor": [_summary_of(r) for r in floor_runs],
         "accuracy_floor_fit": analysis.step_power_law(
-            [r.scenario.control_period_s for r in floor_runs],
+            [r.scenario.control_period_s or r.scenario.dt_s for r in floor_runs],
             [r.metrics.accuracy_rad[0] for r in floor_runs], TABLE3["fixtc"]["accuracy_rad"][0]),
         "control_period_1ms": _summary_of(coarse_run),
     }

@@ -33,10 +33,11 @@ def torque_at_start(scenario: Scenario, robot: Robot, **gains: float) -> dict:
     ctrl = FixTC(**s.gains)
     q = np.array(s.x0)[:, None]
     v = np.array(s.v0)[:, None]
-    th, dth, ddth = (x[:, None] for x in s.reference(0.0))
+    th, dth, ddth = (x[:, None] for x in run.reference(0.0))
     e, de = q - th, v - dth
     x = ctrl.reset(nominal, q, v, e, de)
     out = ctrl.law(0.0, q, v, e, de, ddth, x)
+    assert out.a_cmd is not None and out.s is not None  # FixTC returns both
     m0 = nominal.mass_matrix(q[:, 0])
     reach = out.a_cmd - ddth  # −Ψė − ks1 f1(S) (χ = η̂ = 0)
     _, psi_diag = surface_and_psi(e, de, ctrl.ke1, ctrl.ke2, ctrl.r1, ctrl.r2,
@@ -66,8 +67,7 @@ def initial_torque(scenario: Scenario, robot: Robot, paper_peak_Nm: float) -> di
     per_ks1 = np.array(base["reaching_term_Nm"]) / k0
     target = paper_peak_Nm * np.sign(base["u_Nm"][0])
     ks1_match = float((target - rest[0]) / per_ks1[0])
-    s = resolve(scenario, robot).scenario
-    th, dth, _ = s.reference(0.0)
+    th, dth, _ = resolve(scenario, robot).reference(0.0)
     on_ref = torque_at_start(scenario.replace(x0=tuple(th), v0=tuple(dth)), robot)
     return {"table2": base, "without_alpha2_term": no_a2, "ks1_for_paper_peak": ks1_match,
             "start_on_reference": on_ref}
@@ -90,7 +90,8 @@ def energy_breakdown(run: RunResult, robot: Robot, after_s: float = 0.5) -> dict
     w = max(1, int(round(1e-3 / dt)))
     kernel = np.ones(w) / w
     smooth = np.column_stack([np.convolve(u[:, i], kernel, mode="same") for i in range(u.shape[1])])
-    plant = PerturbedModel(robot.model, s.perturbation)
+    assert s.perturbation is not None and s.reference is not None and s.disturbance is not None
+    plant = PerturbedModel(robot.model, s.perturbation)  # a run's scenario is resolved
     true = Dynamics(plant.model)
     th, dth, ddth = s.reference.sample(t)
     d = s.disturbance.sample(t)
@@ -133,5 +134,6 @@ def oscillation(runs: dict[str, RunResult]) -> dict:
                    "extrema_per_s": extrema_per_second(r.trajectory.t, r.trajectory.u),
                    "control_period_s": r.scenario.control_period_s,
                    "dt_s": r.scenario.dt_s,
-                   "ticks": control_ticks(r.scenario.duration_s, r.scenario.control_period_s)}
+                   "ticks": control_ticks(r.scenario.duration_s,
+                                          r.scenario.control_period_s or r.scenario.dt_s)}
             for name, r in runs.items()}

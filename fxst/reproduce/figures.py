@@ -51,8 +51,8 @@ def _figure(nrows: int, ncols: int, title: str) -> tuple[plt.Figure, np.ndarray]
     return fig, axes
 
 
-def fig_surface(t: np.ndarray, e: np.ndarray, e0: Sequence[float], times: Sequence[float],
-                bound_s: float, path: Path) -> Path:
+def fig_surface(t: np.ndarray, e: np.ndarray, e0: Sequence[float],
+                times: Sequence[float] | np.ndarray, bound_s: float, path: Path) -> Path:
     """Figure 2: ``e(t)`` on ``S = 0`` from several ``e(0)``; convergence times and the Lemma 3
     bound marked. ``t`` ``(K,)`` s, ``e`` ``(K, M)`` rad."""
     fig, axes = _figure(1, 2, "Fig. 2 — error dynamics on S = 0 "
@@ -174,7 +174,8 @@ def fig_by_initial_state(runs: Mapping[str, Sequence[RunResult]], quantity: str,
             for k, r in enumerate(runs[name]):
                 tr = r.trajectory
                 y = getattr(tr, quantity)[:, i]
-                label = f"x0 = [{r.scenario.x0[0]:g}, {r.scenario.x0[1]:g}]"
+                x0 = r.scenario.x0 or ()
+                label = f"x0 = [{x0[0]:g}, {x0[1]:g}]"
                 if quantity == "u":
                     ax.plot(tr.t, y, ls=IC_STYLES[k % 3], lw=0.7, label=label)
                 else:

@@ -119,7 +119,7 @@ def fixed_time_claim(robot: Robot, sizes: StudySizes, seed: int = 0) -> dict:
     phi = rng.uniform(0, 2 * math.pi, n)
     run = resolve(Scenario(duration_s=sizes.fixed_time_duration_s), robot)
     s, robot = run.scenario, run.robot
-    th0 = np.array(s.reference(0.0)[0])
+    th0 = np.array(run.reference(0.0)[0])
     x0 = th0[:, None] + np.vstack([r * np.cos(phi), r * np.sin(phi)])
     out = {"initial_error_norm_rad": r.tolist(), "x0": x0.T.tolist(),
            "lemma3_bound_s": lemma3_bound(5, 5, 5, 3, 5, 3), "controllers": {}}
@@ -127,7 +127,8 @@ def fixed_time_claim(robot: Robot, sizes: StudySizes, seed: int = 0) -> dict:
     for name in ("fixtc", "finitetc"):
         raw = run_batch(resolve(s.replace(controller=name), robot), x0=x0,
                         record_every=every)
-        times, accs = [], []
+        times: list[float | None] = []
+        accs: list[float | None] = []
         for j in range(n):
             if raw.failure[j]:
                 times.append(None)

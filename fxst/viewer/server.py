@@ -80,7 +80,7 @@ class _LoopbackApplication(tornado.web.Application):
     sockets: list[socket.socket] = []
     http_server: tornado.httpserver.HTTPServer | None = None
 
-    def listen(self, port, address=None, **kwargs):  # type: ignore[override]
+    def listen(self, port, address=None, **kwargs):
         server = tornado.httpserver.HTTPServer(self)
         server.add_sockets(self.sockets)
         self.http_server = server
