@@ -1,5 +1,7 @@
 """The baselines ``stsmc``, ``ctc``, ``ntsmc`` and the FixTC presets: each converges on the
 paper's scenario and on a UR5 (or, for CTC, settles where the theory says), deterministically.
+PID does not: no model, no gravity compensation — a band on the paper's arm, and on the UR5 at
+the default step its held derivative feedback is unstable on the last wrist joint.
 
 Horizons are shortened to keep the file fast: 2.5 s on the paper's arm, 2 s on the UR5; the
 accuracy is over the final 20 % of the run.
@@ -8,6 +10,7 @@ accuracy is over the final 20 % of the run.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -21,6 +24,7 @@ from fxst.controllers import (
     ControllerError,
     FixTC,
     controller_names,
+    gain_ranges,
     get_controller,
 )
 from fxst.disturbance import zero as zero_disturbance
@@ -120,6 +124,44 @@ def test_ctc_settles_in_the_band_eta_over_kp(arm, ur5):
         assert worst(err) > 0.2 * worst(bound) and worst(err) > 1e-4  # not zero
 
 
+def test_pid_on_the_paper_arm_stays_in_a_band(arm):
+    """PID (section 5.3, no gravity compensation) stays bounded on the paper's scenario, but
+    joint 1 never reaches the 1e-3 rad tolerance: its error over the final 20 % of 2.5 s is
+    ≈ 2.6e-2 rad (the same over 5 s)."""
+    r = simulate(Scenario(controller="pid", duration_s=PAPER_S), arm)
+    m = r.metrics
+    print(f"PID on the paper's arm: accuracy {m.accuracy_rad} rad, convergence "
+          f"{m.convergence_time_s} s")
+    assert r.ok
+    assert 1e-2 < m.accuracy_rad[0] < 5e-2
+    assert m.convergence_time_s[0] == np.inf
+    assert np.abs(r.trajectory.e).max() < 2.0  # bounded
+
+
+def test_pid_diverges_on_ur5_at_the_default_step(ur5):
+    """With the default gains, ``kd T / M_66 ≈ 2.9 > 2`` on the UR5's last wrist joint at
+    ``T = dt = 1e-4 s``: the zero-order-held derivative feedback on that small inertia is
+    unstable in discrete time (the loop fails within milliseconds). At ``dt = 2e-5 s``
+    (ratio ≈ 0.58) it stays bounded; with ``kd = 50`` at the default step it stays bounded
+    but, without gravity compensation, the shoulder lift is left ~1e-2 rad off."""
+    import pinocchio as pin
+
+    kd = get_controller("pid").Params().kd
+    m66 = pin.crba(ur5.model, ur5.model.createData(), ur5.home)[5, 5]
+    assert kd * 1e-4 / m66 > 2 > kd * 2e-5 / m66
+    r = simulate(Scenario(robot=ur5.name, controller="pid", duration_s=0.05), ur5)
+    print(f"PID on ur5, dt 1e-4: {r.trajectory.failure!r} at {r.trajectory.t[-1]} s")
+    assert not r.ok and "diverged" in r.trajectory.failure and r.trajectory.t[-1] < 0.01
+    r = simulate(Scenario(robot=ur5.name, controller="pid", duration_s=0.05, dt_s=2e-5), ur5)
+    assert r.ok and np.abs(r.trajectory.e).max() < 0.5
+    r = simulate(Scenario(robot=ur5.name, controller="pid", gains={"kd": 50.0},
+                          duration_s=UR5_S), ur5)
+    m = r.metrics
+    print(f"PID kd=50 on ur5: accuracy {m.accuracy_rad} rad")
+    assert r.ok
+    assert 2e-3 < worst(m.accuracy_rad) < 5e-2 and m.convergence_time_s[1] == np.inf
+
+
 @pytest.mark.parametrize("name", ["stsmc", "ctc", "ntsmc", "fixtc_sign"])
 def test_deterministic(name, arm):
     a = simulate(Scenario(controller=name, duration_s=0.2), arm).trajectory
@@ -183,7 +225,7 @@ def test_ntsmc_bad_gains(gains, needle):
         simulate(Scenario(controller="ntsmc", gains=gains, duration_s=0.01))
 
 
-@pytest.mark.parametrize("name", ["stsmc", "ctc"])
+@pytest.mark.parametrize("name", ["stsmc", "ctc", "fixtc", "finitetc"])
 def test_bad_gains_refused(name):
     first = dataclasses.fields(get_controller(name).Params)[0].name
     with pytest.raises(ControllerError, match="must be > 0"):
@@ -214,6 +256,31 @@ def test_presets_are_fixtc_with_options_not_copies(arm):
     np.testing.assert_array_equal(back.u, plain.u)
     assert np.all(simulate(Scenario(controller="fixtc_no_observer", duration_s=0.1),
                            arm).trajectory.eta_hat == 0)
+
+
+@pytest.mark.parametrize("name, gains, needle", [
+    ("pid", {"kd": -1.0}, "gain kd=-1.0 must be >= 0"),
+    ("fixtc", {"p1": 2.0}, "p1 > q1 > 0"),
+    ("finitetc", {"q2": 9.0}, "need p2 > q2 > 0"),
+])
+def test_bad_gain_values_are_controller_errors(name, gains, needle):
+    with pytest.raises(ControllerError, match=re.escape(needle)):
+        get_controller(name)(**gains)
+
+
+def test_every_builtin_declares_ranges_containing_its_defaults():
+    """The search ranges of ``fxst tune``: every numeric gain that must be > 0 has one, and the
+    default gains lie inside it (presets inherit FixTC's)."""
+    for name in controller_names():
+        cls = get_controller(name)
+        ranges = gain_ranges(cls)
+        assert ranges, name
+        for r in ranges.values():
+            assert r.low < r.high and (not r.log or r.low > 0)
+            assert r.low <= float(np.min(r.default)) <= float(np.max(r.default)) <= r.high, r
+    assert set(gain_ranges(get_controller("fixtc"))) == {"kII", "ke1", "ke2", "ks1", "ks2"}
+    assert set(gain_ranges(get_controller("pid"))) == {"kp", "kd", "ki"}
+    assert gain_ranges(get_controller("fixtc_sign")) == gain_ranges(FixTC)
 
 
 def test_preset_pickles():

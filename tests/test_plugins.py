@@ -105,6 +105,8 @@ def plugin_dir(tmp_path, monkeypatch):
     (tmp_path / "ctl.txt").write_text(TRACKER)
     (tmp_path / "bad_import.py").write_text("x = 1 / 0\n")
     (tmp_path / "bad_dep.py").write_text("import not_installed_dependency_xyz\n")
+    (tmp_path / "exits.py").write_text("import sys\nsys.exit(3)\n")
+    (pkg / "exits.py").write_text("raise SystemExit('bye')\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.chdir(tmp_path)
     return tmp_path
@@ -209,7 +211,10 @@ def test_entry_points_found_by_a_fresh_process(tmp_path):
 @pytest.mark.parametrize("spec, needle", [
     ("./nope.py:Tracker", "controller file './nope.py' in './nope.py:Tracker' not found"),
     ("./ctl.txt:Tracker", "is not a .py file"),
-    ("./my_ctl.py:Nope", "has no 'Nope'; it defines Tracker"),
+    ("./my_ctl.py:Nope", "my_ctl.py' has no 'Nope'; it defines Tracker"),
+    ("userpkg.ctl:Nope", "module 'userpkg.ctl' has no 'Nope'; it defines Tracker"),
+    ("./exits.py:X", "exits.py called sys.exit(3); a controller module must not exit"),
+    ("userpkg.exits:X", "importing userpkg.exits called sys.exit('bye')"),
     ("no_such_module_xyz:Tracker", "no module named 'no_such_module_xyz'"),
     ("userpkg.nothing_here:Tracker", "no module named 'userpkg.nothing_here'"),
     ("./my_ctl.py:helper", "is a function, not a class"),
@@ -227,9 +232,37 @@ def test_bad_spec_one_line_exit_2_nothing_written(plugin_dir, capsys, spec, need
     assert code == 2
     assert needle in err, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "fxst_plugin_" not in err  # the file is named, not its internal module
     assert not out.exists()
     code, _, err = run_cli(capsys, "controllers", spec)
     assert code == 2 and needle in err
+
+
+def test_missing_class_in_a_file_names_the_file(plugin_dir, capsys):
+    code, _, err = run_cli(capsys, "controllers", "./my_ctl.py:Nope")
+    assert code == 2
+    assert f"file {str(plugin_dir / 'my_ctl.py')!r} has no 'Nope'" in err, err
+
+
+def test_module_spec_in_the_working_folder_needs_no_pythonpath(tmp_path, monkeypatch, capsys):
+    """``package.module:Class`` with the package in the working folder imports as under
+    ``python -m`` (the folder is on ``sys.path`` while importing, and only then)."""
+    pkg = tmp_path / "cwd_only_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "ctl.py").write_text(TRACKER)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delitem(sys.modules, "cwd_only_pkg", raising=False)
+    monkeypatch.delitem(sys.modules, "cwd_only_pkg.ctl", raising=False)
+    assert str(tmp_path) not in sys.path and "" not in sys.path
+    code, out, err = run_cli(capsys, "run", "--duration", "0.05", "--controller",
+                             "cwd_only_pkg.ctl:Tracker", "--json")
+    assert code == 0, err
+    assert json.loads(out)["accuracy_rad"]
+    assert str(tmp_path) not in sys.path  # restored
+    assert sys.modules["cwd_only_pkg.ctl"].__file__ == str(pkg / "ctl.py")
+    sys.modules.pop("cwd_only_pkg.ctl")
+    sys.modules.pop("cwd_only_pkg")
 
 
 def test_plugin_gain_refused_by_name(plugin_dir, capsys):
@@ -312,9 +345,9 @@ def test_readme_example_controller_runs(tmp_path, monkeypatch, capsys):
 
 def test_register_a_class_from_python(monkeypatch):
     from fxst import register
-    from fxst.controllers import ControllerBase, ControlOutput, base
+    from fxst.controllers import ControllerBase, ControlOutput, registry
 
-    monkeypatch.setattr(base, "_REGISTRY", dict(base._REGISTRY))  # forget it afterwards
+    monkeypatch.setattr(registry, "_REGISTRY", dict(registry._REGISTRY))  # forget it afterwards
 
     class Zero(ControllerBase):
         """No torque at all."""

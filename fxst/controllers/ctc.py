@@ -20,23 +20,21 @@ from typing import ClassVar
 import numpy as np
 
 from fxst.controllers.base import ControllerBase, ControlOutput, register
-from fxst.controllers.fixtc import _positive
+from fxst.controllers.params import Gain, check_positive, tunable
 from fxst.dynamics import Dynamics
 
 __all__ = ["CTC", "CTCParams"]
 
-Gain = float | tuple[float, ...]
-
-
 @dataclass(frozen=True)
 class CTCParams:
-    """Gains of CTC: ``kp`` 1/s² (rad/s² per rad), ``kd`` 1/s (scalar or one per joint)."""
+    """Gains of CTC: ``kp`` 1/s² (rad/s² per rad), ``kd`` 1/s (scalar or one per joint).
+    Search ranges (log scale): ``kp`` 1–10⁴, ``kd`` 1–200."""
 
-    kp: Gain = 100.0
-    kd: Gain = 20.0
+    kp: Gain = tunable(100.0, 1.0, 1e4)
+    kd: Gain = tunable(20.0, 1.0, 200.0)
 
     def __post_init__(self) -> None:
-        _positive(self, ("kp", "kd"))
+        check_positive(self, ("kp", "kd"))
 
 
 @register

@@ -19,31 +19,30 @@ from typing import ClassVar
 import numpy as np
 
 from fxst.controllers.base import ControllerBase, ControlOutput, register
-from fxst.controllers.fixtc import _positive
+from fxst.controllers.params import Gain, check_positive, tunable
 from fxst.dynamics import Dynamics
+from fxst.errors import ControllerError
 from fxst.sliding import sig
 
 __all__ = ["FiniteTC", "FiniteTCParams"]
 
-Gain = float | tuple[float, ...]
-
-
 @dataclass(frozen=True)
 class FiniteTCParams:
-    """FiniteTC gains of section 5.3 and its options."""
+    """FiniteTC gains of section 5.3 and its options. Search ranges (log scale): ``ke2``
+    0.5–50, ``ks1`` 10–3000, ``Q`` 0.1–1000."""
 
-    ke2: Gain = 5.0
+    ke2: Gain = tunable(5.0, 0.5, 50.0)
     p2: float = 5.0
     q2: float = 3.0
-    ks1: Gain = 300.0
-    Q: Gain = 11.0
+    ks1: Gain = tunable(300.0, 10.0, 3000.0)
+    Q: Gain = tunable(11.0, 0.1, 1000.0)
     e_floor: float = 1e-6
     reaching: str = field(default="sign", metadata={"choices": ("sign", "linear")})
 
     def __post_init__(self) -> None:
-        _positive(self, ("ke2", "ks1", "Q", "e_floor"))
+        check_positive(self, ("ke2", "ks1", "Q", "e_floor"))
         if not self.p2 > self.q2 > 0:
-            raise ValueError(f"need p2 > q2 > 0; got p2={self.p2}, q2={self.q2}")
+            raise ControllerError(f"need p2 > q2 > 0; got p2={self.p2}, q2={self.q2}")
 
 
 @register

@@ -12,43 +12,37 @@ or ``reaching="sign"`` (``−ks1 sign(S)``, no χ).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
 
 from fxst.controllers.base import ControllerBase, ControlOutput, register
+from fxst.controllers.params import Gain, check_positive, tunable
 from fxst.dynamics import Dynamics
+from fxst.errors import ControllerError
 from fxst.observer import IIObserver
-from fxst.sliding import _check_exponents, surface_and_psi
+from fxst.sliding import surface_and_psi
 from fxst.super_twisting import GeneralizedSuperTwisting
 
 __all__ = ["FixTC", "FixTCParams"]
 
-Gain = float | tuple[float, ...]
-
-
-def _positive(params: object, names: tuple[str, ...]) -> None:
-    for n in names:
-        vals = np.atleast_1d(np.asarray(getattr(params, n), dtype=float))
-        if not np.all(vals > 0):
-            raise ValueError(f"gain {n}={getattr(params, n)!r} must be > 0")
-
-
 @dataclass(frozen=True)
 class FixTCParams:
     """Gains (Table 2) and options of FixTC. Units: ``kII`` 1/s; ``ks1`` rad/s² per unit f1;
-    ``ks2`` rad/s³ per unit f2; ``epsilon`` rad."""
+    ``ks2`` rad/s³ per unit f2; ``epsilon`` rad. Search ranges (``fxst tune``, log scale):
+    ``kII`` 1–200, ``ke1``/``ke2`` 0.5–50, ``ks1``/``ks2`` 10–5000."""
 
-    kII: Gain = 10.0
-    ke1: Gain = 5.0
-    ke2: Gain = 5.0
+    kII: Gain = tunable(10.0, 1.0, 200.0)
+    ke1: Gain = tunable(5.0, 0.5, 50.0)
+    ke2: Gain = tunable(5.0, 0.5, 50.0)
     p1: float = 5.0
     q1: float = 3.0
     p2: float = 5.0
     q2: float = 3.0
-    ks1: Gain = 500.0
-    ks2: Gain = 500.0
+    ks1: Gain = tunable(500.0, 10.0, 5000.0)
+    ks2: Gain = tunable(500.0, 10.0, 5000.0)
     gamma1: float = 0.5
     gamma2: float = 1.0
     gamma3: float = 1.0
@@ -62,9 +56,17 @@ class FixTCParams:
         "choices": ("generalized_super_twisting", "super_twisting", "sign")})
 
     def __post_init__(self) -> None:
-        _positive(self, ("kII", "ke1", "ke2", "ks1", "ks2", "epsilon"))
-        _check_exponents(self.p1, self.q1, self.p2, self.q2)
-        GeneralizedSuperTwisting(self.gamma1, self.gamma2, self.gamma3, self.alpha1, self.alpha2)
+        check_positive(self, ("kII", "ke1", "ke2", "ks1", "ks2", "epsilon"))
+        exps = (self.p1, self.q1, self.p2, self.q2)
+        if not (all(map(math.isfinite, exps)) and self.p1 > self.q1 > 0
+                and self.p2 > self.q2 > 0):
+            raise ControllerError(f"surface (13) needs p1 > q1 > 0 and p2 > q2 > 0; got "
+                                  f"p1={self.p1}, q1={self.q1}, p2={self.p2}, q2={self.q2}")
+        try:
+            GeneralizedSuperTwisting(self.gamma1, self.gamma2, self.gamma3, self.alpha1,
+                                     self.alpha2)
+        except ValueError as exc:
+            raise ControllerError(str(exc)) from None
 
 
 @register

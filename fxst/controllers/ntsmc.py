@@ -30,33 +30,32 @@ from typing import ClassVar
 import numpy as np
 
 from fxst.controllers.base import ControllerBase, ControlOutput, register
-from fxst.controllers.fixtc import _positive
+from fxst.controllers.params import Gain, check_positive, tunable
 from fxst.dynamics import Dynamics
+from fxst.errors import ControllerError
 from fxst.sliding import sig
 
 __all__ = ["NTSMC", "NTSMCParams"]
 
-Gain = float | tuple[float, ...]
-
-
 @dataclass(frozen=True)
 class NTSMCParams:
     """Gains and options of NTSMC: ``beta`` (rad^(1 − p/q) s^(p/q)), ``p``, ``q`` (``1 < p/q <
-    2``), ``k`` rad/s² (scalar or one per joint), ``boundary_layer`` Φ rad (0: ``sign``)."""
+    2``), ``k`` rad/s² (scalar or one per joint), ``boundary_layer`` Φ rad (0: ``sign``).
+    Search ranges (log scale): ``beta`` 0.01–1, ``k`` 1–300."""
 
-    beta: Gain = 0.1
+    beta: Gain = tunable(0.1, 0.01, 1.0)
     p: float = 5.0
     q: float = 3.0
-    k: Gain = 30.0
+    k: Gain = tunable(30.0, 1.0, 300.0)
     boundary_layer: float = 0.0
 
     def __post_init__(self) -> None:
-        _positive(self, ("beta", "k"))
+        check_positive(self, ("beta", "k"))
         if not (self.p > 0 and self.q > 0 and 1.0 < self.p / self.q < 2.0):
-            raise ValueError(f"NTSMC needs p, q > 0 with 1 < p/q < 2; got p={self.p}, "
+            raise ControllerError(f"NTSMC needs p, q > 0 with 1 < p/q < 2; got p={self.p}, "
                              f"q={self.q}")
         if not self.boundary_layer >= 0:
-            raise ValueError(f"boundary_layer={self.boundary_layer!r} must be >= 0 rad "
+            raise ControllerError(f"boundary_layer={self.boundary_layer!r} must be >= 0 rad "
                              "(0 for sign(S))")
 
 

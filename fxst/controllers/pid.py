@@ -14,25 +14,23 @@ from typing import ClassVar
 import numpy as np
 
 from fxst.controllers.base import ControllerBase, ControlOutput, register
+from fxst.controllers.params import Gain, check_nonnegative, tunable
 from fxst.dynamics import Dynamics
 
 __all__ = ["PID", "PIDParams"]
 
-Gain = float | tuple[float, ...]
-
-
 @dataclass(frozen=True)
 class PIDParams:
-    """PID gains of section 5.3 (per joint: scalar or one value per joint)."""
+    """PID gains of section 5.3 (per joint: scalar or one value per joint): ``kp`` N·m/rad,
+    ``kd`` N·m·s/rad, ``ki`` N·m/(rad·s). Search ranges (log scale): ``kp`` 10–10⁵, ``kd``
+    1–5000, ``ki`` 0.1–10⁴."""
 
-    kp: Gain = 5000.0
-    kd: Gain = 500.0
-    ki: Gain = 10.0
+    kp: Gain = tunable(5000.0, 10.0, 1e5)
+    kd: Gain = tunable(500.0, 1.0, 5000.0)
+    ki: Gain = tunable(10.0, 0.1, 1e4)
 
     def __post_init__(self) -> None:
-        for n in ("kp", "kd", "ki"):
-            if not np.all(np.asarray(getattr(self, n), dtype=float) >= 0):
-                raise ValueError(f"gain {n}={getattr(self, n)!r} must be >= 0")
+        check_nonnegative(self, ("kp", "kd", "ki"))
 
 
 @register

@@ -6,14 +6,18 @@ A controller spec (``Scenario.controller``, ``fxst run --controller``) is one of
   :func:`fxst.controllers.register`);
 - the name of an entry point of group ``fxst.controllers`` of an installed package, declared in
   its ``pyproject.toml`` as ``[project.entry-points."fxst.controllers"] mine = "pkg.mod:Class"``;
-- ``package.module:Class``: imported from ``sys.path``;
+- ``package.module:Class``: imported from ``sys.path``, with the working folder on it while
+  importing (as ``python -m`` has it), so a package in the working folder needs no
+  ``PYTHONPATH=.``;
 - ``path/to/file.py:Class`` (relative to the working folder, or absolute): the file is executed
   as a module of its own (once per file version: a changed file is loaded again).
 
 The class must have the methods of :class:`fxst.controllers.Controller` (``reset``, ``law``,
 ``derivative``); gains given with ``--gain`` need a frozen ``Params`` dataclass, as
 :class:`fxst.controllers.ControllerBase` subclasses have. Every problem is one
-:class:`ControllerError` line naming the spec.
+:class:`ControllerError` line naming the spec (and the file, for a file spec) — also a
+plug-in that calls ``sys.exit()`` (or raises any ``BaseException`` but ``KeyboardInterrupt``)
+while it is imported.
 """
 
 from __future__ import annotations
@@ -21,18 +25,18 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.util
+import os
 import sys
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 
-from fxst.controllers.base import ControllerError
+from fxst.controllers.protocol import PROTOCOL_METHODS
+from fxst.errors import ControllerError
 
 __all__ = ["ENTRY_POINT_GROUP", "FILE_MODULE_PREFIX", "is_spec", "canonical_spec", "load_spec",
            "plugin_entry_points", "load_entry_point", "check_controller_class"]
 
 ENTRY_POINT_GROUP = "fxst.controllers"
-
-PROTOCOL_METHODS = ("reset", "law", "derivative")
 
 #: ``sys.modules`` names of controller files start with this
 FILE_MODULE_PREFIX = "fxst_plugin_"
@@ -89,33 +93,54 @@ def _candidates(module: object) -> str:
     return f"; it defines {', '.join(names)}" if names else "; it defines no controller class"
 
 
-def _attribute(module: object, attr: str, spec: str) -> object:
+def _attribute(module: object, attr: str, spec: str, where: str) -> object:
+    """``module.attr``; ``where`` names the module or file in the message."""
     obj = module
     for part in attr.split("."):
         try:
             obj = getattr(obj, part)
         except AttributeError:
-            raise ControllerError(f"controller {spec!r}: {getattr(module, '__name__', '?')!r} "
-                                  f"has no {attr!r}{_candidates(module)}") from None
+            raise ControllerError(f"controller {spec!r}: {where} has no {attr!r}"
+                                  f"{_candidates(module)}") from None
     return obj
 
 
 def _import_failed(spec: str, what: str, exc: BaseException) -> ControllerError:
+    """The one-line error of user code that failed (or exited) while ``what`` was imported."""
+    if isinstance(exc, SystemExit):
+        return ControllerError(f"controller {spec!r}: importing {what} called "
+                               f"sys.exit({exc.code!r}); a controller module must not exit")
     msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
     return ControllerError(f"controller {spec!r}: importing {what} failed: "
                            f"{type(exc).__name__}: {msg}")
 
 
-def _load_module(where: str, spec: str) -> object:
+def _import_with_cwd(where: str) -> object:
+    """``importlib.import_module(where)`` with the working folder first on ``sys.path`` while
+    importing (as ``python -m`` does), and ``sys.path`` restored afterwards."""
+    cwd = os.getcwd()
+    added = cwd not in sys.path and "" not in sys.path
+    if added:
+        sys.path.insert(0, cwd)
     try:
         return importlib.import_module(where)
+    finally:
+        if added and cwd in sys.path:
+            sys.path.remove(cwd)
+
+
+def _load_module(where: str, spec: str) -> object:
+    try:
+        return _import_with_cwd(where)
     except ModuleNotFoundError as exc:
         if exc.name and (where == exc.name or where.startswith(exc.name + ".")):
             raise ControllerError(f"controller {spec!r}: no module named {exc.name!r} (is it "
                                   "installed, or on PYTHONPATH? a file is given as "
                                   "path/to/file.py:Class)") from None
         raise _import_failed(spec, where, exc) from None
-    except Exception as exc:  # the module's own code failed
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # the module's own code failed, or called sys.exit()
         raise _import_failed(spec, where, exc) from None
 
 
@@ -139,8 +164,10 @@ def _load_file(where: str, spec: str) -> object:
     sys.modules[mod_name] = module  # dataclasses and pickle look classes up here
     try:
         mod_spec.loader.exec_module(module)
-    except Exception as exc:
+    except BaseException as exc:  # incl. SystemExit; KeyboardInterrupt is re-raised
         del sys.modules[mod_name]
+        if isinstance(exc, KeyboardInterrupt):
+            raise
         raise _import_failed(spec, str(path), exc) from None
     _FILE_MODULES[key] = mod_name
     return module
@@ -149,8 +176,13 @@ def _load_file(where: str, spec: str) -> object:
 def load_spec(spec: str) -> type:
     """The controller class named by ``package.module:Class`` or ``path/to/file.py:Class``."""
     where, attr = _split(spec)
-    module = _load_file(where, spec) if _is_file(where) else _load_module(where, spec)
-    return check_controller_class(_attribute(module, attr, spec), spec)
+    if _is_file(where):
+        module = _load_file(where, spec)
+        label = f"file {str(Path(where).expanduser().resolve())!r}"
+    else:
+        module = _load_module(where, spec)
+        label = f"module {where!r}"
+    return check_controller_class(_attribute(module, attr, spec, label), spec)
 
 
 def plugin_entry_points() -> dict[str, EntryPoint]:
@@ -169,6 +201,8 @@ def load_entry_point(name: str) -> type | None:
     label = f"{name} = {ep.value}"
     try:
         obj = ep.load()
-    except Exception as exc:
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:  # incl. SystemExit at import
         raise _import_failed(label, ep.value, exc) from None
     return check_controller_class(obj, label)

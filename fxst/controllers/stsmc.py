@@ -25,26 +25,23 @@ from typing import ClassVar
 import numpy as np
 
 from fxst.controllers.base import ControllerBase, ControlOutput, register
-from fxst.controllers.fixtc import _positive
+from fxst.controllers.params import Gain, check_positive, tunable
 from fxst.dynamics import Dynamics
 from fxst.sliding import sig
 
 __all__ = ["STSMC", "STSMCParams"]
 
-Gain = float | tuple[float, ...]
-
-
 @dataclass(frozen=True)
 class STSMCParams:
     """Gains of STSMC: ``lam`` 1/s, ``k1`` (rad/s²)/(rad/s)^½, ``k2`` rad/s³ (scalar or one
-    value per joint)."""
+    value per joint). Search ranges (log scale): ``lam`` 0.5–50, ``k1`` 1–300, ``k2`` 1–5000."""
 
-    lam: Gain = 5.0
-    k1: Gain = 15.0
-    k2: Gain = 100.0
+    lam: Gain = tunable(5.0, 0.5, 50.0)
+    k1: Gain = tunable(15.0, 1.0, 300.0)
+    k2: Gain = tunable(100.0, 1.0, 5000.0)
 
     def __post_init__(self) -> None:
-        _positive(self, ("lam", "k1", "k2"))
+        check_positive(self, ("lam", "k1", "k2"))
 
 
 @register
