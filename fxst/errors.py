@@ -11,7 +11,7 @@ from __future__ import annotations
 
 __all__ = ["FxstError", "ScenarioError", "RobotError", "ControllerError", "SweepError",
            "SamplingError", "OutDirError", "MotionError", "PortInUseError", "UsageError",
-           "MissingExtraError"]
+           "MissingExtraError", "TuneError"]
 
 
 class FxstError(ValueError):
@@ -56,3 +56,7 @@ class UsageError(FxstError):
 
 class MissingExtraError(FxstError):
     """An optional feature whose extra is not installed (the message names the extra)."""
+
+
+class TuneError(FxstError):
+    """A tuning study that cannot give gains (e.g. every trial failed on the training set)."""

@@ -48,6 +48,15 @@ class GainRange:
     log: bool
     default: Any
 
+    def __post_init__(self) -> None:
+        low, high = self.low, self.high
+        if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
+            raise ControllerError(f"gain {self.name} has the empty or invalid range "
+                                  f"({low:g}, {high:g}); need finite 0 <= low < high")
+        if self.log and low <= 0:
+            raise ControllerError(f"gain {self.name} has a log range from {low:g}; a log "
+                                  "range needs low > 0")
+
 
 @dataclasses.dataclass(frozen=True)
 class NoParams:
@@ -164,14 +173,11 @@ def _range_of(owner: str, f: dataclasses.Field) -> GainRange:
         raise ControllerError(f"{owner}: gain {f.name} has range={raw!r}; give (low, high), "
                               "two numbers") from None
     log = bool(meta.get("log", False))
-    if not (math.isfinite(low) and math.isfinite(high) and 0 <= low < high):
-        raise ControllerError(f"{owner}: gain {f.name} has the empty or invalid range "
-                              f"({low:g}, {high:g}); need finite 0 <= low < high")
-    if log and low <= 0:
-        raise ControllerError(f"{owner}: gain {f.name} has a log range from {low:g}; a log "
-                              "range needs low > 0")
     default = f.default if f.default is not dataclasses.MISSING else None
-    return GainRange(f.name, low, high, log, default)
+    try:
+        return GainRange(f.name, low, high, log, default)
+    except ControllerError as exc:
+        raise ControllerError(f"{owner}: {exc}") from None
 
 
 def gain_ranges(cls: type) -> dict[str, GainRange]:

@@ -1,0 +1,148 @@
+"""What a tuning study minimises: one number per set of runs, from each run's metrics.
+
+Per run ``j`` (with ``‖·‖`` the 2-norm over joints, ``T`` the horizon in s):
+
+- ``iae``: cost ``c_j = ∫‖e‖ dt + λ Σ_i ∫u_i² dt`` (rad·s; ``λ`` in rad/(N²·m²), default
+  1e-8); the objective is the mean of ``c_j``;
+- ``cvar``: the same cost, the objective is the mean of the worst 10 % of runs (at least one;
+  the conditional value at risk at 90 %): robust tuning, a bad corner is not averaged away;
+- ``itae``: ``c_j = ∫t‖e‖ dt + λ Σ_i ∫u_i² dt`` (rad·s²), mean: late error weighs more.
+
+A failed run (diverged, non-finite torque, controller error) costs
+``fail_penalty · ‖e0_j‖ · T`` (default ``fail_penalty = 10``: ten times the IAE of an arm that
+never moves). IAE/ITAE are the engine's ``Metrics.iae_norm_rad_s`` / ``itae_norm_rad_s2`` when
+it has them; otherwise they are integrated (trapezoidal) from the recorded error of
+``simulate_batch(..., record_every=k)`` (:func:`record_stride`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fxst.errors import UsageError
+
+__all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "record_stride",
+           "needs_trajectory"]
+
+#: objective name → what it is (``fxst tune --objective``)
+OBJECTIVES = {
+    "iae": "mean over runs of ∫‖e‖dt + λ·Σ∫u²dt, failures penalised",
+    "cvar": "mean of the worst 10 % of runs of ∫‖e‖dt + λ·Σ∫u²dt, failures penalised",
+    "itae": "mean over runs of ∫t‖e‖dt + λ·Σ∫u²dt, failures penalised",
+}
+
+#: the engine's metric field each objective's error integral uses, when present
+_FIELD = {"iae": "iae_norm_rad_s", "cvar": "iae_norm_rad_s", "itae": "itae_norm_rad_s2"}
+
+
+@dataclass(frozen=True)
+class Objective:
+    """An objective and its weights (see the module docstring).
+
+    Attributes:
+        name: one of :data:`OBJECTIVES`.
+        energy_weight: ``λ`` (rad/(N²·m²)) on ``Σ_i ∫u_i² dt``, >= 0.
+        fail_penalty: factor on ``‖e0‖ T`` for a failed run, > 0.
+        cvar_fraction: the worst fraction of runs ``cvar`` averages, in (0, 1].
+    """
+
+    name: str = "iae"
+    energy_weight: float = 1e-8
+    fail_penalty: float = 10.0
+    cvar_fraction: float = 0.1
+
+    def __post_init__(self) -> None:
+        if self.name not in OBJECTIVES:
+            raise UsageError(f"unknown objective {self.name!r}; accepted: "
+                             f"{', '.join(OBJECTIVES)}")
+        if not (math.isfinite(self.energy_weight) and self.energy_weight >= 0):
+            raise UsageError(f"energy weight {self.energy_weight!r} must be a number >= 0")
+        if not (math.isfinite(self.fail_penalty) and self.fail_penalty > 0):
+            raise UsageError(f"fail penalty {self.fail_penalty!r} must be a number > 0")
+        if not 0 < self.cvar_fraction <= 1:
+            raise UsageError(f"cvar fraction {self.cvar_fraction!r} must be in (0, 1]")
+
+    def aggregate(self, costs: np.ndarray) -> float:
+        """The objective of per-run costs ``costs`` (``(N,)``)."""
+        c = np.asarray(costs, dtype=float)
+        if self.name == "cvar":
+            k = max(1, int(math.ceil(self.cvar_fraction * c.size)))
+            return float(np.mean(np.sort(c)[-k:]))
+        return float(np.mean(c))
+
+    def to_dict(self) -> dict:
+        """JSON-ready."""
+        return {"name": self.name, "energy_weight": self.energy_weight,
+                "fail_penalty": self.fail_penalty, "cvar_fraction": self.cvar_fraction}
+
+
+@dataclass(frozen=True)
+class RunCosts:
+    """Per-run numbers of one batch, ``(N,)`` each.
+
+    Attributes:
+        cost: the objective's per-run cost (failures penalised).
+        error_integral: ``∫‖e‖dt`` (rad·s) or ``∫t‖e‖dt`` (rad·s², ``itae``); NaN if failed.
+        energy: ``Σ_i ∫u_i² dt`` (N²·m²·s); NaN if failed.
+        failed: the run failed.
+        converged: every joint reached the convergence tolerance (and stayed).
+        chattering: the largest per-joint chattering index (N·m); NaN if failed.
+    """
+
+    cost: np.ndarray
+    error_integral: np.ndarray
+    energy: np.ndarray
+    failed: np.ndarray
+    converged: np.ndarray
+    chattering: np.ndarray
+
+
+def needs_trajectory(metrics: tuple) -> bool:
+    """True when the engine's metrics lack the error integrals (they must be integrated from
+    a recorded trajectory)."""
+    return not metrics or getattr(metrics[0], "iae_norm_rad_s", None) is None
+
+
+def record_stride(n_ticks: int, samples: int = 2000) -> int:
+    """Record every k-th control tick, ``k`` such that about ``samples`` points are kept."""
+    return max(1, n_ticks // samples)
+
+
+def run_costs(objective: Objective, batch: object, duration_s: float) -> RunCosts:
+    """Per-run costs of a :class:`fxst.sweep.batch.BatchResult`.
+
+    ``batch.trajectory["e"]`` (``(K, nv, N)``) is used when the metrics have no error integral.
+    """
+    metrics = batch.metrics  # type: ignore[attr-defined]
+    failed = np.array([bool(f) for f in batch.failure], dtype=bool)  # type: ignore[attr-defined]
+    n = failed.size
+    field = _FIELD[objective.name]
+    values = [getattr(m, field, None) for m in metrics]
+    if any(v is None for v in values):
+        t = np.asarray(batch.t, dtype=float)  # type: ignore[attr-defined]
+        e = batch.trajectory.get("e")  # type: ignore[attr-defined]
+        if e is None or t.size < 2:
+            raise RuntimeError("the metrics have no error integral and no trajectory was "
+                               "recorded (simulate_batch(..., record_every=k))")
+        norm = np.linalg.norm(np.asarray(e, dtype=float), axis=1)  # (K, N)
+        if objective.name == "itae":
+            norm = norm * t[:, None]
+        integral = np.trapezoid(norm, t, axis=0)
+    else:
+        integral = np.array([float(v) for v in values], dtype=float)
+    energy = np.array([float(np.sum(m.energy_N2m2s)) for m in metrics])
+    e0 = np.linalg.norm(np.asarray(batch.e0, dtype=float), axis=1)  # type: ignore[attr-defined]
+    bad = failed | ~np.isfinite(integral) | ~np.isfinite(energy)
+    penalty = objective.fail_penalty * np.where(np.isfinite(e0), e0, 1.0) * duration_s
+    cost = np.where(bad, penalty, integral + objective.energy_weight * energy)
+    integral = np.where(bad, np.nan, integral)
+    energy = np.where(bad, np.nan, energy)
+    converged = np.array([not b and bool(np.all(np.isfinite(m.convergence_time_s)))
+                          for b, m in zip(bad, metrics, strict=True)])
+    chat = np.array([np.nan if b else float(np.max(m.chattering_index_Nm))
+                     for b, m in zip(bad, metrics, strict=True)])
+    assert cost.shape == (n,)
+    return RunCosts(cost, integral, energy, bad, converged, chat)
