@@ -108,11 +108,16 @@ def tune(config: TuneConfig, out_dir: str | Path, *, workers: int = 1, threads: 
     out = prepare_study_dir(Path(out_dir), config)
     if workers > 1:
         ctx = multiprocessing.get_context("spawn")
-        procs = [ctx.Process(target=run_worker, args=(out, i), kwargs={"threads": threads})
-                 for i in range(1, workers)]
+        events = [ctx.Event() for _ in range(1, workers)]
+        procs = [ctx.Process(target=run_worker, args=(out, i),
+                             kwargs={"threads": threads, "ready": ev})
+                 for i, ev in zip(range(1, workers), events, strict=True)]
         for p in procs:
             p.start()
         try:
+            for p, ev in zip(procs, events, strict=True):  # start together (spawn takes ~s)
+                while not ev.wait(0.5) and p.is_alive():
+                    pass
             run_worker(out, 0, threads=threads, on_trial=on_trial)
         finally:
             for p in procs:

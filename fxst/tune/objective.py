@@ -17,12 +17,14 @@ it has them; otherwise they are integrated (trapezoidal) from the recorded error
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from fxst.errors import UsageError
+from fxst.metrics import Metrics
 
 __all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "record_stride",
            "needs_trajectory"]
@@ -100,10 +102,12 @@ class RunCosts:
     chattering: np.ndarray
 
 
-def needs_trajectory(metrics: tuple) -> bool:
-    """True when the engine's metrics lack the error integrals (they must be integrated from
-    a recorded trajectory)."""
-    return not metrics or getattr(metrics[0], "iae_norm_rad_s", None) is None
+def needs_trajectory() -> bool:
+    """True when the engine's :class:`fxst.metrics.Metrics` lack the error integrals
+    (``iae_norm_rad_s``, ``itae_norm_rad_s2``): they are then integrated from a recorded
+    trajectory."""
+    names = {f.name for f in dataclasses.fields(Metrics)}
+    return not {"iae_norm_rad_s", "itae_norm_rad_s2"} <= names
 
 
 def record_stride(n_ticks: int, samples: int = 2000) -> int:

@@ -187,12 +187,9 @@ def evaluate(config: TuneConfig, base: ResolvedRun, gains: dict[str, Any], evals
     parts: list[RunCosts] = []
     e0s: list[np.ndarray] = []
     by_cond: dict[str, float] = {}
-    stride: int | None = None
+    stride = record_stride(base.n_ticks) if needs_trajectory() else None
     for i, (cond, scenarios) in enumerate(batches(base, evalset, gains)):
         res = simulate_batch(scenarios, base.robot, threads=threads, record_every=stride)
-        if needs_trajectory(res.metrics) and not res.trajectory:
-            stride = record_stride(base.n_ticks)
-            res = simulate_batch(scenarios, base.robot, threads=threads, record_every=stride)
         costs = run_costs(config.objective, res, config.duration_s)
         parts.append(costs)
         e0s.append(res.e0)
@@ -205,7 +202,11 @@ def evaluate(config: TuneConfig, base: ResolvedRun, gains: dict[str, Any], evals
 
 
 def _sampler(config: TuneConfig, offset: int) -> Any:
+    import warnings
+
     import optuna
+
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
 
     seed = config.seed + offset
     if config.sampler == "cmaes":
@@ -297,11 +298,11 @@ def _ask(study: Any, out_dir: Path, trials: int) -> Any | None:
 
 
 def run_worker(out_dir: Path, worker: int = 0, *, threads: int | None = 1,
-               on_trial: Callable[[Any], None] | None = None) -> int:
+               on_trial: Callable[[Any], None] | None = None, ready: Any = None) -> int:
     """Run trials of ``DIR``'s study until it has enough; returns the trials this worker ran.
 
     ``DIR/tune.json`` must exist (see :func:`fxst.tune.tune`). ``on_trial`` is called with each
-    finished trial (for progress lines).
+    finished trial (for progress lines); ``ready`` (an event) is set once the study is open.
     """
     import optuna
 
@@ -312,6 +313,8 @@ def run_worker(out_dir: Path, worker: int = 0, *, threads: int | None = 1,
         study = open_study(out_dir, config)
         offset = 7919 * worker + len(study.get_trials(deepcopy=False))
     study.sampler = _sampler(config, offset)
+    if ready is not None:
+        ready.set()
     ran = 0
     while True:
         trial = _ask(study, out_dir, config.trials)
