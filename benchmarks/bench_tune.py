@@ -17,7 +17,7 @@ from pathlib import Path
 
 from fxst.controllers import gain_ranges, get_controller
 from fxst.tune import Condition, EvalSet, Objective, TuneConfig, tune
-from fxst.tune.study import completed_trials, open_study
+from fxst.tune.study import base_run, completed_trials, evaluate, open_study
 
 
 def main() -> None:
@@ -34,6 +34,10 @@ def main() -> None:
                         heldout=EvalSet("held-out", 0.6, 64, 1000, (Condition(2.0, 2.0),)),
                         objective=Objective("iae"), duration_s=args.duration,
                         trials=args.trials)
+    base = base_run(config)
+    t0 = time.perf_counter()
+    evaluate(config, base, config.default_gains(base), config.train)
+    one = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "study"
         t0 = time.perf_counter()
@@ -49,6 +53,9 @@ def main() -> None:
     print(f"{args.controller}: {len(done)} trials ({pruned} pruned) × 64 states × "
           f"{args.duration:g} s, {args.workers} workers: {wall:.1f} s wall "
           f"({wall / len(done):.2f} s per trial)")
+    print(f"one trial in this process (64 × {args.duration:g} s, FixTC defaults): {one:.2f} s; "
+          f"with {args.workers} free cores 100 × 64 × 2 s would take "
+          f"{one * scale * args.trials / args.workers / 60:.1f} min")
     print(f"extrapolated to 100 trials × 64 × 2 s: {wall * scale / 60:.1f} min "
           f"(target ≤ 5 min); whole command incl. start-up and held-out judgement "
           f"({config.heldout.runs} runs × 2 gains + checkpoints): {total:.1f} s; best trial "

@@ -25,6 +25,7 @@ import numpy as np
 
 from fxst.errors import UsageError
 from fxst.metrics import Metrics
+from fxst.sweep.batch import BatchResult
 
 __all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "record_stride",
            "needs_trajectory"]
@@ -115,30 +116,30 @@ def record_stride(n_ticks: int, samples: int = 2000) -> int:
     return max(1, n_ticks // samples)
 
 
-def run_costs(objective: Objective, batch: object, duration_s: float) -> RunCosts:
+def run_costs(objective: Objective, batch: BatchResult, duration_s: float) -> RunCosts:
     """Per-run costs of a :class:`fxst.sweep.batch.BatchResult`.
 
     ``batch.trajectory["e"]`` (``(K, nv, N)``) is used when the metrics have no error integral.
     """
-    metrics = batch.metrics  # type: ignore[attr-defined]
-    failed = np.array([bool(f) for f in batch.failure], dtype=bool)  # type: ignore[attr-defined]
+    metrics = batch.metrics
+    failed = np.array([bool(f) for f in batch.failure], dtype=np.bool_)
     n = failed.size
     field = _FIELD[objective.name]
     values = [getattr(m, field, None) for m in metrics]
     if any(v is None for v in values):
-        t = np.asarray(batch.t, dtype=float)  # type: ignore[attr-defined]
-        e = batch.trajectory.get("e")  # type: ignore[attr-defined]
+        t = np.asarray(batch.t, dtype=np.float64)
+        e = batch.trajectory.get("e")
         if e is None or t.size < 2:
             raise RuntimeError("the metrics have no error integral and no trajectory was "
                                "recorded (simulate_batch(..., record_every=k))")
-        norm = np.linalg.norm(np.asarray(e, dtype=float), axis=1)  # (K, N)
+        norm = np.linalg.norm(np.asarray(e, dtype=np.float64), axis=1)  # (K, N)
         if objective.name == "itae":
             norm = norm * t[:, None]
         integral = np.trapezoid(norm, t, axis=0)
     else:
-        integral = np.array([float(v) for v in values], dtype=float)
+        integral = np.array([float(v) for v in values if v is not None], dtype=np.float64)
     energy = np.array([float(np.sum(m.energy_N2m2s)) for m in metrics])
-    e0 = np.linalg.norm(np.asarray(batch.e0, dtype=float), axis=1)  # type: ignore[attr-defined]
+    e0 = np.linalg.norm(np.asarray(batch.e0, dtype=np.float64), axis=1)
     bad = failed | ~np.isfinite(integral) | ~np.isfinite(energy)
     penalty = objective.fail_penalty * np.where(np.isfinite(e0), e0, 1.0) * duration_s
     cost = np.where(bad, penalty, integral + objective.energy_weight * energy)

@@ -185,7 +185,8 @@ def _markdown(config: Any, result: TuneResult) -> str:
     for j in result.judgements:
         if j.gains in ("default", "tuned"):
             lines.append(f"| {j.gains} | {j.set_name} | " + " | ".join(
-                _fmt(j.by_condition.get(c.label, float("nan"))) for c in ho.conditions) + " |")
+                _fmt(j.by_condition[c.label]) if c.label in j.by_condition else "—"
+                for c in ho.conditions) + " |")
     lines += ["", "## Gains", "", "| gain | range | log | default | tuned |",
               "|---|---|---|---|---|"]
     for r in config.search:
