@@ -260,6 +260,11 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, monkeypatch, capsys
     assert not out.exists()
 
 
+def test_help_lists_the_objectives(capsys):
+    code, out, _ = run_cli(capsys, "tune", "--help")
+    assert code == 0 and "cvar: mean of the worst 10 % of runs" in out
+
+
 def test_another_study_in_dir_is_refused_and_kept(tmp_path, capsys):
     out = tmp_path / "study"
     assert run_cli(capsys, "tune", "--controller", "stsmc", "--trials", "1", "--out", out,

@@ -56,7 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=_positive_int, default=1,
                    help="worker processes sharing the study (default 1)")
     p.add_argument("--objective", default="iae", metavar="|".join(OBJECTIVES),
-                   help="; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()))
+                   help="; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%"))
     p.add_argument("--energy-weight", type=float, default=1e-8,
                    help="λ on Σ∫u²dt, rad/(N²·m²) (default 1e-8)")
     p.add_argument("--fail-penalty", type=positive_float, default=10.0,

@@ -37,6 +37,7 @@ from fxst.tune.objective import Objective, RunCosts, needs_trajectory, record_st
 from fxst.tune.sets import Condition, EvalSet
 
 __all__ = ["TuneConfig", "SetScore", "STUDY_NAME", "base_run", "evaluate", "open_study",
+           "open_storage",
            "run_worker", "completed_trials", "config_path", "storage_url"]
 
 STUDY_NAME = "fxst-tune"
@@ -220,13 +221,21 @@ def _sampler(config: TuneConfig, offset: int) -> Any:
                                       multivariate=True)
 
 
-def open_study(out_dir: Path, config: TuneConfig, sampler_offset: int = 0) -> Any:
+def open_storage(out_dir: Path) -> Any:
+    """The Optuna storage of ``DIR/study.db`` (SQLite, waiting up to 60 s for a lock)."""
+    import optuna
+
+    return optuna.storages.RDBStorage(storage_url(out_dir),
+                                      engine_kwargs={"connect_args": {"timeout": 60}})
+
+
+def open_study(out_dir: Path, config: TuneConfig, sampler_offset: int = 0, *,
+               storage: Any = None) -> Any:
     """The study of ``DIR`` (created when new), with a seeded sampler and the median pruner."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = optuna.storages.RDBStorage(storage_url(out_dir),
-                                         engine_kwargs={"connect_args": {"timeout": 60}})
+    storage = storage if storage is not None else open_storage(out_dir)
     return optuna.create_study(
         storage=storage, study_name=STUDY_NAME, direction="minimize", load_if_exists=True,
         sampler=_sampler(config, sampler_offset),
@@ -253,13 +262,12 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _recover_stale(study: Any) -> list[int]:
+def _recover_stale(study: Any, storage: Any) -> list[int]:
     """Mark trials of dead workers (this host) FAIL and enqueue their parameters again."""
     from optuna.trial import TrialState
 
     host = socket.gethostname()
     retried = {t.user_attrs.get("retry_of") for t in study.get_trials(deepcopy=False)}
-    storage = study._storage  # the study's own storage (Optuna has no public handle)
     study_id = storage.get_study_id_from_name(study.study_name)
     stale = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
@@ -283,11 +291,11 @@ def completed_trials(study: Any) -> list[Any]:
                   key=lambda t: t.number)
 
 
-def _ask(study: Any, out_dir: Path, trials: int) -> Any | None:
+def _ask(study: Any, storage: Any, out_dir: Path, trials: int) -> Any | None:
     from optuna.trial import TrialState
 
     with _locked(out_dir):
-        _recover_stale(study)
+        _recover_stale(study, storage)
         states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)
         if len(study.get_trials(deepcopy=False, states=states)) >= trials:
             return None
@@ -309,15 +317,16 @@ def run_worker(out_dir: Path, worker: int = 0, *, threads: int | None = 1,
     out_dir = Path(out_dir)
     config = TuneConfig.from_dict(json.loads(config_path(out_dir).read_text()))
     base = base_run(config)
+    storage = open_storage(out_dir)
     with _locked(out_dir):
-        study = open_study(out_dir, config)
+        study = open_study(out_dir, config, storage=storage)
         offset = 7919 * worker + len(study.get_trials(deepcopy=False))
     study.sampler = _sampler(config, offset)
     if ready is not None:
         ready.set()
     ran = 0
     while True:
-        trial = _ask(study, out_dir, config.trials)
+        trial = _ask(study, storage, out_dir, config.trials)
         if trial is None:
             return ran
         gains = dict(config.fixed_gains)
