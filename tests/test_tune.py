@@ -48,6 +48,7 @@ def trials_of(out: Path):
         (out / "tune.json").read_text()))).get_trials(deepcopy=False), key=lambda t: t.number)
 
 
+@pytest.mark.slow
 def test_study_writes_gains_that_run(tmp_path, capsys):
     """A 3-trial study: tuned.json is a plain object of the searched gains, accepted by
     ``fxst run --gains-file`` and by ``simulate``; the report holds both sets side by side."""
@@ -293,5 +294,5 @@ def test_a_training_set_every_trial_fails_is_a_stated_result(tmp_path, capsys):
     assert code == 2
     last = err.strip().splitlines()[-1]
     assert "every one of the 2 trials failed on the training set" in last, err
-    assert err.count("pruned") == 2 and err.count("(every run of the first batch failed)") == 2
+    assert err.count(": pruned ") == 2 and err.count("(every run of the first batch failed)") == 2
     assert not (out / "tuned.json").exists() and not (out / "report.md").exists()
