@@ -19,7 +19,7 @@ from fxst.errors import FxstError, UsageError
 
 __all__ = ["main", "ArgumentParser", "UsageError", "COMMANDS", "NEGATIVE_NUMBER"]
 
-COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep", "check"]
+COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep", "check", "tune"]
 
 NEGATIVE_NUMBER = re.compile(r"^-(\.?\d|inf|nan)", re.IGNORECASE)
 """An argument that starts like a negative number (``-0.5,0.2``, ``-1e-4``, ``-.5``, ``-inf``):
