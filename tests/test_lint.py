@@ -1,4 +1,5 @@
-"""The tree is ruff-clean (the project's lint settings are in pyproject.toml)."""
+"""The tree is ruff-clean and mypy-clean, and its imports point one way (the settings are in
+pyproject.toml)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+CYCLES_TOOL = ROOT.parent / "shared" / "tools" / "import_cycles.py"
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ruff") is None,
@@ -18,3 +20,38 @@ def test_ruff_clean():
     proc = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", str(ROOT)],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(importlib.util.find_spec("mypy") is None,
+                    reason="mypy is not installed (it is in the test extra)")
+def test_mypy_clean():
+    proc = subprocess.run([sys.executable, "-m", "mypy", "--no-incremental", "fxst"],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_package_ships_py_typed():
+    assert (ROOT / "fxst" / "py.typed").is_file()
+
+
+def test_no_private_name_is_imported_from_another_module():
+    """``from fxst.x import _y`` is a private name crossing a module boundary."""
+    bad = []
+    for path in sorted((ROOT / "fxst").rglob("*.py")):
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            s = line.strip()
+            if s.startswith("from fxst") and " import " in s:
+                names = s.split(" import ", 1)[1].strip("() ").split(",")
+                for x in names:
+                    name = x.strip().split(" as ")[0]
+                    if name.startswith("_") and not name.endswith("__"):
+                        bad.append(f"{path.relative_to(ROOT)}:{n}: {s}")
+    assert not bad, "\n".join(bad)
+
+
+@pytest.mark.skipif(not CYCLES_TOOL.is_file(), reason="the shared import-cycle tool is absent")
+def test_no_import_cycles():
+    proc = subprocess.run([sys.executable, str(CYCLES_TOOL), "fxst"], capture_output=True,
+                          text=True, cwd=ROOT)
+    assert proc.stdout.strip().splitlines()[-1].startswith("0 "), proc.stdout

@@ -15,7 +15,13 @@ import sys
 
 from tabulate import tabulate
 
-from fxst.controllers import ControllerError, controller_names, default_params, get_controller
+from fxst.controllers import (
+    ControllerError,
+    controller_names,
+    default_params,
+    gain_ranges,
+    get_controller,
+)
 from fxst.controllers.base import params_to_dict
 from fxst.controllers.plugins import FILE_MODULE_PREFIX, plugin_entry_points
 
@@ -60,9 +66,11 @@ def controller_source(name: str, cls: type) -> str:
 
 
 def _gains(cls: type) -> str:
-    if getattr(cls, "preset_of", None):
-        changed = ", ".join(f"{k}={v}" for k, v in cls.preset_options.items())
-        return f"those of {cls.preset_of}, with {changed}"
+    preset_of = getattr(cls, "preset_of", None)
+    if preset_of:
+        options = getattr(cls, "preset_options", {})
+        changed = ", ".join(f"{k}={v}" for k, v in options.items())
+        return f"those of {preset_of}, with {changed}"
     params = default_params(cls)
     return ", ".join(f"{f.name}={getattr(params, f.name)}" for f in dataclasses.fields(params))
 
@@ -96,9 +104,11 @@ def _describe(spec: str) -> int:
     cls = get_controller(spec)
     module = sys.modules.get(cls.__module__)
     print(f"{spec} — {_first_line(cls.__doc__)} [{controller_source(spec, cls)}]\n")
-    if getattr(cls, "preset_of", None):  # the preset's note, then its base's equations
-        base = sys.modules.get(get_controller(cls.preset_of).__module__)
-        doc = f"{inspect.getdoc(cls)}\n\n{inspect.getdoc(base) or ''}"
+    preset_of = getattr(cls, "preset_of", None)
+    doc: str | None
+    if preset_of:  # the preset's note, then its base's equations
+        base = sys.modules.get(get_controller(preset_of).__module__)
+        doc = f"{inspect.getdoc(cls)}\n\n{inspect.getdoc(base) if base else ''}"
     elif module is not None and cls.__module__.startswith("fxst.controllers."):
         doc = inspect.getdoc(module)  # the built-ins state their equations there
     else:
@@ -106,8 +116,12 @@ def _describe(spec: str) -> int:
     if doc:
         print(plain_text(doc) + "\n")
     params = params_to_dict(default_params(cls))
+    ranges = gain_ranges(cls)
     if params:
-        print(tabulate(params.items(), headers=["gain / option", "default"]))
+        rows = [[k, v, (f"{ranges[k].low:g} – {ranges[k].high:g}"
+                        f" ({'log' if ranges[k].log else 'linear'})") if k in ranges else "—"]
+                for k, v in params.items()]
+        print(tabulate(rows, headers=["gain / option", "default", "search range (fxst tune)"]))
     else:
         print("(no gains)")
     return 0

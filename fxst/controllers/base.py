@@ -37,11 +37,12 @@ class ControllerBase:
 
     name: ClassVar[str] = ""
     Params: ClassVar[type] = NoParams
+    #: the nominal model, set by the subclass's ``reset`` (before any ``law``)
+    nominal: Dynamics
 
     def __init__(self, params: Any = None, **overrides: Any) -> None:
         base = params if params is not None else self.Params()
         self.params = set_params(base, overrides) if overrides else base
-        self.nominal: Dynamics | None = None
 
     def gain(self, name: str, nv: int) -> np.ndarray:
         """Gain ``name`` as a ``(nv, 1)`` array (scalar repeated, or one value per joint)."""

@@ -125,6 +125,7 @@ class FixTC(ControllerBase):
     def derivative(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
                    u: np.ndarray, x: np.ndarray, out: ControlOutput) -> np.ndarray:
         if self.params.observer:
+            assert out.a_cmd is not None and out.eta_hat is not None  # law returns both
             a_nom = out.a_cmd if u is out.u else self.nominal.aba(q, v, u)
             z_dot = self.observer.z_dot(a_nom, out.eta_hat)                     # (21)
         else:

@@ -19,13 +19,14 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from fxst.controllers.base import ControllerError, register, set_params
+from fxst.controllers.base import ControllerBase, ControllerError, register, set_params
 from fxst.controllers.fixtc import FixTC
 
 __all__ = ["preset", "PRESETS"]
 
 
-def preset(name: str, base: type, summary: str, **options: Any) -> type:
+def preset(name: str, base: type[ControllerBase], summary: str, **options: Any
+           ) -> type[ControllerBase]:
     """Register ``name`` as ``base`` with ``options`` as its default gains/options.
 
     Args:
@@ -63,7 +64,7 @@ def preset(name: str, base: type, summary: str, **options: Any) -> type:
     return register(cls)
 
 
-PRESETS: dict[str, type] = {c.name: c for c in (
+PRESETS: dict[str, type[ControllerBase]] = {c.name: c for c in (
     preset("fixtc_no_observer", FixTC, "FixTC without the I&I observer (η̂ ≡ 0).",
            observer=False),
     preset("fixtc_st", FixTC, "FixTC with conventional super-twisting (f1 = sig^½, "

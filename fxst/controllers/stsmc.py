@@ -68,4 +68,5 @@ class STSMC(ControllerBase):
 
     def derivative(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
                    u: np.ndarray, x: np.ndarray, out: ControlOutput) -> np.ndarray:
+        assert out.s is not None  # law always returns S
         return -self.k2 * np.sign(out.s)
