@@ -10,25 +10,21 @@ Per run ``j`` (with ``‖·‖`` the 2-norm over joints, ``T`` the horizon in s)
 
 A failed run (diverged, non-finite torque, controller error) costs
 ``fail_penalty · ‖e0_j‖ · T`` (default ``fail_penalty = 10``: ten times the IAE of an arm that
-never moves). IAE/ITAE are the engine's ``Metrics.iae_norm_rad_s`` / ``itae_norm_rad_s2`` when
-it has them; otherwise they are integrated (trapezoidal) from the recorded error of
-``simulate_batch(..., record_every=k)`` (:func:`record_stride`).
+never moves). IAE/ITAE are the engine's ``Metrics.iae_norm_rad_s`` / ``itae_norm_rad_s2``,
+accumulated at every control tick (no trajectory is recorded).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from fxst.errors import UsageError
-from fxst.metrics import Metrics
 from fxst.sweep.batch import BatchResult
 
-__all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "record_stride",
-           "needs_trajectory"]
+__all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs"]
 
 #: objective name → what it is (``fxst tune --objective``)
 OBJECTIVES = {
@@ -37,7 +33,7 @@ OBJECTIVES = {
     "itae": "mean over runs of ∫t‖e‖dt + λ·Σ∫u²dt, failures penalised",
 }
 
-#: the engine's metric field each objective's error integral uses, when present
+#: the engine's metric field each objective's error integral uses
 _FIELD = {"iae": "iae_norm_rad_s", "cvar": "iae_norm_rad_s", "itae": "itae_norm_rad_s2"}
 
 
@@ -103,41 +99,13 @@ class RunCosts:
     chattering: np.ndarray
 
 
-def needs_trajectory() -> bool:
-    """True when the engine's :class:`fxst.metrics.Metrics` lack the error integrals
-    (``iae_norm_rad_s``, ``itae_norm_rad_s2``): they are then integrated from a recorded
-    trajectory."""
-    names = {f.name for f in dataclasses.fields(Metrics)}
-    return not {"iae_norm_rad_s", "itae_norm_rad_s2"} <= names
-
-
-def record_stride(n_ticks: int, samples: int = 2000) -> int:
-    """Record every k-th control tick, ``k`` such that about ``samples`` points are kept."""
-    return max(1, n_ticks // samples)
-
-
 def run_costs(objective: Objective, batch: BatchResult, duration_s: float) -> RunCosts:
-    """Per-run costs of a :class:`fxst.sweep.batch.BatchResult`.
-
-    ``batch.trajectory["e"]`` (``(K, nv, N)``) is used when the metrics have no error integral.
-    """
+    """Per-run costs of a :class:`fxst.sweep.batch.BatchResult` (from its metrics)."""
     metrics = batch.metrics
     failed = np.array([bool(f) for f in batch.failure], dtype=np.bool_)
     n = failed.size
     field = _FIELD[objective.name]
-    values = [getattr(m, field, None) for m in metrics]
-    if any(v is None for v in values):
-        t = np.asarray(batch.t, dtype=np.float64)
-        e = batch.trajectory.get("e")
-        if e is None or t.size < 2:
-            raise RuntimeError("the metrics have no error integral and no trajectory was "
-                               "recorded (simulate_batch(..., record_every=k))")
-        norm = np.linalg.norm(np.asarray(e, dtype=np.float64), axis=1)  # (K, N)
-        if objective.name == "itae":
-            norm = norm * t[:, None]
-        integral = np.trapezoid(norm, t, axis=0)
-    else:
-        integral = np.array([float(v) for v in values if v is not None], dtype=np.float64)
+    integral = np.array([float(getattr(m, field)) for m in metrics], dtype=np.float64)
     energy = np.array([float(np.sum(m.energy_N2m2s)) for m in metrics])
     e0 = np.linalg.norm(np.asarray(batch.e0, dtype=np.float64), axis=1)
     bad = failed | ~np.isfinite(integral) | ~np.isfinite(energy)

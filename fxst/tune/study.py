@@ -33,7 +33,7 @@ from fxst.controllers.params import GainRange, default_params, params_to_dict
 from fxst.errors import MissingExtraError, UsageError
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import simulate_batch
-from fxst.tune.objective import Objective, RunCosts, needs_trajectory, record_stride, run_costs
+from fxst.tune.objective import Objective, RunCosts, run_costs
 from fxst.tune.sets import Condition, EvalSet
 
 __all__ = ["TuneConfig", "SetScore", "STUDY_NAME", "base_run", "evaluate", "open_study",
@@ -188,9 +188,8 @@ def evaluate(config: TuneConfig, base: ResolvedRun, gains: dict[str, Any], evals
     parts: list[RunCosts] = []
     e0s: list[np.ndarray] = []
     by_cond: dict[str, float] = {}
-    stride = record_stride(base.n_ticks) if needs_trajectory() else None
     for i, (cond, scenarios) in enumerate(batches(base, evalset, gains)):
-        res = simulate_batch(scenarios, base.robot, threads=threads, record_every=stride)
+        res = simulate_batch(scenarios, base.robot, threads=threads)
         costs = run_costs(config.objective, res, config.duration_s)
         parts.append(costs)
         e0s.append(res.e0)
