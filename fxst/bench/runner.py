@@ -1,0 +1,292 @@
+"""Run a bench end to end: the suite's tasks × the controllers, one batched chunk per
+(controller, task) through :func:`fxst.sweep.batch.simulate_batch` (here, in local worker
+processes, or on Dask), each committed as it finishes, then the leaderboard.
+
+A controller that fails on a task does not stop the bench: its runs are marked failed (and
+scored as failures); one that cannot even be set up on a robot (its gains refused) has every
+run of that task failed with the reason, without simulating.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+from tqdm import tqdm
+
+from fxst.bench.scores import failure_kind, run_cost, run_scores
+from fxst.bench.store import FORMAT, BenchDir, read_bench_runs
+from fxst.bench.suite import BenchError, Suite, Task, load_suite, plan_tasks, task_scenarios
+from fxst.controllers.base import controller_names, get_controller
+from fxst.controllers.plugins import canonical_spec, is_spec
+from fxst.errors import FxstError
+from fxst.metrics import Metrics
+from fxst.robot import Robot, load_robot
+from fxst.scenario import Scenario, resolve
+from fxst.sweep.batch import BatchResult
+from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
+
+__all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
+           "chunk_rows", "metrics_record_every", "run_bench", "MAX_JOINTS"]
+
+#: per-joint columns are written for joints 1..MAX_JOINTS (NaN beyond a robot's own)
+MAX_JOINTS = 7
+
+
+def controller_specs(names: Sequence[str], suite: Suite) -> tuple[str, ...]:
+    """The controllers to run: ``"all"`` is every registered one; the suite's two references
+    are always added (the scores are normalised by them). Specs are checked (ControllerError)."""
+    out: list[str] = []
+    for name in names:
+        group = controller_names() if name == "all" else [name]
+        for n in group:
+            get_controller(n)  # one-line error for an unknown name or a bad plug-in
+            spec = canonical_spec(n)
+            if spec not in out:
+                out.append(spec)
+    for ref in (suite.reference_best, suite.reference_worst):
+        get_controller(ref)
+        if canonical_spec(ref) not in out:
+            out.append(canonical_spec(ref))
+    return tuple(out)
+
+
+def controller_label(spec: str) -> str:
+    """A controller's display name: its registered name, or its class's ``name`` attribute
+    (else its class name) for a ``module:Class`` / ``file.py:Class`` plug-in."""
+    if not is_spec(spec):
+        return spec
+    cls = get_controller(spec)
+    return str(getattr(cls, "name", None) or cls.__name__)
+
+
+@dataclass(frozen=True)
+class BenchChunk:
+    """One (controller, task) batch: its id, run ids, resolved scenarios (empty when the
+    controller could not be set up: ``setup_error`` says why) and the task."""
+
+    chunk_id: int
+    controller: str
+    task: Task
+    run_ids: tuple[int, ...]
+    scenarios: tuple[Scenario, ...]
+    setup_error: str = ""
+
+
+def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
+                robots: dict[str, Robot], *, quick: bool) -> list[BenchChunk]:
+    """Every chunk, in a fixed order (controller-major); run ids are consecutive."""
+    chunks: list[BenchChunk] = []
+    states = suite.modes["quick" if quick else "full"].states
+    for ctrl in controllers:
+        for task in tasks:
+            cid = len(chunks)
+            ids = tuple(range(cid * states, (cid + 1) * states))
+            robot = robots[task.robot]
+            raw = task_scenarios(suite, task, ctrl, robot, quick=quick)
+            try:
+                scen = tuple(resolve(s, robot).scenario for s in raw)
+                err = ""
+            except FxstError as exc:
+                scen, err = raw, f"controller {controller_label(ctrl)!r} cannot run: {exc}"
+            chunks.append(BenchChunk(cid, ctrl, task, ids, scen, err))
+    return chunks
+
+
+def metrics_record_every(suite: Suite) -> int | None:
+    """Trajectory sampling a chunk needs: None when :class:`Metrics` has every integral field,
+    else the suite's ``record_every`` (the scores' trajectory fallback)."""
+    names = {f.name for f in dataclasses.fields(Metrics)}
+    need = {"iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_norm_rad"}
+    return None if need <= names else suite.record_every
+
+
+def _metric_columns(m: Metrics, nv: int) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(Metrics):
+        val = getattr(m, f.name)
+        if isinstance(val, tuple):
+            for i in range(MAX_JOINTS):
+                out[f"{f.name}_j{i + 1}"] = float(val[i]) if i < len(val) else None
+        elif val is None:
+            for i in range(MAX_JOINTS):
+                out[f"{f.name}_j{i + 1}"] = None
+        elif isinstance(val, (int, float)):
+            out[f.name] = float(val)
+    return out
+
+
+def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
+               quick: bool, record_every: int | None = None) -> list[dict[str, Any]]:
+    """The rows of one finished chunk: ids, suite hash, task, controller, status and failure
+    (kind: diverged / controller / lost), initial error, every :class:`Metrics` field per joint,
+    the scores of :data:`fxst.bench.scores.RUN_SCORES` (``score_*``), the ranked ``cost``, and
+    the settings that made them (``record_every`` of the trajectory fallback, 0 for none;
+    ``lost_band_rad``; ``primary``) and the full ``scenario`` (JSON)."""
+    rows = []
+    label = controller_label(chunk.controller)
+    for j, run_id in enumerate(chunk.run_ids):
+        s = chunk.scenarios[j]
+        nv = len(s.x0 or ())
+        if result is None:
+            nan = tuple([float("nan")] * nv)
+            m = Metrics(nan, nan, nan, nan, nan, s.convergence_tol_rad,
+                        s.accuracy_window_fraction)
+            failure, t_fail, e0 = chunk.setup_error, 0.0, np.full(nv, np.nan)
+            t = e = None
+        else:
+            m, failure = result.metrics[j], result.failure[j]
+            t_fail, e0 = float(result.t_fail_s[j]), result.e0[j]
+            t = result.t if result.trajectory else None
+            e = result.trajectory["e"][:, :, j] if result.trajectory else None
+        if not np.isfinite(e0).all() and s.reference is not None:  # never simulated
+            e0 = np.array(s.x0) - s.reference(0.0)[0]
+        e0_norm = float(np.linalg.norm(e0))
+        kind = "controller" if result is None else failure_kind(failure, m, suite.lost_band_rad)
+        scores, source = run_scores(m, s.duration_s, t, e)
+        row: dict[str, Any] = {
+            "run_id": run_id, "chunk_id": chunk.chunk_id, "suite": suite.name,
+            "suite_version": suite.version, "suite_hash": suite.hash,
+            "mode": "quick" if quick else "full", "task": chunk.task.task_id,
+            "robot": chunk.task.robot, "condition": chunk.task.condition,
+            "factor": chunk.task.factor, "scored": chunk.task.scored,
+            "controller": label, "controller_spec": chunk.controller, "state": j,
+            "status": "failed" if kind else "ok", "failure_kind": kind,
+            "failure": failure or ("" if kind != "lost" else
+                                   f"lost: final error above {suite.lost_band_rad:g} rad"),
+            "t_fail_s": t_fail, "e0_norm_rad": e0_norm,
+            "converged": bool(not kind and np.isfinite(scores["settling_time_s"])),
+        }
+        for i in range(MAX_JOINTS):
+            row[f"e0_j{i + 1}"] = float(e0[i]) if i < nv else None
+        row.update(_metric_columns(m, nv))
+        row.update({f"score_{k}": v for k, v in scores.items()})
+        row["score_source"] = source
+        row["cost"] = run_cost(scores[suite.primary], bool(kind), e0_norm, s.duration_s)
+        row["record_every"] = record_every or 0
+        row["lost_band_rad"] = suite.lost_band_rad
+        row["primary"] = suite.primary
+        row["scenario"] = json.dumps(s.to_dict(), default=str)
+        rows.append(row)
+    return rows
+
+
+@dataclass(frozen=True)
+class BenchOutcome:
+    """What :func:`run_bench` did: runs in the bench, resumed, computed now, failed; skipped
+    tasks (id, reason); the folder; wall time (s) of this session; plant steps × runs
+    simulated now and the simulation wall time summed over chunks (s)."""
+
+    n_runs: int
+    n_resumed: int
+    n_computed: int
+    n_failed: int
+    skipped: tuple[tuple[str, str], ...]
+    out: Path
+    wall_time_s: float
+    run_steps: int
+    batch_wall_s: float
+
+
+def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
+              suite: str | Path | None = None, quick: bool = False,
+              tasks: Sequence[str] | None = None, workers: int | None = None,
+              dask: str | None = None, dask_workers: int = 2, force: bool = False,
+              progress: bool = True, leaderboard: bool = True,
+              stream: TextIO | None = None) -> BenchOutcome:
+    """Run (or resume) the bench into ``out`` and write its leaderboard.
+
+    Args:
+        controllers: names or plug-in specs, ``"all"`` for every registered controller (the
+            suite's references are always added).
+        suite: a suite file (default: the shipped ``fxst-bench``); ``quick``: its quick mode.
+        tasks: task ids / ``robot/*`` / ``*/condition`` to keep (default: all).
+        workers: local worker processes (default one per core); ``dask``: ``"local"`` or a
+            scheduler address.
+        force: start a folder of another bench afresh.
+
+    Bad input (BenchError, ControllerError, …) is raised before anything is written.
+    """
+    t_start = time.perf_counter()
+    stream = stream if stream is not None else sys.stdout
+    st = load_suite(suite)
+    if dask is not None:
+        check_dask_address(dask)
+    specs = controller_specs(controllers, st)
+    names = {t.split("/")[0] for t in (tasks or ())}
+    robots = {r.name: load_robot(r.name) for r in st.robots
+              if not tasks or r.name in names or "*" in names}
+    euclid = {n: r.model.nq == r.model.nv for n, r in robots.items()}
+    todo_tasks, skipped = plan_tasks(st, quick=quick, only=tuple(tasks) if tasks else None,
+                                     euclidean=euclid)
+    for t in todo_tasks:
+        if t.robot not in robots:
+            robots[t.robot] = load_robot(t.robot)
+    chunks = plan_chunks(st, specs, todo_tasks, robots, quick=quick)
+    meta = {"format": FORMAT, "suite": st.name, "suite_version": st.version,
+            "suite_hash": st.hash, "suite_source": st.source,
+            "mode": "quick" if quick else "full", "controllers": list(specs),
+            "labels": {s: controller_label(s) for s in specs},
+            "reference_best": canonical_spec(st.reference_best),
+            "reference_worst": canonical_spec(st.reference_worst),
+            "tasks": [t.task_id for t in todo_tasks],
+            "skipped": [{"task": s.task_id, "reason": s.reason} for s in skipped]}
+    bdir = BenchDir.open(out, meta, force=force)
+    done = bdir.done_chunks({c.chunk_id: c.run_ids for c in chunks})
+    n_resumed = sum(len(chunks[i].run_ids) for i in done)
+    todo = [c for c in chunks if c.chunk_id not in done]
+    for c in todo:
+        if c.setup_error:
+            bdir.write_chunk(c.chunk_id, chunk_rows(st, c, None, quick))
+    sim = [c for c in todo if not c.setup_error]
+    every = metrics_record_every(st)
+    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1, every)
+                 for c in sim]
+    n_total = sum(len(c.run_ids) for c in chunks)
+    bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
+               disable=not progress, dynamic_ncols=True)
+    run_steps, batch_wall, computed = 0, 0.0, 0
+    try:
+        if dask is not None:
+            results = run_dask(task_list, dask, dask_workers)
+        else:
+            n_workers, _ = local_layout(len(task_list), workers, 1)
+            results = run_local(task_list, n_workers) if task_list else iter(())
+        for cid, result in results:
+            chunk = chunks[cid]
+            bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick, every))
+            s0 = chunk.scenarios[0]
+            run_steps += len(chunk.run_ids) * round(s0.duration_s / s0.dt_s)
+            batch_wall += result.wall_time_s
+            computed += len(chunk.run_ids)
+            bar.update(len(chunk.run_ids))
+    finally:
+        bar.close()
+    computed += sum(len(c.run_ids) for c in todo if c.setup_error)
+    wall = time.perf_counter() - t_start
+    bdir.write_meta(status="complete", last_session={
+        "computed_runs": computed, "resumed_runs": n_resumed, "wall_time_s": round(wall, 3),
+        "run_steps": run_steps, "batch_wall_s": round(batch_wall, 3)})
+    df = read_bench_runs(bdir.path)
+    n_failed = int((df["status"] != "ok").sum()) if len(df) else 0
+    print(f"{len(df)} runs ({n_resumed} from before, {computed} now), {n_failed} failed, "
+          f"in {bdir.path}/runs.parquet", file=stream)
+    for s in skipped:
+        print(f"note: {s.task_id}: {s.reason}", file=stream)
+    if leaderboard and len(df):
+        from fxst.bench.leaderboard import write_leaderboard
+
+        paths = write_leaderboard([bdir.path], bdir.path)
+        print(f"wrote {', '.join(str(p) for p in paths)}", file=stream)
+    return BenchOutcome(n_total, n_resumed, computed, n_failed,
+                        tuple((s.task_id, s.reason) for s in skipped), bdir.path, wall,
+                        run_steps, batch_wall)
+
+
