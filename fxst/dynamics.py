@@ -69,9 +69,11 @@ class Dynamics:
         """``q1 ⊖ q0`` (``pin.difference``): velocity taking q0 to q1 in unit time, ``(nv, N)``."""
         if self.euclidean:
             return q1 - q0
-        out = np.empty((self.nv, q0.shape[1]))
-        for j in range(q0.shape[1]):
-            out[:, j] = pin.difference(self.model, q0[:, j], q1[:, j])
+        n0, n1 = q0.shape[1], q1.shape[1]  # one column broadcasts against N (the reference)
+        out = np.empty((self.nv, max(n0, n1)))
+        for j in range(out.shape[1]):
+            out[:, j] = pin.difference(self.model, q0[:, j if n0 > 1 else 0],
+                                       q1[:, j if n1 > 1 else 0])
         return out
 
     # -- inverse and forward dynamics --------------------------------------------------------

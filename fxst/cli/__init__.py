@@ -16,7 +16,7 @@ from fxst.errors import UsageError
 
 __all__ = ["main", "ArgumentParser", "UsageError", "COMMANDS"]
 
-COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep"]
+COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep", "bench", "replay"]
 
 
 

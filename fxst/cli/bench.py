@@ -1,0 +1,99 @@
+"""``fxst bench``: run the benchmark suite, write the leaderboard; or rank bench folders."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_parser", "bench_command"]
+
+
+def _names(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        val = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1") from None
+    if val < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1")
+    return val
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``fxst bench``."""
+    p = sub.add_parser(
+        "bench", help="run the benchmark suite and write its leaderboard",
+        description="Run the versioned benchmark suite (robot x condition tasks over seeded "
+        "initial states) for some controllers into --out DIR (Parquet rows, resumable: rerun "
+        "the same command after an interruption), then write DIR/leaderboard.md and "
+        "DIR/leaderboard.html. With --compare DIR1 DIR2 ..., rank bench folders of the same "
+        "suite together without recomputing.")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--controller", type=_names, action="append", metavar="NAMES",
+                   help="controller name(s), comma-separated, or a plug-in (./mine.py:Mine, "
+                   "pkg.mod:Class); 'all' for every registered controller (default); the "
+                   "suite's two reference controllers are always run")
+    p.add_argument("--suite", metavar="SUITE", help="the shipped suite 'fxst-bench' (default) "
+                   "or a suite .toml file")
+    p.add_argument("--quick", action="store_true", help="the suite's quick mode (fewer states, "
+                   "shorter runs)")
+    p.add_argument("--task", type=_names, action="append", metavar="TASKS",
+                   help="only these tasks: robot/condition, robot/* or */condition")
+    p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
+                   "together (same suite version) into --out; nothing is simulated")
+    p.add_argument("--workers", type=_positive_int, help="local worker processes (default: one "
+                   "per core; 1: this process)")
+    p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster: tcp://host:8786, "
+                   "or 'local' for a LocalCluster")
+    p.add_argument("--dask-workers", type=_positive_int, default=2,
+                   help="worker processes of --dask local (default 2)")
+    p.add_argument("--force", action="store_true", help="start a folder holding another bench "
+                   "(or a leaderboard, with --compare) afresh")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=bench_command)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from fxst.bench.leaderboard import load_results, write_leaderboard
+    from fxst.bench.suite import BenchError
+
+    if args.controller or args.task or args.quick or args.suite:
+        raise BenchError("--compare ranks existing folders: --controller, --task, --quick and "
+                         "--suite do not apply")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise BenchError(f"--out {args.out!r} is a file, not a folder")
+    if any(out.resolve() == Path(d).resolve() for d in args.compare):
+        raise BenchError(f"--out {args.out!r} is one of the compared folders; choose another")
+    held = [n for n in ("leaderboard.md", "leaderboard.html") if (out / n).exists()]
+    if out.is_dir() and any(out.iterdir()) and not args.force:
+        what = f"holds {', '.join(held)}" if held else "is not empty"
+        raise BenchError(f"--out {args.out!r} {what}; use --force to overwrite or choose a new "
+                         "folder")
+    load_results(args.compare)  # refuses different suites before anything is written
+    out.mkdir(parents=True, exist_ok=True)
+    paths = write_leaderboard(args.compare, out)
+    print(f"wrote {', '.join(str(p) for p in paths)}")
+    return 0
+
+
+def bench_command(args: argparse.Namespace) -> int:
+    """``fxst bench``."""
+    if args.compare:
+        return _compare(args)
+    from fxst.bench.runner import run_bench
+
+    controllers = [c for group in (args.controller or [["all"]]) for c in group]
+    tasks = [t for group in (args.task or []) for t in group] or None
+    out = run_bench(args.out, controllers=controllers, suite=args.suite, quick=args.quick,
+                    tasks=tasks, workers=args.workers, dask=args.dask,
+                    dask_workers=args.dask_workers, force=args.force,
+                    progress=not args.no_progress)
+    if out.n_failed:
+        print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
+              file=sys.stderr)
+    return 0

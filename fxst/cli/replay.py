@@ -1,0 +1,81 @@
+"""``fxst replay``: rerun one run of a sweep or bench folder exactly, check it against its row,
+write it as a run folder, show it in meshcat."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from fxst.cli.view import add_view_arguments
+
+__all__ = ["add_parser", "replay_command"]
+
+
+def _run_id(text: str) -> int:
+    try:
+        val = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a run id (an integer >= 0, the "
+                                         "run_id column)") from None
+    if val < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a run id (an integer >= 0)")
+    return val
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``fxst replay``."""
+    p = sub.add_parser(
+        "replay", help="rerun one run of a sweep or bench folder exactly",
+        description="Rerun the run --run ID of a sweep or bench folder from the full scenario "
+        "its row carries, check that its metrics equal the row's bit for bit (exit status 1 "
+        "if not), and optionally write it as a run folder (--out), show it live in meshcat "
+        "(--view) or as one HTML file (--html).")
+    p.add_argument("dir", metavar="DIR", help="a folder written by fxst sweep or fxst bench")
+    p.add_argument("--run", type=_run_id, required=True, metavar="ID", help="the run's run_id")
+    p.add_argument("--out", metavar="RUNDIR", help="write trajectory.npz, metrics.json, "
+                   "config.json here (as fxst run --out)")
+    p.add_argument("--view", action="store_true", help="play the run live in meshcat")
+    p.add_argument("--html", metavar="FILE", help="write the run as a self-contained HTML "
+                   "animation")
+    p.add_argument("--force", action="store_true", help="overwrite --out / --html if they exist")
+    add_view_arguments(p)
+    p.set_defaults(func=replay_command)
+
+
+def replay_command(args: argparse.Namespace) -> int:
+    """``fxst replay``."""
+    from fxst.bench.replay import replay
+    from fxst.rundir import prepare_out_dir, write_run
+    from fxst.viewer import check_html_target, write_html
+
+    if args.html is not None:
+        check_html_target(args.html, args.force)
+    if args.out is not None:
+        prepare_out_dir(args.out, args.force)
+    r = replay(args.dir, args.run)
+    how = "its chunk rerun (sensor noise is drawn per batch)" if r.method == "batch" else \
+        "fxst.simulate"
+    print(f"run {r.run_id} of {args.dir} ({r.kind}): {r.result.scenario.controller} on "
+          f"{r.result.scenario.robot}, replayed with {how}")
+    if r.result.trajectory.failure:
+        print(f"FAILED: {r.result.trajectory.failure}")
+    n = len(r.compared)
+    if r.mismatches:
+        print(f"{len(r.mismatches)} of {n} values differ from the row:")
+        for k, a, b in r.compared:
+            if k in r.mismatches:
+                print(f"  {k}: row {a!r}, replay {b!r}")
+    else:
+        print(f"all {n} compared values (metrics per joint, failure"
+              f"{', scores, cost' if r.kind == 'bench' else ''}) equal the row's, bit for bit")
+    if args.out is not None:
+        write_run(r.result, args.out)
+        print(f"wrote {args.out}")
+    if args.html is not None:
+        info = write_html(r.result, args.html, speed=args.speed, force=args.force)
+        print(f"wrote {args.html} ({info.frames} frames)")
+    if args.view:
+        from fxst.cli.view import play_live
+
+        play_live(r.result, args.port, args.speed, args.open, file=sys.stdout)
+    return 1 if r.mismatches else 0
