@@ -3,7 +3,7 @@
 requests nothing).
 
 Contents: the ranking (suite score with its 95 % stratified-bootstrap CI, failure rate, mean
-CVaR₁₀ of the normalised... cost, robustness margin), the per-task scores with CIs, the
+CVaR₁₀ of the cost, robustness margin), the per-task scores with CIs, the
 performance profiles (Dolan & Moré 2002: for each controller the fraction of tasks whose IQM
 cost is within a factor τ of the best controller's), and settling time against the initial
 error. Folders of different suite hashes or modes are refused side by side, with the reason.
@@ -273,14 +273,19 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     sd = df[df["scored"]]
+    plotted = 0
     for r in board.ranking:
         g = sd[(sd["controller_spec"] == r.spec) & np.isfinite(sd["score_settling_time_s"])]
         if len(g):
             ax.scatter(g["e0_norm_rad"], g["score_settling_time_s"], s=8, label=r.label,
                        alpha=0.7)
+            plotted += 1
     ax.set_xlabel("‖e(0)‖ (rad)")
     ax.set_ylabel("settling time (s)")
-    ax.legend(fontsize=7, ncol=2, markerscale=2)
+    if plotted:
+        ax.legend(fontsize=7, ncol=2, markerscale=2)
+    else:
+        ax.text(0.5, 0.5, "no run settled into the band", ha="center", transform=ax.transAxes)
     out.append(("Settling time against initial error (settled runs)", _png(fig)))
     plt.close(fig)
     return out

@@ -88,10 +88,12 @@ class RobotEntry:
 
 @dataclass(frozen=True)
 class Mode:
-    """``full`` or ``quick``: initial states per task and simulated time (s)."""
+    """``full`` or ``quick``: initial states per task, simulated time (s), plant step and
+    control period (s; None: the suite's ``dt_s``)."""
 
     states: int
     duration_s: float
+    dt_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -207,8 +209,10 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         states = _get(m, "states", int, f"[modes.{mode}]")
         if states < 4:
             raise BenchError(f"suite [modes.{mode}]: states = {states} must be >= 4")
+        dt = _get(m, "dt_s", float, f"[modes.{mode}]", None)
         modes[mode] = Mode(states, _positive(_get(m, "duration_s", float, f"[modes.{mode}]"),
-                                             f"modes.{mode}.duration_s"))
+                                             f"modes.{mode}.duration_s"),
+                           _positive(dt, f"modes.{mode}.dt_s") if dt is not None else None)
     robots = []
     for r in data.get("robots", []):
         name = _get(r, "name", str, "[[robots]]")
@@ -423,8 +427,9 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
     rng = np.random.default_rng(seed)
     e0 = rng.uniform(-1.0, 1.0, (mode.states, robot.nv)) * band
     dv0 = rng.uniform(-1.0, 1.0, (mode.states, robot.nv)) * suite.band_rad_s
+    dt = mode.dt_s or suite.dt_s
     base = Scenario(robot=task.robot, controller=controller, duration_s=mode.duration_s,
-                    dt_s=suite.dt_s, control_period_s=suite.dt_s, perturbation=pert,
+                    dt_s=dt, control_period_s=dt, perturbation=pert,
                     disturbance=dist, reference=reference,
                     convergence_tol_rad=suite.convergence_tol_rad,
                     accuracy_window_fraction=suite.accuracy_window_fraction,

@@ -1,0 +1,298 @@
+"""fxst bench: the suite, the scores, the resumable store, the leaderboard (in a real headless
+Chromium, offline), plug-ins, comparison, bad input. A tiny test suite keeps it fast."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from fxst.bench import load_suite, run_bench
+from fxst.bench.scores import cvar, iqm, margin, normalise, suite_score, task_stats
+from fxst.bench.store import read_bench_runs
+from fxst.bench.suite import BenchError, plan_tasks
+from fxst.cli import main
+
+TINY = Path(__file__).parent / "data" / "bench_tiny_suite.toml"
+CHROMIUM = "/usr/bin/chromium"
+ROOT = Path(__file__).resolve().parents[1]
+
+PLUGIN = '''
+import numpy as np
+from fxst.controllers import ControllerBase, ControlOutput
+
+
+class Flaky(ControllerBase):
+    """Computed torque that gives up (NaN torque) on runs starting more than 0.4 rad off."""
+
+    name = "flaky"
+
+    def reset(self, nominal, q, v, e, de):
+        self.nominal = nominal
+        self.bad = np.abs(e).max(axis=0) > 0.4
+        return np.zeros((0, e.shape[1]))
+
+    def law(self, t, q, v, e, de, a_ref, x):
+        u = self.nominal.rnea(q, v, a_ref - 20 * de - 100 * e)
+        u[:, self.bad] = np.nan
+        return ControlOutput(u=u)
+
+    def derivative(self, t, q, v, e, de, u, x, out):
+        return x
+'''
+
+
+def _cli(*args: str) -> int:
+    return main(["bench", *args, "--no-progress"])
+
+
+@pytest.fixture(scope="module")
+def bench_dir(tmp_path_factory):
+    """fixtc and the two references on the tiny suite, in this process."""
+    out = tmp_path_factory.mktemp("bench") / "b"
+    assert _cli("--suite", str(TINY), "--controller", "fixtc", "--out", str(out),
+                "--workers", "1") == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def plugin_dir(tmp_path_factory):
+    """The flaky plug-in on the tiny suite."""
+    tmp = tmp_path_factory.mktemp("plugin")
+    (tmp / "mine.py").write_text(PLUGIN)
+    out = tmp / "d2"
+    assert _cli("--suite", str(TINY), "--controller", f"{tmp / 'mine.py'}:Flaky", "--out",
+                str(out), "--workers", "1") == 0
+    return out
+
+
+# --- the suite ------------------------------------------------------------------------------
+
+def test_shipped_suite_tasks_and_pending_conditions():
+    suite = load_suite()
+    tasks, skipped = plan_tasks(suite, quick=True, euclidean={"kinova": False})
+    ids = {t.task_id for t in tasks}
+    robots = {t.robot for t in tasks}
+    assert robots == {"two_link", "ur5", "panda", "kinova", "xarm7", "so101"}
+    assert {"ur5/nominal", "ur5/inertial", "ur5/random20", "ur5/sensors",
+            "so101/saturation"} <= ids
+    reasons = dict((s.task_id, s.reason) for s in skipped)
+    assert "needs Scenario.payload" in reasons["ur5/payload"]
+    assert "nq == nv" in reasons["kinova/sensors"]
+    assert any(not t.scored and t.factor == 4.0 for t in tasks)  # margin tasks
+    assert len(suite.hash) == 16 and load_suite("fxst-bench").hash == suite.hash
+
+
+def test_pending_condition_note_printed(bench_dir, capsys):
+    # rerunning the finished bench resumes everything and prints the skip note again
+    assert _cli("--suite", str(TINY), "--controller", "fixtc", "--out", str(bench_dir)) == 0
+    out = capsys.readouterr().out
+    assert "24 from before, 0 now" in out
+    assert "two_link/payload: condition 'payload' needs Scenario.payload" in out
+    assert "`two_link/payload`" in (bench_dir / "leaderboard.md").read_text()
+
+
+# --- scores ---------------------------------------------------------------------------------
+
+def test_score_statistics():
+    x = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 100.0])
+    assert iqm(x) == pytest.approx(4.5)                   # middle half: 3, 4, 5, 6
+    assert cvar(x) == 100.0 and cvar(x, 0.25) == pytest.approx(53.5)
+    assert normalise(2.0, 1.0, 3.0) == 50.0 and math.isnan(normalise(1.0, 2.0, 2.0))
+    assert margin([1, 2, 3, 4], [1.0, 0.96, 0.9, 1.0], 0.95) == 2
+    s = task_stats(x, np.zeros(8, bool), np.ones(8, bool), resamples=500, seed=0)
+    assert s.ci_low < s.iqm < s.ci_high
+    assert task_stats(x, np.zeros(8, bool), np.ones(8, bool), resamples=500, seed=0) == s
+    a, b = np.array([1.0, 1.2, 0.9, 1.1]), np.array([2.0, 2.5, 1.5, 2.2])
+    ss = suite_score([a, b], [(1.0, 2.0), (2.0, 4.0)], resamples=500, seed=1)
+    assert ss.n_tasks == 2 and ss.ci_low <= ss.score <= ss.ci_high
+    assert ss.score == pytest.approx((100 * (2 - iqm(a)) + 100 * (4 - iqm(b)) / 2) / 2)
+
+
+# --- the bench folder -----------------------------------------------------------------------
+
+def test_rows_scores_and_leaderboard(bench_dir):
+    df = read_bench_runs(bench_dir)
+    suite = load_suite(TINY)
+    assert len(df) == 3 * 2 * 4 and df["run_id"].tolist() == list(range(24))
+    assert set(df["controller"]) == {"fixtc", "ctc", "pd_gravity"}
+    assert (df["suite_hash"] == suite.hash).all()
+    assert set(df["task"]) == {"two_link/inertial", "two_link/sensors"}
+    assert np.isfinite(df["score_iae_norm_rad_s"]).all() and (df["cost"] > 0).all()
+    # the same initial states for every controller
+    e0 = df.pivot_table(index=["task", "state"], columns="controller", values="e0_norm_rad")
+    assert np.allclose(e0["fixtc"], e0["ctc"]) and np.allclose(e0["fixtc"], e0["pd_gravity"])
+    md = (bench_dir / "leaderboard.md").read_text()
+    ranking = md.split("## Ranking")[1].split("##")[0]
+    assert "| ctc | 100.0 [" in ranking and "| pd_gravity | 0.0 [" in ranking
+    first = ranking.strip().splitlines()[2]
+    assert "| 1 | fixtc |" in first  # FixTC beats computed torque on the perturbed arm
+    assert suite.hash in md
+
+
+def test_resume_after_kill_9(tmp_path, bench_dir):
+    """A bench killed with SIGKILL mid-way resumes: only the missing chunks are computed and the
+    rows equal an uninterrupted bench's, bit for bit."""
+    out = tmp_path / "k"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "fxst.cli", "bench", "--suite", str(TINY), "--controller",
+           "fixtc", "--out", str(out), "--workers", "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    parts = out / "runs.parquet"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(list(parts.glob("chunk-*.parquet"))) < 2:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    n_before = len(list(parts.glob("chunk-*.parquet")))
+    assert 2 <= n_before < 6 and not list(parts.glob(".*"))  # only whole parts
+    outcome = run_bench(out, controllers=["fixtc"], suite=TINY, workers=1, progress=False)
+    assert outcome.n_resumed == 4 * n_before and outcome.n_computed == 24 - 4 * n_before
+    a, b = read_bench_runs(out), read_bench_runs(bench_dir)
+    pd.testing.assert_frame_equal(a, b)
+
+
+@pytest.mark.slow
+def test_dask_local_gives_the_same_rows(tmp_path, bench_dir):
+    out = tmp_path / "dask"
+    assert _cli("--suite", str(TINY), "--controller", "fixtc", "--out", str(out),
+                "--dask", "local") == 0
+    pd.testing.assert_frame_equal(read_bench_runs(out), read_bench_runs(bench_dir))
+
+
+def test_plugin_failing_on_some_runs_is_scored(plugin_dir):
+    df = read_bench_runs(plugin_dir)
+    mine = df[df["controller"] == "flaky"]
+    e0_max = mine[["e0_j1", "e0_j2"]].abs().max(axis=1)
+    failed = mine["failure_kind"] == "controller"
+    assert failed.any() and not failed.all()
+    assert (failed == (e0_max > 0.4)).all()
+    assert mine.loc[failed, "failure"].str.contains("non-finite torque").all()
+    assert (mine.loc[failed, "cost"] >= 2 * mine.loc[failed, "e0_norm_rad"] * 0.2 - 1e-12).all()
+    md = (plugin_dir / "leaderboard.md").read_text()
+    assert "| flaky |" in md
+
+
+def test_compare_ranks_together_without_recomputing(tmp_path, bench_dir, plugin_dir, capsys):
+    out = tmp_path / "d3"
+    assert _cli("--compare", str(bench_dir), str(plugin_dir), "--out", str(out)) == 0
+    md = (out / "leaderboard.md").read_text()
+    ranking = md.split("## Ranking")[1].split("##")[0]
+    for name in ("fixtc", "flaky", "ctc", "pd_gravity"):
+        assert f"| {name} |" in ranking
+    assert sorted(p.name for p in out.iterdir()) == ["leaderboard.html", "leaderboard.md"]
+    # an existing leaderboard is not overwritten without --force
+    before = (out / "leaderboard.md").read_bytes()
+    assert _cli("--compare", str(bench_dir), "--out", str(out)) == 2
+    assert "use --force" in capsys.readouterr().err
+    assert (out / "leaderboard.md").read_bytes() == before
+
+
+def test_compare_refuses_other_suite_versions(tmp_path, bench_dir, capsys):
+    other = tmp_path / "other.toml"
+    other.write_text(TINY.read_text().replace('version = "t1"', 'version = "t2"'))
+    d = tmp_path / "v2"
+    assert _cli("--suite", str(other), "--controller", "ctc", "--out", str(d),
+                "--workers", "1", "--task", "two_link/inertial") == 0
+    capsys.readouterr()
+    out = tmp_path / "cmp"
+    assert _cli("--compare", str(bench_dir), str(d), "--out", str(out)) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "different suite versions" in err
+    assert "vt2" in err and "vt1" in err
+    assert not out.exists()
+
+
+def test_bad_input_one_line_nothing_written(tmp_path, bench_dir, capsys):
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "sweep.json").write_text("{}")
+    bad_margin = tmp_path / "bad.toml"
+    bad_margin.write_text(TINY.read_text() + '\n[margin]\ncondition = "nope"\nfactors = [1]\n')
+    cases = [
+        (["--suite", "no-such-suite", "--out", str(tmp_path / "a")], "unknown suite"),
+        (["--suite", str(TINY), "--task", "two_link/nope", "--out", str(tmp_path / "a")],
+         "unknown task"),
+        (["--suite", str(bad_margin), "--out", str(tmp_path / "a")], "unknown condition"),
+        (["--suite", str(TINY), "--controller", "nope", "--out", str(tmp_path / "a")],
+         "unknown controller"),
+        (["--suite", str(TINY), "--controller", "fixtc", "--out", str(sweep)], "a sweep"),
+        (["--suite", str(TINY), "--controller", "pid", "--out", str(bench_dir)],
+         "holds another bench"),
+        (["--compare", str(sweep), "--out", str(tmp_path / "c")], "not a bench"),
+    ]
+    before = {p: p.stat().st_mtime_ns for p in bench_dir.rglob("*")}
+    for args, needle in cases:
+        assert _cli(*args) == 2, args
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and needle in err, (args, err)
+        assert "Traceback" not in err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "c").exists()
+    assert {p: p.stat().st_mtime_ns for p in bench_dir.rglob("*")} == before
+    with pytest.raises(BenchError, match="primary"):
+        bad = tmp_path / "p.toml"
+        bad.write_text(TINY.read_text().replace('primary = "iae_norm_rad_s"', 'primary = "x"'))
+        load_suite(bad)
+
+
+def test_kinova_batch_column_equals_single_run():
+    """Continuous joints in a batch: each column's error is its own (pin.difference against the
+    reference broadcast over the columns), so a column equals the same run alone."""
+    from fxst import Scenario, load_robot, simulate
+    from fxst.scenario import resolve
+    from fxst.sweep.batch import simulate_batch
+
+    robot = load_robot("kinova")
+    s0 = resolve(Scenario(robot="kinova", duration_s=0.02, dt_s=2e-4), robot).scenario
+    scen = [s0.replace(x0=tuple(np.array(s0.x0) + d)) for d in (0.0, 0.1, -0.1)]
+    b = simulate_batch(scen, robot, threads=1)
+    for j in (1, 2):
+        alone = simulate(scen[j], robot).metrics
+        assert np.allclose(b.metrics[j].energy_N2m2s, alone.energy_N2m2s, rtol=1e-12)
+    assert not np.allclose(b.metrics[1].energy_N2m2s, b.metrics[2].energy_N2m2s)
+
+
+# --- the leaderboard page in a real browser -------------------------------------------------
+
+def test_leaderboard_html_renders_offline(bench_dir):
+    if not os.path.exists(CHROMIUM) or shutil.which("chromium") is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"{CHROMIUM} is missing")
+        pytest.skip(f"{CHROMIUM} is not installed")
+    sync_api = pytest.importorskip("playwright.sync_api")
+    page_url = (bench_dir / "leaderboard.html").resolve().as_uri()
+    requested: list[str] = []
+
+    def block(route):
+        if route.request.url == page_url:
+            route.continue_()
+        else:
+            requested.append(route.request.url)
+            route.abort()
+
+    with sync_api.sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, headless=True,
+                              args=["--enable-unsafe-swiftshader"])
+        try:
+            ctx = b.new_context()
+            ctx.route("**/*", block)
+            page = ctx.new_page()
+            page.goto(page_url)
+            widths = page.eval_on_selector_all("img", "els => els.map(e => e.naturalWidth)")
+            rows = page.eval_on_selector_all("table tbody tr", "els => els.length")
+            text = page.inner_text("body")
+        finally:
+            b.close()
+    assert requested == []
+    assert len(widths) == 3 and min(widths) > 100
+    assert rows == 3 + 2  # ranking (3 controllers) and per-task (2 tasks)
+    assert "Performance profiles" in text and "fixtc" in text
