@@ -22,8 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from fxst.bench.scores import (SuiteScore, TaskStats, margin, normalise, suite_score,
-                               task_stats)
+from fxst.bench.scores import SuiteScore, TaskStats, margin, normalise, suite_score, task_stats
 from fxst.bench.store import read_bench, read_bench_runs
 from fxst.bench.suite import BenchError
 from fxst.rundir import atomic_write_text
@@ -81,7 +80,8 @@ def load_results(dirs: Sequence[str | Path]):  # -> tuple[pandas.DataFrame, dict
                     f"{m.get(key)} (suite {m.get('suite')} v{m.get('suite_version')}) vs "
                     f"{first.get(key)} (suite {first.get('suite')} v"
                     f"{first.get('suite_version')})); their scores cannot be ranked together")
-    frames, seen = [], set()
+    frames: list = []
+    seen: set[str] = set()
     for d, _ in metas:
         df = read_bench_runs(d)
         if not len(df):

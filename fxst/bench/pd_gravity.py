@@ -50,6 +50,7 @@ class PDGravity(ControllerBase):
 
     name: ClassVar[str] = "pd_gravity"
     Params: ClassVar[type] = PDGravityParams
+    nominal: Dynamics
 
     def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               de: np.ndarray) -> np.ndarray:

@@ -53,10 +53,13 @@ def find_row(path: str | Path, run_id: int):  # -> tuple[pandas.Series, str, Dat
     """The row of ``run_id`` in the sweep or bench folder ``path``, the kind, all rows."""
     if is_bench_dir(path):
         kind, df = "bench", read_bench_runs(path)
-    else:
+    elif (Path(path) / "runs.parquet").is_dir():
         from fxst.sweep.store import read_runs
 
         kind, df = "sweep", read_runs(path)
+    else:
+        raise UsageError(f"{str(path)!r} holds neither a bench (bench.json) nor a sweep "
+                         "(runs.parquet); give a folder written by fxst bench or fxst sweep")
     if not len(df):
         raise UsageError(f"{str(path)!r} holds no finished run yet")
     hit = df[df["run_id"] == run_id]

@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from fxst.bench.scores import failure_kind, run_cost, run_scores
 from fxst.bench.store import FORMAT, BenchDir, read_bench_runs
-from fxst.bench.suite import BenchError, Suite, Task, load_suite, plan_tasks, task_scenarios
+from fxst.bench.suite import Suite, Task, load_suite, plan_tasks, task_scenarios
 from fxst.controllers.base import controller_names, get_controller
 from fxst.controllers.plugins import canonical_spec, is_spec
 from fxst.errors import FxstError

@@ -68,21 +68,18 @@ def run_scores(metrics: Metrics, duration_s: float, t: np.ndarray | None = None,
     """
     out: dict[str, float] = {}
     source = "metrics"
-    norm = None
+    fallback: dict[str, float] = {}
+    if t is not None and e is not None and len(t) >= 2:
+        norm = np.linalg.norm(e, axis=1)
+        ise = _trapz(norm ** 2, t)
+        fallback = {"iae_norm_rad_s": _trapz(norm, t), "ise_norm_rad2_s": ise,
+                    "itae_norm_rad_s2": _trapz(t * norm, t),
+                    "rmse_norm_rad": math.sqrt(ise / duration_s)}
     for name in ("iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_norm_rad"):
         val = getattr(metrics, name, None)
         if val is None:
             source = "trajectory"
-            if t is None or e is None or len(t) < 2:
-                val = math.nan
-            else:
-                if norm is None:
-                    norm = np.linalg.norm(e, axis=1)
-                val = {"iae_norm_rad_s": lambda: _trapz(norm, t),
-                       "ise_norm_rad2_s": lambda: _trapz(norm ** 2, t),
-                       "itae_norm_rad_s2": lambda: _trapz(t * norm, t),
-                       "rmse_norm_rad": lambda: math.sqrt(_trapz(norm ** 2, t) / duration_s)
-                       }[name]()
+            val = fallback.get(name, math.nan)
         out[name] = float(val)
     out["settling_time_s"] = float(np.max(metrics.convergence_time_s))
     out["peak_torque_Nm"] = float(np.max(metrics.peak_torque_Nm))

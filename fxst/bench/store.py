@@ -3,9 +3,10 @@
 The sweep store (:class:`fxst.sweep.store.SweepDir`) is keyed by a sweep spec's plan and its
 fixed row schema (sweep axes: gains, perturbation and disturbance scales); a bench's runs are
 keyed by suite, task and condition instead, so this adapter keeps the same guarantees with its
-own rows: each part is written to a hidden name and renamed (:func:`fxst.rundir.atomic_write_bytes`),
-a rerun computes only the chunks whose part is missing, and a folder of another bench (other
-suite hash, mode, controllers or tasks) or of a sweep is refused before anything is written.
+own rows: each part is written to a hidden name and renamed
+(:func:`fxst.rundir.atomic_write_bytes`), a rerun computes only the chunks whose part is
+missing, and a folder of another bench (other suite hash, mode, controllers or tasks) or of a
+sweep is refused before anything is written.
 
 Layout of ``--out DIR``: ``bench.json`` (suite name, version, hash; mode; controllers; tasks,
 skipped tasks with the reason; library versions), ``runs.parquet/chunk-NNNNNN.parquet`` (one
