@@ -21,11 +21,15 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import tempfile
 import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -33,8 +37,11 @@ import pinocchio as pin
 from fxst.errors import RobotError
 
 __all__ = ["Robot", "RobotError", "RobotWarning", "UrdfJoint", "UrdfInfo", "robots_dir",
-           "inspect_urdf", "resolve_mesh", "check_dynamics", "reduce_model",
-           "mid_range_configuration", "unlimited_where_unset", "load_urdf", "load_robot"]
+           "inspect_urdf", "read_urdf_root", "resolve_mesh", "check_dynamics", "reduce_model",
+           "mid_range_configuration", "unlimited_where_unset",
+           "parser_messages", "build_model_quietly"]
+
+T = TypeVar("T")
 
 
 
@@ -111,7 +118,7 @@ class Robot:
 
         Meshes listed in :attr:`missing_meshes` are left out, with a :class:`RobotWarning`.
         """
-        full = pin.buildModelFromUrdf(str(self.urdf_path))
+        full = build_model_quietly(self.urdf_path, f"URDF {str(self.urdf_path)!r}")
         dirs = list(self.package_dirs)
         if self.missing_meshes:
             warnings.warn(f"{self.name}: {len(self.missing_meshes)} mesh file(s) not found "
@@ -238,14 +245,11 @@ def resolve_mesh(uri: str, package_dirs: tuple[str, ...] | list[str]) -> Path | 
     return None
 
 
-def inspect_urdf(path: str | Path, package_dirs: tuple[str, ...] | list[str] = ()) -> UrdfInfo:
-    """Read and check a URDF file before Pinocchio builds it (see the module docstring).
+def read_urdf_root(path: str | Path) -> ET.Element:
+    """The ``<robot>`` element of a URDF file.
 
-    Args:
-        path: the URDF file.
-        package_dirs: folders for ``package://`` and relative mesh URIs.
     Raises:
-        RobotError: missing file, not XML, not a ``<robot>``, a link with a bad mass or inertia.
+        RobotError: the file is missing, not XML, or its root is not ``<robot>``.
     """
     p = Path(path)
     where = f"URDF {str(path)!r}"
@@ -261,6 +265,21 @@ def inspect_urdf(path: str | Path, package_dirs: tuple[str, ...] | list[str] = (
     if root.tag != "robot":
         raise RobotError(f"{where} is not a URDF: its root element is <{root.tag}>, "
                          "expected <robot>")
+    return root
+
+
+def inspect_urdf(path: str | Path, package_dirs: tuple[str, ...] | list[str] = ()) -> UrdfInfo:
+    """Read and check a URDF file before Pinocchio builds it (see the module docstring).
+
+    Args:
+        path: the URDF file.
+        package_dirs: folders for ``package://`` and relative mesh URIs.
+    Raises:
+        RobotError: missing file, not XML, not a ``<robot>``, a link with a bad mass or inertia.
+    """
+    p = Path(path)
+    where = f"URDF {str(path)!r}"
+    root = read_urdf_root(p)
     for link in root.findall("link"):
         _check_inertial(link, where)
     joints = []
@@ -289,6 +308,56 @@ def _urdf_without_missing_meshes(path: Path, package_dirs: list[str], missing: s
                 if mesh is not None and mesh.get("filename", "") in missing:
                     link.remove(el)
     return ET.tostring(root, encoding="unicode")
+
+
+# -- Pinocchio's URDF parser, without its stderr ----------------------------------------------
+
+def parser_messages(fn: Callable[[], T]) -> tuple[T | None, BaseException | None, list[str]]:
+    """Call ``fn()`` with the process's stderr (file descriptor 2) captured: urdfdom, inside
+    Pinocchio, prints its reasons (``Error: ...``) there, not in the exception it raises.
+
+    Returns:
+        ``(result, None, lines)`` or ``(None, exc, lines)`` for a ``RuntimeError`` /
+        ``ValueError`` of the parser; ``lines``: what it printed, one stripped line each.
+        Other exceptions propagate (after stderr is restored).
+    """
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as tmp:
+        saved = os.dup(2)
+        try:
+            os.dup2(tmp.fileno(), 2)
+            try:
+                result, error = fn(), None
+            except (RuntimeError, ValueError) as exc:  # the parser's own: reported by the caller
+                result, error = None, exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode("utf-8", errors="replace")
+    return result, error, [line.strip() for line in text.splitlines() if line.strip()]
+
+
+def _parser_reason(error: BaseException, lines: list[str]) -> str:
+    """The parser's first ``Error:`` line without its prefix, else the exception's first line."""
+    for line in lines:
+        if line.lower().startswith("error:"):
+            return " ".join(line[len("error:"):].split())
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def build_model_quietly(path: str | Path, where: str) -> pin.Model:
+    """``pin.buildModelFromUrdf(path)`` with urdfdom's stderr lines turned into the reason.
+
+    Raises:
+        RobotError: ``cannot parse <where>: <urdfdom's reason>``, one line.
+    """
+    model, error, lines = parser_messages(lambda: pin.buildModelFromUrdf(str(path)))
+    if error is not None or model is None:
+        raise RobotError(f"cannot parse {where}: "
+                         f"{_parser_reason(error or RuntimeError('no model'), lines)}")
+    return model
 
 
 # -- the model as Pinocchio built it ----------------------------------------------------------
@@ -375,37 +444,3 @@ def check_dynamics(model: pin.Model, q_home: np.ndarray, where: str) -> None:
         raise RobotError(f"{where}: the mass matrix M(q) is not positive definite at the home "
                          f"configuration (smallest eigenvalue {eig:.3g}); a joint moves no "
                          "inertia") from None
-
-
-def load_urdf(path: str | Path, name: str | None = None,
-              package_dirs: tuple[str, ...] | list[str] = (),
-              joints: tuple[str, ...] | list[str] | None = None) -> Robot:
-    """Build a :class:`Robot` from a URDF file (fixed base: the URDF's root is welded to the world).
-
-    The URDF's folder is searched for relative mesh paths after ``package_dirs``. Gripper, finger
-    and mimic joints are locked unless ``joints`` names the joints to drive
-    (see :func:`fxst.catalog.load`).
-
-    Raises:
-        RobotError: the file is missing, not a URDF, has a bad inertial, a floating base or
-            wheels, or Pinocchio cannot parse it.
-    """
-    from fxst import catalog  # local import: the catalogue builds on this module
-
-    return catalog.load_path(path, name=name, package_dirs=tuple(package_dirs),
-                             joints=tuple(joints) if joints is not None else None)
-
-
-def load_robot(name_or_path: str | Path, package_dirs: tuple[str, ...] | list[str] = (),
-               joints: tuple[str, ...] | list[str] | None = None) -> Robot:
-    """Load a robot by catalogue name (``"two_link"``, ``"ur5"``, ...) or by URDF path.
-
-    Args:
-        name_or_path: a name from :func:`fxst.catalog.available_robots` or a ``.urdf`` path.
-        package_dirs: extra folders for ``package://`` mesh URIs.
-        joints: the joints to drive (the others are locked); None: the catalogue's choice.
-    """
-    from fxst import catalog  # local import: the catalogue builds on this module
-
-    return catalog.load(str(name_or_path), package_dirs=tuple(package_dirs),
-                        joints=tuple(joints) if joints is not None else None)

@@ -3,21 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
 
+import numpy as np
 from tabulate import tabulate
 
-from fxst.catalog import find_entry
-from fxst.cli import UsageError
-from fxst.cli.common import float_list, gain_pair, name_list, positive_float
+from fxst.catalog import find_entry, load_robot
+from fxst.cli.common import float_list, gain_pair, name_list, positive_float, positive_int
+from fxst.cli.view import add_view_arguments
 from fxst.disturbance import zero as zero_disturbance
+from fxst.errors import ScenarioError, UsageError
 from fxst.joint_limits import reference_violations, with_sinusoids
 from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
-from fxst.robot import load_robot
-from fxst.rundir import prepare_out_dir, read_config, write_run
+from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import Scenario, resolve, robot_defaults
 from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
@@ -35,9 +37,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help="write trajectory.npz, metrics.json and "
                    "config.json to DIR")
     p.add_argument("--force", action="store_true", help="overwrite a run already in --out")
-    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON (as "
+                   "metrics.json: status, failure, metrics, definitions)")
     p.add_argument("--view", action="store_true", help="then play the run in the browser "
-                   "(meshcat on 127.0.0.1, as `fxst view`; Ctrl-C to stop)")
+                   "(meshcat on 127.0.0.1, as `fxst view`; Ctrl-C to stop); with --port, "
+                   "--speed, --open")
+    add_view_arguments(p, speed_default=None)
     p.set_defaults(func=run_command)
 
 
@@ -61,7 +66,9 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=positive_float, help="simulated time, s (default 5)")
     p.add_argument("--dt", type=positive_float, help="plant (RK4) step, s (default 1e-4)")
     p.add_argument("--control-period", type=positive_float,
-                   help="control period, s, a whole multiple of --dt (default 1e-4)")
+                   help="control period, s, a whole multiple of --dt (default: equal to --dt, "
+                   "as in fxst sweep; with --config, the file's unless it equals the file's "
+                   "step and --dt changes that)")
     p.add_argument("--no-perturbation", action="store_true", help="true plant = nominal model")
     p.add_argument("--perturbation", metavar="SPEC",
                    help="link mass/inertia schedule of the true plant: none, table1, "
@@ -84,11 +91,14 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sensor-seed", type=int, default=0, help="seed of the noise (default 0)")
     p.add_argument("--convergence-tol", type=positive_float,
                    help="tolerance of the convergence time, rad (default 1e-3)")
+    p.add_argument("--record-every", type=positive_int, metavar="K",
+                   help="keep every K-th control tick of the trajectory (default 1); the "
+                   "metrics are taken at every tick whatever K is")
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario the options describe (not yet resolved against the robot)."""
-    s = read_config(args.config) if args.config else Scenario()
+    s = read_config(args.config) if args.config is not None else Scenario()
     changes: dict = {}
     if args.robot is not None:
         robot_arg = args.robot
@@ -114,25 +124,33 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         try:
             data = json.loads(Path(args.gains_file).read_text())
         except FileNotFoundError:
-            raise ValueError(f"gains file not found: {args.gains_file!r}") from None
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"gains file {args.gains_file!r} is not JSON: {exc}") from None
+            raise UsageError(f"--gains-file {args.gains_file!r} not found") from None
+        except IsADirectoryError:
+            raise UsageError(f"--gains-file {args.gains_file!r} is a folder, not a JSON file") \
+                from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise UsageError(f"--gains-file {args.gains_file!r} is not JSON: {exc}") from None
         if not isinstance(data, dict):
-            raise ValueError(f"gains file {args.gains_file!r} must hold a JSON object")
+            raise UsageError(f"--gains-file {args.gains_file!r} must hold a JSON object of "
+                             'gains, e.g. {"ks1": 300}')
         gains.update(data)
     for name, value in args.gain or ():
         gains[name] = value
     changes["gains"] = gains
     for opt, field in (("x0", "x0"), ("v0", "v0"), ("duration", "duration_s"), ("dt", "dt_s"),
                        ("control_period", "control_period_s"),
-                       ("convergence_tol", "convergence_tol_rad")):
+                       ("convergence_tol", "convergence_tol_rad"),
+                       ("record_every", "record_every")):
         if getattr(args, opt) is not None:
             changes[field] = getattr(args, opt)
+    if args.dt is not None and args.control_period is None and args.config is not None \
+            and s.control_period_s in (None, s.dt_s):
+        changes["control_period_s"] = None  # the file's period was its step: follow --dt
     if args.saturate:
         changes["saturate"] = True
     if args.encoder_counts is not None or args.q_noise or args.v_noise:
         if args.encoder_counts is not None and args.encoder_counts < 1:
-            raise ValueError(f"--encoder-counts {args.encoder_counts} must be a positive "
+            raise UsageError(f"--encoder-counts {args.encoder_counts} must be a positive "
                              "number of counts per revolution")
         changes["sensors"] = SensorModel(args.encoder_counts or 0, args.q_noise or 0.0,
                                          args.v_noise or 0.0, args.sensor_seed)
@@ -148,9 +166,9 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                                                               robot.joint_names))
         if args.ref_amplitude or args.ref_frequency:
             base = s.reference or robot_defaults(robot)["reference"]
-            s = s.replace(reference=with_sinusoids(base, args.ref_amplitude,
-                                                   args.ref_frequency))
-            for msg in reference_violations(s.reference, robot.model, s.duration_s):
+            reference = with_sinusoids(base, args.ref_amplitude, args.ref_frequency)
+            s = s.replace(reference=reference)
+            for msg in reference_violations(reference, robot.model, s.duration_s):
                 sys.stderr.write(f"fxst run: warning: {msg}\n")
     if args.no_disturbance:
         s = s.replace(disturbance=None)
@@ -165,38 +183,100 @@ def print_metrics(result: RunResult, file=None) -> None:
     m, s = result.metrics, result.scenario
     rows = []
     for i, joint in enumerate(result.trajectory.joint_names):
-        rows.append([joint, m.convergence_time_s[i], m.accuracy_rad[i], m.energy_N2m2s[i],
-                     m.peak_torque_Nm[i], m.chattering_index_Nm[i]])
+        rows.append([joint, m.convergence_time_s[i], m.accuracy_rad[i], m.iae_rad_s[i],
+                     m.rmse_rad[i], m.max_abs_error_rad[i], m.energy_N2m2s[i],
+                     m.peak_torque_Nm[i], m.total_variation_Nm[i], m.chattering_index_Nm[i]])
+    rows.append(["‖e‖₂", "", "", m.iae_norm_rad_s, m.rmse_norm_rad, m.max_error_norm_rad,
+                 "", "", "", ""])
     print(f"{s.robot} · {s.controller} · {s.duration_s:g} s · dt {s.dt_s:g} s · control "
           f"period {s.control_period_s:g} s · wall {result.wall_time_s:.2f} s", file=file)
     print(tabulate(rows, headers=["joint", f"conv. time (s, tol {m.convergence_tol_rad:g} rad)",
                                   f"accuracy (rad, last {m.accuracy_window_fraction:.0%})",
-                                  "energy ∫u²dt (N²m²s)", "peak |u| (N·m)",
+                                  "IAE ∫|e|dt (rad·s)", "RMSE (rad)", "max |e| (rad)",
+                                  "energy ∫u²dt (N²m²s)", "peak |u| (N·m)", "TV Σ|Δu| (N·m)",
                                   "chattering (N·m)"], floatfmt=".4g"), file=file)
+    print("ISE, ITAE and every definition: --json or metrics.json (docs/metrics.md)", file=file)
     if not result.ok:
         print(f"FAILED: {result.trajectory.failure}", file=file)
 
 
+def check_view_options(args: argparse.Namespace) -> None:
+    """``--port``, ``--speed``, ``--open`` only with ``--view``."""
+    if args.view:
+        return
+    for opt, given in (("--port", args.port is not None), ("--speed", args.speed is not None),
+                       ("--open", args.open)):
+        if given:
+            raise UsageError(f"{opt} is for the viewer; add --view (or use fxst view RUN_DIR)")
+
+
+def check_sizes(scenario: Scenario, joint_names: tuple[str, ...], params: object = None) -> None:
+    """Per-joint values fit the robot: the reference and disturbance (from --config) have one
+    entry per joint, the perturbation names its joints, a per-joint gain has 1 or n values."""
+    nv = len(joint_names)
+    if scenario.reference is not None and scenario.reference.nv != nv:
+        raise ScenarioError(f"the reference has {scenario.reference.nv} joints; the robot has "
+                            f"{nv}, so give {nv} (or leave reference null for the default)")
+    if scenario.disturbance is not None and len(scenario.disturbance.terms) != nv:
+        raise ScenarioError(f"the disturbance has {len(scenario.disturbance.terms)} terms; the "
+                            f"robot has {nv} joints, so give {nv} (or leave disturbance null)")
+    if scenario.perturbation is not None:
+        for lp in scenario.perturbation.links:
+            if lp.joint not in joint_names:
+                raise ScenarioError(f"the perturbation names joint {lp.joint!r}, which the robot "
+                                    f"does not drive; its joints: {', '.join(joint_names)}")
+    parsed = ({f.name: getattr(params, f.name) for f in dataclasses.fields(params)}
+              if dataclasses.is_dataclass(params) else {})
+    for name, value in parsed.items():
+        if isinstance(value, tuple | list) and len(value) not in (1, nv):
+            raise ScenarioError(f"gain {name}={list(value)} has {len(value)} values; the robot "
+                                f"has {nv} joints, so give 1 or {nv}")
+
+
 def run_command(args: argparse.Namespace) -> int:
     """``fxst run``."""
+    check_view_options(args)
     scenario = scenario_from_args(args)
     run = resolve(scenario)
     scenario, robot = run.scenario, run.robot
-    out = prepare_out_dir(args.out, args.force) if args.out else None
-    result = simulate(scenario, robot)
+    check_sizes(scenario, robot.joint_names, run.params)
+    out_existed = args.out is not None and Path(args.out).exists()
+    out = prepare_out_dir(args.out, args.force) if args.out is not None else None
+    try:
+        with np.errstate(all="ignore"):  # a diverging run is reported as FAILED, not warned
+            result = simulate(scenario, robot)
+        if out is not None:
+            write_run(result, out)
+    except BaseException:
+        if out is not None and not out_existed:
+            _remove_if_empty(out)  # leave no empty run folder behind
+        raise
     if args.json:
-        print(json.dumps(result.metrics.to_dict(), indent=2))
+        print(metrics_json(result), end="")
     else:
         if robot.locked_joints:
             print(f"{robot.name}: {robot.nv} driven joints; locked at home: "
                   f"{', '.join(robot.locked_joints)}")
         print_metrics(result)
     if out is not None:
-        write_run(result, out)
         print(f"wrote {out}/trajectory.npz, metrics.json, config.json")
     if args.view:
-        from fxst.cli.view import play_live
-        from fxst.viewer import motion_from_result
-
-        play_live(motion_from_result(result, robot), port=None, speed=1.0)
+        play_live(result, robot, port=args.port, speed=args.speed or 1.0, open_browser=args.open)
     return 0 if result.ok else 1
+
+
+def play_live(result: RunResult, robot, *, port: int | None, speed: float,
+              open_browser: bool) -> int:
+    """Play a finished run in the live viewer (``fxst run --view``)."""
+    from fxst.cli import view
+    from fxst.viewer import motion_from_result
+
+    return view.play_live(motion_from_result(result, robot), port, speed, open_browser,
+                          prog="fxst run")
+
+
+def _remove_if_empty(folder: Path) -> None:
+    try:
+        folder.rmdir()  # only an empty folder: a file in it keeps it
+    except OSError:
+        pass
