@@ -79,7 +79,7 @@ def plugin_dir(tmp_path_factory):
 
 def test_shipped_suite_tasks_and_pending_conditions():
     suite = load_suite()
-    tasks, skipped = plan_tasks(suite, quick=True, euclidean={"kinova": False})
+    tasks, skipped = plan_tasks(suite, quick=True)
     ids = {t.task_id for t in tasks}
     robots = {t.robot for t in tasks}
     assert robots == {"two_link", "ur5", "panda", "kinova", "xarm7", "so101"}
@@ -87,7 +87,7 @@ def test_shipped_suite_tasks_and_pending_conditions():
             "so101/saturation"} <= ids
     reasons = dict((s.task_id, s.reason) for s in skipped)
     assert "needs Scenario.payload" in reasons["ur5/payload"]
-    assert "nq == nv" in reasons["kinova/sensors"]
+    assert "kinova/sensors" in ids  # sensor models act on a continuous joint's angle
     assert any(not t.scored and t.factor == 4.0 for t in tasks)  # margin tasks
     assert len(suite.hash) == 16 and load_suite("fxst-bench").hash == suite.hash
 

@@ -38,14 +38,14 @@ def sweep_dir(tmp_path_factory):
 
 def test_bench_rows_replay_bit_for_bit(bench_dir):
     df = read_bench_runs(bench_dir)
-    for task, method in (("two_link/inertial", "simulate"), ("two_link/sensors", "batch")):
+    for task in ("two_link/inertial", "two_link/sensors"):
         for ctrl in ("fixtc", "pd_gravity"):
             rid = int(df[(df["task"] == task) & (df["controller"] == ctrl)]["run_id"].iloc[2])
             r = replay(bench_dir, rid)
             names = {k for k, _, _ in r.compared}
-            assert r.method == method
-            assert {"energy_N2m2s_j1", "convergence_time_s_j2", "score_iae_norm_rad_s",
-                    "cost", "failure"} <= names
+            assert r.method == "simulate"
+            assert {"energy_N2m2s_j1", "convergence_time_s_j2", "total_variation_Nm_j2",
+                    "iae_norm_rad_s", "score_iae_norm_rad_s", "cost", "failure"} <= names
             assert r.mismatches == (), (task, ctrl, r.mismatches)
 
 

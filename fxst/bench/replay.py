@@ -1,13 +1,10 @@
 """Replay any run of a sweep or bench folder exactly, from the full scenario its row carries.
 
-The run is simulated again with :func:`fxst.simulate` (every control tick recorded) and its
-metrics accumulated tick by tick exactly as the batched engine did
-(:class:`fxst.running_metrics.RunningMetrics`), so they equal the row's bit for bit (a batch
-column and the same run alone are the same computation: :mod:`fxst.loop`); for a bench row the
-scores are recomputed too. One exception: with sensor *noise* a column's noise is drawn with its
-batch (``(nv, N)`` draws), so such a run is replayed by rerunning its whole chunk with
-:func:`fxst.sweep.batch.simulate_batch` (the chunk's other scenarios are in the folder) and
-taking its column.
+The run is simulated again with :func:`fxst.simulate` (every control tick recorded); its
+metrics are accumulated tick by tick as in the batch (:class:`fxst.running_metrics.RunningMetrics`)
+and a batch column and the same run alone are the same computation (:mod:`fxst.engine`; sensor
+noise is one draw per tick shared by a batch's columns), so they equal the row's bit for bit;
+for a bench row the scores and the cost are recomputed too.
 """
 
 from __future__ import annotations
@@ -23,12 +20,11 @@ import numpy as np
 
 from fxst.bench.scores import failure_kind, run_cost, run_scores
 from fxst.bench.store import is_bench_dir, read_bench_runs
+from fxst.catalog import load_robot
 from fxst.errors import UsageError
 from fxst.metrics import Metrics
-from fxst.robot import load_robot
-from fxst.running_metrics import RunningMetrics
-from fxst.scenario import Scenario, resolve
-from fxst.simulation import RunResult, Trajectory, simulate
+from fxst.scenario import Scenario
+from fxst.simulation import RunResult, simulate
 
 __all__ = ["Replay", "find_row", "replay", "same"]
 
@@ -36,7 +32,7 @@ __all__ = ["Replay", "find_row", "replay", "same"]
 @dataclass(frozen=True)
 class Replay:
     """A replayed run: its id, the folder's kind (``"sweep"`` / ``"bench"``), how it was rerun
-    (``"simulate"`` or ``"batch"``), the result (trajectory at every control tick), the metrics
+    (``"simulate"``), the result (trajectory at every control tick), the metrics
     as the engine accumulates them, and every compared column ``(name, row value, replay
     value)`` with the names of those that differ (empty: bit for bit)."""
 
@@ -69,23 +65,6 @@ def find_row(path: str | Path, run_id: int):  # -> tuple[pandas.Series, str, Dat
     return hit.iloc[0], kind, df
 
 
-def _noisy(s: Scenario) -> bool:
-    return s.sensors is not None and bool(s.sensors.q_noise_rad or s.sensors.v_noise_rad_s)
-
-
-def _running_metrics(s: Scenario, traj: Trajectory, saturated: tuple[float, ...] | None,
-                     nv: int) -> Metrics:
-    if traj.failure or len(traj.t) < 2:  # the engine's metrics of a failed run
-        nan = tuple([math.nan] * nv)
-        return Metrics(nan, nan, nan, nan, nan, s.convergence_tol_rad,
-                       s.accuracy_window_fraction, nan if s.saturate else None)
-    rm = RunningMetrics(nv, 1, s.duration_s, s.convergence_tol_rad, s.accuracy_window_fraction)
-    for k in range(len(traj.t)):
-        rm.update(k, float(traj.t[k]), traj.e[k][:, None], traj.u[k][:, None])
-    sat = np.array(saturated) if saturated is not None else None
-    return rm.metrics(0, sat)
-
-
 def same(a: Any, b: Any) -> bool:
     """Equal bit for bit (NaN equals NaN; None equals NaN, a missing per-joint value)."""
     def num(x: Any) -> Any:
@@ -102,31 +81,18 @@ def replay(path: str | Path, run_id: int) -> Replay:
     row, kind, df = find_row(path, run_id)
     scenario = Scenario.from_dict(json.loads(row["scenario"]))
     robot = load_robot(scenario.robot, scenario.package_dirs, scenario.joints)
-    nv = robot.nv
-    same_chunk = df[df["chunk_id"] == row["chunk_id"]].sort_values("run_id")
-    if _noisy(scenario) and len(same_chunk) > 1:
-        from fxst.sweep.batch import simulate_batch
-
-        scen = [resolve(Scenario.from_dict(json.loads(x)), robot).scenario
-                for x in same_chunk["scenario"]]
-        j = int(np.flatnonzero(same_chunk["run_id"].to_numpy() == run_id)[0])
-        b = simulate_batch(scen, robot, threads=1, record_every=1)
-        arr = {k: v[:, :, j if v.shape[2] > 1 else 0] for k, v in b.trajectory.items()}
-        traj = Trajectory(t=b.t, joint_names=robot.joint_names, failure=b.failure[j], **arr)
-        res = RunResult(scen[j], traj, b.metrics[j], b.wall_time_s)
-        metrics, method = b.metrics[j], "batch"
-    else:
-        res = simulate(scenario.replace(record_every=1), robot)
-        metrics = _running_metrics(res.scenario, res.trajectory,
-                                   res.metrics.saturated_time_s, nv)
-        method = "simulate"
+    res = simulate(scenario.replace(record_every=1), robot)
+    metrics = res.metrics
     values: dict[str, Any] = {}
     for f in dataclasses.fields(Metrics):
         val = getattr(metrics, f.name)
         if isinstance(val, tuple):
             for i, x in enumerate(val):
                 values[f"{f.name}_j{i + 1}"] = float(x)
+        elif isinstance(val, float):
+            values[f.name] = val
     traj = res.trajectory
+    method = "simulate"
     values["failure"] = traj.failure
     if kind == "bench":
         every = int(row.get("record_every", 0) or 0)

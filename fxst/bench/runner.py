@@ -24,11 +24,12 @@ from tqdm import tqdm
 from fxst.bench.scores import failure_kind, run_cost, run_scores
 from fxst.bench.store import FORMAT, BenchDir, read_bench_runs
 from fxst.bench.suite import Suite, Task, load_suite, plan_tasks, task_scenarios
+from fxst.catalog import load_robot
 from fxst.controllers.base import controller_names, get_controller
 from fxst.controllers.plugins import canonical_spec, is_spec
 from fxst.errors import FxstError
 from fxst.metrics import Metrics
-from fxst.robot import Robot, load_robot
+from fxst.robot import Robot
 from fxst.scenario import Scenario, resolve
 from fxst.sweep.batch import BatchResult
 from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
@@ -136,9 +137,8 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
         s = chunk.scenarios[j]
         nv = len(s.x0 or ())
         if result is None:
-            nan = tuple([float("nan")] * nv)
-            m = Metrics(nan, nan, nan, nan, nan, s.convergence_tol_rad,
-                        s.accuracy_window_fraction)
+            m = Metrics.undefined(nv, s.convergence_tol_rad, s.accuracy_window_fraction,
+                                  s.saturate)
             failure, t_fail, e0 = chunk.setup_error, 0.0, np.full(nv, np.nan)
             t = e = None
         else:
@@ -223,9 +223,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     names = {t.split("/")[0] for t in (tasks or ())}
     robots = {r.name: load_robot(r.name) for r in st.robots
               if not tasks or r.name in names or "*" in names}
-    euclid = {n: r.model.nq == r.model.nv for n, r in robots.items()}
-    todo_tasks, skipped = plan_tasks(st, quick=quick, only=tuple(tasks) if tasks else None,
-                                     euclidean=euclid)
+    todo_tasks, skipped = plan_tasks(st, quick=quick, only=tuple(tasks) if tasks else None)
     for t in todo_tasks:
         if t.robot not in robots:
             robots[t.robot] = load_robot(t.robot)

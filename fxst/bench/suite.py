@@ -327,14 +327,12 @@ def _requires_missing(cond: Condition) -> str:
     return ""
 
 
-def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None,
-               euclidean: dict[str, bool] | None = None
+def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
                ) -> tuple[tuple[Task, ...], tuple[SkippedTask, ...]]:
     """The tasks to run and those skipped (with the reason), in a fixed order.
 
     ``only``: task ids, ``robot/*`` or ``*/condition`` patterns to keep (BenchError for one
-    that matches nothing); ``euclidean``: robot name → ``nq == nv`` (sensor conditions are
-    skipped on a robot with continuous joints: :class:`fxst.sensors.Measured` needs ``nq == nv``).
+    that matches nothing).
     """
     tasks: list[Task] = []
     skipped: list[SkippedTask] = []
@@ -342,9 +340,6 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
         for c in suite.conditions:
             tid = f"{r.name}/{c.name}"
             why = _requires_missing(c)
-            if not why and c.sensors is not None and euclidean and not euclidean.get(r.name, 1):
-                why = (f"condition {c.name!r} on {r.name}: sensor models need nq == nv (it has "
-                       "continuous joints): skipped")
             if why:
                 skipped.append(SkippedTask(tid, why))
             else:
