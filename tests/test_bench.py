@@ -139,6 +139,7 @@ def test_rows_scores_and_leaderboard(bench_dir):
     assert suite.hash in md
 
 
+@pytest.mark.slow
 def test_resume_after_kill_9(tmp_path, bench_dir):
     """A bench killed with SIGKILL mid-way resumes: only the missing chunks are computed and the
     rows equal an uninterrupted bench's, bit for bit."""

@@ -1,0 +1,68 @@
+"""Time ``fxst bench`` on the shipped suite: wall time of the whole bench, plant run-steps per
+second of the whole bench (planning, workers, Parquet, leaderboard included) beside
+``simulate_batch``'s raw figure for the same batches (the steps over the summed wall time of
+the batch calls, per worker process, and × the workers: the ceiling).
+
+Budgets (this project's 2-core machine): ``--quick`` with every built-in controller ≤ 3 min,
+the full suite ≤ 30 min. ``--controllers a,b`` runs a fraction (the suite's two references
+are always added) and extrapolates the wall time to every built-in controller by the number
+of chunks. The load average is printed: other processes on the machine distort the timings.
+
+Usage: ``python benchmarks/bench_suite.py [--full] [--controllers all|a,b] [--workers N]
+[--keep DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+from tabulate import tabulate
+
+from fxst.bench import load_suite, run_bench
+from fxst.bench.runner import controller_specs
+from fxst.sweep.execute import local_layout
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--full", action="store_true", help="the full suite (default: --quick)")
+    ap.add_argument("--controllers", default="all", help="'all' or a comma-separated list")
+    ap.add_argument("--workers", type=int, default=None, help="local worker processes")
+    ap.add_argument("--keep", metavar="DIR", help="write the bench here (default: a temp dir)")
+    args = ap.parse_args()
+    suite = load_suite()
+    names = args.controllers.split(",")
+    n_run = len(controller_specs(names, suite))
+    n_all = len(controller_specs(["all"], suite))
+    load0 = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = args.keep or os.path.join(tmp, "bench")
+        t0 = time.perf_counter()
+        res = run_bench(out, controllers=names, quick=not args.full, workers=args.workers,
+                        progress=False)
+        wall = time.perf_counter() - t0
+    load1 = os.getloadavg()
+    workers, _ = local_layout(res.n_runs, args.workers, 1)
+    rows = [
+        ["mode", "full" if args.full else "quick"],
+        ["controllers run (with the references)", f"{n_run} of {n_all}"],
+        ["runs", res.n_runs],
+        ["failed runs", res.n_failed],
+        ["wall time (s)", f"{wall:.1f}"],
+        ["extrapolated to every controller (s)", f"{wall * n_all / n_run:.1f}"],
+        ["plant run-steps", f"{res.run_steps:.3e}"],
+        ["whole bench, run-steps/s", f"{res.run_steps / wall:.3e}"],
+        ["simulate_batch raw, run-steps/s per worker",
+         f"{res.run_steps / res.batch_wall_s:.3e}" if res.batch_wall_s else "—"],
+        [f"simulate_batch raw × {workers} workers",
+         f"{workers * res.run_steps / res.batch_wall_s:.3e}" if res.batch_wall_s else "—"],
+        ["load average before / after", f"{load0[0]:.2f} / {load1[0]:.2f}"],
+    ]
+    print(tabulate(rows, tablefmt="github"))
+
+
+if __name__ == "__main__":
+    main()
