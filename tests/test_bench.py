@@ -297,3 +297,25 @@ def test_leaderboard_html_renders_offline(bench_dir):
     assert len(widths) == 3 and min(widths) > 100
     assert rows == 3 + 2  # ranking (3 controllers) and per-task (2 tasks)
     assert "Performance profiles" in text and "fixtc" in text
+
+
+def test_condition_switches_on_when_its_field_exists(tmp_path):
+    """A condition whose required field exists runs, with its ``scenario`` table applied (the
+    mechanism by which payload / friction / delay / plant switch on when their fields land)."""
+    from fxst import load_robot
+    from fxst.bench.suite import task_scenarios
+
+    text = TINY.read_text().replace(
+        'requires = "payload"\nscenario = { payload = { mass_kg = 1.0 } }',
+        'requires = ["v_max_rad_s", "saturate"]\nscenario = { v_max_rad_s = 500.0 }')
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    suite = load_suite(path)
+    tasks, skipped = plan_tasks(suite, quick=True)
+    assert skipped == () and [t.task_id for t in tasks][-1] == "two_link/payload"
+    scen = task_scenarios(suite, tasks[-1], "fixtc", load_robot("two_link"), quick=True)
+    assert len(scen) == 4 and all(s.v_max_rad_s == 500.0 for s in scen)
+    path.write_text(text.replace("scenario = { v_max_rad_s = 500.0 }",
+                                 "scenario = { no_such_field = 1 }"))
+    with pytest.raises(BenchError, match="no_such_field"):
+        task_scenarios(load_suite(path), tasks[-1], "fixtc", load_robot("two_link"), quick=True)

@@ -10,10 +10,10 @@ Initial states of a task (the same for every controller): joint ``i`` starts at
 position limit from θ_ref,i(0))`` rad, and ``v0_i = θ̇_ref,i(0) + U(−band_rad_s, band_rad_s)``;
 drawn by ``numpy.random.default_rng([seed, crc32(task)])``.
 
-Conditions whose ``requires`` names a :class:`fxst.scenario.Scenario` field that this fxst does
-not have yet (``payload``, ``friction``, ``actuator``, ``plant``) are skipped with a note; they
-switch on when the field lands (their table's keys other than the bench's own are passed to the
-field as a dict).
+A condition may set any :class:`fxst.scenario.Scenario` field through its ``scenario`` table
+(the field's ``config.json`` form, read by :meth:`Scenario.from_dict`). A condition whose
+``requires`` (one field or a list) names a field this fxst does not have yet (``payload``,
+``friction``, ``delay``, ``plant``) is skipped with a note; it switches on when the field lands.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ __all__ = ["BenchError", "Condition", "RobotEntry", "Mode", "Margin", "Suite", "
 #: the suite shipped with fxst
 DEFAULT_SUITE = "fxst-bench"
 _CONDITION_KEYS = {"name", "about", "perturbation", "disturbance", "sensors", "saturate",
-                   "requires"}
+                   "requires", "scenario"}
 
 
 class BenchError(FxstError):
@@ -64,8 +64,9 @@ class Condition:
     ``perturbation``: ``"default"`` (the robot's), ``"none"``, or a
     :func:`fxst.perturbation.from_spec` text (``random:P`` gets the task's seed); ``disturbance``:
     ``"default"`` or ``"none"``; ``sensors``: :class:`fxst.sensors.SensorModel` fields (its seed
-    is the task's); ``saturate``: clip at the URDF effort limits; ``requires``: a Scenario field
-    the condition needs (skipped while absent), ``extra`` that field's value.
+    is the task's); ``saturate``: clip at the URDF effort limits; ``requires``: the Scenario
+    fields the condition needs (skipped while one is absent); ``scenario``: Scenario fields to
+    set, as JSON (their ``config.json`` form).
     """
 
     name: str
@@ -74,8 +75,8 @@ class Condition:
     disturbance: str = "default"
     sensors: tuple[tuple[str, Any], ...] | None = None
     saturate: bool = False
-    requires: str | None = None
-    extra: tuple[tuple[str, Any], ...] = ()
+    requires: tuple[str, ...] = ()
+    scenario: str = "{}"
 
 
 @dataclass(frozen=True)
@@ -232,13 +233,19 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         dist = _get(c, "disturbance", str, where, "default")
         if dist not in ("default", "none"):
             raise BenchError(f"suite {where}: disturbance = {dist!r}; accepted: default, none")
-        extra = {k: v for k, v in c.items() if k not in _CONDITION_KEYS}
+        unknown = set(c) - _CONDITION_KEYS
+        if unknown:
+            raise BenchError(f"suite {where}: unknown key(s) {', '.join(sorted(unknown))}; "
+                             f"accepted: {', '.join(sorted(_CONDITION_KEYS))}")
+        req = _get(c, "requires", (str, list), where, [])
+        req = [req] if isinstance(req, str) else req
+        fields = _get(c, "scenario", dict, where, {})
         conditions.append(Condition(
             name, _get(c, "about", str, where, ""), _get(c, "perturbation", str, where,
                                                          "default"), dist,
             tuple(sorted(sensors.items())) if sensors is not None else None,
-            _get(c, "saturate", bool, where, False), _get(c, "requires", str, where, None),
-            tuple(sorted((k, json.dumps(v)) for k, v in extra.items()))))
+            _get(c, "saturate", bool, where, False), tuple(str(x) for x in req),
+            json.dumps(fields, sort_keys=True)))
     if not robots or not conditions:
         raise BenchError(f"suite {source!r} needs at least one [[robots]] and one "
                          "[[conditions]]")
@@ -321,9 +328,10 @@ def load_suite(path: str | Path | None = None) -> Suite:
 
 def _requires_missing(cond: Condition) -> str:
     """"" or the note on why ``cond`` cannot run in this fxst."""
-    if cond.requires and cond.requires not in scenario_fields():
-        return (f"condition {cond.name!r} needs Scenario.{cond.requires}, which this fxst does "
-                "not have yet: skipped")
+    missing = [f for f in cond.requires if f not in scenario_fields()]
+    if missing:
+        return (f"condition {cond.name!r} needs Scenario.{', Scenario.'.join(missing)}, which "
+                "this fxst does not have yet: skipped")
     return ""
 
 
@@ -411,9 +419,6 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
                              "factors")
     dist = d["disturbance"] if cond.disturbance == "default" else dist_mod.zero(robot.nv)
     sensors = SensorModel(**dict(cond.sensors), seed=seed % 2**31) if cond.sensors else None
-    extra: dict[str, Any] = {}
-    if cond.requires:
-        extra[cond.requires] = {k: json.loads(v) for k, v in cond.extra}
     reference = d["reference"]
     th0, dth0, _ = reference(0.0)
     lim = tangent_limits(robot.model)
@@ -428,7 +433,14 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
                     disturbance=dist, reference=reference,
                     convergence_tol_rad=suite.convergence_tol_rad,
                     accuracy_window_fraction=suite.accuracy_window_fraction,
-                    saturate=cond.saturate, sensors=sensors, **extra)
+                    saturate=cond.saturate, sensors=sensors)
+    fields = json.loads(cond.scenario)
+    if fields:
+        try:
+            base = Scenario.from_dict({**base.to_dict(), **fields})
+        except (FxstError, TypeError, ValueError) as exc:
+            raise BenchError(f"suite condition {cond.name!r}: scenario = {fields} is not "
+                             f"accepted: {exc}") from None
     return tuple(base.replace(x0=tuple(float(x) for x in th0 + e0[i]),
                               v0=tuple(float(x) for x in dth0 + dv0[i]))
                  for i in range(mode.states))
