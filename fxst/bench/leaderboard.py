@@ -251,7 +251,7 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    tau = np.logspace(0, 3, 200)
+    all_ratios: dict[str, np.ndarray] = {}
     for r in board.ranking:
         ratios = []
         for t in board.tasks:
@@ -261,8 +261,13 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
             if (r.spec, t) in board.stats and m > 0:
                 ratios.append(board.stats[r.spec, t].iqm / m)
         if ratios:
-            ratios_a = np.array(ratios)
-            ax.step(tau, [(ratios_a <= x).mean() for x in tau], where="post", label=r.label)
+            all_ratios[r.label] = np.array(ratios)
+    top = max([10.0] + [1.1 * float(a.max()) for a in all_ratios.values()])
+    tau = np.logspace(0, np.log10(top), 300)
+    colors = plt.get_cmap("tab20").colors
+    for i, (label, ratios_a) in enumerate(all_ratios.items()):
+        ax.step(tau, [(ratios_a <= x).mean() for x in tau], where="post", label=label,
+                color=colors[i % len(colors)], ls=("-", "--", ":")[(i // len(colors)) % 3])
     ax.set_xscale("log")
     ax.set_xlabel("τ (cost within τ × the best controller's)")
     ax.set_ylabel("fraction of tasks")
@@ -274,11 +279,12 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
     fig, ax = plt.subplots(figsize=(7, 4))
     sd = df[df["scored"]]
     plotted = 0
-    for r in board.ranking:
+    for i, r in enumerate(board.ranking):
         g = sd[(sd["controller_spec"] == r.spec) & np.isfinite(sd["score_settling_time_s"])]
         if len(g):
             ax.scatter(g["e0_norm_rad"], g["score_settling_time_s"], s=8, label=r.label,
-                       alpha=0.7)
+                       alpha=0.7, color=colors[i % len(colors)],
+                       marker="os^v"[(i // len(colors)) % 4])
             plotted += 1
     ax.set_xlabel("‖e(0)‖ (rad)")
     ax.set_ylabel("settling time (s)")
