@@ -19,7 +19,8 @@ from fxst.errors import FxstError, UsageError
 
 __all__ = ["main", "ArgumentParser", "UsageError", "COMMANDS", "NEGATIVE_NUMBER"]
 
-COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep", "check", "bench", "replay"]
+COMMANDS = ["run", "controllers", "reproduce", "view", "robots", "sweep", "check",
+            "bench", "replay"]
 
 NEGATIVE_NUMBER = re.compile(r"^-(\.?\d|inf|nan)", re.IGNORECASE)
 """An argument that starts like a negative number (``-0.5,0.2``, ``-1e-4``, ``-.5``, ``-inf``):
