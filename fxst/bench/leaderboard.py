@@ -264,7 +264,7 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
             all_ratios[r.label] = np.array(ratios)
     top = max([10.0] + [1.1 * float(a.max()) for a in all_ratios.values()])
     tau = np.logspace(0, np.log10(top), 300)
-    colors = plt.get_cmap("tab20").colors
+    colors = [plt.get_cmap("tab20")(i) for i in range(20)]
     for i, (label, ratios_a) in enumerate(all_ratios.items()):
         ax.step(tau, [(ratios_a <= x).mean() for x in tau], where="post", label=label,
                 color=colors[i % len(colors)], ls=("-", "--", ":")[(i // len(colors)) % 3])
