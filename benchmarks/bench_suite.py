@@ -5,11 +5,12 @@ the batch calls, per worker process, and × the workers: the ceiling).
 
 Budgets (this project's 2-core machine): ``--quick`` with every built-in controller ≤ 3 min,
 the full suite ≤ 30 min. ``--controllers a,b`` runs a fraction (the suite's two references
-are always added) and extrapolates the wall time to every built-in controller by the number
-of chunks. The load average is printed: other processes on the machine distort the timings.
+are always added) and ``--tasks`` a fraction of the tasks; the wall time is extrapolated to the
+whole bench by the number of (controller, task) chunks. The load average is printed: other
+processes on the machine distort the timings.
 
-Usage: ``python benchmarks/bench_suite.py [--full] [--controllers all|a,b] [--workers N]
-[--keep DIR]``.
+Usage: ``python benchmarks/bench_suite.py [--full] [--controllers all|a,b] [--tasks ur5/*]
+[--workers N] [--keep DIR]``.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from tabulate import tabulate
 
 from fxst.bench import load_suite, run_bench
 from fxst.bench.runner import controller_specs
+from fxst.bench.suite import plan_tasks
 from fxst.sweep.execute import local_layout
 
 
@@ -30,29 +32,36 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--full", action="store_true", help="the full suite (default: --quick)")
     ap.add_argument("--controllers", default="all", help="'all' or a comma-separated list")
+    ap.add_argument("--tasks", default=None, help="a fraction of the tasks (robot/condition, "
+                    "robot/*, */condition; comma-separated), extrapolated by chunk count")
     ap.add_argument("--workers", type=int, default=None, help="local worker processes")
     ap.add_argument("--keep", metavar="DIR", help="write the bench here (default: a temp dir)")
     args = ap.parse_args()
     suite = load_suite()
     names = args.controllers.split(",")
+    tasks = args.tasks.split(",") if args.tasks else None
     n_run = len(controller_specs(names, suite))
     n_all = len(controller_specs(["all"], suite))
+    t_all, _ = plan_tasks(suite, quick=not args.full)
+    t_run, _ = plan_tasks(suite, quick=not args.full, only=tuple(tasks) if tasks else None)
+    share = (n_run * len(t_run)) / (n_all * len(t_all))
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         out = args.keep or os.path.join(tmp, "bench")
         t0 = time.perf_counter()
         res = run_bench(out, controllers=names, quick=not args.full, workers=args.workers,
-                        progress=False)
+                        tasks=tasks, progress=False)
         wall = time.perf_counter() - t0
     load1 = os.getloadavg()
     workers, _ = local_layout(res.n_runs, args.workers, 1)
     rows = [
         ["mode", "full" if args.full else "quick"],
         ["controllers run (with the references)", f"{n_run} of {n_all}"],
+        ["tasks run", f"{len(t_run)} of {len(t_all)}"],
         ["runs", res.n_runs],
         ["failed runs", res.n_failed],
         ["wall time (s)", f"{wall:.1f}"],
-        ["extrapolated to every controller (s)", f"{wall * n_all / n_run:.1f}"],
+        ["extrapolated to the whole bench, by chunks (s)", f"{wall / share:.1f}"],
         ["plant run-steps", f"{res.run_steps:.3e}"],
         ["whole bench, run-steps/s", f"{res.run_steps / wall:.3e}"],
         ["simulate_batch raw, run-steps/s per worker",
@@ -61,7 +70,7 @@ def main() -> None:
          f"{workers * res.run_steps / res.batch_wall_s:.3e}" if res.batch_wall_s else "—"],
         ["load average before / after", f"{load0[0]:.2f} / {load1[0]:.2f}"],
     ]
-    print(tabulate(rows, tablefmt="github"))
+    print(tabulate(rows, headers=["quantity", "value"], tablefmt="github"))
 
 
 if __name__ == "__main__":
