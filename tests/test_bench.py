@@ -239,6 +239,10 @@ def test_bad_input_one_line_nothing_written(tmp_path, bench_dir, capsys):
         assert "Traceback" not in err
     assert not (tmp_path / "a").exists() and not (tmp_path / "c").exists()
     assert {p: p.stat().st_mtime_ns for p in bench_dir.rglob("*")} == before
+    typo = tmp_path / "typo.toml"
+    typo.write_text(TINY.read_text().replace("seed = 0", "seeds = 0"))
+    with pytest.raises(BenchError, match="unknown key.*seeds"):
+        load_suite(typo)
     with pytest.raises(BenchError, match="primary"):
         bad = tmp_path / "p.toml"
         bad.write_text(TINY.read_text().replace('primary = "iae_norm_rad_s"', 'primary = "x"'))
@@ -319,3 +323,25 @@ def test_condition_switches_on_when_its_field_exists(tmp_path):
                                  "scenario = { no_such_field = 1 }"))
     with pytest.raises(BenchError, match="no_such_field"):
         task_scenarios(load_suite(path), tasks[-1], "fixtc", load_robot("two_link"), quick=True)
+
+
+def test_run_scores_trajectory_fallback():
+    """Without the integral Metrics fields, the scores come from the recorded trajectory:
+    e(t) = (e^{−t}, 0) gives IAE = 1 − e^{−T}, ISE = (1 − e^{−2T})/2, ITAE = 1 − (1 + T)e^{−T}."""
+    from types import SimpleNamespace
+
+    from fxst.bench.scores import run_scores
+
+    T = 2.0
+    t = np.linspace(0.0, T, 4001)
+    e = np.stack([np.exp(-t), np.zeros_like(t)], axis=1)
+    m = SimpleNamespace(convergence_time_s=(0.5, 0.0), peak_torque_Nm=(3.0, 4.0),
+                        energy_N2m2s=(1.0, 2.0))
+    scores, source = run_scores(m, T, t, e)  # type: ignore[arg-type]
+    assert source == "trajectory"
+    assert scores["iae_norm_rad_s"] == pytest.approx(1 - math.exp(-T), rel=1e-6)
+    assert scores["ise_norm_rad2_s"] == pytest.approx((1 - math.exp(-2 * T)) / 2, rel=1e-6)
+    assert scores["itae_norm_rad_s2"] == pytest.approx(1 - (1 + T) * math.exp(-T), rel=1e-6)
+    assert scores["rmse_norm_rad"] == pytest.approx(math.sqrt(scores["ise_norm_rad2_s"] / T))
+    assert scores["settling_time_s"] == 0.5 and scores["peak_torque_Nm"] == 4.0
+    assert scores["energy_N2m2s"] == 3.0 and math.isnan(scores["total_variation_Nm"])

@@ -198,7 +198,40 @@ def _positive(val: float, key: str) -> float:
     return float(val)
 
 
+_KEYS = {
+    "": {"suite", "modes", "robots", "conditions", "margin"},
+    "[suite]": {"name", "version", "seed", "dt_s", "band_rad", "band_rad_s",
+                "convergence_tol_rad", "lost_band_rad", "accuracy_window_fraction",
+                "record_every", "primary", "reference_best", "reference_worst",
+                "bootstrap_resamples"},
+    "[modes.*]": {"states", "duration_s", "dt_s"},
+    "[[robots]]": {"name", "band_rad"},
+    "[margin]": {"condition", "factors", "converged_fraction", "robots", "quick_robots",
+                 "quick_factors"},
+}
+
+
+def _check_keys(data: dict, source: str) -> None:
+    tables: list[tuple[str, Any]] = [("", data), ("[suite]", data.get("suite", {})),
+                                     ("[margin]", data.get("margin", {}))]
+    tables += [("[modes.*]", m) for m in data.get("modes", {}).values()]
+    tables += [("[[robots]]", r) for r in data.get("robots", [])]
+    for where, table in tables:
+        if not isinstance(table, dict):
+            raise BenchError(f"suite {source!r}: {where or 'the file'} must be a table")
+        unknown = set(table) - _KEYS[where]
+        if unknown:
+            raise BenchError(f"suite {source!r}: unknown key(s) {', '.join(sorted(unknown))} in "
+                             f"{where or 'the top level'}; accepted: "
+                             f"{', '.join(sorted(_KEYS[where]))}")
+    bad_modes = set(data.get("modes", {})) - {"full", "quick"}
+    if bad_modes:
+        raise BenchError(f"suite {source!r}: unknown mode(s) {', '.join(sorted(bad_modes))}; "
+                         "accepted: full, quick")
+
+
 def _parse(data: dict, source: str, digest: str) -> Suite:
+    _check_keys(data, source)
     s = data.get("suite")
     if not isinstance(s, dict):
         raise BenchError(f"suite {source!r} has no [suite] table")
