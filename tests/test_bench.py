@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PLUGIN = '''
 import numpy as np
 from fxst.controllers import ControllerBase, ControlOutput
+from fxst.errors import ControllerError
 
 
 class Flaky(ControllerBase):
@@ -48,6 +49,15 @@ class Flaky(ControllerBase):
 
     def derivative(self, t, q, v, e, de, u, x, out):
         return x
+
+
+class Picky(Flaky):
+    """Refuses every arm in reset (bad input for the engine: it raises instead of failing)."""
+
+    name = "picky"
+
+    def reset(self, nominal, q, v, e, de):
+        raise ControllerError("picky drives no arm of this suite")
 '''
 
 
@@ -70,7 +80,8 @@ def plugin_dir(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("plugin")
     (tmp / "mine.py").write_text(PLUGIN)
     out = tmp / "d2"
-    assert _cli("--suite", str(TINY), "--controller", f"{tmp / 'mine.py'}:Flaky", "--out",
+    mine = tmp / "mine.py"
+    assert _cli("--suite", str(TINY), "--controller", f"{mine}:Flaky,{mine}:Picky", "--out",
                 str(out), "--workers", "1") == 0
     return out
 
@@ -180,7 +191,10 @@ def test_plugin_failing_on_some_runs_is_scored(plugin_dir):
     assert mine.loc[failed, "failure"].str.contains("non-finite torque").all()
     assert (mine.loc[failed, "cost"] >= 2 * mine.loc[failed, "e0_norm_rad"] * 0.2 - 1e-12).all()
     md = (plugin_dir / "leaderboard.md").read_text()
-    assert "| flaky |" in md
+    assert "| flaky |" in md and "| picky |" in md
+    picky = df[df["controller"] == "picky"]
+    assert len(picky) == 8 and (picky["failure_kind"] == "controller").all()
+    assert picky["failure"].str.contains("cannot run: picky drives no arm").all()
 
 
 def test_compare_ranks_together_without_recomputing(tmp_path, bench_dir, plugin_dir, capsys):
@@ -188,7 +202,7 @@ def test_compare_ranks_together_without_recomputing(tmp_path, bench_dir, plugin_
     assert _cli("--compare", str(bench_dir), str(plugin_dir), "--out", str(out)) == 0
     md = (out / "leaderboard.md").read_text()
     ranking = md.split("## Ranking")[1].split("##")[0]
-    for name in ("fixtc", "flaky", "ctc", "pd_gravity"):
+    for name in ("fixtc", "flaky", "picky", "ctc", "pd_gravity"):
         assert f"| {name} |" in ranking
     assert sorted(p.name for p in out.iterdir()) == ["leaderboard.html", "leaderboard.md"]
     # an existing leaderboard is not overwritten without --force

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
+import pinocchio as pin
 from tqdm import tqdm
 
 from fxst.bench.scores import failure_kind, run_cost, run_scores
@@ -27,10 +28,11 @@ from fxst.bench.suite import Suite, Task, load_suite, plan_tasks, task_scenarios
 from fxst.catalog import load_robot
 from fxst.controllers.base import controller_names, get_controller
 from fxst.controllers.plugins import canonical_spec, is_spec
+from fxst.dynamics import Dynamics
 from fxst.errors import FxstError
 from fxst.metrics import Metrics
 from fxst.robot import Robot
-from fxst.scenario import Scenario, resolve
+from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult
 from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
 
@@ -86,6 +88,7 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
     """Every chunk, in a fixed order (controller-major); run ids are consecutive."""
     chunks: list[BenchChunk] = []
     states = suite.modes["quick" if quick else "full"].states
+    refused: dict[tuple[str, str], str] = {}  # (controller, robot) → why it cannot start
     for ctrl in controllers:
         for task in tasks:
             cid = len(chunks)
@@ -93,12 +96,33 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
             robot = robots[task.robot]
             raw = task_scenarios(suite, task, ctrl, robot, quick=quick)
             try:
-                scen = tuple(resolve(s, robot).scenario for s in raw)
-                err = ""
+                runs = [resolve(s, robot) for s in raw]
+                scen = tuple(r.scenario for r in runs)
+                if (ctrl, task.robot) not in refused:
+                    refused[ctrl, task.robot] = _reset_refusal(runs[0])
+                err = refused[ctrl, task.robot]
             except FxstError as exc:
-                scen, err = raw, f"controller {controller_label(ctrl)!r} cannot run: {exc}"
+                scen, err = raw, str(exc)
+            if err:
+                err = f"controller {controller_label(ctrl)!r} cannot run: {err}"
             chunks.append(BenchChunk(cid, ctrl, task, ids, scen, err))
     return chunks
+
+
+def _reset_refusal(run: ResolvedRun) -> str:
+    """"" or why the controller refuses this robot in ``reset`` (an FxstError: bad input, which
+    the engine raises instead of failing the runs; caught here so that the bench goes on)."""
+    s = run.scenario
+    dyn = Dynamics(run.robot.model)
+    q = dyn.integrate(pin.neutral(run.robot.model)[:, None], np.array(s.x0)[:, None])
+    zeros = np.zeros((run.robot.nv, 1))
+    try:
+        run.make_controller().reset(dyn, q, zeros, zeros, zeros)
+    except FxstError as exc:
+        return str(exc)
+    except Exception:  # anything else is the engine's to report: it fails the runs with it
+        return ""
+    return ""
 
 
 def metrics_record_every(suite: Suite) -> int | None:
