@@ -225,6 +225,13 @@ def test_compare_refuses_other_suite_versions(tmp_path, bench_dir, capsys):
     assert len(err.splitlines()) == 1 and "different suite versions" in err
     assert "vt2" in err and "vt1" in err
     assert not out.exists()
+    part = tmp_path / "part"  # the same suite, one task only
+    assert _cli("--suite", str(TINY), "--controller", "fixtc", "--out", str(part),
+                "--workers", "1", "--task", "two_link/inertial") == 0
+    capsys.readouterr()
+    assert _cli("--compare", str(bench_dir), str(part), "--out", str(out)) == 2
+    err = capsys.readouterr().err.strip()
+    assert "ran different tasks" in err and "two_link/sensors" in err and not out.exists()
 
 
 def test_bad_input_one_line_nothing_written(tmp_path, bench_dir, capsys):

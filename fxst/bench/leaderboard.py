@@ -80,6 +80,12 @@ def load_results(dirs: Sequence[str | Path]):  # -> tuple[pandas.DataFrame, dict
                     f"{m.get(key)} (suite {m.get('suite')} v{m.get('suite_version')}) vs "
                     f"{first.get(key)} (suite {first.get('suite')} v"
                     f"{first.get('suite_version')})); their scores cannot be ranked together")
+        if m.get("tasks") != first.get("tasks"):
+            only = sorted(set(m.get("tasks", [])) ^ set(first.get("tasks", [])))
+            raise BenchError(f"{d!r} and {first_dir!r} ran different tasks of the same suite "
+                             f"({', '.join(only[:4])}{' ...' if len(only) > 4 else ''} in one "
+                             "only: --task, or a condition this fxst skipped); their suite "
+                             "scores cannot be ranked together")
     frames: list = []
     seen: set[str] = set()
     for d, _ in metas:
