@@ -1,0 +1,112 @@
+"""Replay any run of a sweep or bench folder exactly, from the full scenario its row carries.
+
+The run is simulated again with :func:`fxst.simulate` (every control tick recorded); its
+metrics are accumulated tick by tick as in the batch (:class:`fxst.running_metrics.RunningMetrics`)
+and a batch column and the same run alone are the same computation (:mod:`fxst.engine`; sensor
+noise is one draw per tick shared by a batch's columns), so they equal the row's bit for bit;
+for a bench row the scores and the cost are recomputed too.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fxst.bench.scores import failure_kind, run_cost, run_scores
+from fxst.bench.store import is_bench_dir, read_bench_runs
+from fxst.catalog import load_robot
+from fxst.errors import UsageError
+from fxst.metrics import Metrics
+from fxst.scenario import Scenario
+from fxst.simulation import RunResult, simulate
+
+__all__ = ["Replay", "find_row", "replay", "same"]
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A replayed run: its id, the folder's kind (``"sweep"`` / ``"bench"``), how it was rerun
+    (``"simulate"``), the result (trajectory at every control tick), the metrics
+    as the engine accumulates them, and every compared column ``(name, row value, replay
+    value)`` with the names of those that differ (empty: bit for bit)."""
+
+    run_id: int
+    kind: str
+    method: str
+    result: RunResult
+    metrics: Metrics
+    compared: tuple[tuple[str, Any, Any], ...]
+    mismatches: tuple[str, ...]
+
+
+def find_row(path: str | Path, run_id: int):  # -> tuple[pandas.Series, str, DataFrame]
+    """The row of ``run_id`` in the sweep or bench folder ``path``, the kind, all rows."""
+    if is_bench_dir(path):
+        kind, df = "bench", read_bench_runs(path)
+    elif (Path(path) / "runs.parquet").is_dir():
+        from fxst.sweep.store import read_runs
+
+        kind, df = "sweep", read_runs(path)
+    else:
+        raise UsageError(f"{str(path)!r} holds neither a bench (bench.json) nor a sweep "
+                         "(runs.parquet); give a folder written by fxst bench or fxst sweep")
+    if not len(df):
+        raise UsageError(f"{str(path)!r} holds no finished run yet")
+    hit = df[df["run_id"] == run_id]
+    if not len(hit):
+        raise UsageError(f"--run {run_id} is not a run of {str(path)!r}; its run ids are "
+                         f"{int(df['run_id'].min())} to {int(df['run_id'].max())}")
+    return hit.iloc[0], kind, df
+
+
+def same(a: Any, b: Any) -> bool:
+    """Equal bit for bit (NaN equals NaN; None equals NaN, a missing per-joint value)."""
+    def num(x: Any) -> Any:
+        return math.nan if x is None else x
+
+    a, b = num(a), num(b)
+    if isinstance(a, float | np.floating) and isinstance(b, float | np.floating):
+        return (math.isnan(a) and math.isnan(b)) or float(a) == float(b)
+    return bool(a == b)
+
+
+def replay(path: str | Path, run_id: int) -> Replay:
+    """Rerun run ``run_id`` of the folder ``path`` and compare it with its row."""
+    row, kind, df = find_row(path, run_id)
+    scenario = Scenario.from_dict(json.loads(row["scenario"]))
+    robot = load_robot(scenario.robot, scenario.package_dirs, scenario.joints)
+    res = simulate(scenario.replace(record_every=1), robot)
+    metrics = res.metrics
+    values: dict[str, Any] = {}
+    for f in dataclasses.fields(Metrics):
+        val = getattr(metrics, f.name)
+        if isinstance(val, tuple):
+            for i, x in enumerate(val):
+                values[f"{f.name}_j{i + 1}"] = float(x)
+        elif isinstance(val, float):
+            values[f.name] = val
+    traj = res.trajectory
+    method = "simulate"
+    values["failure"] = traj.failure
+    if kind == "bench":
+        every = int(row.get("record_every", 0) or 0)
+        t = traj.t[::every] if every else None
+        e = traj.e[::every] if every else None
+        scores, _ = run_scores(metrics, scenario.duration_s, t, e)
+        values.update({f"score_{k}": v for k, v in scores.items()})
+        kind_ = failure_kind(traj.failure, metrics, float(row["lost_band_rad"]))
+        e0_norm = float(np.linalg.norm(traj.e[0])) if len(traj.t) else float(row["e0_norm_rad"])
+        values["failure_kind"] = kind_
+        values["cost"] = run_cost(scores[str(row["primary"])], bool(kind_), e0_norm,
+                                  scenario.duration_s)
+        if row["failure_kind"] == "lost":  # the row's text for a lost run
+            values["failure"] = row["failure"]
+    compared = tuple((k, row[k], v) for k, v in values.items() if k in row.index)
+    bad = tuple(k for k, a, b in compared if not same(a, b))
+    return Replay(run_id, kind, method, res, metrics, compared, bad)
