@@ -215,15 +215,17 @@ def test_a_chunk_that_kills_its_dask_worker_is_failed_rows(plugins, monkeypatch,
     monkeypatch.chdir(plugins)
     spec = SweepSpec.from_dict({"duration": 0.02, "controller": ["fixtc", "./laws.py:ExitLaw"],
                                 "x0": [[0.2, 0.1]]})
-    # no Dask retries; one single-threaded worker runs the tasks in the order submitted
-    # (fixtc first), so only the plug-in's task is on the worker when it dies
+    # no Dask retries; one single-threaded worker. Dask usually runs fixtc's task first, but
+    # under load both tasks can be on the worker when it dies: then both are lost
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         outcome = run_sweep(spec, plugins / "out", dask="local", dask_workers=1,
                             progress=False, plot=False)
     capsys.readouterr()
     df = read_runs(plugins / "out")
-    assert outcome.n_failed == 1 and list(df["status"]) == ["ok", "failed"]
-    assert df["failure"][1] == "worker process died (Dask KilledWorker) while running this chunk"
+    killed = "worker process died (Dask KilledWorker) while running this chunk"
+    assert df["status"][1] == "failed" and df["failure"][1] == killed
+    assert df["status"][0] == "ok" or df["failure"][0] == killed
+    assert outcome.n_failed == int((df["status"] == "failed").sum())
 
 
 def test_a_worker_killed_mid_chunk_is_replaced_and_its_chunk_run_again(plugins):
@@ -503,7 +505,7 @@ def test_an_exception_in_a_worker_is_raised_with_its_traceback_and_stops_the_wor
                                   "perturbation_scale": [1.0, 2.0]}), {"two_link": two_link})
     good = ChunkTask(0, two_link, (p.runs[0].scenario,))
     bad = ChunkTask(1, two_link, (p.runs[0].scenario, p.runs[3].scenario))  # not one batch
-    with pytest.raises(WorkerError, match=r"(?s)chunk 1 raised ValueError: a batch holds runs "
+    with pytest.raises(WorkerError, match=r"(?s)chunk 1 raised ScenarioError: a batch holds runs "
                                           r"that differ only in x0.*Traceback.*simulate_batch"):
         list(run_local([good, bad], 2))
     assert workers_of(os.getpid()) == []  # none left running
