@@ -346,23 +346,20 @@ def test_condition_switches_on_when_its_field_exists(tmp_path):
         task_scenarios(load_suite(path), tasks[-1], "fixtc", load_robot("two_link"), quick=True)
 
 
-def test_run_scores_trajectory_fallback():
-    """Without the integral Metrics fields, the scores come from the recorded trajectory:
-    e(t) = (e^{−t}, 0) gives IAE = 1 − e^{−T}, ISE = (1 − e^{−2T})/2, ITAE = 1 − (1 + T)e^{−T}."""
-    from types import SimpleNamespace
-
+def test_run_scores_come_from_the_metric_path():
+    """e(t) = (e^{−t}, 0) through fxst.metrics: IAE = 1 − e^{−T}, ISE = (1 − e^{−2T})/2,
+    ITAE = 1 − (1 + T)e^{−T}; the scores are those metrics."""
     from fxst.bench.scores import run_scores
+    from fxst.metrics import compute_metrics
 
-    T = 2.0
-    t = np.linspace(0.0, T, 4001)
+    T = 10.0
+    t = np.linspace(0.0, T, 20001)
     e = np.stack([np.exp(-t), np.zeros_like(t)], axis=1)
-    m = SimpleNamespace(convergence_time_s=(0.5, 0.0), peak_torque_Nm=(3.0, 4.0),
-                        energy_N2m2s=(1.0, 2.0))
-    scores, source = run_scores(m, T, t, e)  # type: ignore[arg-type]
-    assert source == "trajectory"
+    u = np.stack([3.0 * np.cos(t), 4.0 * np.ones_like(t)], axis=1)
+    scores = run_scores(compute_metrics(t, e, u, tol=1e-3, window=0.2))
     assert scores["iae_norm_rad_s"] == pytest.approx(1 - math.exp(-T), rel=1e-6)
     assert scores["ise_norm_rad2_s"] == pytest.approx((1 - math.exp(-2 * T)) / 2, rel=1e-6)
     assert scores["itae_norm_rad_s2"] == pytest.approx(1 - (1 + T) * math.exp(-T), rel=1e-6)
-    assert scores["rmse_norm_rad"] == pytest.approx(math.sqrt(scores["ise_norm_rad2_s"] / T))
-    assert scores["settling_time_s"] == 0.5 and scores["peak_torque_Nm"] == 4.0
-    assert scores["energy_N2m2s"] == 3.0 and math.isnan(scores["total_variation_Nm"])
+    assert scores["settling_time_s"] == pytest.approx(math.log(1e3), abs=1e-3)  # e^-t = tol
+    assert scores["peak_torque_Nm"] == 4.0
+    assert scores["total_variation_Nm"] == pytest.approx(3.0 * (1 - math.cos(T)), rel=1e-6)

@@ -95,10 +95,7 @@ def replay(path: str | Path, run_id: int) -> Replay:
     method = "simulate"
     values["failure"] = traj.failure
     if kind == "bench":
-        every = int(row.get("record_every", 0) or 0)
-        t = traj.t[::every] if every else None
-        e = traj.e[::every] if every else None
-        scores, _ = run_scores(metrics, scenario.duration_s, t, e)
+        scores = run_scores(metrics)
         values.update({f"score_{k}": v for k, v in scores.items()})
         kind_ = failure_kind(traj.failure, metrics, float(row["lost_band_rad"]))
         e0_norm = float(np.linalg.norm(traj.e[0])) if len(traj.t) else float(row["e0_norm_rad"])

@@ -37,7 +37,7 @@ from fxst.sweep.batch import BatchResult
 from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
-           "chunk_rows", "metrics_record_every", "run_bench", "MAX_JOINTS"]
+           "chunk_rows", "run_bench", "MAX_JOINTS"]
 
 #: per-joint columns are written for joints 1..MAX_JOINTS (NaN beyond a robot's own)
 MAX_JOINTS = 7
@@ -125,14 +125,6 @@ def _reset_refusal(run: ResolvedRun) -> str:
     return ""
 
 
-def metrics_record_every(suite: Suite) -> int | None:
-    """Trajectory sampling a chunk needs: None when :class:`Metrics` has every integral field,
-    else the suite's ``record_every`` (the scores' trajectory fallback)."""
-    names = {f.name for f in dataclasses.fields(Metrics)}
-    need = {"iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_norm_rad"}
-    return None if need <= names else suite.record_every
-
-
 def _metric_columns(m: Metrics, nv: int) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for f in dataclasses.fields(Metrics):
@@ -149,12 +141,12 @@ def _metric_columns(m: Metrics, nv: int) -> dict[str, Any]:
 
 
 def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
-               quick: bool, record_every: int | None = None) -> list[dict[str, Any]]:
+               quick: bool) -> list[dict[str, Any]]:
     """The rows of one finished chunk: ids, suite hash, task, controller, status and failure
     (kind: diverged / controller / lost), initial error, every :class:`Metrics` field per joint,
     the scores of :data:`fxst.bench.scores.RUN_SCORES` (``score_*``), the ranked ``cost``, and
-    the settings that made them (``record_every`` of the trajectory fallback, 0 for none;
-    ``lost_band_rad``; ``primary``) and the full ``scenario`` (JSON)."""
+    the settings that made them (``lost_band_rad``, ``primary``) and the full ``scenario``
+    (JSON)."""
     rows = []
     label = controller_label(chunk.controller)
     for j, run_id in enumerate(chunk.run_ids):
@@ -164,17 +156,14 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
             m = Metrics.undefined(nv, s.convergence_tol_rad, s.accuracy_window_fraction,
                                   s.saturate)
             failure, t_fail, e0 = chunk.setup_error, 0.0, np.full(nv, np.nan)
-            t = e = None
         else:
             m, failure = result.metrics[j], result.failure[j]
             t_fail, e0 = float(result.t_fail_s[j]), result.e0[j]
-            t = result.t if result.trajectory else None
-            e = result.trajectory["e"][:, :, j] if result.trajectory else None
         if not np.isfinite(e0).all() and s.reference is not None:  # never simulated
             e0 = np.array(s.x0) - s.reference(0.0)[0]
         e0_norm = float(np.linalg.norm(e0))
         kind = "controller" if result is None else failure_kind(failure, m, suite.lost_band_rad)
-        scores, source = run_scores(m, s.duration_s, t, e)
+        scores = run_scores(m)
         row: dict[str, Any] = {
             "run_id": run_id, "chunk_id": chunk.chunk_id, "suite": suite.name,
             "suite_version": suite.version, "suite_hash": suite.hash,
@@ -192,9 +181,7 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
             row[f"e0_j{i + 1}"] = float(e0[i]) if i < nv else None
         row.update(_metric_columns(m, nv))
         row.update({f"score_{k}": v for k, v in scores.items()})
-        row["score_source"] = source
         row["cost"] = run_cost(scores[suite.primary], bool(kind), e0_norm, s.duration_s)
-        row["record_every"] = record_every or 0
         row["lost_band_rad"] = suite.lost_band_rad
         row["primary"] = suite.primary
         row["scenario"] = json.dumps(s.to_dict(), default=str)
@@ -268,8 +255,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         if c.setup_error:
             bdir.write_chunk(c.chunk_id, chunk_rows(st, c, None, quick))
     sim = [c for c in todo if not c.setup_error]
-    every = metrics_record_every(st)
-    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1, every)
+    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1, None)
                  for c in sim]
     n_total = sum(len(c.run_ids) for c in chunks)
     bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
@@ -283,7 +269,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
             results = run_local(task_list, n_workers) if task_list else iter(())
         for cid, result in results:
             chunk = chunks[cid]
-            bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick, every))
+            bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick))
             s0 = chunk.scenarios[0]
             run_steps += len(chunk.run_ids) * round(s0.duration_s / s0.dt_s)
             batch_wall += result.wall_time_s

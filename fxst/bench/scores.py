@@ -1,17 +1,15 @@
-"""Scores: per run (from the metrics, or from the recorded trajectory where this fxst's
-:class:`fxst.metrics.Metrics` lacks a field), per task (interquartile mean with a bootstrap
+"""Scores: per run (from the run's :class:`fxst.metrics.Metrics`, accumulated at every control
+tick), per task (interquartile mean with a bootstrap
 95 % CI, failure rate, CVaR of the worst 10 %), normalised between two reference controllers,
 over the suite (mean of the task scores, stratified-bootstrap CI), and robustness margins.
 
 Per run (all on the error norm ``‖e(t)‖₂`` over ``[0, T]``, ``T`` the run's duration):
 
 - ``iae_norm_rad_s`` ``∫‖e‖dt``, ``ise_norm_rad2_s`` ``∫‖e‖²dt``, ``itae_norm_rad_s2``
-  ``∫t‖e‖dt``, ``rmse_norm_rad`` ``√(ISE/T)``: the Metrics field when it exists, else the
-  trapezoidal rule over the trajectory recorded every ``record_every`` control ticks;
+  ``∫t‖e‖dt``, ``rmse_norm_rad`` (RMS of ``‖e‖`` over the control ticks): the Metrics fields;
 - ``settling_time_s``: ``max_i convergence_time_s_i`` with the suite's tolerance (inf: not
   settled); ``peak_torque_Nm`` ``max_i``; ``energy_N2m2s`` ``Σ_i ∫u_i²dt``;
-- ``total_variation_Nm``: ``Σ_i total_variation_Nm_i`` (``Σ|Δu|`` at the control period) when
-  Metrics has it, else NaN (a subsampled trajectory would hide chattering);
+- ``total_variation_Nm``: ``Σ_i total_variation_Nm_i`` (``Σ|Δu|`` at the control period);
 - failure kind: ``diverged`` (the state left ``v_max`` or became non-finite), ``controller``
   (it raised, or returned a bad torque), ``lost`` (saturated and lost: with torques clipped at
   the effort limits, ``max_i accuracy_rad_i`` over the final window above ``lost_band_rad``),
@@ -42,7 +40,7 @@ __all__ = ["RUN_SCORES", "PRIMARY_COSTS", "run_scores", "failure_kind", "run_cos
 #: per-run scores, lower is better, with their units
 RUN_SCORES = {
     "iae_norm_rad_s": "∫‖e‖dt (rad·s)", "ise_norm_rad2_s": "∫‖e‖²dt (rad²·s)",
-    "itae_norm_rad_s2": "∫t‖e‖dt (rad·s²)", "rmse_norm_rad": "√(ISE/T) (rad)",
+    "itae_norm_rad_s2": "∫t‖e‖dt (rad·s²)", "rmse_norm_rad": "RMS of ‖e‖ over the ticks (rad)",
     "settling_time_s": "max_i settling time (s)", "peak_torque_Nm": "max_i |u_i| (N·m)",
     "energy_N2m2s": "Σ_i ∫u_i²dt (N²·m²·s)", "total_variation_Nm": "Σ_i Σ|Δu_i| (N·m)",
 }
@@ -51,42 +49,14 @@ PRIMARY_COSTS = ("iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_
 CVAR_FRACTION = 0.10
 
 
-def _trapz(y: np.ndarray, t: np.ndarray) -> float:
-    return float((0.5 * (y[1:] + y[:-1]) * np.diff(t)).sum()) if len(t) > 1 else math.nan
-
-
-def run_scores(metrics: Metrics, duration_s: float, t: np.ndarray | None = None,
-               e: np.ndarray | None = None) -> tuple[dict[str, float], str]:
-    """The per-run scores of :data:`RUN_SCORES` and where the integral ones came from
-    (``"metrics"`` or ``"trajectory"``).
-
-    Args:
-        metrics: the run's metrics (NaN fields for a failed run).
-        duration_s: the run's horizon ``T`` (s).
-        t, e: the recorded trajectory, ``(K,)`` s and ``(K, nv)`` rad (used only where
-            ``metrics`` lacks a field).
-    """
-    out: dict[str, float] = {}
-    source = "metrics"
-    fallback: dict[str, float] = {}
-    if t is not None and e is not None and len(t) >= 2:
-        norm = np.linalg.norm(e, axis=1)
-        ise = _trapz(norm ** 2, t)
-        fallback = {"iae_norm_rad_s": _trapz(norm, t), "ise_norm_rad2_s": ise,
-                    "itae_norm_rad_s2": _trapz(t * norm, t),
-                    "rmse_norm_rad": math.sqrt(ise / duration_s)}
-    for name in ("iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_norm_rad"):
-        val = getattr(metrics, name, None)
-        if val is None:
-            source = "trajectory"
-            val = fallback.get(name, math.nan)
-        out[name] = float(val)
+def run_scores(metrics: Metrics) -> dict[str, float]:
+    """The per-run scores of :data:`RUN_SCORES` from a run's metrics (NaN for a failed run)."""
+    out = {name: float(getattr(metrics, name)) for name in PRIMARY_COSTS}
     out["settling_time_s"] = float(np.max(metrics.convergence_time_s))
     out["peak_torque_Nm"] = float(np.max(metrics.peak_torque_Nm))
     out["energy_N2m2s"] = float(np.sum(metrics.energy_N2m2s))
-    tv = getattr(metrics, "total_variation_Nm", None)
-    out["total_variation_Nm"] = float(np.sum(tv)) if tv is not None else math.nan
-    return out, source
+    out["total_variation_Nm"] = float(np.sum(metrics.total_variation_Nm))
+    return out
 
 
 def failure_kind(failure: str, metrics: Metrics, lost_band_rad: float) -> str:

@@ -123,7 +123,6 @@ class Suite:
     convergence_tol_rad: float
     lost_band_rad: float
     accuracy_window_fraction: float
-    record_every: int
     primary: str
     reference_best: str
     reference_worst: str
@@ -202,7 +201,7 @@ _KEYS = {
     "": {"suite", "modes", "robots", "conditions", "margin"},
     "[suite]": {"name", "version", "seed", "dt_s", "band_rad", "band_rad_s",
                 "convergence_tol_rad", "lost_band_rad", "accuracy_window_fraction",
-                "record_every", "primary", "reference_best", "reference_worst",
+                "primary", "reference_best", "reference_worst",
                 "bootstrap_resamples"},
     "[modes.*]": {"states", "duration_s", "dt_s"},
     "[[robots]]": {"name", "band_rad"},
@@ -308,7 +307,6 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
                                       "convergence_tol_rad"),
         lost_band_rad=_positive(_get(s, "lost_band_rad", float, "[suite]"), "lost_band_rad"),
         accuracy_window_fraction=_get(s, "accuracy_window_fraction", float, "[suite]", 0.2),
-        record_every=_get(s, "record_every", int, "[suite]", 10),
         primary=_get(s, "primary", str, "[suite]", "iae_norm_rad_s"),
         reference_best=_get(s, "reference_best", str, "[suite]"),
         reference_worst=_get(s, "reference_worst", str, "[suite]"),
@@ -326,8 +324,6 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
     if suite.primary not in PRIMARY_COSTS:
         raise BenchError(f"suite [suite]: primary = {suite.primary!r}; accepted: "
                          f"{', '.join(PRIMARY_COSTS)}")
-    if suite.record_every < 1:
-        raise BenchError(f"suite [suite]: record_every = {suite.record_every} must be >= 1")
     return suite
 
 
