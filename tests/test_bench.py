@@ -355,11 +355,11 @@ def test_run_scores_come_from_the_metric_path():
     T = 10.0
     t = np.linspace(0.0, T, 20001)
     e = np.stack([np.exp(-t), np.zeros_like(t)], axis=1)
-    u = np.stack([3.0 * np.cos(t), 4.0 * np.ones_like(t)], axis=1)
+    u = np.stack([3.0 * (1.0 - np.exp(-t)), 4.0 * np.ones_like(t)], axis=1)  # monotonic
     scores = run_scores(compute_metrics(t, e, u, tol=1e-3, window=0.2))
     assert scores["iae_norm_rad_s"] == pytest.approx(1 - math.exp(-T), rel=1e-6)
     assert scores["ise_norm_rad2_s"] == pytest.approx((1 - math.exp(-2 * T)) / 2, rel=1e-6)
     assert scores["itae_norm_rad_s2"] == pytest.approx(1 - (1 + T) * math.exp(-T), rel=1e-6)
     assert scores["settling_time_s"] == pytest.approx(math.log(1e3), abs=1e-3)  # e^-t = tol
     assert scores["peak_torque_Nm"] == 4.0
-    assert scores["total_variation_Nm"] == pytest.approx(3.0 * (1 - math.cos(T)), rel=1e-6)
+    assert scores["total_variation_Nm"] == pytest.approx(3.0 * (1 - math.exp(-T)), rel=1e-9)
