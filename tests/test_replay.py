@@ -99,7 +99,7 @@ def test_replay_bad_input(tmp_path, bench_dir, capsys):
     empty.mkdir()
     for args, needle in ((["replay", str(bench_dir), "--run", "999"], "is not a run of"),
                          (["replay", str(empty), "--run", "0"], "holds neither a bench"),
-                         (["replay", str(bench_dir), "--run", "x"], "is not a run id")):
+                         (["replay", str(bench_dir), "--run", "x"], "is not a whole number")):
         assert main(args) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and needle in err, err

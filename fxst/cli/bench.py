@@ -6,21 +6,13 @@ import argparse
 import sys
 from pathlib import Path
 
+from fxst.cli.common import positive_int
+
 __all__ = ["add_parser", "bench_command"]
 
 
 def _names(text: str) -> list[str]:
     return [x.strip() for x in text.split(",") if x.strip()]
-
-
-def _positive_int(text: str) -> int:
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1") from None
-    if val < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer >= 1")
-    return val
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -45,11 +37,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="only these tasks: robot/condition, robot/* or */condition")
     p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
                    "together (same suite version) into --out; nothing is simulated")
-    p.add_argument("--workers", type=_positive_int, help="local worker processes (default: one "
+    p.add_argument("--workers", type=positive_int, help="local worker processes (default: one "
                    "per core; 1: this process)")
     p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster: tcp://host:8786, "
                    "or 'local' for a LocalCluster")
-    p.add_argument("--dask-workers", type=_positive_int, default=2,
+    p.add_argument("--dask-workers", type=positive_int, default=2,
                    help="worker processes of --dask local (default 2)")
     p.add_argument("--force", action="store_true", help="start a folder holding another bench "
                    "(or a leaderboard, with --compare) afresh")

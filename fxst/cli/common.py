@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
-__all__ = ["float_list", "positive_float", "positive_int", "gain_pair", "name_list"]
+__all__ = ["float_list", "positive_float", "positive_int", "nonnegative_int", "gain_pair",
+           "name_list"]
 
 
 def float_list(text: str) -> tuple[float, ...]:
@@ -31,15 +32,24 @@ def positive_float(text: str) -> float:
     return val
 
 
-def positive_int(text: str) -> int:
-    """A whole number >= 1."""
+def _whole_number(text: str, low: int) -> int:
     try:
         val = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if val < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 1")
+    if val < low:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= {low}")
     return val
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1."""
+    return _whole_number(text, 1)
+
+
+def nonnegative_int(text: str) -> int:
+    """A whole number >= 0."""
+    return _whole_number(text, 0)
 
 
 def gain_pair(text: str) -> tuple[str, str]:

@@ -6,20 +6,10 @@ from __future__ import annotations
 import argparse
 import sys
 
+from fxst.cli.common import nonnegative_int
 from fxst.cli.view import add_view_arguments
 
 __all__ = ["add_parser", "replay_command"]
-
-
-def _run_id(text: str) -> int:
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a run id (an integer >= 0, the "
-                                         "run_id column)") from None
-    if val < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a run id (an integer >= 0)")
-    return val
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -31,7 +21,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "if not), and optionally write it as a run folder (--out), show it live in meshcat "
         "(--view) or as one HTML file (--html).")
     p.add_argument("dir", metavar="DIR", help="a folder written by fxst sweep or fxst bench")
-    p.add_argument("--run", type=_run_id, required=True, metavar="ID", help="the run's run_id")
+    p.add_argument("--run", type=nonnegative_int, required=True, metavar="ID",
+                   help="the run's run_id")
     p.add_argument("--out", metavar="RUNDIR", help="write trajectory.npz, metrics.json, "
                    "config.json here (as fxst run --out)")
     p.add_argument("--view", action="store_true", help="play the run live in meshcat")

@@ -20,7 +20,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from fxst.cli.common import float_list, positive_float
+from fxst.cli.common import float_list, nonnegative_int, positive_float
 from fxst.errors import UsageError
 
 __all__ = ["add_parser", "spec_from_args"]
@@ -57,16 +57,6 @@ def _counts(text: str) -> list[int]:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer (or, for a grid, "
                                          "integers per dimension)") from None
     return vals
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if val < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return val
 
 
 def _gain(text: str) -> tuple[str, Any]:
@@ -118,9 +108,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             g.add_argument(f"--{key}-{sample}", type=_ranges, metavar="LOW:HIGH,...",
                            help=f"{key} {sample} samples in these ranges ({unit}, per joint)")
     g.add_argument("--count", type=_counts, help="x0 samples (grid: per dimension)")
-    g.add_argument("--seed", type=_nonneg_int, help="seed of the x0 samples (default 0)")
+    g.add_argument("--seed", type=nonnegative_int, help="seed of the x0 samples (default 0)")
     g.add_argument("--v0-count", type=_counts, help="v0 samples (grid: per dimension)")
-    g.add_argument("--v0-seed", type=_nonneg_int, help="seed of the v0 samples (default 0)")
+    g.add_argument("--v0-seed", type=nonnegative_int, help="seed of the v0 samples (default 0)")
     g.add_argument("--zip", action="store_true", help="zip the axes instead of their product")
     g.add_argument("--saturate", action="store_true", default=None,
                    help="clip torques at the URDF effort limits")
@@ -128,19 +118,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--accuracy-window", type=positive_float,
                    help="final fraction for accuracy and chattering (default 0.2)")
     g.add_argument("--v-max", type=positive_float, help="divergence bound, rad/s (default 1e4)")
-    g.add_argument("--trajectory-every", type=_nonneg_int, metavar="K",
+    g.add_argument("--trajectory-every", type=nonnegative_int, metavar="K",
                    help="store every K-th control tick of each trajectory (default 0: none)")
-    g.add_argument("--chunk-size", type=_nonneg_int, help="runs per batch (default 256)")
+    g.add_argument("--chunk-size", type=nonnegative_int, help="runs per batch (default 256)")
     g.add_argument("--package-dir", action="append", metavar="DIR",
                    help="folder for package:// meshes (repeatable)")
     e = p.add_argument_group("execution (does not change the results)")
-    e.add_argument("--workers", type=_nonneg_int, help="local worker processes (default: one "
+    e.add_argument("--workers", type=nonnegative_int, help="local worker processes (default: one "
                    "per core, fewer if there are fewer chunks; 1: this process)")
-    e.add_argument("--threads", type=_nonneg_int, help="OpenMP threads per worker (default: "
+    e.add_argument("--threads", type=nonnegative_int, help="OpenMP threads per worker (default: "
                    "cores / workers locally, 1 on Dask)")
     e.add_argument("--dask", metavar="ADDRESS", help="run the chunks on a Dask cluster: "
                    "tcp://host:8786, or 'local' for a LocalCluster")
-    e.add_argument("--dask-workers", type=_nonneg_int, default=2,
+    e.add_argument("--dask-workers", type=nonnegative_int, default=2,
                    help="worker processes of --dask local (default 2)")
     e.add_argument("--dask-timeout", type=positive_float, default=10.0, metavar="S",
                    help="give up connecting to the --dask scheduler after S seconds (default 10)")

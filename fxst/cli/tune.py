@@ -17,23 +17,13 @@ from pathlib import Path
 from typing import Any
 
 from fxst.catalog import find_entry
-from fxst.cli.common import gain_pair, name_list, positive_float
+from fxst.cli.common import gain_pair, name_list, positive_float, positive_int
 from fxst.controllers import gain_ranges, get_controller
 from fxst.controllers.params import GainRange, default_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.errors import ControllerError, UsageError
 
 __all__ = ["add_parser", "tune_command", "config_from_args"]
-
-
-def _positive_int(text: str) -> int:
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if val < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= 1")
-    return val
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -51,9 +41,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--joints", type=name_list, help="joints to drive (the others locked)")
     p.add_argument("--out", required=True, metavar="DIR", help="study folder (new, or the same "
                    "study to resume)")
-    p.add_argument("--trials", type=_positive_int, default=100,
+    p.add_argument("--trials", type=positive_int, default=100,
                    help="completed + pruned trials (default 100)")
-    p.add_argument("--workers", type=_positive_int, default=1,
+    p.add_argument("--workers", type=positive_int, default=1,
                    help="worker processes sharing the study (default 1)")
     p.add_argument("--objective", default="iae", metavar="|".join(OBJECTIVES),
                    help="; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%"))
@@ -72,14 +62,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dt", type=positive_float, default=1e-4, help="plant step, s")
     p.add_argument("--control-period", type=positive_float, help="control period, s "
                    "(default dt)")
-    p.add_argument("--train-count", type=_positive_int, default=32,
+    p.add_argument("--train-count", type=positive_int, default=32,
                    help="training initial states per condition (default 32)")
     p.add_argument("--train-band", type=positive_float, default=0.3,
                    help="training initial errors in ±band, rad (default 0.3)")
     p.add_argument("--train-seed", type=int, default=0)
     p.add_argument("--train-conditions", default="1:1,0:0", metavar="P:D,...",
                    help="factors on the default perturbation:disturbance (default 1:1,0:0)")
-    p.add_argument("--heldout-count", type=_positive_int, default=64,
+    p.add_argument("--heldout-count", type=positive_int, default=64,
                    help="held-out initial states per condition (default 64)")
     p.add_argument("--heldout-band", type=positive_float,
                    help="held-out band, rad (default 2 × the training band)")
