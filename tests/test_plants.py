@@ -1,0 +1,231 @@
+"""Plant parts the nominal model does not know: joint friction, armature, payload, actuator
+delay and lag (each against a closed form or a hand-built model)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from fxst import load_robot
+from fxst.actuator_dynamics import FirstOrderLag, TransportDelay
+from fxst.errors import ScenarioError
+from fxst.joint_friction import (
+    JointFriction,
+    armature_from_spec,
+    friction_from_spec,
+    with_armature,
+)
+from fxst.payload import Payload, PayloadModel, end_effector_frame, payload_from_spec
+
+ONE_JOINT_URDF = """<?xml version="1.0"?>
+<robot name="spinner">
+  <link name="base"/>
+  <joint name="spin" type="continuous">
+    <parent link="base"/><child link="rotor"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+  </joint>
+  <link name="rotor">
+    <inertial>
+      <origin xyz="0 0 0.1"/><mass value="2.0"/>
+      <inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="{izz}"/>
+    </inertial>
+  </link>
+</robot>
+"""
+
+
+def _rk4(f, x, dt, n):
+    for _ in range(n):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+def test_viscous_friction_decays_as_the_closed_form(tmp_path):
+    """A free vertical-axis joint (gravity along the axis: no torque) with viscous friction only:
+    v(t) = v0 exp(−b t / I), I the rotor's izz (its COM is on the axis)."""
+    izz, b, v0 = 0.4, 0.8, 3.0
+    path = tmp_path / "spinner.urdf"
+    path.write_text(ONE_JOINT_URDF.format(izz=izz))
+    model = pin.buildModelFromUrdf(str(path))
+    data = model.createData()
+    fr = JointFriction.of(b, 0.0, model.nv)
+    q = pin.neutral(model)  # continuous joint: (cos, sin); v is the angle rate
+
+    def f(x):
+        return pin.aba(model, data, q, x, fr.torque(x[:, None])[:, 0])
+
+    dt, n = 1e-3, 1000
+    v1 = _rk4(f, np.array([v0]), dt, n)
+    assert v1[0] == pytest.approx(v0 * np.exp(-b * dt * n / izz), rel=1e-10)
+    assert v1[0] < 0.2 * v0  # it did decay (b t / I = 2)
+
+
+def test_coulomb_friction_is_smooth_and_bounded():
+    fr = JointFriction.of(0.0, (1.0, 2.0), 2, v_smooth_rad_s=0.1)
+    v = np.array([[10.0, -0.1, 0.0], [-10.0, 0.1, 0.0]])
+    tau = fr.torque(v)
+    assert tau[:, 0] == pytest.approx([-1.0, 2.0], abs=1e-12)
+    assert tau[:, 1] == pytest.approx([np.tanh(1.0), -2 * np.tanh(1.0)])
+    assert np.all(tau[:, 2] == 0.0)
+
+
+def test_friction_specs(two_link):
+    xarm = load_robot("xarm7").model
+    fr = friction_from_spec("urdf", xarm)
+    assert fr.viscous_Nms_rad == (10.0, 10.0, 5.0, 5.0, 5.0, 2.0, 2.0)
+    assert fr.coulomb_Nm == (1.0,) * 7
+    assert friction_from_spec("urdf*2", xarm).viscous_Nms_rad[0] == 20.0
+    assert friction_from_spec("urdf×5", xarm).coulomb_Nm[6] == 5.0
+    assert friction_from_spec("none", xarm) is None
+    two = friction_from_spec("0.5/1.5,0.1*2", two_link.model)
+    assert two.viscous_Nms_rad == (1.0, 3.0) and two.coulomb_Nm == (0.2, 0.2)
+    for bad in ("-1,0", "1,-0.5", "urdf*-2", "1/2/3,0", "abc", "1,x", "urdf*k"):
+        with pytest.raises(ScenarioError):
+            friction_from_spec(bad, two_link.model)
+
+
+def test_armature_adds_to_the_mass_matrix_diagonal(two_link):
+    """ABA of the model with armature solves (M + diag(a)) a = τ − nle; CRBA includes it; the
+    nominal model is unchanged."""
+    arm = np.array([0.3, 0.7])
+    plant = with_armature(two_link.model, arm)
+    assert np.all(two_link.model.armature == 0.0)
+    rng = np.random.default_rng(1)
+    d0, d1 = two_link.model.createData(), plant.createData()
+    for _ in range(5):
+        q, v, tau = rng.normal(size=(3, 2))
+        m0 = pin.crba(two_link.model, d0, q)
+        m0 = np.triu(m0) + np.triu(m0, 1).T
+        nle = pin.nonLinearEffects(two_link.model, d0, q, v)
+        expected = np.linalg.solve(m0 + np.diag(arm), tau - nle)
+        assert pin.aba(plant, d1, q, v, tau) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+        m1 = pin.crba(plant, d1, q)
+        assert np.triu(m1) == pytest.approx(np.triu(m0 + np.diag(arm)), abs=1e-12)
+    assert armature_from_spec("0.1/0.2", 2).tolist() == [0.1, 0.2]
+    assert armature_from_spec("none", 2) is None
+    for bad in ("-0.1", "1/2/3", "a"):
+        with pytest.raises(ScenarioError):
+            armature_from_spec(bad, 2)
+
+
+def _urdf_with_payload(src, dst, frame, mass, offset, inertia):
+    tree = ET.parse(src)
+    root = tree.getroot()
+    link = ET.SubElement(root, "link", name="payload_by_hand")
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "origin", xyz=" ".join(map(str, offset)), rpy="0 0 0")
+    ET.SubElement(inertial, "mass", value=str(mass))
+    i = np.asarray(inertia).reshape(3, 3)
+    ET.SubElement(inertial, "inertia", ixx=str(i[0, 0]), ixy=str(i[0, 1]), ixz=str(i[0, 2]),
+                  iyy=str(i[1, 1]), iyz=str(i[1, 2]), izz=str(i[2, 2]))
+    joint = ET.SubElement(root, "joint", name="payload_by_hand_joint", type="fixed")
+    ET.SubElement(joint, "parent", link=frame)
+    ET.SubElement(joint, "child", link="payload_by_hand")
+    ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
+    tree.write(dst)
+
+
+@pytest.mark.parametrize("robot_name", ["two_link", "ur5"])
+def test_payload_equals_the_mass_added_to_the_urdf_by_hand(tmp_path, robot_name):
+    robot = load_robot(robot_name)
+    nominal = pin.buildModelFromUrdf(str(robot.urdf_path))
+    frame = end_effector_frame(nominal)
+    assert frame == {"two_link": "tool", "ur5": "tool0"}[robot_name]
+    offset = (0.03, -0.02, 0.05)
+    inertia = np.array([[0.02, 0.001, 0.0], [0.001, 0.03, -0.002], [0.0, -0.002, 0.01]])
+    payload = Payload(1.5, None, offset, tuple(inertia.ravel()))
+    plant = payload.applied(nominal)
+    by_hand_path = tmp_path / f"{robot_name}_payload.urdf"
+    _urdf_with_payload(robot.urdf_path, by_hand_path, frame, 1.5, offset, inertia)
+    by_hand = pin.buildModelFromUrdf(str(by_hand_path))
+    assert by_hand.nv == plant.nv
+    dp, dh, dn = plant.createData(), by_hand.createData(), nominal.createData()
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = pin.randomConfiguration(nominal, -np.pi * np.ones(nominal.nq),
+                                    np.pi * np.ones(nominal.nq))
+        v, tau = rng.normal(size=(2, nominal.nv))
+        for f in (lambda m, d: pin.crba(m, d, q),
+                  lambda m, d: pin.computeGeneralizedGravity(m, d, q),
+                  lambda m, d: pin.aba(m, d, q, v, tau)):
+            got, want = f(plant, dp).copy(), f(by_hand, dh).copy()
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+        # and the payload does change the dynamics
+        assert not np.allclose(pin.computeGeneralizedGravity(nominal, dn, q),
+                               pin.computeGeneralizedGravity(plant, dp, q), rtol=1e-3)
+
+
+def test_payload_schedule_and_errors(two_link, tmp_path):
+    step = Payload(2.0, t0_s=0.5)
+    assert step.fraction(np.array([0.0, 0.49, 0.5, 3.0])).tolist() == [0, 0, 1, 1]
+    ramp = Payload(2.0, t0_s=1.0, t1_s=3.0)
+    assert ramp.fraction(np.array([0.5, 2.0, 4.0])).tolist() == [0.0, 0.5, 1.0]
+    model = pin.Model(two_link.model)
+    pm = PayloadModel(model, ramp)
+    jid = pm.joint_id
+    m0 = two_link.model.inertias[jid].mass
+    assert pm.at(2.0).inertias[jid].mass == pytest.approx(m0 + 1.0)
+    assert pm.at(0.0).inertias[jid].mass == pytest.approx(m0)
+    assert payload_from_spec("1.5@tool") == Payload(1.5, "tool")
+    assert payload_from_spec("0") is None
+    for bad in ("-1", "abc", "1@"):
+        with pytest.raises(ScenarioError):
+            payload_from_spec(bad)
+    with pytest.raises(ScenarioError, match="not a frame"):
+        Payload(1.0, "no_such_frame").applied(two_link.model)
+    with pytest.raises(ScenarioError, match="ramp"):
+        Payload(1.0, t0_s=2.0, t1_s=1.0)
+    branching = tmp_path / "branching.urdf"
+    branching.write_text(
+        '<robot name="y"><link name="base"/>'
+        + "".join(f'<joint name="j{i}" type="revolute"><parent link="base"/><child link="l{i}"/>'
+                  f'<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+                  f'</joint><link name="l{i}"><inertial><mass value="1"/><inertia ixx="1" '
+                  f'ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+                  for i in (1, 2))
+        + "</robot>")
+    with pytest.raises(ScenarioError, match="no single end-effector"):
+        Payload(1.0).applied(pin.buildModelFromUrdf(str(branching)))
+
+
+def test_delay_shifts_the_applied_torque_by_exactly_k_ticks():
+    rng = np.random.default_rng(3)
+    u = rng.normal(size=(40, 2, 3))  # 40 ticks of a (nv=2, N=3) command
+    for k in (0, 1, 3):
+        delay = TransportDelay(k)
+        applied = np.array([delay.step(u[i]) for i in range(len(u))])
+        assert np.array_equal(applied[k:], u[:len(u) - k])
+        assert np.array_equal(applied[:k], np.repeat(u[:1], k, axis=0))  # held first command
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ScenarioError):
+            TransportDelay(bad)
+
+
+def test_lag_step_response_matches_the_closed_form():
+    f, tc = 20.0, 1e-3
+    offsets = np.array([0.0, 0.25e-3, 0.5e-3, 1e-3])
+    lag = FirstOrderLag(f, tc, offsets)
+    lag.reset(np.zeros((2, 1)))
+    ticks = []
+    for k in range(100):
+        out = lag.step(np.ones((2, 1)))
+        t = k * tc + offsets
+        assert out[:, :, 0] == pytest.approx(np.repeat(1 - np.exp(-2 * np.pi * f * t)[:, None],
+                                                       2, axis=1), abs=1e-14)
+        ticks.append(out[0, 0, 0])
+    assert ticks[-1] == pytest.approx(1 - np.exp(-2 * np.pi * f * 99 * tc), abs=1e-14)
+    assert 0.99 < ticks[-1] < 1.0
+    fast = FirstOrderLag(1e9, tc)
+    fast.reset(np.zeros((1, 1)))
+    fast.step(np.ones((1, 1)))
+    assert fast.step(np.full((1, 1), 2.0))[0, 0, 0] == pytest.approx(1.0)  # f → ∞: the held command
+    for bad in (0.0, -5.0, float("nan")):
+        with pytest.raises(ScenarioError):
+            FirstOrderLag(bad, tc)
