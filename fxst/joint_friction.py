@@ -137,7 +137,8 @@ class JointFriction:
                              tuple(k * f for f in self.coulomb_Nm), self.v_smooth_rad_s)
 
     def torque(self, v: np.ndarray) -> np.ndarray:
-        """The friction torque (N·m) at joint velocities ``v`` (rad/s), ``(nv, N)`` → ``(nv, N)``."""
+        """The friction torque (N·m) at joint velocities ``v`` (rad/s), ``(nv, N)`` → ``(nv, N)``.
+        """
         b, f = self._b, self._f  # type: ignore[attr-defined]
         return -b * v - f * np.tanh(v / self.v_smooth_rad_s)
 

@@ -152,10 +152,11 @@ def test_payload_equals_the_mass_added_to_the_urdf_by_hand(tmp_path, robot_name)
         q = pin.randomConfiguration(nominal, -np.pi * np.ones(nominal.nq),
                                     np.pi * np.ones(nominal.nq))
         v, tau = rng.normal(size=(2, nominal.nv))
-        for f in (lambda m, d: pin.crba(m, d, q),
-                  lambda m, d: pin.computeGeneralizedGravity(m, d, q),
-                  lambda m, d: pin.aba(m, d, q, v, tau)):
-            got, want = f(plant, dp).copy(), f(by_hand, dh).copy()
+        pairs = [(pin.crba(plant, dp, q), pin.crba(by_hand, dh, q)),
+                 (pin.computeGeneralizedGravity(plant, dp, q),
+                  pin.computeGeneralizedGravity(by_hand, dh, q)),
+                 (pin.aba(plant, dp, q, v, tau), pin.aba(by_hand, dh, q, v, tau))]
+        for got, want in pairs:
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
         # and the payload does change the dynamics
         assert not np.allclose(pin.computeGeneralizedGravity(nominal, dn, q),
