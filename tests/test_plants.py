@@ -30,7 +30,7 @@ ONE_JOINT_URDF = """<?xml version="1.0"?>
   <link name="rotor">
     <inertial>
       <origin xyz="0 0 0.1"/><mass value="2.0"/>
-      <inertia ixx="0.05" ixy="0" ixz="0" iyy="0.05" iyz="0" izz="{izz}"/>
+      <inertia ixx="0.25" ixy="0" ixz="0" iyy="0.25" iyz="0" izz="{izz}"/>
     </inertial>
   </link>
 </robot>

@@ -1,0 +1,97 @@
+"""MuJoCo as an independent plant: the same URDF compiled by MuJoCo has Pinocchio's dynamics."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from fxst import load_robot
+from fxst.dynamics import Dynamics
+from fxst.errors import MissingExtraError, RobotError
+from fxst.joint_friction import with_armature
+from fxst.payload import Payload
+from fxst.perturbation import PerturbedModel, seeded_random
+
+pytest.importorskip("mujoco")
+from fxst.mujoco_plant import MujocoModel  # noqa: E402
+
+SPINNER = """<?xml version="1.0"?>
+<robot name="spinner">
+  <link name="base"/>
+  <joint name="spin" type="revolute">
+    <parent link="base"/><child link="rotor"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="10"/>
+  </joint>
+  <link name="rotor">
+    <inertial><mass value="2.0"/>
+      <inertia ixx="0.25" ixy="0" ixz="0" iyy="0.25" iyz="0" izz="0.4"/></inertial>
+  </link>
+</robot>
+"""
+
+
+def _states(model, n, seed):
+    rng = np.random.default_rng(seed)
+    q = np.stack([pin.randomConfiguration(model, -np.pi * np.ones(model.nq),
+                                          np.pi * np.ones(model.nq)) for _ in range(n)], axis=1)
+    return q, rng.normal(size=(model.nv, n)), 10 * rng.normal(size=(model.nv, n))
+
+
+def _rel(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+@pytest.mark.parametrize("name", ["two_link", "ur5", "kinova"])
+def test_mujoco_forward_dynamics_equals_pinocchio_aba(name):
+    """kinova: continuous joints ((cos, sin) in Pinocchio, an angle in MuJoCo) and locked
+    fingers (fixed in MuJoCo's model at the locked configuration)."""
+    robot = load_robot(name)
+    mj = MujocoModel(robot)
+    q, v, tau = _states(robot.model, 8, 0)
+    assert _rel(mj.aba(q, v, tau), Dynamics(robot.model).aba(q, v, tau)) <= 1e-9
+
+
+def test_mujoco_takes_the_plants_inertials_armature_and_payload():
+    robot = load_robot("ur5")
+    perturbed = PerturbedModel(robot.model, seeded_random(robot.joint_names, 0.2, 3)).at(0.0)
+    plant = with_armature(Payload(1.5, None, (0.0, 0.02, 0.05)).applied(perturbed),
+                          np.linspace(0.1, 0.6, 6))
+    mj = MujocoModel(robot, inertials=plant, armature_kgm2=np.asarray(plant.armature))
+    q, v, tau = _states(robot.model, 6, 1)
+    want = Dynamics(plant).aba(q, v, tau)
+    assert _rel(mj.aba(q, v, tau), want) <= 1e-9
+    assert _rel(Dynamics(robot.model).aba(q, v, tau), want) > 1e-2  # the plant differs
+    mj.set_inertials(robot.model)  # back to the nominal inertials (armature kept)
+    assert _rel(mj.aba(q, v, tau), Dynamics(with_armature(robot.model, plant.armature)).aba(
+        q, v, tau)) <= 1e-9
+
+
+def test_native_mode_has_set_valued_coulomb_friction(tmp_path):
+    """A torque below the friction loss leaves a joint at rest (it sticks); above it, the joint
+    accelerates at (τ − f_c) / I."""
+    path = tmp_path / "spinner.urdf"
+    path.write_text(SPINNER)
+    robot = load_robot(str(path))
+    mj = MujocoModel(robot, frictionloss_Nm=np.array([1.0]), timestep_s=1e-3)
+    q0, v0 = np.zeros((1, 2)), np.zeros((1, 2))
+    q, v = mj.step(q0, v0, np.array([[0.5, 1.8]]), n_steps=200)
+    assert abs(v[0, 0]) < 1e-6  # stuck (free, it would be at 0.25 rad/s)
+    assert v[0, 1] == pytest.approx((1.8 - 1.0) / 0.4 * 0.2, rel=1e-9)
+    assert np.all(mj.aba(q0, v0, np.array([[0.5, 1.8]])) == pytest.approx(
+        np.array([[0.5, 1.8]]) / 0.4))  # the forward-dynamics mode has no friction loss
+
+
+def test_a_urdf_mujoco_cannot_compile_is_one_line_with_its_reason():
+    robot = load_robot("finger_edu")  # Pinocchio takes its inertias; MuJoCo refuses one
+    with pytest.raises(RobotError, match="MuJoCo cannot compile .*inertia") as err:
+        MujocoModel(robot)
+    assert "\n" not in str(err.value)
+
+
+def test_missing_mujoco_names_the_extra(monkeypatch, two_link):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    with pytest.raises(MissingExtraError, match=r"fxst\[mujoco\]"):
+        MujocoModel(two_link)
