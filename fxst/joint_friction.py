@@ -44,7 +44,11 @@ import pinocchio as pin
 from fxst.errors import ScenarioError
 
 __all__ = ["JointFriction", "DEFAULT_V_SMOOTH_RAD_S", "FRICTION_SPECS", "friction_from_spec",
-           "with_armature", "armature_from_spec"]
+           "with_armature", "armature_from_spec", "friction_rate_s_inv", "check_rk4_step",
+           "RK4_REAL_STABILITY"]
+
+#: RK4's stability limit on the negative real axis, ``|λ dt| ≤ 2.785``
+RK4_REAL_STABILITY = 2.785
 
 #: default smoothing velocity ``v_s`` of the Coulomb term (rad/s)
 DEFAULT_V_SMOOTH_RAD_S = 0.05
@@ -225,3 +229,30 @@ def armature_from_spec(spec: str, nv: int) -> np.ndarray | None:
         raise ScenarioError(f"armature {spec!r} is not 'none', a number (kg·m²) or a "
                             "/-separated list of one per joint") from None
     return _vector(vals, nv, "armature")
+
+
+def friction_rate_s_inv(model: pin.Model, q: np.ndarray, friction: JointFriction) -> float:
+    """The fastest decay rate (1/s) friction gives the plant near ``v = 0`` at configuration
+    ``q`` ``(nq,)``: the largest eigenvalue of ``M(q)⁻¹ (diag(b) + diag(f_c) / v_s)`` (``M``
+    with the model's armature)."""
+    data = model.createData()
+    mass = pin.crba(model, data, np.asarray(q, dtype=float))
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    damping = np.diag(np.asarray(friction.viscous_Nms_rad)
+                      + np.asarray(friction.coulomb_Nm) / friction.v_smooth_rad_s)
+    return float(np.linalg.eigvals(np.linalg.solve(mass, damping)).real.max())
+
+
+def check_rk4_step(model: pin.Model, q: np.ndarray, friction: JointFriction, dt_s: float,
+                   where: str = "the robot") -> float:
+    """ScenarioError when the plant step ``dt_s`` (s) puts friction's fastest rate outside
+    RK4's stability (``dt · rate > 2.785``, :func:`friction_rate_s_inv` at ``q``): the run would
+    diverge. Returns the rate (1/s)."""
+    rate = friction_rate_s_inv(model, q, friction)
+    if dt_s * rate > RK4_REAL_STABILITY:
+        raise ScenarioError(
+            f"friction on {where} is too stiff for RK4 at dt={dt_s:g} s (rate {rate:.3g} 1/s "
+            f"at home needs dt <= {RK4_REAL_STABILITY / rate:.2g} s): use a smaller --dt, a "
+            f"larger friction smoothing velocity (now {friction.v_smooth_rad_s:g} rad/s), or "
+            "--plant mujoco-native")
+    return rate

@@ -210,6 +210,10 @@ class MujocoModel:
         self.set_inertials(inertials if inertials is not None else pmodel)
         self._all_flags = int(m.opt.disableflags)
         self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
+        self._euclidean = pmodel.nq == pmodel.nv
+        order = np.arange(self.nv)
+        self._identity = bool(np.array_equal(self.qpos_adr, order)
+                              and np.array_equal(self.dof_adr, order) and m.nq == self.nv)
 
     def set_inertials(self, model: pin.Model, joint_ids: tuple[int, ...] | None = None) -> None:
         """Copy the link inertials of the Pinocchio ``model`` (joints ``joint_ids``, default
@@ -231,11 +235,33 @@ class MujocoModel:
 
     def qpos(self, q: np.ndarray) -> np.ndarray:
         """MuJoCo's ``qpos`` ``(nv,)`` of one fxst configuration ``q`` ``(nq,)``."""
-        out = np.empty(self.nv)
+        if self._euclidean:
+            return q
         idx = self._idx_cos
         cos = q[idx]
         sin = q[np.minimum(idx + 1, q.size - 1)]
-        out[:] = np.where(self.angle, np.arctan2(sin, cos), cos)
+        return np.where(self.angle, np.arctan2(sin, cos), cos)
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``qacc = f(q, v, τ)`` from ``mj_forward`` with every constraint disabled, in rad/s²,
+        ``(nv, N)`` for ``q`` ``(nq, N)``, ``v`` and ``τ`` (N·m) ``(nv, N)``."""
+        mujoco, m, d = self.mujoco, self.model, self.data
+        m.opt.disableflags = self._all_flags | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        out = np.empty((self.nv, tau.shape[1]))
+        forward, qpos = mujoco.mj_forward, self.qpos
+        if self._identity:  # MuJoCo's coordinates are fxst's, in the same order
+            dq, dv, df, da = d.qpos, d.qvel, d.qfrc_applied, d.qacc
+            for j in range(tau.shape[1]):
+                dq[:] = qpos(q[:, j])
+                dv[:] = v[:, j]
+                df[:] = tau[:, j]
+                forward(m, d)
+                out[:, j] = da
+            return out
+        for j in range(tau.shape[1]):
+            self._load(q[:, j], v[:, j], tau[:, j])
+            forward(m, d)
+            out[:, j] = d.qacc[self.dof_adr]
         return out
 
     def _load(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
@@ -243,18 +269,6 @@ class MujocoModel:
         d.qpos[self.qpos_adr] = self.qpos(q)
         d.qvel[self.dof_adr] = v
         d.qfrc_applied[self.dof_adr] = tau
-
-    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """``qacc = f(q, v, τ)`` from ``mj_forward`` with every constraint disabled, in rad/s²,
-        ``(nv, N)`` for ``q`` ``(nq, N)``, ``v`` and ``τ`` (N·m) ``(nv, N)``."""
-        mujoco, m, d = self.mujoco, self.model, self.data
-        m.opt.disableflags = self._all_flags | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
-        out = np.empty_like(tau, dtype=float)
-        for j in range(tau.shape[1]):
-            self._load(q[:, j], v[:, j], tau[:, j])
-            mujoco.mj_forward(m, d)
-            out[:, j] = d.qacc[self.dof_adr]
-        return out
 
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n_steps: int = 1
              ) -> tuple[np.ndarray, np.ndarray]:

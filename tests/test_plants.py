@@ -15,7 +15,9 @@ from fxst.errors import ScenarioError
 from fxst.joint_friction import (
     JointFriction,
     armature_from_spec,
+    check_rk4_step,
     friction_from_spec,
+    friction_rate_s_inv,
     with_armature,
 )
 from fxst.payload import Payload, PayloadModel, end_effector_frame, payload_from_spec
@@ -230,3 +232,17 @@ def test_lag_step_response_matches_the_closed_form():
     for bad in (0.0, -5.0, float("nan")):
         with pytest.raises(ScenarioError):
             FirstOrderLag(bad, tc)
+
+
+def test_stiff_friction_is_refused_for_rk4():
+    """xarm7's URDF friction (1 N·m Coulomb on a 1.4e-4 kg·m² wrist) at v_s = 0.05 rad/s is a
+    1.5e5 1/s damper near v = 0: RK4 at dt = 1e-4 s would diverge, 1e-6 s is fine."""
+    robot = load_robot("xarm7")
+    fr = friction_from_spec("urdf", robot.model)
+    with pytest.raises(ScenarioError, match="too stiff for RK4"):
+        check_rk4_step(robot.model, robot.home, fr, 1e-4, "xarm7")
+    rate = check_rk4_step(robot.model, robot.home, fr, 1e-6, "xarm7")
+    assert 1e5 < rate < 1e6
+    # the same model with armature (rotor inertia) is far less stiff
+    heavy = with_armature(robot.model, 0.05)
+    assert friction_rate_s_inv(heavy, robot.home, fr) < rate / 100
