@@ -24,9 +24,10 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import ScenarioError
+from fxst.perturbation import Perturbation, PerturbedModel
 
-__all__ = ["Payload", "PayloadModel", "end_effector_frame", "payload_from_spec",
-           "EE_FRAME_PATTERNS"]
+__all__ = ["Payload", "PayloadModel", "ScheduledInertials", "end_effector_frame",
+           "payload_from_spec", "EE_FRAME_PATTERNS"]
 
 #: frame names taken as the end-effector, by priority (case-insensitive search)
 EE_FRAME_PATTERNS = ("tcp", "tool", "end_effector", "endpoint", "eef", "gripper_frame",
@@ -206,4 +207,57 @@ class PayloadModel:
         inc = self._inertia
         self.model.inertias[self.joint_id] = b + pin.Inertia(
             s * inc.mass, inc.lever, s * inc.inertia)
+        return self.model
+
+
+class ScheduledInertials:
+    """A private copy of a model whose inertials follow a :class:`fxst.perturbation.Perturbation`
+    of the links *and* a scheduled :class:`Payload` (the payload is not perturbed): the
+    interface of :class:`fxst.perturbation.PerturbedModel` (``model``, ``at``, ``precompute``,
+    ``at_index``), so a plant uses either.
+
+    At each time the payload's joint body is the perturbed link plus ``σ(t)`` times the payload
+    (``pin.Inertia`` sum: masses add, the COM moves, the parallel-axis terms follow).
+
+    Attributes:
+        joint_ids: the joints whose inertia changes (to copy into a ``ModelPool``).
+    """
+
+    def __init__(self, model: pin.Model, perturbation: Perturbation, payload: Payload) -> None:
+        self._links = PerturbedModel(model, perturbation)
+        self.model = pin.Model(model)
+        self.payload = payload
+        self.payload_joint, self._payload = payload.joint_inertia(model)
+        ids = {model.getJointId(lp.joint) for lp in perturbation.links}
+        self.joint_ids = tuple(sorted(ids | {self.payload_joint}))
+        self._sigma = np.ones(1)
+        self._h = -1
+
+    def _set(self, sigma: float) -> pin.Model:
+        links, out, p = self._links.model.inertias, self.model.inertias, self._payload
+        for j in self.joint_ids:
+            out[j] = links[j]
+        j = self.payload_joint
+        out[j] = links[j] + pin.Inertia(sigma * p.mass, p.lever, sigma * p.inertia)
+        return self.model
+
+    def at(self, t: float) -> pin.Model:
+        """The model with its inertials at time ``t`` (s)."""
+        self._links.at(t)
+        self._h = -1
+        return self._set(float(self.payload.fraction(t)))
+
+    def precompute(self, t: np.ndarray) -> None:
+        """Sample the schedules at the times ``t`` (s) once, for :meth:`at_index`."""
+        t = np.asarray(t, dtype=float)
+        self._links.precompute(t)
+        self._sigma = self.payload.fraction(t)
+        self._h = -1
+
+    def at_index(self, h: int) -> pin.Model:
+        """The model at the ``h``-th time given to :meth:`precompute`."""
+        if h != self._h:
+            self._links.at_index(h)
+            self._set(float(self._sigma[h]))
+            self._h = h
         return self.model

@@ -246,3 +246,28 @@ def test_stiff_friction_is_refused_for_rk4():
     # the same model with armature (rotor inertia) is far less stiff
     heavy = with_armature(robot.model, 0.05)
     assert friction_rate_s_inv(heavy, robot.home, fr) < rate / 100
+
+
+def test_payload_composes_with_a_perturbation(two_link):
+    """The payload joint's body is the perturbed link plus σ(t) · payload, at every time."""
+    from fxst.payload import ScheduledInertials
+    from fxst.perturbation import PerturbedModel, table1
+
+    pert = table1()
+    payload = Payload(2.0, "tool", (0.0, 0.1, 0.0), t0_s=0.0, t1_s=1.0)
+    sched = ScheduledInertials(two_link.model, pert, payload)
+    links = PerturbedModel(two_link.model, pert)
+    t = np.array([0.0, 0.5, 2.0])
+    sched.precompute(t)
+    jid, full = payload.joint_inertia(two_link.model)
+    for i, ti in enumerate(t):
+        got = sched.at_index(i).inertias[jid]
+        s = min(ti, 1.0)
+        want = links.at(ti).inertias[jid] + pin.Inertia(s * full.mass, full.lever,
+                                                        s * full.inertia)
+        assert np.allclose(got.toDynamicParameters(), want.toDynamicParameters(), atol=1e-14)
+        other = 1 if jid == 2 else 2
+        assert np.allclose(sched.model.inertias[other].toDynamicParameters(),
+                           links.model.inertias[other].toDynamicParameters(), atol=1e-14)
+    assert sched.at(0.5).inertias[jid].mass == pytest.approx(
+        links.at(0.5).inertias[jid].mass + 1.0)
