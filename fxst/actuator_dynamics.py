@@ -1,20 +1,21 @@
 """Actuator dynamics between the controller's command and the torque on the joint: a transport
 delay of whole control ticks and a first-order lag.
 
-Both act on column-batched torques ``(nv, N)`` (N·m) once per control tick ``k`` (period
-``T_c``, s). Before the first command the actuator is taken to have been holding it (the delay's
-buffer and the lag's state start at the first command, :meth:`reset`): the run's start adds no
-zero-torque drop of its own.
+Both are stages of the loop's actuator (the ``ActuatorStage`` protocol of :mod:`fxst.actuator`:
+``reset(nv, n_runs, control_period)``, then ``stage(k, u)`` once per control tick ``k``), on
+column-batched torques ``(nv, N)`` (N·m); the torque a stage returns is held over the period
+(zero-order hold, like the command). Before the first command the actuator is taken to have
+been holding it (the delay's buffer and the lag's state start at the command of tick 0): the
+run's start adds no zero-torque drop of its own.
 
-- :class:`TransportDelay` ``K`` ticks: the torque applied over period ``k`` is the command of
+- :class:`TransportDelay` of ``K`` ticks: the torque applied over period ``k`` is the command of
   tick ``k − K`` (a ring buffer of ``K`` commands). ``K = 0`` is the identity.
-- :class:`FirstOrderLag` of bandwidth ``f`` (Hz): ``τ̇ = 2π f (u − τ)`` driven by the
-  zero-order-held command, solved exactly. Over period ``k`` (``0 ≤ s ≤ T_c``)
-  ``τ(t_k + s) = u_k + (τ_k − u_k) e^{−2π f s}`` and ``τ_{k+1} = a τ_k + (1 − a) u_k``,
-  ``a = e^{−2π f T_c}``. :meth:`FirstOrderLag.step` returns ``τ`` at the given offsets ``s``
-  within the period (the plant's RK4 stage times), so the lag is exact at every stage and
-  ``f → ∞`` gives back the held command.
-"""
+- :class:`FirstOrderLag` of bandwidth ``f`` (Hz): ``τ̇ = 2π f (u − τ)`` driven by the held
+  command, solved exactly over each period ``T_c``: ``τ(t_k + s) = u_k + (τ_k − u_k) e^{−2π f s}``,
+  so ``τ_{k+1} = a τ_k + (1 − a) u_k`` with ``a = e^{−2π f T_c}`` (:attr:`FirstOrderLag.state`
+  is ``τ_k``). The held torque of period ``k`` is the lag's mean over it,
+  ``u_k + (τ_k − u_k)(1 − a) / (2π f T_c)``: the plant gets the exact impulse ``∫τ dt`` of every
+  period, and ``f → ∞`` gives back the command itself (not the command one tick late).
 
 from __future__ import annotations
 
@@ -42,20 +43,18 @@ class TransportDelay:
         self._buf: np.ndarray | None = None
         self._i = 0
 
-    def reset(self, u0: np.ndarray) -> None:
-        """Fill the buffer with the first command ``u0`` ``(nv, N)`` (N·m)."""
-        self._buf = np.repeat(np.asarray(u0, dtype=float)[None], self.ticks, axis=0)
+    def reset(self, nv: int, n_runs: int, control_period: float) -> None:
+        """Start a run: the buffer fills with the command of tick 0 at the first call."""
+        self._buf = None
         self._i = 0
 
-    def step(self, u: np.ndarray) -> np.ndarray:
-        """Push the command of this tick, return the one of ``K`` ticks ago ``(nv, N)``.
-        The first call resets the buffer to ``u`` when :meth:`reset` was not called."""
+    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
+        """Push the command ``u`` ``(nv, N)`` of tick ``k``, return that of tick ``k − K``."""
         if self.ticks == 0:
             return u
         if self._buf is None:
-            self.reset(u)
+            self._buf = np.repeat(np.asarray(u, dtype=float)[None], self.ticks, axis=0)
         buf = self._buf
-        assert buf is not None
         out = buf[self._i].copy()
         buf[self._i] = u
         self._i = (self._i + 1) % self.ticks
@@ -67,47 +66,39 @@ class FirstOrderLag:
 
     Args:
         bandwidth_hz: ``f`` > 0 (Hz), the −3 dB frequency.
-        control_period_s: ``T_c`` > 0 (s).
-        offsets_s: times within a period (s, each in ``[0, T_c]``) at which :meth:`step`
-            returns the torque, ``(S,)``; default ``(0,)``: the value at the tick.
     """
 
-    def __init__(self, bandwidth_hz: float, control_period_s: float,
-                 offsets_s: np.ndarray | tuple[float, ...] = (0.0,)) -> None:
+    def __init__(self, bandwidth_hz: float) -> None:
         f = float(bandwidth_hz)
         if not (math.isfinite(f) and f > 0):
             raise ScenarioError(f"actuator bandwidth {bandwidth_hz!r} Hz must be a finite "
                                 "number > 0")
-        tc = float(control_period_s)
-        if not (math.isfinite(tc) and tc > 0):
-            raise ScenarioError(f"control period {control_period_s!r} s must be > 0")
-        s = np.asarray(offsets_s, dtype=float).reshape(-1)
-        if np.any(s < 0) or np.any(s > tc * (1 + 1e-12)):
-            raise ScenarioError(f"lag offsets must lie in [0, {tc:g}] s")
         self.bandwidth_hz = f
-        self.control_period_s = tc
-        #: ``a = e^{−2π f T_c}``, the state's decay over one period
-        self.a = math.exp(-2.0 * math.pi * f * tc)
-        self._decay = np.exp(-2.0 * math.pi * f * s)[:, None, None]  # (S, 1, 1)
+        self.a = 1.0  # e^{−2π f T_c}, set by reset
+        self._mean = 0.0  # (1 − a) / (2π f T_c)
         self._y: np.ndarray | None = None
 
-    def reset(self, y0: np.ndarray) -> None:
-        """Set the applied torque at the next tick to ``y0`` ``(nv, N)`` (N·m)."""
-        self._y = np.array(y0, dtype=float)
+    def reset(self, nv: int, n_runs: int, control_period: float, *,
+              y0: np.ndarray | None = None) -> None:
+        """Start a run with control period ``control_period`` (s); the lag's torque at tick 0 is
+        ``y0`` ``(nv, N)`` (N·m), default the first command."""
+        tc = float(control_period)
+        if not (math.isfinite(tc) and tc > 0):
+            raise ScenarioError(f"control period {control_period!r} s must be > 0")
+        x = 2.0 * math.pi * self.bandwidth_hz * tc
+        self.a = math.exp(-x)
+        self._mean = -math.expm1(-x) / x
+        self._y = None if y0 is None else np.array(y0, dtype=float)
 
     @property
     def state(self) -> np.ndarray | None:
-        """The applied torque at the next tick ``τ_k`` ``(nv, N)``, None before the first."""
+        """The lag's torque ``τ_k`` at the next tick ``(nv, N)`` (N·m), None before the first."""
         return self._y
 
-    def step(self, u: np.ndarray) -> np.ndarray:
-        """Hold the command ``u`` ``(nv, N)`` over one period: the torque at each offset,
-        ``(S, nv, N)``; the state advances to the period's end. The first call starts at ``u``
-        when :meth:`reset` was not called."""
-        if self._y is None:
-            self.reset(u)
-        y = self._y
-        assert y is not None
-        out = u[None] + (y - u)[None] * self._decay
+    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
+        """The torque held over period ``k`` under the command ``u`` ``(nv, N)`` (its mean over
+        the period); the state advances to the period's end."""
+        y = self._y if self._y is not None else u
+        out = u + (y - u) * self._mean
         self._y = self.a * y + (1.0 - self.a) * u
         return out

@@ -203,7 +203,8 @@ def test_delay_shifts_the_applied_torque_by_exactly_k_ticks():
     u = rng.normal(size=(40, 2, 3))  # 40 ticks of a (nv=2, N=3) command
     for k in (0, 1, 3):
         delay = TransportDelay(k)
-        applied = np.array([delay.step(u[i]) for i in range(len(u))])
+        delay.reset(2, 3, 1e-3)
+        applied = np.array([delay(i, u[i]) for i in range(len(u))])
         assert np.array_equal(applied[k:], u[:len(u) - k])
         assert np.array_equal(applied[:k], np.repeat(u[:1], k, axis=0))  # held first command
     for bad in (-1, 1.5, True):
@@ -212,26 +213,25 @@ def test_delay_shifts_the_applied_torque_by_exactly_k_ticks():
 
 
 def test_lag_step_response_matches_the_closed_form():
+    """A unit step from rest: τ(t_k) = 1 − exp(−2π f t_k) at the ticks; the torque held over a
+    period is the closed form's mean over it."""
     f, tc = 20.0, 1e-3
-    offsets = np.array([0.0, 0.25e-3, 0.5e-3, 1e-3])
-    lag = FirstOrderLag(f, tc, offsets)
-    lag.reset(np.zeros((2, 1)))
-    ticks = []
+    w = 2 * np.pi * f
+    lag = FirstOrderLag(f)
+    lag.reset(2, 1, tc, y0=np.zeros((2, 1)))
     for k in range(100):
-        out = lag.step(np.ones((2, 1)))
-        t = k * tc + offsets
-        assert out[:, :, 0] == pytest.approx(np.repeat(1 - np.exp(-2 * np.pi * f * t)[:, None],
-                                                       2, axis=1), abs=1e-14)
-        ticks.append(out[0, 0, 0])
-    assert ticks[-1] == pytest.approx(1 - np.exp(-2 * np.pi * f * 99 * tc), abs=1e-14)
-    assert 0.99 < ticks[-1] < 1.0
-    fast = FirstOrderLag(1e9, tc)
-    fast.reset(np.zeros((1, 1)))
-    fast.step(np.ones((1, 1)))
-    assert fast.step(np.full((1, 1), 2.0))[0, 0, 0] == pytest.approx(1.0)  # f → ∞: the held command
+        tk = k * tc
+        assert lag.state[:, 0] == pytest.approx([1 - np.exp(-w * tk)] * 2, abs=1e-14)
+        held = lag(k, np.ones((2, 1)))
+        mean = 1 - (np.exp(-w * tk) - np.exp(-w * (tk + tc))) / (w * tc)
+        assert held[:, 0] == pytest.approx([mean] * 2, abs=1e-14)
+    assert 0.99 < lag.state[0, 0] < 1.0
+    fast = FirstOrderLag(1e9)
+    fast.reset(1, 1, tc, y0=np.zeros((1, 1)))
+    assert fast(0, np.full((1, 1), 2.0))[0, 0] == pytest.approx(2.0, rel=1e-5)  # f → ∞
     for bad in (0.0, -5.0, float("nan")):
         with pytest.raises(ScenarioError):
-            FirstOrderLag(bad, tc)
+            FirstOrderLag(bad)
 
 
 def test_stiff_friction_is_refused_for_rk4():
