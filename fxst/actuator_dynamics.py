@@ -16,6 +16,7 @@ run's start adds no zero-torque drop of its own.
   is ``τ_k``). The held torque of period ``k`` is the lag's mean over it,
   ``u_k + (τ_k − u_k)(1 − a) / (2π f T_c)``: the plant gets the exact impulse ``∫τ dt`` of every
   period, and ``f → ∞`` gives back the command itself (not the command one tick late).
+"""
 
 from __future__ import annotations
 
