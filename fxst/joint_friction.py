@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -45,7 +46,7 @@ from fxst.errors import ScenarioError
 
 __all__ = ["JointFriction", "DEFAULT_V_SMOOTH_RAD_S", "FRICTION_SPECS", "friction_from_spec",
            "with_armature", "armature_from_spec", "friction_rate_s_inv", "check_rk4_step",
-           "RK4_REAL_STABILITY"]
+           "RK4_REAL_STABILITY", "NominalWithFriction"]
 
 #: RK4's stability limit on the negative real axis, ``|λ dt| ≤ 2.785``
 RK4_REAL_STABILITY = 2.785
@@ -256,3 +257,31 @@ def check_rk4_step(model: pin.Model, q: np.ndarray, friction: JointFriction, dt_
             f"larger friction smoothing velocity (now {friction.v_smooth_rad_s:g} rad/s), or "
             "--plant mujoco-native")
     return rate
+
+
+class NominalWithFriction:
+    """A nominal model that knows the joint friction (``--nominal-friction``): the controller's
+    ``rnea(q, v, a) = M a + h − τ_f(v)`` (the torque that also overcomes friction) and
+    ``aba(q, v, u) = M⁻¹ (u + τ_f(v) − h)``; every other attribute is the wrapped model's
+    (``mass_matrix``, ``gravity``, ``integrate``, ...). Shapes and units as
+    :class:`fxst.dynamics.Dynamics`.
+
+    Args:
+        dynamics: the nominal dynamics (a ``Dynamics`` or ``PoolDynamics``).
+        friction: the friction the controller assumes.
+    """
+
+    def __init__(self, dynamics: Any, friction: JointFriction) -> None:
+        self.dynamics = dynamics
+        self.friction = friction
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.dynamics, name)
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``M a + h − τ_f(v)`` (N·m), ``(nv, N)``."""
+        return self.dynamics.rnea(q, v, a) - self.friction.torque(v)
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """``M⁻¹ (τ + τ_f(v) − h)`` (rad/s²), ``(nv, N)``."""
+        return self.dynamics.aba(q, v, tau + self.friction.torque(v))

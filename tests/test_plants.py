@@ -271,3 +271,19 @@ def test_payload_composes_with_a_perturbation(two_link):
                            links.model.inertias[other].toDynamicParameters(), atol=1e-14)
     assert sched.at(0.5).inertias[jid].mass == pytest.approx(
         links.at(0.5).inertias[jid].mass + 1.0)
+
+
+def test_a_nominal_model_that_knows_the_friction(two_link):
+    from fxst.dynamics import Dynamics
+    from fxst.joint_friction import NominalWithFriction
+
+    fr = JointFriction.of((0.5, 0.2), (1.0, 0.3), 2)
+    plain = Dynamics(two_link.model)
+    nominal = NominalWithFriction(plain, fr)
+    rng = np.random.default_rng(5)
+    q, v, a = rng.normal(size=(3, 2, 4))
+    u = nominal.rnea(q, v, a)
+    assert np.allclose(u - plain.rnea(q, v, a), -fr.torque(v), atol=1e-12)
+    assert np.allclose(nominal.aba(q, v, u), a, atol=1e-10)  # its own inverse
+    assert np.array_equal(nominal.gravity(q[:, 0]), plain.gravity(q[:, 0]))
+    assert nominal.nv == 2
