@@ -6,17 +6,35 @@ The command a controller returns is checked by the loop first (shape, finiteness
 torque is what the plant integrates, what the metrics and the recorded ``u`` see, and what the
 controller's ``derivative`` is told.
 
-Today's stage: :class:`Saturation` (clip at the URDF effort limits, time clipped counted).
+Stages, in the order the engine chains them (:func:`fxst.engine.run_batch`): a transport
+:class:`TransportDelay` of whole ticks (communication), then the motor's :class:`FirstOrderLag`,
+then :class:`Saturation` (clip at the URDF effort limits, time clipped counted): the torque limit
+acts on what the motor delivers. The torque a stage returns is held over the control period
+(zero-order hold, like the command). Before the first command the actuator is taken to have been
+holding it (the delay's buffer and the lag's state start at the command of tick 0): the run's
+start adds no zero-torque drop of its own.
+
+- :class:`TransportDelay` of ``K`` ticks: the torque applied over period ``k`` is the command of
+  tick ``k − K`` (a ring buffer of ``K`` commands). ``K = 0`` is the identity.
+- :class:`FirstOrderLag` of bandwidth ``f`` (Hz): ``τ̇ = 2π f (u − τ)`` driven by the held
+  command, solved exactly over each period ``T_c``: ``τ(t_k + s) = u_k + (τ_k − u_k) e^{−2π f s}``,
+  so ``τ_{k+1} = a τ_k + (1 − a) u_k`` with ``a = e^{−2π f T_c}`` (:attr:`FirstOrderLag.state`
+  is ``τ_k``). The torque held over period ``k`` is the lag's mean over it,
+  ``u_k + (τ_k − u_k)(1 − a) / (2π f T_c)``: the plant gets the exact impulse ``∫τ dt`` of every
+  period, and ``f → ∞`` gives back the command itself (not the command one tick late).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["ActuatorStage", "Actuator", "Saturation"]
+from fxst.errors import ScenarioError
+
+__all__ = ["ActuatorStage", "Actuator", "Saturation", "TransportDelay", "FirstOrderLag"]
 
 
 @runtime_checkable
@@ -90,3 +108,79 @@ class Actuator:
             if isinstance(stage, Saturation):
                 return stage.saturated_s
         return None
+
+
+class TransportDelay:
+    """A delay of ``ticks`` control ticks on a ``(nv, N)`` torque.
+
+    Args:
+        ticks: ``K`` ≥ 0, whole control periods.
+    """
+
+    def __init__(self, ticks: int) -> None:
+        if isinstance(ticks, bool) or not isinstance(ticks, (int, np.integer)) or ticks < 0:
+            raise ScenarioError(f"actuator delay {ticks!r} must be a whole number of control "
+                                "ticks >= 0")
+        self.ticks = int(ticks)
+        self._buf: np.ndarray | None = None
+        self._i = 0
+
+    def reset(self, nv: int, n_runs: int, control_period: float) -> None:
+        """Start a run: the buffer fills with the command of tick 0 at the first call."""
+        self._buf = None
+        self._i = 0
+
+    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
+        """Push the command ``u`` ``(nv, N)`` of tick ``k``, return that of tick ``k − K``."""
+        if self.ticks == 0:
+            return u
+        if self._buf is None:
+            self._buf = np.repeat(np.asarray(u, dtype=float)[None], self.ticks, axis=0)
+        buf = self._buf
+        out = buf[self._i].copy()
+        buf[self._i] = u
+        self._i = (self._i + 1) % self.ticks
+        return out
+
+
+class FirstOrderLag:
+    """The exact first-order lag ``τ̇ = 2π f (u − τ)`` of a command held over each period.
+
+    Args:
+        bandwidth_hz: ``f`` > 0 (Hz), the −3 dB frequency.
+    """
+
+    def __init__(self, bandwidth_hz: float) -> None:
+        f = float(bandwidth_hz)
+        if not (math.isfinite(f) and f > 0):
+            raise ScenarioError(f"actuator bandwidth {bandwidth_hz!r} Hz must be a finite "
+                                "number > 0")
+        self.bandwidth_hz = f
+        self.a = 1.0  # e^{−2π f T_c}, set by reset
+        self._mean = 0.0  # (1 − a) / (2π f T_c)
+        self._y: np.ndarray | None = None
+
+    def reset(self, nv: int, n_runs: int, control_period: float, *,
+              y0: np.ndarray | None = None) -> None:
+        """Start a run with control period ``control_period`` (s); the lag's torque at tick 0 is
+        ``y0`` ``(nv, N)`` (N·m), default the first command."""
+        tc = float(control_period)
+        if not (math.isfinite(tc) and tc > 0):
+            raise ScenarioError(f"control period {control_period!r} s must be > 0")
+        x = 2.0 * math.pi * self.bandwidth_hz * tc
+        self.a = math.exp(-x)
+        self._mean = -math.expm1(-x) / x
+        self._y = None if y0 is None else np.array(y0, dtype=float)
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """The lag's torque ``τ_k`` at the next tick ``(nv, N)`` (N·m), None before the first."""
+        return self._y
+
+    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
+        """The torque held over period ``k`` under the command ``u`` ``(nv, N)`` (its mean over
+        the period); the state advances to the period's end."""
+        y = self._y if self._y is not None else u
+        out = u + (y - u) * self._mean
+        self._y = self.a * y + (1.0 - self.a) * u
+        return out

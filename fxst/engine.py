@@ -18,14 +18,15 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from fxst.actuator import Actuator, Saturation
+from fxst.actuator import Actuator, FirstOrderLag, Saturation, TransportDelay
 from fxst.clock import Clock
 from fxst.controllers.base import Controller
 from fxst.dynamics import Dynamics, PoolDynamics, default_threads
 from fxst.errors import ScenarioError
+from fxst.joint_friction import JointFriction, NominalWithFriction
 from fxst.loop import run_loop
 from fxst.metrics import Metrics
-from fxst.plant import PinocchioPlant
+from fxst.plant import PinocchioPlant, Plant
 from fxst.recorder import Recorder, check_memory
 from fxst.running_metrics import RunningMetrics
 from fxst.scenario import ResolvedRun
@@ -95,13 +96,22 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     use_pool = backend == "pool" or (backend == "auto" and n_runs > 1)
     if use_pool and threads is None:
         threads = min(default_threads(), max(1, n_runs // COLUMNS_PER_THREAD))
-    nominal = PoolDynamics(model, threads) if use_pool else Dynamics(model)
+    nominal: Dynamics = PoolDynamics(model, threads) if use_pool else Dynamics(model)
     assert s.perturbation is not None and s.disturbance is not None and s.reference is not None
-    plant = PinocchioPlant(model, s.perturbation, s.disturbance, clock, n_runs=n_runs,
-                           pool=use_pool, threads=threads or 1)
+    friction = run.joint_friction
+    if s.nominal_friction and friction is not None:
+        nominal = NominalWithFriction(nominal, friction)  # type: ignore[assignment]
+    plant = _plant(run, clock, n_runs, use_pool, threads or 1, friction)
     saturation = (Saturation(run.effort_limit, clock.n_ticks)
                   if run.effort_limit is not None else None)
-    actuator = Actuator((saturation,) if saturation is not None else ())
+    stages: list = []  # delay -> lag -> saturation (fxst.actuator)
+    if s.actuator_delay_ticks:
+        stages.append(TransportDelay(s.actuator_delay_ticks))
+    if s.actuator_bandwidth_hz is not None:
+        stages.append(FirstOrderLag(s.actuator_bandwidth_hz))
+    if saturation is not None:
+        stages.append(saturation)
+    actuator = Actuator(stages)
     sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
               else None)
     recorder = Recorder(model.nq, nv, n_runs, clock.n_ticks, record_every)
@@ -124,3 +134,17 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     return EngineResult(tuple(per_run), out.failed, out.t_fail, out.e0.T.copy(), recorder.t,
                         recorder.arrays(), sat)
 
+
+def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int,
+           friction: JointFriction | None) -> Plant:
+    """The scenario's plant (``Scenario.plant``) with its friction, armature and payload."""
+    s = run.scenario
+    assert s.perturbation is not None and s.disturbance is not None
+    parts = {"friction": friction, "armature_kgm2": run.armature_kgm2, "payload": s.payload}
+    if s.plant == "pinocchio":
+        return PinocchioPlant(run.robot.model, s.perturbation, s.disturbance, clock,
+                              n_runs=n_runs, pool=pool, threads=threads, **parts)
+    from fxst.mujoco_plant import MujocoPlant
+
+    return MujocoPlant(run.robot, s.perturbation, s.disturbance, clock, n_runs=n_runs,
+                       native=s.plant == "mujoco-native", **parts)

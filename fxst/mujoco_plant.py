@@ -40,11 +40,20 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from fxst.errors import MissingExtraError, RobotError
+from fxst.clock import Clock
+from fxst.disturbance import Disturbance
+from fxst.errors import MissingExtraError, RobotError, ScenarioError
+from fxst.integrator import rk4_zoh
+from fxst.joint_friction import JointFriction
+from fxst.payload import Payload, ScheduledInertials
+from fxst.perturbation import Perturbation, PerturbedModel
 from fxst.robot import Robot
 
-__all__ = ["import_mujoco", "urdf_for_mujoco", "MujocoModel", "NATIVE_INTEGRATOR"]
+__all__ = ["import_mujoco", "urdf_for_mujoco", "MujocoModel", "MujocoPlant", "NATIVE_INTEGRATOR",
+           "FRICTION_SOLIMP"]
 
+#: Stage times sampled at once for the time-dependent parts (as :mod:`fxst.plant`)
+BLOCK_STAGES = 4096
 #: MuJoCo's integrator in the native mode (``mjINT_IMPLICITFAST``: damping implicit)
 NATIVE_INTEGRATOR = "implicitfast"
 #: ``dof_solimp`` of the friction loss in the native mode (MuJoCo's ``solimpfriction``)
@@ -209,6 +218,7 @@ class MujocoModel:
         m.dof_simplenum[:] = 0
         self.set_inertials(inertials if inertials is not None else pmodel)
         self._all_flags = int(m.opt.disableflags)
+        self._datas: list = []
         self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
         self._euclidean = pmodel.nq == pmodel.nv
         order = np.arange(self.nv)
@@ -273,22 +283,130 @@ class MujocoModel:
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n_steps: int = 1
              ) -> tuple[np.ndarray, np.ndarray]:
         """Advance ``n_steps`` MuJoCo timesteps with ``τ`` held (N·m), MuJoCo's own integrator
-        and constraints on (friction loss): the new ``(q, v)``, shapes as given."""
-        mujoco, m, d = self.mujoco, self.model, self.data
+        and constraints on (friction loss): the new ``(q, v)``, shapes as given. Each column has
+        its own ``MjData`` (its solver's warm start), so a column's result does not depend on
+        the others."""
+        mujoco, m = self.mujoco, self.model
         m.opt.disableflags = self._all_flags
+        n = tau.shape[1]
+        if len(self._datas) != n:
+            self._datas = [mujoco.MjData(m) for _ in range(n)]
         q_out, v_out = np.empty_like(q, dtype=float), np.empty_like(v, dtype=float)
-        for j in range(tau.shape[1]):
-            self._load(q[:, j], v[:, j], tau[:, j])
-            mujoco.mj_forward(m, d)  # a fresh warm start: columns do not share solver state
-            d.qacc_warmstart[:] = 0.0
+        idx, angle = self._idx_cos, self.angle
+        sin_idx = idx[angle] + 1
+        for j, d in enumerate(self._datas):
+            d.qpos[self.qpos_adr] = self.qpos(q[:, j])
+            d.qvel[self.dof_adr] = v[:, j]
+            d.qfrc_applied[self.dof_adr] = tau[:, j]
             for _ in range(n_steps):
                 mujoco.mj_step(m, d)
-            angle = d.qpos[self.qpos_adr]
-            qj = np.empty(q.shape[0])
-            idx = self._idx_cos
-            qj[idx] = np.where(self.angle, np.cos(angle), angle)
-            sin_idx = idx[self.angle] + 1
-            qj[sin_idx] = np.sin(angle[self.angle])
-            q_out[:, j] = qj
+            th = d.qpos[self.qpos_adr]
+            qj = q_out[:, j]
+            qj[idx] = np.where(angle, np.cos(th), th)
+            qj[sin_idx] = np.sin(th[angle])
             v_out[:, j] = d.qvel[self.dof_adr]
         return q_out, v_out
+
+
+class MujocoPlant:
+    """A :class:`fxst.plant.Plant` simulated by MuJoCo (``--plant mujoco`` / ``mujoco-native``).
+
+    The same parts as :class:`fxst.plant.PinocchioPlant` — perturbed inertials (copied into
+    MuJoCo's bodies at each stage where they change), ``d(t)``, friction, armature, payload —
+    with MuJoCo in place of Pinocchio's ABA:
+
+    - ``native=False`` (``mujoco``): the loop's RK4 under the zero-order hold on MuJoCo's
+      forward dynamics, friction the smooth ``τ_f(v)`` added to the torque: with no friction it
+      is Pinocchio's plant computed by another library (equal to ~1e-12 over a run).
+    - ``native=True`` (``mujoco-native``): MuJoCo's own integrator (``implicitfast``) at the plant
+      step ``dt``, ``d`` and the inertials taken at each step's start, viscous friction as
+      ``dof_damping`` (implicit) and Coulomb friction as ``dof_frictionloss`` (a constraint:
+      exact stick–slip). :meth:`accel` (the loop's ``η`` record) is then MuJoCo's forward
+      dynamics with the damping but without the friction loss (a constraint force).
+
+    Args:
+        robot: the fxst robot; its nominal model is the base of the plant's inertials.
+        perturbation, disturbance, clock: as :class:`fxst.plant.PinocchioPlant`.
+        n_runs: columns ``N``.
+        native: MuJoCo's own integrator (see above).
+        friction, armature_kgm2, payload: as :class:`fxst.plant.PinocchioPlant`.
+    """
+
+    def __init__(self, robot: Robot, perturbation: Perturbation, disturbance: Disturbance,
+                 clock: Clock, *, n_runs: int, native: bool = False,
+                 friction: JointFriction | None = None, armature_kgm2: np.ndarray | None = None,
+                 payload: Payload | None = None) -> None:
+        model = robot.model
+        nv = model.nv
+        if len(disturbance.terms) != nv:
+            raise ScenarioError(f"disturbance has {len(disturbance.terms)} terms; the robot has "
+                                f"{nv} joints")
+        self.nq, self.nv, self.clock, self.native = model.nq, nv, clock, native
+        self.disturbance = disturbance
+        self.friction = friction if friction is not None and not friction.is_zero else None
+        self.perturbed = not perturbation.is_zero or (payload is not None
+                                                      and not payload.constant)
+        self._inertials: PerturbedModel | ScheduledInertials = (
+            ScheduledInertials(model, perturbation, payload) if payload is not None
+            else PerturbedModel(model, perturbation))
+        self._joint_ids = (self._inertials.joint_ids
+                           if isinstance(self._inertials, ScheduledInertials) else
+                           tuple(model.getJointId(lp.joint) for lp in perturbation.links))
+        fr = self.friction if native else None
+        self.mujoco_model = MujocoModel(
+            robot, inertials=self._inertials.at(0.0), armature_kgm2=armature_kgm2,
+            damping_Nms_rad=None if fr is None else np.asarray(fr.viscous_Nms_rad),
+            frictionloss_Nm=None if fr is None else np.asarray(fr.coulomb_Nm),
+            timestep_s=clock.dt)
+        self._lo, self._hi, self._synced = 0, 0, -1
+        self._d = np.zeros((0, nv, 1))
+        self._euclidean = model.nq == nv
+        self._model = model
+
+    def _refill(self, h: int) -> None:
+        lo, hi = h, min(h + BLOCK_STAGES, self.clock.n_stages)
+        if hi <= lo:
+            raise IndexError(f"stage {h} is past the horizon ({self.clock.n_stages} stages)")
+        t = self.clock.stage_times(lo, hi)
+        self._d = (self.disturbance.sample(t) if not self.disturbance.is_zero
+                   else np.zeros((hi - lo, self.nv)))[:, :, None]
+        if self.perturbed:
+            self._inertials.precompute(t)
+        self._lo, self._hi, self._synced = lo, hi, -1
+
+    def _stage(self, h: int) -> int:
+        """Bring the time-dependent parts to stage ``h``; the index into the block."""
+        if not self._lo <= h < self._hi:
+            self._refill(h)
+        i = h - self._lo
+        if self.perturbed and h != self._synced:
+            self.mujoco_model.set_inertials(self._inertials.at_index(i), self._joint_ids)
+            self._synced = h
+        return i
+
+    def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` under the applied ``tau``."""
+        i = self._stage(h)
+        tau = tau + self._d[i]
+        if self.friction is not None and not self.native:
+            tau = tau + self.friction.torque(v)
+        return self.mujoco_model.aba(q, v, tau)
+
+    def integrate(self, q: np.ndarray, dv: np.ndarray) -> np.ndarray:
+        """``q ⊕ dv`` (``pin.integrate``), ``(nq, N)``."""
+        if self._euclidean:
+            return q + dv
+        out = np.empty_like(q)
+        for j in range(q.shape[1]):
+            out[:, j] = pin.integrate(self._model, q[:, j], dv[:, j])
+        return out
+
+    def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
+                a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``m`` plant steps from stage ``h0`` under the held torque ``u`` (N·m)."""
+        if not self.native:
+            return rk4_zoh(self.accel, self.integrate, q, v, u, h0, m, self.clock.dt, a_first)
+        for j in range(m):
+            i = self._stage(h0 + 2 * j)
+            q, v = self.mujoco_model.step(q, v, u + self._d[i], 1)
+        return q, v

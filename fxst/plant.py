@@ -6,7 +6,12 @@ perturbed copy of the nominal Pinocchio model (link inertials scaled by a schedu
 :mod:`fxst.perturbation`) driven by the applied torque plus the disturbance ``d(t)``
 (:mod:`fxst.disturbance`), integrated by RK4 under a zero-order hold (:mod:`fxst.integrator`):
 
-    a = aba_true(q, v, τ + d(t))
+    a = aba_true(q, v, τ + d(t) + τ_f(v))
+
+and, when the scenario asks (:mod:`fxst.joint_friction`, :mod:`fxst.payload`): the joint
+friction ``τ_f(v)`` (none by default), rotor inertia (``model.armature`` of the copy) and a
+payload fixed to a frame (a constant one is added to the copy once; a scheduled one, or one with
+a perturbation, through :class:`fxst.payload.ScheduledInertials` at each stage).
 
 Everything that depends on time alone (the perturbed inertials, ``d``) is sampled in blocks of
 :data:`BLOCK_STAGES` stage times, so memory does not grow with the horizon.
@@ -29,6 +34,8 @@ from fxst.disturbance import Disturbance
 from fxst.dynamics import ABA_CONVENTION, Dynamics, PoolDynamics
 from fxst.errors import ScenarioError
 from fxst.integrator import Accel, rk4_zoh
+from fxst.joint_friction import JointFriction, with_armature
+from fxst.payload import Payload, ScheduledInertials
 from fxst.perturbation import Perturbation, PerturbedModel
 
 __all__ = ["Plant", "PinocchioPlant", "BLOCK_STAGES"]
@@ -65,24 +72,43 @@ class PinocchioPlant:
         n_runs: columns ``N``.
         pool: True for the ``ModelPool`` backend (``N > 1``), False for ``pin.aba`` per column.
         threads: OpenMP threads of the pool backend.
+        friction: joint friction ``τ_f(v)`` added to the applied torque (None: none).
+        armature_kgm2: rotor inertia per joint ``(nv,)`` (kg·m², None: the model's).
+        payload: a payload on the plant (None: none).
     """
 
     def __init__(self, model: pin.Model, perturbation: Perturbation, disturbance: Disturbance,
-                 clock: Clock, *, n_runs: int, pool: bool, threads: int = 1) -> None:
+                 clock: Clock, *, n_runs: int, pool: bool, threads: int = 1,
+                 friction: JointFriction | None = None,
+                 armature_kgm2: np.ndarray | None = None,
+                 payload: Payload | None = None) -> None:
         nv = model.nv
         if len(disturbance.terms) != nv:
             raise ScenarioError(f"disturbance has {len(disturbance.terms)} terms; the robot has "
                                 f"{nv} joints")
         self.nq, self.nv, self.clock = model.nq, nv, clock
         self.perturbation, self.disturbance = perturbation, disturbance
-        self._perturbed_model = PerturbedModel(model, perturbation)
-        self.model = self._perturbed_model.model
+        if armature_kgm2 is not None:
+            model = with_armature(model, armature_kgm2)
         self.perturbed = not perturbation.is_zero
+        if payload is not None and payload.constant and not self.perturbed:
+            model = payload.applied(model)  # once, at construction: no cost per stage
+            payload = None
+        self._perturbed_model: PerturbedModel | ScheduledInertials
+        if payload is not None:
+            self._perturbed_model = ScheduledInertials(model, perturbation, payload)
+            self.perturbed = True
+        else:
+            self._perturbed_model = PerturbedModel(model, perturbation)
+        self.model = self._perturbed_model.model
+        self.friction = friction if friction is not None and not friction.is_zero else None
         self.disturbed = not disturbance.is_zero
         self.dynamics: Dynamics = (PoolDynamics(self.model, threads) if pool
                                    else Dynamics(self.model))
         self.euclidean = self.dynamics.euclidean
-        self._joint_ids = tuple(self.model.getJointId(lp.joint) for lp in perturbation.links)
+        self._joint_ids = (self._perturbed_model.joint_ids
+                           if isinstance(self._perturbed_model, ScheduledInertials) else
+                           tuple(self.model.getJointId(lp.joint) for lp in perturbation.links))
         self._lo, self._hi = 0, 0
         self._d = np.zeros((0, nv, 1))
         self._block: list = [0, 0, self._d]  # lo, length, d: read by the single-run closure
@@ -93,6 +119,12 @@ class PinocchioPlant:
             self.accel = self._single_run_accel()  # type: ignore[method-assign]
         else:
             self.accel = self._accel_serial  # type: ignore[method-assign]
+        if self.friction is not None and not (n_runs == 1 and not pool):
+            rigid, torque = self.accel, self.friction.torque
+
+            def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+                return rigid(h, q, v, tau + torque(v))
+            self.accel = accel  # type: ignore[method-assign]
 
     def _refill(self, h: int) -> None:
         """Sample the time-dependent parts for the block of stages starting at ``h``."""
@@ -112,6 +144,23 @@ class PinocchioPlant:
         aba, model, data, world = pin.aba, self.model, self.dynamics.data, ABA_CONVENTION
         at_index = self._perturbed_model.at_index if self.perturbed else None
         block, refill = self._block, self._refill
+        if self.friction is not None:  # the friction torque inlined: one call less per stage
+            b = np.asarray(self.friction.viscous_Nms_rad)[:, None]
+            f = np.asarray(self.friction.coulomb_Nm)[:, None]
+            inv_vs, tanh = 1.0 / self.friction.v_smooth_rad_s, np.tanh
+
+            def accel_friction(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+                               ) -> np.ndarray:
+                i = h - block[0]
+                if not 0 <= i < block[1]:
+                    refill(h)
+                    i = 0
+                if at_index is not None:
+                    at_index(i)
+                return aba(model, data, q, v, tau + block[2][i] - b * v - f * tanh(v * inv_vs),
+                           world)[:, None]
+
+            return accel_friction
 
         def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
             i = h - block[0]

@@ -12,6 +12,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from fxst import disturbance as dist_mod
 from fxst import joint_limits
 from fxst import perturbation as pert_mod
@@ -20,12 +22,25 @@ from fxst.controllers.base import default_params, get_controller, set_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.disturbance import Disturbance
 from fxst.errors import ScenarioError
+from fxst.joint_friction import (
+    DEFAULT_V_SMOOTH_RAD_S,
+    JointFriction,
+    armature_from_spec,
+    check_rk4_step,
+    friction_from_spec,
+    with_armature,
+)
+from fxst.payload import Payload
 from fxst.perturbation import Perturbation
 from fxst.reference import Reference, section51
 from fxst.robot import Robot, load_robot
 from fxst.sensors import SensorModel
 
-__all__ = ["Scenario", "ScenarioError", "ResolvedRun", "resolve", "robot_defaults"]
+__all__ = ["Scenario", "ScenarioError", "ResolvedRun", "resolve", "robot_defaults", "PLANTS"]
+
+#: the plants a scenario can name: Pinocchio's ABA, MuJoCo's forward dynamics under the loop's
+#: RK4, MuJoCo's own integrator (exact Coulomb friction); see ``docs/plants.md``
+PLANTS = ("pinocchio", "mujoco", "mujoco-native")
 
 
 
@@ -39,6 +54,15 @@ class Scenario:
     is reported in the metrics). ``sensors``: what the controller measures (encoder
     quantisation, noise); ``None`` is the true state. ``joints``: the joints to drive, the
     others locked (``None``: the catalogue's choice, see :mod:`fxst.catalog`).
+
+    The plant's own parts (``docs/plants.md``; the controller's nominal model knows none of them,
+    except the friction with ``nominal_friction``): ``friction`` a spec of
+    :func:`fxst.joint_friction.friction_from_spec` (``none``, ``urdf``, ``urdf*K``, ``B,F``) with
+    the Coulomb smoothing velocity ``friction_v_smooth_rad_s``; ``armature`` (``none``, or
+    kg·m² for every joint or one per joint joined by ``/``); ``payload``
+    (:class:`fxst.payload.Payload`); the actuator's ``actuator_delay_ticks`` (whole control
+    ticks) and ``actuator_bandwidth_hz`` (a first-order lag, ``None``: none); ``plant``, one of
+    :data:`PLANTS`.
     """
 
     robot: str = "two_link"
@@ -60,6 +84,14 @@ class Scenario:
     record_every: int = 1
     saturate: bool = False
     sensors: SensorModel | None = None
+    friction: str = "none"
+    friction_v_smooth_rad_s: float = DEFAULT_V_SMOOTH_RAD_S
+    armature: str = "none"
+    payload: Payload | None = None
+    actuator_delay_ticks: int = 0
+    actuator_bandwidth_hz: float | None = None
+    plant: str = "pinocchio"
+    nominal_friction: bool = False
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with ``changes`` applied."""
@@ -71,6 +103,7 @@ class Scenario:
         for k in ("perturbation", "disturbance", "reference"):
             d[k] = d[k].to_dict() if d[k] is not None else None
         d["sensors"] = dataclasses.asdict(self.sensors) if self.sensors is not None else None
+        d["payload"] = self.payload.to_dict() if self.payload is not None else None
         for k in ("x0", "v0", "package_dirs", "joints"):
             d[k] = list(d[k]) if d[k] is not None else None
         d["gains"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.gains.items()}
@@ -94,6 +127,8 @@ class Scenario:
                 kw[k] = tuple(kw[k])
         if kw.get("sensors") is not None:
             kw["sensors"] = SensorModel(**kw["sensors"])
+        if kw.get("payload") is not None:
+            kw["payload"] = Payload.from_dict(kw["payload"])
         if "gains" in kw:
             kw["gains"] = {k: tuple(v) if isinstance(v, list) else v
                            for k, v in kw["gains"].items()}
@@ -163,6 +198,17 @@ class ResolvedRun:
         return self.controller_cls(**self.scenario.gains)
 
     @property
+    def joint_friction(self) -> JointFriction | None:
+        """The plant's joint friction (None: none), from ``scenario.friction``."""
+        return friction_from_spec(self.scenario.friction, self.robot.model,
+                                  v_smooth_rad_s=self.scenario.friction_v_smooth_rad_s)
+
+    @property
+    def armature_kgm2(self) -> np.ndarray | None:
+        """The plant's rotor inertia per joint ``(nv,)`` (kg·m²; None: none)."""
+        return armature_from_spec(self.scenario.armature, self.robot.nv)
+
+    @property
     def effort_limit(self) -> tuple[float, ...] | None:
         """The URDF effort limits (N·m) when the scenario saturates, else ``None``."""
         if not self.scenario.saturate:
@@ -199,4 +245,31 @@ def resolve(scenario: Scenario, robot: Robot | None = None) -> ResolvedRun:
     if isinstance(s.record_every, bool) or not isinstance(s.record_every, int) \
             or s.record_every < 1:
         raise ScenarioError(f"record_every={s.record_every!r} must be an integer >= 1")
+    _check_plant_parts(s, robot)
     return ResolvedRun(s, robot, cls, params, m, n_ticks)
+
+
+def _check_plant_parts(s: Scenario, robot: Robot) -> None:
+    """ScenarioError (MissingExtraError for MuJoCo) on a plant part that cannot be used."""
+    from fxst.actuator import FirstOrderLag, TransportDelay
+
+    if s.plant not in PLANTS:
+        raise ScenarioError(f"unknown plant {s.plant!r}; accepted: {', '.join(PLANTS)}")
+    if s.plant != "pinocchio":
+        from fxst.mujoco_plant import import_mujoco
+
+        import_mujoco()
+    friction = friction_from_spec(s.friction, robot.model,
+                                  v_smooth_rad_s=s.friction_v_smooth_rad_s)
+    armature = armature_from_spec(s.armature, robot.nv)
+    if s.nominal_friction and friction is None:
+        raise ScenarioError("nominal_friction (--nominal-friction) needs a friction "
+                            "(--friction); the scenario has none")
+    if friction is not None and s.plant != "mujoco-native":
+        model = with_armature(robot.model, armature) if armature is not None else robot.model
+        check_rk4_step(model, robot.home, friction, s.dt_s, f"robot {robot.name!r}")
+    if s.payload is not None:
+        s.payload.frame_name(robot.model)  # an unknown frame, no end-effector: ScenarioError
+    TransportDelay(s.actuator_delay_ticks)
+    if s.actuator_bandwidth_hz is not None:
+        FirstOrderLag(s.actuator_bandwidth_hz)

@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from fxst import load_robot
-from fxst.actuator_dynamics import FirstOrderLag, TransportDelay
+from fxst.actuator import FirstOrderLag, TransportDelay
 from fxst.errors import ScenarioError
 from fxst.joint_friction import (
     JointFriction,
