@@ -49,8 +49,8 @@ from fxst.payload import Payload, ScheduledInertials
 from fxst.perturbation import Perturbation, PerturbedModel
 from fxst.robot import Robot
 
-__all__ = ["import_mujoco", "urdf_for_mujoco", "MujocoModel", "MujocoPlant", "NATIVE_INTEGRATOR",
-           "FRICTION_SOLIMP"]
+__all__ = ["import_mujoco", "urdf_for_mujoco", "check_compiles", "MujocoModel", "MujocoPlant",
+           "NATIVE_INTEGRATOR", "FRICTION_SOLIMP"]
 
 #: Stage times sampled at once for the time-dependent parts (as :mod:`fxst.plant`)
 BLOCK_STAGES = 4096
@@ -126,6 +126,23 @@ def urdf_for_mujoco(robot: Robot) -> str:
     mj = ET.SubElement(root, "mujoco")
     ET.SubElement(mj, "compiler", fusestatic="true", discardvisual="true", strippath="false")
     return ET.tostring(root, encoding="unicode")
+
+
+_COMPILED: dict[tuple, str] = {}
+
+
+def check_compiles(robot: Robot) -> None:
+    """RobotError (MuJoCo's reason, one line) when MuJoCo cannot compile the robot; the answer
+    is remembered per URDF and locked configuration (a sweep resolves many scenarios)."""
+    key = (str(robot.urdf_path), robot.locked_joints, robot.q_locked, robot.joint_names)
+    if key not in _COMPILED:
+        try:
+            MujocoModel(robot)
+            _COMPILED[key] = ""
+        except RobotError as exc:
+            _COMPILED[key] = str(exc)
+    if _COMPILED[key]:
+        raise RobotError(_COMPILED[key])
 
 
 class MujocoModel:

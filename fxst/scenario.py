@@ -256,9 +256,10 @@ def _check_plant_parts(s: Scenario, robot: Robot) -> None:
     if s.plant not in PLANTS:
         raise ScenarioError(f"unknown plant {s.plant!r}; accepted: {', '.join(PLANTS)}")
     if s.plant != "pinocchio":
-        from fxst.mujoco_plant import import_mujoco
+        from fxst.mujoco_plant import check_compiles, import_mujoco
 
         import_mujoco()
+        check_compiles(robot)
     friction = friction_from_spec(s.friction, robot.model,
                                   v_smooth_rad_s=s.friction_v_smooth_rad_s)
     armature = armature_from_spec(s.armature, robot.nv)

@@ -95,3 +95,31 @@ def test_missing_mujoco_names_the_extra(monkeypatch, two_link):
     monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
     with pytest.raises(MissingExtraError, match=r"fxst\[mujoco\]"):
         MujocoModel(two_link)
+
+
+def test_frictionless_mujoco_plant_equals_the_pinocchio_plant_over_the_paper_run():
+    """The paper's run (FixTC, Table 1 perturbation and disturbance, dt = 1e-4 s), first 0.1 s:
+    MuJoCo's forward dynamics under the loop's RK4 gives Pinocchio's trajectory to 1e-10."""
+    from fxst import Scenario, simulate
+
+    base = Scenario(duration_s=0.1)
+    pin_run = simulate(base)
+    mj_run = simulate(base.replace(plant="mujoco"))
+    assert pin_run.ok and mj_run.ok
+    for name in ("q", "v", "u"):
+        a, b = getattr(mj_run.trajectory, name), getattr(pin_run.trajectory, name)
+        assert np.abs(a - b).max() <= 1e-10 * max(1.0, np.abs(b).max()), name
+    assert np.abs(pin_run.trajectory.v).max() > 0.1  # the arm moved
+
+
+def test_native_mujoco_plant_runs_the_paper_scenario_with_exact_coulomb_friction():
+    from fxst import Scenario, simulate
+
+    base = Scenario(duration_s=0.2, friction="5,2")
+    smooth = simulate(base.replace(plant="mujoco"))
+    native = simulate(base.replace(plant="mujoco-native"))
+    assert smooth.ok and native.ok
+    e_s, e_n = smooth.trajectory.e[-1], native.trajectory.e[-1]
+    assert np.all(np.isfinite(e_n))
+    # a different integrator and friction model: close (both track), not equal
+    assert 0 < np.abs(e_s - e_n).max() < 0.05

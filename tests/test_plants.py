@@ -3,6 +3,7 @@ delay and lag (each against a closed form or a hand-built model)."""
 
 from __future__ import annotations
 
+import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -287,3 +288,80 @@ def test_a_nominal_model_that_knows_the_friction(two_link):
     assert np.allclose(nominal.aba(q, v, u), a, atol=1e-10)  # its own inverse
     assert np.array_equal(nominal.gravity(q[:, 0]), plain.gravity(q[:, 0]))
     assert nominal.nv == 2
+
+
+class OpenLoop:
+    """A torque that depends on the tick alone: u_k = sin(k / 3) · (1, 2) N·m."""
+
+    name = "open_loop"
+
+    def reset(self, nominal, q, v, e, de):
+        self.k = 0
+        return np.zeros((0, v.shape[1]))
+
+    def law(self, t, q, v, e, de, a_ref, x):
+        from fxst.controllers import ControlOutput
+
+        u = np.sin(self.k / 3.0) * np.array([[1.0], [2.0]]) * np.ones((1, v.shape[1]))
+        self.k += 1
+        return ControlOutput(u)
+
+    def derivative(self, t, q, v, e, de, u, x, out):
+        return x
+
+
+def test_delay_in_the_loop_shifts_the_applied_torque_by_k_ticks():
+    from fxst import Scenario
+    from fxst.engine import run_batch
+    from fxst.scenario import resolve
+
+    base = Scenario(duration_s=0.01, control_period_s=1e-3)
+    u = {k: run_batch(resolve(base.replace(actuator_delay_ticks=k)), controller=OpenLoop(),
+                      record_every=1).arrays["u"][:, :, 0] for k in (0, 3)}
+    assert np.array_equal(u[3][3:], u[0][:-3])
+    assert np.array_equal(u[3][:3], np.repeat(u[0][:1], 3, axis=0))
+    lag = run_batch(resolve(base.replace(actuator_bandwidth_hz=50.0)), controller=OpenLoop(),
+                    record_every=1).arrays["u"][:, :, 0]
+    assert not np.allclose(lag, u[0]) and np.abs(lag).max() < np.abs(u[0]).max()
+
+
+def test_plant_parts_in_a_batch_equal_single_runs(two_link):
+    """Friction, armature and a ramped payload (with Table 1's perturbation): a 3-column batch
+    (pool backend) and each column alone (the single-run path) agree."""
+    from fxst import Scenario, simulate
+    from fxst.sweep.batch import simulate_batch
+
+    base = Scenario(duration_s=0.05, friction="0.5,0.3", armature="0.05/0.02",
+                    payload=Payload(1.0, "tool", t0_s=0.0, t1_s=0.03))
+    scs = [base.replace(x0=(1.5 + 0.1 * i, 0.2)) for i in range(3)]
+    batch = simulate_batch(scs, two_link)
+    for i, sc in enumerate(scs):
+        single = simulate(sc, two_link)
+        np.testing.assert_allclose(single.metrics.iae_rad_s, batch.metrics[i].iae_rad_s,
+                                   rtol=1e-10)
+    plain = simulate(scs[0].replace(friction="none", armature="none", payload=None), two_link)
+    assert not np.allclose(plain.metrics.iae_rad_s, batch.metrics[0].iae_rad_s, rtol=1e-6)
+
+
+def test_scenario_plant_fields_round_trip_and_bad_values(two_link, monkeypatch):
+    from fxst import Scenario
+    from fxst.errors import MissingExtraError
+    from fxst.scenario import resolve
+
+    s = Scenario(friction="urdf*2", armature="0.1", payload=Payload(0.5, "tool", (0, 0.1, 0)),
+                 actuator_delay_ticks=2, actuator_bandwidth_hz=40.0, plant="mujoco",
+                 nominal_friction=False)
+    assert Scenario.from_dict(s.to_dict()) == s
+    assert Scenario.from_dict({k: v for k, v in Scenario().to_dict().items()
+                               if k not in ("friction", "payload", "plant")}) == Scenario()
+    bad = {"friction": "-1,0", "armature": "-0.1", "payload": Payload(1.0, "nowhere"),
+           "actuator_delay_ticks": -1, "actuator_bandwidth_hz": 0.0, "plant": "bullet",
+           "nominal_friction": True}
+    for key, value in bad.items():
+        with pytest.raises(ScenarioError):
+            resolve(Scenario(duration_s=0.01, **{key: value}), two_link)
+    with pytest.raises(ScenarioError):
+        Payload(-1.0)
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    with pytest.raises(MissingExtraError, match=r"fxst\[mujoco\]"):
+        resolve(Scenario(duration_s=0.01, plant="mujoco"), two_link)

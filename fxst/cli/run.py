@@ -14,11 +14,12 @@ from fxst.cli import UsageError
 from fxst.cli.common import float_list, gain_pair, name_list, positive_float
 from fxst.disturbance import zero as zero_disturbance
 from fxst.joint_limits import reference_violations, with_sinusoids
+from fxst.payload import payload_from_spec
 from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
 from fxst.robot import load_robot
 from fxst.rundir import prepare_out_dir, read_config, write_run
-from fxst.scenario import Scenario, resolve, robot_defaults
+from fxst.scenario import PLANTS, Scenario, resolve, robot_defaults
 from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
 
@@ -84,6 +85,29 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sensor-seed", type=int, default=0, help="seed of the noise (default 0)")
     p.add_argument("--convergence-tol", type=positive_float,
                    help="tolerance of the convergence time, rad (default 1e-3)")
+    g = p.add_argument_group("the plant's own parts (the controller's model knows none of them; "
+                             "docs/plants.md)")
+    g.add_argument("--friction", metavar="SPEC",
+                   help="joint friction -b v - F tanh(v/vs): none (default), urdf (the URDF's "
+                        "<dynamics>), urdf*K, or B,F (N·m·s/rad, N·m; one value or one per "
+                        "joint joined by /)")
+    g.add_argument("--friction-smoothing", type=positive_float, metavar="RAD_S",
+                   help="velocity vs of the Coulomb term's tanh, rad/s (default 0.05)")
+    g.add_argument("--nominal-friction", action="store_true", default=None,
+                   help="the controller's nominal model knows the friction")
+    g.add_argument("--armature", metavar="KGM2",
+                   help="rotor inertia of every joint, kg·m² (one value or one per joint "
+                        "joined by /; default none)")
+    g.add_argument("--payload", metavar="MASS[@FRAME]",
+                   help="a point mass (kg) fixed to FRAME (default: the end-effector)")
+    g.add_argument("--delay", type=int, metavar="K",
+                   help="actuator transport delay, whole control ticks (default 0)")
+    g.add_argument("--actuator-bandwidth", type=float, metavar="HZ",
+                   help="actuator first-order lag of this bandwidth, Hz (default none)")
+    g.add_argument("--plant", choices=PLANTS,
+                   help="pinocchio (default), mujoco (MuJoCo's forward dynamics, the loop's "
+                        "RK4) or mujoco-native (MuJoCo's integrator, exact Coulomb friction); "
+                        "MuJoCo needs the extra fxst[mujoco]")
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
@@ -130,6 +154,14 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
             changes[field] = getattr(args, opt)
     if args.saturate:
         changes["saturate"] = True
+    for opt, field in (("friction", "friction"), ("friction_smoothing", "friction_v_smooth_rad_s"),
+                       ("armature", "armature"), ("delay", "actuator_delay_ticks"),
+                       ("actuator_bandwidth", "actuator_bandwidth_hz"), ("plant", "plant"),
+                       ("nominal_friction", "nominal_friction")):
+        if getattr(args, opt) is not None:
+            changes[field] = getattr(args, opt)
+    if args.payload is not None:
+        changes["payload"] = payload_from_spec(args.payload)
     if args.encoder_counts is not None or args.q_noise or args.v_noise:
         if args.encoder_counts is not None and args.encoder_counts < 1:
             raise ValueError(f"--encoder-counts {args.encoder_counts} must be a positive "
