@@ -365,3 +365,44 @@ def test_scenario_plant_fields_round_trip_and_bad_values(two_link, monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
     with pytest.raises(MissingExtraError, match=r"fxst\[mujoco\]"):
         resolve(Scenario(duration_s=0.01, plant="mujoco"), two_link)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--payload", "-1"], "payload mass"),
+    (["--payload", "1@nowhere"], "not a frame"),
+    (["--friction=-1,0"], "viscous friction"),
+    (["--delay", "-2"], "actuator delay"),
+    (["--actuator-bandwidth", "0"], "actuator bandwidth"),
+    (["--robot", "finger_edu", "--plant", "mujoco"], "MuJoCo cannot compile"),
+])
+def test_cli_bad_plant_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, argv, needle):
+    from fxst.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", "--duration", "0.01", "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and "\n" not in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_cli_plant_options_are_saved_and_rerun(tmp_path, capsys):
+    import json
+
+    from fxst.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", "--duration", "0.02", "--friction", "0.5,0.2", "--payload", "1@tool",
+                 "--delay", "1", "--actuator-bandwidth", "100", "--armature", "0.01",
+                 "--out", str(out)]) == 0
+    cfg = json.loads((out / "config.json").read_text())
+    cfg = cfg.get("scenario", cfg)
+    assert (cfg["friction"], cfg["payload"]["mass_kg"], cfg["payload"]["frame"],
+            cfg["actuator_delay_ticks"], cfg["actuator_bandwidth_hz"], cfg["armature"]) == (
+        "0.5,0.2", 1.0, "tool", 1, 100.0, "0.01")
+    first = json.loads((out / "metrics.json").read_text())
+    assert main(["run", "--config", str(out / "config.json"), "--out", str(tmp_path / "again")]
+                ) == 0
+    again = json.loads((tmp_path / "again" / "metrics.json").read_text())
+    for d in (first, again):
+        d.pop("wall_time_s", None)
+    assert again == first
