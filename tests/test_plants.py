@@ -406,3 +406,27 @@ def test_cli_plant_options_are_saved_and_rerun(tmp_path, capsys):
     for d in (first, again):
         d.pop("wall_time_s", None)
     assert again == first
+
+
+def test_sweep_plant_axes_expand_into_scenarios():
+    import math
+
+    from fxst.errors import SweepError
+    from fxst.sweep.spec import SweepSpec, plan
+
+    assert "payload" not in SweepSpec().to_dict()  # older sweeps keep their canonical form
+    spec = SweepSpec.from_dict({"duration": 0.01, "payload": [0, 0.5, 2],
+                                "actuator_delay": [0, 3], "actuator_bandwidth": [math.inf, 40],
+                                "friction": ["none", "0.5,0.1"]})
+    assert SweepSpec.from_dict(spec.to_dict()) == spec
+    p = plan(spec)
+    assert len(p.runs) == 3 * 2 * 2 * 2
+    got = {(r.scenario.payload.mass_kg if r.scenario.payload else 0.0,
+            r.scenario.actuator_delay_ticks, r.scenario.actuator_bandwidth_hz,
+            r.scenario.friction) for r in p.runs}
+    assert (2.0, 3, 40.0, "0.5,0.1") in got and (0.0, 0, None, "none") in got
+    assert len(p.chunks) == len(p.runs)  # each combination is its own batch
+    for bad in ({"payload": [-1]}, {"actuator_delay": [1.5]}, {"actuator_bandwidth": [-3]},
+                {"plant": ["bullet"]}, {"friction": ["-1,0"]}):
+        with pytest.raises(SweepError):
+            plan(SweepSpec.from_dict({"duration": 0.01, **bad}))

@@ -12,6 +12,14 @@ Read from TOML (``tomllib``) or built from ``fxst sweep`` flags, into one canoni
 ``perturbation_scale`` factor on the robot's default perturbation (Table 1 for ``two_link``):
                        a number or a list; default 1
 ``disturbance_scale``  factor on the robot's default disturbance; default 1
+``payload``            a point mass (kg) at the end-effector: a number or a list; default 0
+``friction``           joint friction spec (``"none"``, ``"urdf"``, ``"urdf*2"``, ``"B,F"``) or a
+                       list; default ``"none"`` (``docs/plants.md``)
+``actuator_delay``     actuator delay (whole control ticks): an integer or a list; default 0
+``actuator_bandwidth`` actuator first-order lag (Hz): a number or a list, ``inf`` or ``"none"``
+                       for none; default none
+``plant``              ``"pinocchio"``, ``"mujoco"``, ``"mujoco-native"`` or a list; default
+                       ``"pinocchio"``
 ``[gains]``            ``name = value`` (fixed) or ``name = [v1, v2]`` (an axis), for every
                        controller of the sweep; a per-joint value is a string ``"300,400"`` or a
                        nested list ``[[300, 400]]``; ``[gains.<controller>]`` for one controller
@@ -30,7 +38,8 @@ Read from TOML (``tomllib``) or built from ``fxst sweep`` flags, into one canoni
 =====================  =====================================================================
 
 Run ids are the positions in the expansion (product: ``robot`` slowest, then ``controller``,
-``dt``, ``perturbation_scale``, ``disturbance_scale``, gains by name, ``v0``, ``x0`` fastest).
+``dt``, ``perturbation_scale``, ``disturbance_scale``, ``payload``, ``friction``,
+``actuator_delay``, ``actuator_bandwidth``, ``plant``, gains by name, ``v0``, ``x0`` fastest).
 Runs that differ only in their initial state share a plant and a controller and are batched
 together, ``chunk_size`` at a time: the chunks are a function of the spec alone, so a resumed
 sweep computes exactly the chunks an uninterrupted one does.
@@ -47,7 +56,8 @@ from pathlib import Path
 from typing import Any
 
 from fxst.controllers.base import ControllerError, get_controller, set_params
-from fxst.errors import SweepError
+from fxst.errors import FxstError, SweepError
+from fxst.payload import Payload
 from fxst.robot import Robot, load_robot
 from fxst.scenario import Scenario, robot_defaults
 from fxst.sweep.sampling import SamplingError, StateSet
@@ -63,7 +73,12 @@ COMBINE = ("product", "zip")
 _KEYS = ("description", "duration", "dt", "control_period", "robot", "controller",
          "perturbation_scale", "disturbance_scale", "gains", "x0", "v0", "combine", "saturate",
          "convergence_tol", "accuracy_window", "v_max", "trajectory_every", "chunk_size",
-         "package_dirs")
+         "package_dirs", "payload", "friction", "actuator_delay", "actuator_bandwidth", "plant")
+#: the plant axes (``docs/plants.md``): spec key → SweepSpec field, and their defaults; written
+#: by ``to_dict`` only when not the default (the canonical form of older sweeps is unchanged)
+PLANT_AXES = {"payload": "payload_kg", "friction": "friction",
+              "actuator_delay": "actuator_delay_ticks",
+              "actuator_bandwidth": "actuator_bandwidth_hz", "plant": "plant"}
 
 
 
@@ -156,6 +171,11 @@ class SweepSpec:
     chunk_size: int = 256
     package_dirs: tuple[str, ...] = ()
     description: str = ""
+    payload_kg: tuple[float, ...] = (0.0,)
+    friction: tuple[str, ...] = ("none",)
+    actuator_delay_ticks: tuple[int, ...] = (0,)
+    actuator_bandwidth_hz: tuple[float, ...] = (math.inf,)
+    plant: tuple[str, ...] = ("pinocchio",)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SweepSpec:
@@ -224,6 +244,20 @@ class SweepSpec:
             if not all(isinstance(x, str) for x in dirs):
                 raise SweepError(f"package_dirs={d['package_dirs']!r} must be folder paths")
             kw["package_dirs"] = tuple(dirs)
+        if "payload" in d:
+            kw["payload_kg"] = _number_axis("payload", d["payload"], nonneg=True)
+        for key in ("friction", "plant"):
+            if key in d:
+                kw[PLANT_AXES[key]] = _str_axis(key, d[key])
+        if "actuator_delay" in d:
+            kw["actuator_delay_ticks"] = tuple(_int("actuator_delay", x, 0)
+                                               for x in _axis("actuator_delay",
+                                                              d["actuator_delay"]))
+        if "actuator_bandwidth" in d:
+            kw["actuator_bandwidth_hz"] = tuple(
+                math.inf if x is None or x == "none" or x == math.inf
+                else _number("actuator_bandwidth", x)
+                for x in _axis("actuator_bandwidth", d["actuator_bandwidth"]))
         spec = cls(**kw)
         for c in spec.controller_gains:
             if c not in spec.controller:
@@ -249,7 +283,15 @@ class SweepSpec:
             "accuracy_window": self.accuracy_window_fraction, "v_max": self.v_max_rad_s,
             "trajectory_every": self.trajectory_every, "chunk_size": self.chunk_size,
             "package_dirs": list(self.package_dirs),
-        }
+        } | self._plant_axes_dict()
+
+    def _plant_axes_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, name in PLANT_AXES.items():
+            vals = getattr(self, name)
+            if vals != getattr(SweepSpec, name):
+                out[key] = [None if v == math.inf else v for v in vals]
+        return out
 
     def canonical_json(self) -> str:
         """:meth:`to_dict` as sorted JSON: equal strings ⇔ the same sweep."""
@@ -369,7 +411,8 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None) -> Plan:
         """Every axis as an ordered dict name → values, for one robot and controller."""
         axes: dict[str, tuple] = {"dt_s": spec.dt_s,
                                   "perturbation_scale": spec.perturbation_scale,
-                                  "disturbance_scale": spec.disturbance_scale}
+                                  "disturbance_scale": spec.disturbance_scale,
+                                  **{name: getattr(spec, name) for name in PLANT_AXES.values()}}
         table = {**spec.gains, **spec.controller_gains.get(ctrl, {})}
         for name in sorted(table):
             axes[f"gain_{name}"] = table[name]
@@ -387,6 +430,7 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None) -> Plan:
         lengths = {"robot": len(spec.robot), "controller": len(spec.controller),
                    "dt": len(spec.dt_s), "perturbation_scale": len(spec.perturbation_scale),
                    "disturbance_scale": len(spec.disturbance_scale),
+                   **{k: len(getattr(spec, n)) for k, n in PLANT_AXES.items()},
                    "x0": len(x0s) if x0s is not None else 1,
                    "v0": len(v0s) if v0s is not None else 1}
         lengths.update({f"gains.{n}": len(v) for n, v in spec.gains.items()})
@@ -413,7 +457,7 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None) -> Plan:
         r, c = combo["robot"], combo["controller"]
         gains = {k[5:]: v for k, v in combo.items() if k.startswith("gain_")}
         key = (r, c, combo["dt_s"], combo["perturbation_scale"], combo["disturbance_scale"],
-               tuple(sorted(gains.items())))
+               tuple(sorted(gains.items())), *(combo[n] for n in PLANT_AXES.values()))
         base = resolved.get(key)
         if base is None:
             robot = robots[r]
@@ -428,10 +472,16 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None) -> Plan:
                          package_dirs=spec.package_dirs,
                          convergence_tol_rad=spec.convergence_tol_rad,
                          accuracy_window_fraction=spec.accuracy_window_fraction,
-                         v_max_rad_s=spec.v_max_rad_s, saturate=spec.saturate)
+                         v_max_rad_s=spec.v_max_rad_s, saturate=spec.saturate,
+                         payload=Payload(combo["payload_kg"]) if combo["payload_kg"] else None,
+                         friction=combo["friction"],
+                         actuator_delay_ticks=combo["actuator_delay_ticks"],
+                         actuator_bandwidth_hz=(None if combo["actuator_bandwidth_hz"] == math.inf
+                                                else combo["actuator_bandwidth_hz"]),
+                         plant=combo["plant"])
             try:
                 base = resolve(s, robot).scenario
-            except (ScenarioError, ControllerError, ValueError) as exc:
+            except (ScenarioError, ControllerError, FxstError, ValueError) as exc:
                 raise SweepError(f"runs with robot={r!r}, controller={c!r}, dt={dt:g}: "
                                  f"{exc}") from None
             resolved[key] = base

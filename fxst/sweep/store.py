@@ -14,7 +14,9 @@ Layout of ``--out DIR``:
 Row columns: ``run_id``, ``chunk_id``, ``status`` (``ok`` / ``failed``), ``failure``,
 ``t_fail_s``, the run's parameters (``robot``, ``controller``, ``gains`` as JSON, ``gain_<name>``
 for every gain the spec names, ``dt_s``, ``control_period_s``, ``duration_s``,
-``perturbation_scale``, ``disturbance_scale``, ``x0_jI`` rad, ``v0_jI`` rad/s), the initial error
+``perturbation_scale``, ``disturbance_scale``, the plant axes ``payload_kg``, ``friction``,
+``actuator_delay_ticks``, ``actuator_bandwidth_hz`` (inf: none), ``plant``, ``x0_jI`` rad,
+``v0_jI`` rad/s), the initial error
 ``e0_jI`` and its norm ``e0_norm_rad``, every metric of :mod:`fxst.metrics` per joint
 (``convergence_time_s_jI``, ``accuracy_rad_jI``, ``energy_N2m2s_jI``, ``peak_torque_Nm_jI``,
 ``chattering_index_Nm_jI``, ``saturated_time_s_jI``; NaN for a failed run, inf for a time that
@@ -89,7 +91,9 @@ def schema(plan: Plan) -> pa.Schema:
     fields = [("run_id", pa.int64()), ("chunk_id", pa.int64()), ("status", s), ("failure", s),
               ("t_fail_s", f64), ("robot", s), ("controller", s), ("gains", s),
               ("dt_s", f64), ("control_period_s", f64), ("duration_s", f64),
-              ("perturbation_scale", f64), ("disturbance_scale", f64)]
+              ("perturbation_scale", f64), ("disturbance_scale", f64),
+              ("payload_kg", f64), ("friction", s), ("actuator_delay_ticks", pa.int64()),
+              ("actuator_bandwidth_hz", f64), ("plant", s)]
     fields += [(f"gain_{n}", t) for n, t in _gain_types(plan).items()]
     joints = range(1, plan.nv_max + 1)
     for prefix in ("x0", "v0", "e0"):
@@ -123,6 +127,9 @@ def chunk_table(plan: Plan, chunk: Chunk, result: BatchResult) -> pa.Table:
             "dt_s": s.dt_s, "control_period_s": s.control_period_s,
             "duration_s": s.duration_s, "perturbation_scale": vals["perturbation_scale"],
             "disturbance_scale": vals["disturbance_scale"],
+            "payload_kg": vals["payload_kg"], "friction": vals["friction"],
+            "actuator_delay_ticks": vals["actuator_delay_ticks"],
+            "actuator_bandwidth_hz": vals["actuator_bandwidth_hz"], "plant": vals["plant"],
             "joints": joints, "scenario": json.dumps(s.to_dict(), default=str),
         }
         for name, typ in gain_types.items():
