@@ -24,6 +24,7 @@ so a column computes the same bits alone or in a batch.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -145,9 +146,10 @@ class PinocchioPlant:
         at_index = self._perturbed_model.at_index if self.perturbed else None
         block, refill = self._block, self._refill
         if self.friction is not None:  # the friction torque inlined: one call less per stage
-            b = np.asarray(self.friction.viscous_Nms_rad)[:, None]
-            f = np.asarray(self.friction.coulomb_Nm)[:, None]
-            inv_vs, tanh = 1.0 / self.friction.v_smooth_rad_s, np.tanh
+            # on a (nv, 1) column, scalar arithmetic beats numpy's per-call overhead (~2x)
+            coeffs = list(zip(self.friction.viscous_Nms_rad, self.friction.coulomb_Nm,
+                              strict=True))
+            inv_vs, tanh, array = 1.0 / self.friction.v_smooth_rad_s, math.tanh, np.array
 
             def accel_friction(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
                                ) -> np.ndarray:
@@ -157,8 +159,9 @@ class PinocchioPlant:
                     i = 0
                 if at_index is not None:
                     at_index(i)
-                return aba(model, data, q, v, tau + block[2][i] - b * v - f * tanh(v * inv_vs),
-                           world)[:, None]
+                fr = array([b * x + f * tanh(x * inv_vs)
+                            for (b, f), x in zip(coeffs, v.ravel().tolist(), strict=True)])
+                return aba(model, data, q, v, (tau + block[2][i]).ravel() - fr, world)[:, None]
 
             return accel_friction
 

@@ -430,3 +430,25 @@ def test_sweep_plant_axes_expand_into_scenarios():
                 {"plant": ["bullet"]}, {"friction": ["-1,0"]}):
         with pytest.raises(SweepError):
             plan(SweepSpec.from_dict({"duration": 0.01, **bad}))
+
+
+def test_plants_study_quick(tmp_path):
+    """A small plants study: a row per case, the MuJoCo (RK4) plant reproducing the nominal
+    plant's numbers, a payload changing them, a table and a figure."""
+    from fxst.reproduce.plants_study import plants_figure, plants_section, plants_study
+
+    nums = plants_study(robots=("two_link",), controllers=("fixtc", "pid"), duration_s=0.1,
+                        quick=True, workers=1)
+    rows = nums["robots"]["two_link"]
+    assert list(rows) == ["nominal plant", "friction 1,1", "payload 1 kg", "delay 2 ticks",
+                          "lag 50 Hz", "MuJoCo (RK4)"]
+    for c in ("fixtc", "pid"):
+        base, mj = rows["nominal plant"][c], rows["MuJoCo (RK4)"][c]
+        assert base["ok"] and mj["ok"]
+        assert mj["accuracy_rad"] == pytest.approx(base["accuracy_rad"], rel=1e-6)
+        assert rows["payload 1 kg"][c]["accuracy_rad"] != pytest.approx(base["accuracy_rad"],
+                                                                         rel=1e-6)
+    text = "\n".join(plants_section(nums))
+    assert "| two_link | payload 1 kg |" in text and text.count("\n| two_link |") == 6
+    png = plants_figure(nums, tmp_path / "plants.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
