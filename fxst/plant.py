@@ -116,8 +116,11 @@ class PinocchioPlant:
         self._synced = -1
         if pool:
             self.accel = self._accel_pool  # type: ignore[method-assign]
+        elif n_runs == 1 and self.friction is not None:
+            self.accel = self._single_run_accel_friction(  # type: ignore[method-assign,assignment]
+                self.friction)
         elif n_runs == 1:
-            self.accel = self._single_run_accel()  # type: ignore[method-assign]
+            self.accel = self._single_run_accel()  # type: ignore[method-assign,assignment]
         else:
             self.accel = self._accel_serial  # type: ignore[method-assign]
         if self.friction is not None and not (n_runs == 1 and not pool):
@@ -145,25 +148,6 @@ class PinocchioPlant:
         aba, model, data, world = pin.aba, self.model, self.dynamics.data, ABA_CONVENTION
         at_index = self._perturbed_model.at_index if self.perturbed else None
         block, refill = self._block, self._refill
-        if self.friction is not None:  # the friction torque inlined: one call less per stage
-            # on a (nv, 1) column, scalar arithmetic beats numpy's per-call overhead (~2x)
-            coeffs = list(zip(self.friction.viscous_Nms_rad, self.friction.coulomb_Nm,
-                              strict=True))
-            inv_vs, tanh, array = 1.0 / self.friction.v_smooth_rad_s, math.tanh, np.array
-
-            def accel_friction(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
-                               ) -> np.ndarray:
-                i = h - block[0]
-                if not 0 <= i < block[1]:
-                    refill(h)
-                    i = 0
-                if at_index is not None:
-                    at_index(i)
-                fr = array([b * x + f * tanh(x * inv_vs)
-                            for (b, f), x in zip(coeffs, v.ravel().tolist(), strict=True)])
-                return aba(model, data, q, v, (tau + block[2][i]).ravel() - fr, world)[:, None]
-
-            return accel_friction
 
         def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
             i = h - block[0]
@@ -176,6 +160,29 @@ class PinocchioPlant:
 
         return accel
 
+    def _single_run_accel_friction(self, friction: JointFriction) -> Accel:
+        """The hot path of one run with joint friction, its torque inlined."""
+        aba, model, data, world = pin.aba, self.model, self.dynamics.data, ABA_CONVENTION
+        at_index = self._perturbed_model.at_index if self.perturbed else None
+        block, refill = self._block, self._refill
+        # on a (nv, 1) column, scalar arithmetic beats numpy's per-call overhead (~2x)
+        coeffs = list(zip(friction.viscous_Nms_rad, friction.coulomb_Nm,
+                          strict=True))
+        inv_vs, tanh, array = 1.0 / friction.v_smooth_rad_s, math.tanh, np.array
+
+        def accel_friction(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+                           ) -> np.ndarray:
+            i = h - block[0]
+            if not 0 <= i < block[1]:
+                refill(h)
+                i = 0
+            if at_index is not None:
+                at_index(i)
+            fr = array([b * x + f * tanh(x * inv_vs)
+                        for (b, f), x in zip(coeffs, v.ravel().tolist(), strict=True)])
+            return aba(model, data, q, v, (tau + block[2][i]).ravel() - fr, world)[:, None]
+
+        return accel_friction
     def _accel_serial(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
                       ) -> np.ndarray:
         if not self._lo <= h < self._hi:
