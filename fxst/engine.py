@@ -140,11 +140,13 @@ def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int
     """The scenario's plant (``Scenario.plant``) with its friction, armature and payload."""
     s = run.scenario
     assert s.perturbation is not None and s.disturbance is not None
-    parts = {"friction": friction, "armature_kgm2": run.armature_kgm2, "payload": s.payload}
+    armature = run.armature_kgm2
     if s.plant == "pinocchio":
         return PinocchioPlant(run.robot.model, s.perturbation, s.disturbance, clock,
-                              n_runs=n_runs, pool=pool, threads=threads, **parts)
+                              n_runs=n_runs, pool=pool, threads=threads, friction=friction,
+                              armature_kgm2=armature, payload=s.payload)
     from fxst.mujoco_plant import MujocoPlant
 
     return MujocoPlant(run.robot, s.perturbation, s.disturbance, clock, n_runs=n_runs,
-                       native=s.plant == "mujoco-native", **parts)
+                       native=s.plant == "mujoco-native", friction=friction,
+                       armature_kgm2=armature, payload=s.payload)
