@@ -124,7 +124,7 @@ def plants_figure(numbers: dict[str, Any], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     robots = list(numbers["robots"])
-    fig, axes = plt.subplots(2, len(robots), figsize=(6.5 * len(robots), 7.5), squeeze=False)
+    fig, axes = plt.subplots(2, len(robots), figsize=(7.0 * len(robots), 9.5), squeeze=False)
     markers = "osD^vP*X"
     for j, robot in enumerate(robots):
         cases = list(numbers["robots"][robot])
@@ -142,7 +142,9 @@ def plants_figure(numbers: dict[str, Any], path: Path) -> Path:
             ax.set_ylabel(label)
             ax.grid(True, which="both", alpha=0.3)
         axes[0, j].set_title(robot)
-    axes[0, 0].legend(fontsize=7, ncol=3)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8)
+    fig.subplots_adjust(bottom=0.2, hspace=0.75)
     fig.suptitle(f"Plants that are not the controller's model ({numbers['duration_s']:g}-s runs)")
     return save(fig, path)
 
