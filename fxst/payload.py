@@ -224,40 +224,71 @@ class ScheduledInertials:
     """
 
     def __init__(self, model: pin.Model, perturbation: Perturbation, payload: Payload) -> None:
-        self._links = PerturbedModel(model, perturbation)
+        PerturbedModel(model, perturbation)  # checks the perturbation's joint names
         self.model = pin.Model(model)
         self.payload = payload
-        self.payload_joint, self._payload = payload.joint_inertia(model)
-        ids = {model.getJointId(lp.joint) for lp in perturbation.links}
-        self.joint_ids = tuple(sorted(ids | {self.payload_joint}))
-        self._sigma = np.ones(1)
-        self._h = -1
-
-    def _set(self, sigma: float) -> pin.Model:
-        links, out, p = self._links.model.inertias, self.model.inertias, self._payload
+        self.payload_joint, payload_inertia = payload.joint_inertia(model)
+        schedules = {model.getJointId(lp.joint): (lp.mass, lp.inertia)
+                     for lp in perturbation.links}
+        self.joint_ids = tuple(sorted(set(schedules) | {self.payload_joint}))
+        # per joint: its link's (mass, lever, inertia about the COM) and its schedules
+        self._base = []
         for j in self.joint_ids:
-            out[j] = links[j]
-        j = self.payload_joint
-        out[j] = links[j] + pin.Inertia(sigma * p.mass, p.lever, sigma * p.inertia)
-        return self.model
+            y = model.inertias[j]
+            self._base.append((j, float(y.mass), np.array(y.lever), y.inertia.copy(),
+                               schedules.get(j)))
+        self._mp = float(payload_inertia.mass)
+        self._cp = np.array(payload_inertia.lever)
+        self._ip = payload_inertia.inertia.copy()
+        self._live = [self.model.inertias[j] for j in self.joint_ids]  # edited in place
+        self._h = -1
+        self._sampled: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     def at(self, t: float) -> pin.Model:
         """The model with its inertials at time ``t`` (s)."""
-        self._links.at(t)
-        self._h = -1
-        return self._set(float(self.payload.fraction(t)))
+        self.precompute(np.array([float(t)]))
+        return self.at_index(0)
 
     def precompute(self, t: np.ndarray) -> None:
-        """Sample the schedules at the times ``t`` (s) once, for :meth:`at_index`."""
-        t = np.asarray(t, dtype=float)
-        self._links.precompute(t)
-        self._sigma = self.payload.fraction(t)
+        """Sample the schedules at the times ``t`` (s) once, for :meth:`at_index`: each
+        changing joint's mass ``(S,)``, COM ``(S, 3)`` and inertia about it ``(S, 3, 3)``."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        sigma = self.payload.fraction(t)
+        eye = np.eye(3)
+        self._sampled = []
+        for j, m0, c0, i0, sched in self._base:
+            if sched is None:
+                sm = si = np.zeros_like(t)
+            else:
+                sm, si = (s.offset + s.amplitude * np.sin(s.frequency_rad_s * t + s.phase_rad)
+                          for s in sched)
+            m = m0 * (1.0 + sm)
+            c = np.repeat(c0[None], t.size, axis=0)
+            inertia = i0[None] * (1.0 + si)[:, None, None]
+            if j == self.payload_joint:  # the link plus σ · payload, about their joint COM
+                mp = sigma * self._mp
+                total = m + mp
+                com = (m[:, None] * c + mp[:, None] * self._cp[None]) / total[:, None]
+                dl, dp = c - com, self._cp[None] - com
+                inertia = (inertia + sigma[:, None, None] * self._ip[None]
+                           + m[:, None, None] * _shift(dl, eye)
+                           + mp[:, None, None] * _shift(dp, eye))
+                m, c = total, com
+            self._sampled.append((m, c, inertia))
         self._h = -1
 
     def at_index(self, h: int) -> pin.Model:
         """The model at the ``h``-th time given to :meth:`precompute`."""
         if h != self._h:
-            self._links.at_index(h)
-            self._set(float(self._sigma[h]))
+            for live, (m, c, inertia) in zip(self._live, self._sampled, strict=True):
+                live.mass = m[h]
+                live.lever = c[h]
+                live.inertia = inertia[h]
             self._h = h
         return self.model
+
+
+def _shift(d: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """Parallel-axis term ``|d|² E − d dᵀ`` per row of ``d`` ``(S, 3)`` → ``(S, 3, 3)``."""
+    return (np.einsum("si,si->s", d, d)[:, None, None] * eye[None]
+            - d[:, :, None] * d[:, None, :])
