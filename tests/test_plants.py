@@ -452,3 +452,16 @@ def test_plants_study_quick(tmp_path):
     assert "| two_link | payload 1 kg |" in text and text.count("\n| two_link |") == 6
     png = plants_figure(nums, tmp_path / "plants.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_nominal_friction_lets_computed_torque_cancel_it():
+    """CTC has nothing that rejects an unmodelled friction: its error grows; told of the
+    friction (--nominal-friction), it is back at its nominal-plant error."""
+    from fxst import Scenario, simulate
+
+    base = Scenario(controller="ctc", duration_s=1.0)
+    acc = {k: max(simulate(base.replace(**ch)).metrics.accuracy_rad) for k, ch in {
+        "none": {}, "friction": {"friction": "5,5"},
+        "known": {"friction": "5,5", "nominal_friction": True}}.items()}
+    assert acc["friction"] > 10 * acc["none"]
+    assert acc["known"] == pytest.approx(acc["none"], rel=0.05)
