@@ -19,6 +19,7 @@ from collections.abc import Callable
 from typing import Any
 
 from fxst.errors import ScenarioError
+from fxst.payload import Payload
 from fxst.scenario import Scenario
 
 __all__ = ["REQUIRED_KEYS", "OPTIONAL_KEYS", "TOP_LEVEL_KEYS", "SCHEMA", "scenario_from_config",
@@ -161,6 +162,20 @@ def _gains(key: str, value: Any) -> None:
         _gain_value(f"{key}.{k}", v)
 
 
+def _payload(key: str, value: Any) -> None:
+    keys = ("mass_kg", "frame", "offset_m", "inertia_kgm2", "t0_s", "t1_s")
+    if not isinstance(value, dict) or "mass_kg" not in value or set(value) - set(keys):
+        raise _fail(key, value, f"an object with mass_kg and optionally {', '.join(keys[1:])}")
+    try:
+        Payload.from_dict(value)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{key}: {exc}") from None
+    except (TypeError, ValueError):
+        raise _fail(key, value, "mass_kg a number >= 0, frame a name or null, offset_m 3 "
+                    "numbers, inertia_kgm2 9 numbers, t0_s/t1_s numbers (t1_s may be null)"
+                    ) from None
+
+
 _VECTOR = _nullable(_list_of(_FINITE, "a list of finite numbers", nonempty=True),
                     "a list of finite numbers (one per joint)")
 _POSITIVE_S = _number(low=0, low_open=True, what="a positive number of seconds")
@@ -188,6 +203,19 @@ SCHEMA: dict[str, Check] = {
     "saturate": _boolean,
     "sensors": _nullable(_SENSORS, "an object {encoder_counts_per_rev, q_noise_rad, "
                          "v_noise_rad_s, seed}"),
+    # the plant's own parts (docs/plants.md); their values are checked again by resolve
+    "friction": _string(),
+    "friction_v_smooth_rad_s": _number(low=0, low_open=True,
+                                       what="a positive number of rad/s"),
+    "armature": _string(),
+    "payload": _nullable(_payload, "an object {mass_kg, frame, offset_m, inertia_kgm2, t0_s, "
+                         "t1_s}"),
+    "actuator_delay_ticks": _integer(low=0, what="an integer >= 0"),
+    "actuator_bandwidth_hz": _nullable(_number(low=0, low_open=True,
+                                               what="a positive number of Hz"),
+                                       "a positive number of Hz"),
+    "plant": _string(),
+    "nominal_friction": _boolean,
 }
 """The check of each key of ``scenario`` (every field of :class:`Scenario`)."""
 
