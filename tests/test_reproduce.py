@@ -34,7 +34,7 @@ def test_every_file_written(quick_report):
         assert (out / name).stat().st_size > 0, name
     expected = (int(FIG_SIZE_IN[0] * DPI), int(FIG_SIZE_IN[1] * DPI))
     for name in PAPER_FILES + STUDY_FILES:
-        if name.endswith(".png"):
+        if name.endswith(".png") and name != "fig_plants.png":  # one column per robot
             assert png_size(out / name) == expected, name
     # nothing but our files (no temporary files left behind)
     assert sorted(p.name for p in out.iterdir()) == sorted(PAPER_FILES + STUDY_FILES)

@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from fxst.catalog import load_robot
 from fxst.metrics import convergence_time
-from fxst.reproduce import analysis, figures, studies
+from fxst.reproduce import analysis, figures, plants_study, studies
 from fxst.reproduce.paper import FIGURES, INITIAL_STATES, PEAK_TORQUE_NM, TABLE3
 from fxst.reproduce.report import write_report
 from fxst.reproduce.runs import run_many
@@ -33,7 +33,7 @@ __all__ = ["reproduce", "PAPER_FILES", "STUDY_FILES", "ACCURACY_STEPS"]
 PAPER_FILES = tuple(name for name, _ in FIGURES.values()) + (
     "table3.csv", "table3.md", "REPORT.md", "summary.json")
 STUDY_FILES = ("fig_ablations.png", "fig_observer.png", "fig_fixed_time.png",
-               "fig_step_size.png", "fig_realism.png")
+               "fig_step_size.png", "fig_realism.png", "fig_plants.png")
 #: Plant step = control period of the accuracy-floor experiment (s).
 ACCURACY_STEPS = (2e-4, 1e-4, 5e-5, 2e-5)
 
@@ -69,7 +69,7 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
         out: output folder; refused if it is a file or holds other files, unless ``force``.
         duration_s: horizon of the paper runs (the paper: 5 s); shorter for a quick look.
         studies_on: also run the beyond-the-paper studies (ablations, observer, fixed-time
-            sweep, step sizes, sensors).
+            sweep, step sizes, sensors, plants that are not the model).
         quick: small versions of the studies (tests, notebooks).
         workers: processes for independent runs (default: one per core).
         log: where stage timings go (default ``tqdm.write``).
@@ -84,7 +84,8 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
                                             "quick": quick}}
     stages = ["paper runs", "figures 2-13", "disagreements", "report"]
     if studies_on:
-        stages[3:3] = ["ablations", "observer", "fixed-time sweep", "step sizes", "sensors"]
+        stages[3:3] = ["ablations", "observer", "fixed-time sweep", "step sizes", "sensors",
+                       "plants"]
     bar = tqdm(stages, desc="fxst reproduce", unit="stage", disable=not progress)
     clock = {"t": time.perf_counter()}
 
@@ -185,6 +186,13 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
         figures.fig_error_variants(real_runs, {}, out / "fig_realism.png",
                                    "FixTC with encoder quantisation and measurement noise")
         stage_done("sensors")
+        # plants that are not the model: quick = FixTC and CTC on the paper arm, one case a part
+        st["plants"] = plants_study.plants_study(
+            robots=("two_link",) if quick else plants_study.ROBOTS,
+            controllers=("fixtc", "ctc") if quick else plants_study.CONTROLLERS,
+            duration_s=0.5 if quick else 1.0, quick=quick, workers=workers, progress=progress)
+        plants_study.plants_figure(st["plants"], out / "fig_plants.png")
+        stage_done("plants")
         summary["studies"] = st
 
     summary = _clean(summary)

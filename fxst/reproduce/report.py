@@ -11,6 +11,7 @@ from typing import Any
 from tabulate import tabulate
 
 from fxst.reproduce.paper import CONTROLLERS, FIGURES
+from fxst.reproduce.plants_study import plants_section
 from fxst.reproduce.table3 import caption, table3_markdown
 from fxst.rundir import atomic_write_text
 
@@ -292,6 +293,9 @@ def _studies(s: dict) -> list[str]:
         "the paper's 2e-10 is five orders of magnitude below what such a sensor resolves.",
         "",
     ]
+    if "plants" in st:
+        lines += ["#" + x if x.startswith("## ") else x
+                  for x in plants_section(st["plants"], "fig_plants.png")]
     return lines
 
 
