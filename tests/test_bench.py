@@ -3,6 +3,7 @@ Chromium, offline), plug-ins, comparison, bad input. A tiny test suite keeps it 
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import shutil
@@ -96,8 +97,12 @@ def test_shipped_suite_tasks_and_pending_conditions():
     assert robots == {"two_link", "ur5", "panda", "kinova", "xarm7", "so101"}
     assert {"ur5/nominal", "ur5/inertial", "ur5/random20", "ur5/sensors",
             "so101/saturation"} <= ids
+    # the plant conditions run: their Scenario fields exist (MuJoCo's need the extra)
+    assert {"ur5/payload", "ur5/actuator", "xarm7/payload"} <= ids
+    mujoco = importlib.util.find_spec("mujoco") is not None
+    assert ({"xarm7/friction", "ur5/mujoco"} <= ids) == mujoco
     reasons = dict((s.task_id, s.reason) for s in skipped)
-    assert "needs Scenario.payload" in reasons["ur5/payload"]
+    assert mujoco == ("ur5/mujoco" not in reasons)
     assert "kinova/sensors" in ids  # sensor models act on a continuous joint's angle
     assert any(not t.scored and t.factor == 4.0 for t in tasks)  # margin tasks
     assert len(suite.hash) == 16 and load_suite("fxst-bench").hash == suite.hash
@@ -108,8 +113,9 @@ def test_pending_condition_note_printed(bench_dir, capsys):
     assert _cli("--suite", str(TINY), "--controller", "fixtc", "--out", str(bench_dir)) == 0
     out = capsys.readouterr().out
     assert "24 from before, 0 now" in out
-    assert "two_link/payload: condition 'payload' needs Scenario.payload" in out
-    assert "`two_link/payload`" in (bench_dir / "leaderboard.md").read_text()
+    assert ("two_link/future: condition 'future' needs Scenario.joint_backlash_rad"
+            in out)
+    assert "`two_link/future`" in (bench_dir / "leaderboard.md").read_text()
 
 
 # --- scores ---------------------------------------------------------------------------------
@@ -331,13 +337,13 @@ def test_condition_switches_on_when_its_field_exists(tmp_path):
     from fxst.bench.suite import task_scenarios
 
     text = TINY.read_text().replace(
-        'requires = "payload"\nscenario = { payload = { mass_kg = 1.0 } }',
+        'requires = "joint_backlash_rad"\nscenario = { joint_backlash_rad = 0.01 }',
         'requires = ["v_max_rad_s", "saturate"]\nscenario = { v_max_rad_s = 500.0 }')
     path = tmp_path / "s.toml"
     path.write_text(text)
     suite = load_suite(path)
     tasks, skipped = plan_tasks(suite, quick=True)
-    assert skipped == () and [t.task_id for t in tasks][-1] == "two_link/payload"
+    assert skipped == () and [t.task_id for t in tasks][-1] == "two_link/future"
     scen = task_scenarios(suite, tasks[-1], "fixtc", load_robot("two_link"), quick=True)
     assert len(scen) == 4 and all(s.v_max_rad_s == 500.0 for s in scen)
     path.write_text(text.replace("scenario = { v_max_rad_s = 500.0 }",

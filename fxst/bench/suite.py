@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.util
 import json
 import sys
 import zlib
@@ -361,6 +362,10 @@ def _requires_missing(cond: Condition) -> str:
     if missing:
         return (f"condition {cond.name!r} needs Scenario.{', Scenario.'.join(missing)}, which "
                 "this fxst does not have yet: skipped")
+    plant = json.loads(cond.scenario).get("plant", "pinocchio")
+    if plant != "pinocchio" and importlib.util.find_spec("mujoco") is None:
+        return (f"condition {cond.name!r} needs the MuJoCo plant, and the extra is not "
+                "installed (pip install \"fxst[mujoco]\"): skipped")
     return ""
 
 
