@@ -121,10 +121,11 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
     e0 = np.full((nv, n_runs), np.nan)
     q_good, v_good = q, v
     x = zeros
+    half_dt, ref_at, record = clock.dt / 2.0, ref.at, recorder.record
     for k in range(n_ticks + 1):
-        h0 = clock.tick_stage(k)
-        t = clock.stage_time(h0)
-        qr, vr, ar = ref.at(k)
+        h0 = 2 * k * m              # clock.tick_stage(k)
+        t = h0 * half_dt            # clock.stage_time(h0)
+        qr, vr, ar = ref_at(k)
         e = difference(qr, q)
         de = v - vr
         if sensor is None:
@@ -166,10 +167,8 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
         if recorder.wants(k):
             a_nom = (out.a_cmd if out.a_cmd is not None and u is out.u
                      else nominal.aba(q, v, u))
-            recorder.record(t, {"q": q, "v": v, "q_ref": qr, "v_ref": vr, "e": e, "u": u,
-                                "s": zeros if out.s is None else out.s,
-                                "eta_hat": zeros if out.eta_hat is None else out.eta_hat,
-                                "eta": a1 - a_nom})
+            record(t, q, v, qr, vr, e, u, zeros if out.s is None else out.s,
+                            zeros if out.eta_hat is None else out.eta_hat, a1 - a_nom)
         if k == n_ticks:
             break
         q_good, v_good = q, v

@@ -214,9 +214,5 @@ class PinocchioPlant:
     def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
                 a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``m`` RK4 steps from stage ``h0`` under the held torque ``u`` (N·m)."""
-        integrate = _add if self.euclidean else self.dynamics.integrate
+        integrate = None if self.euclidean else self.dynamics.integrate
         return rk4_zoh(self.accel, integrate, q, v, u, h0, m, self.clock.dt, a_first)
-
-
-def _add(q: np.ndarray, dv: np.ndarray) -> np.ndarray:
-    return q + dv

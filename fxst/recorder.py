@@ -89,18 +89,19 @@ class Recorder:
         dims = {"q": nq, "q_ref": nq}
         self._arrays = {key: np.empty((k, dims.get(key, nv), n_runs)) for key in RECORDED}
         self._t = np.empty(k)
+        self._order = tuple(self._arrays[key] for key in RECORDED)
         self._n = 0
 
     def wants(self, k: int) -> bool:
         """True when tick ``k`` is to be recorded."""
         return self.every is not None and k % self.every == 0
 
-    def record(self, t: float, signals: dict[str, np.ndarray]) -> None:
-        """Keep the signals of one tick at time ``t`` (s); every key of :data:`RECORDED`."""
+    def record(self, t: float, *signals: np.ndarray) -> None:
+        """Keep the signals of one tick at time ``t`` (s), in the order of :data:`RECORDED`."""
         i = self._n
         self._t[i] = t
-        for key, arr in self._arrays.items():
-            arr[i] = signals[key]
+        for arr, val in zip(self._order, signals, strict=True):
+            arr[i] = val
         self._n = i + 1
 
     @property
