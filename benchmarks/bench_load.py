@@ -1,6 +1,7 @@
 """Time one sweep batch on a quiet machine and beside one busy process, with fxst's default
-OpenMP wait policy (``PASSIVE``: idle threads sleep) and with the old spinning one
-(``OMP_WAIT_POLICY=active``), and print the slow-down each suffers under load.
+threads (the cores free of other work when the batch starts, :mod:`fxst.threads`), with the
+old default (2 spinning threads whatever the load) and with 2 sleeping threads
+(``OMP_WAIT_POLICY=passive``), and print the slow-down each suffers under load.
 
 The batch: ``N`` (256) runs of the paper's FixTC scenario (2-link, RK4, plant step 1e-4 s,
 ``--duration`` 0.5 s), initial states uniform in the box of ``fixed_time_sweep.toml``, through
@@ -28,12 +29,13 @@ import time
 
 from tabulate import tabulate
 
-POLICIES = {"default (PASSIVE)": None, "old (active)": "active"}
+#: name → (OMP_WAIT_POLICY or None, threads or None for fxst's default)
+POLICIES = {"default (free cores)": (None, None), "old (2 spinning threads)": (None, 2),
+            "2 sleeping threads (passive)": ("passive", 2)}
 
 
 def child(n: int, duration: float, threads: int | None, repeat: int) -> None:
     """Time ``simulate_batch`` here; print ``{"wall_s", "steps", "policy"}`` as JSON."""
-    import fxst  # noqa: F401 - sets the OpenMP policy before pinocchio is loaded
     from fxst.sweep import SweepSpec, plan, simulate_batch
 
     spec = SweepSpec.from_dict({"duration": duration, "chunk_size": n, "x0": {
@@ -84,7 +86,8 @@ def main() -> None:
         return
     load_before = os.getloadavg()
     rows = []
-    for name, policy in POLICIES.items():
+    for name, (policy, n_threads) in POLICIES.items():
+        args.threads = n_threads
         quiet = timed(policy, False, args)
         busy = timed(policy, True, args)
         per = 1e6 / (args.n * quiet["steps"])
@@ -93,14 +96,13 @@ def main() -> None:
                      busy["wall_s"] * per])
     load_after = os.getloadavg()
     print(f"N = {args.n} runs, {args.duration:g} s simulated, threads "
-          f"{args.threads or 'default (cores)'}, {os.cpu_count()} cores; load average "
+          f"per policy, {os.cpu_count()} cores; load average "
           f"{load_before[0]:.2f} before, {load_after[0]:.2f} after")
     print(tabulate(rows, headers=["policy", "OMP_WAIT_POLICY in the child", "quiet (s)",
                                   "1 busy process (s)", "slow-down ×", "quiet µs/run-step",
                                   "busy µs/run-step"], floatfmt=".3g"))
-    passive, active = rows[0][5], rows[1][5]
-    print(f"quiet cost of the passive policy: {passive:.3g} vs {active:.3g} µs/run-step "
-          f"({(passive / active - 1) * 100:+.1f} %)")
+    print("slow-down × = beside one busy process / quiet; a fair share on 2 cores is the quiet "
+          "time at 1 thread over the quiet time at 2")
 
 
 if __name__ == "__main__":

@@ -17,10 +17,10 @@ model copy per thread). ABA is always run in Pinocchio's ``WORLD`` convention, t
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pinocchio as pin
+
+from fxst.threads import available_cores
 
 __all__ = ["Dynamics", "PoolDynamics", "default_threads", "ABA_CONVENTION"]
 
@@ -29,15 +29,9 @@ ABA_CONVENTION = pin.Convention.WORLD
 
 
 def default_threads() -> int:
-    """OpenMP threads for :class:`PoolDynamics`: ``OMP_NUM_THREADS`` if set, else the cores this
-    process may run on."""
-    env = os.environ.get("OMP_NUM_THREADS", "").split(",")[0].strip()
-    if env.isdigit() and int(env) > 0:
-        return int(env)
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+    """OpenMP threads of a :class:`PoolDynamics` built without a count: the cores this process
+    may run on (:func:`fxst.threads.available_cores`)."""
+    return available_cores()
 
 
 class Dynamics:

@@ -21,7 +21,7 @@ import pinocchio as pin
 from fxst.actuator import Actuator, FirstOrderLag, Saturation, TransportDelay
 from fxst.clock import Clock
 from fxst.controllers.base import Controller
-from fxst.dynamics import Dynamics, PoolDynamics, default_threads
+from fxst.dynamics import Dynamics, PoolDynamics
 from fxst.errors import ScenarioError
 from fxst.joint_friction import JointFriction, NominalWithFriction
 from fxst.loop import run_loop
@@ -31,12 +31,10 @@ from fxst.recorder import Recorder, check_memory
 from fxst.running_metrics import RunningMetrics
 from fxst.scenario import ResolvedRun
 from fxst.sensors import Sensor
+from fxst.threads import batch_threads
 
-__all__ = ["EngineResult", "run_batch", "COLUMNS_PER_THREAD", "BACKENDS"]
+__all__ = ["EngineResult", "run_batch", "BACKENDS"]
 
-#: Default OpenMP threads of a batch: one per this many columns, up to the cores (measured on
-#: 2 cores: 2 threads on 16 columns ran 5-10x slower than 1 while another process was busy).
-COLUMNS_PER_THREAD = 128
 BACKENDS = ("auto", "serial", "pool")
 
 
@@ -76,8 +74,8 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
         record_every: keep every k-th control tick of the trajectory (None: keep none).
         on_tick: called at every control tick as ``on_tick(k, t, e, u)`` (``(nv, N)`` each).
         backend: one of :data:`BACKENDS`.
-        threads: OpenMP threads of the pool backend (default: the cores, at most one per
-            :data:`COLUMNS_PER_THREAD` columns).
+        threads: OpenMP threads of the pool backend (default: the cores not busy with other
+            work, at most one per 128 columns: :func:`fxst.threads.batch_threads`).
 
     Raises:
         ScenarioError: a bad backend, initial state or a record that cannot fit in memory.
@@ -94,7 +92,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     check_memory(clock.n_ticks, record_every, model.nq, nv, n_runs, clock.control_period)
     use_pool = backend == "pool" or (backend == "auto" and n_runs > 1)
     if use_pool and threads is None:
-        threads = min(default_threads(), max(1, n_runs // COLUMNS_PER_THREAD))
+        threads = batch_threads(n_runs)  # the cores free now, one per 128 columns at most
     nominal: Dynamics = PoolDynamics(model, threads) if use_pool else Dynamics(model)
     friction = run.joint_friction
     if s.nominal_friction and friction is not None:

@@ -55,6 +55,8 @@ class RunningMetrics:
         self._d2_sq = np.zeros(shape)             # Σ (Δ²u)² over the window, N²m²
         self._n_d2 = 0
         self._w_tail = np.zeros((0, nv, n_runs))  # the last (≤ 2) window torques
+        self._final: tuple[np.ndarray, ...] | None = None       # set by finish()
+        self._final_norm: tuple[np.ndarray, ...] | None = None
         self.ticks = 0
 
     def update(self, k: int, t: float, e: np.ndarray, u: np.ndarray) -> None:
@@ -70,7 +72,12 @@ class RunningMetrics:
             self._reduce()
 
     def _reduce(self) -> None:
-        """Fold the buffered ticks into the running sums and extrema."""
+        """Fold the buffered ticks into the running sums and extrema.
+
+        Trapezoids as weighted sums: over the block's ticks ``t_0 … t_{n−1}`` (and the interval
+        from the previous block's last tick ``t_p``), ``∫f dt`` gains ``½ f_p (t_0 − t_p)`` plus
+        ``Σ_k w_k f_k`` with ``w_k = ½ (t_{k+1} − t_{k−1})`` (one-sided at the block's ends).
+        """
         n = self._n
         if n == 0:
             return
@@ -79,7 +86,9 @@ class RunningMetrics:
         u = np.ascontiguousarray(self._u[:n].transpose(1, 2, 0))
         t = self._t[:n].copy()
         abs_e = np.abs(e)
-        norm = np.sqrt((e * e).sum(axis=0))[None]             # (1, N, n)
+        e2 = e * e
+        norm2 = e2.sum(axis=0)[None]                          # (1, N, n)
+        norm = np.sqrt(norm2)
         over = abs_e > self.tol
         any_over = over.any(axis=2)
         last = n - 1 - over[:, :, ::-1].argmax(axis=2)
@@ -91,68 +100,76 @@ class RunningMetrics:
         win = t >= self.window_start
         if win.any():
             np.maximum(self._acc, abs_e[:, :, win].max(axis=2), out=self._acc)
-            w = np.concatenate((self._w_tail, self._u[:n][win]), axis=0)  # (c + nw, nv, N)
-            if len(w) >= 3:
-                d2 = np.ascontiguousarray((w[2:] - 2.0 * w[1:-1] + w[:-2]).transpose(1, 2, 0))
+            w_u = np.concatenate((self._w_tail, self._u[:n][win]), axis=0)  # (c + nw, nv, N)
+            if len(w_u) >= 3:
+                d2 = np.ascontiguousarray((w_u[2:] - 2.0 * w_u[1:-1] + w_u[:-2])
+                                          .transpose(1, 2, 0))
                 self._d2_sq += (d2 * d2).sum(axis=2)
-                self._n_d2 += len(w) - 2
-            self._w_tail = w[-2:].copy()
-        s = self._sums
-        s["e2"] += (e * e).sum(axis=2)
-        self._norm["e2"] += (norm * norm).sum(axis=2)
-        # trapezoids and differences need the tick before the block
-        if self._prev is not None:
-            t0, e0, u0 = self._prev
-            tt = np.concatenate(([t0], t))
-            ee = np.concatenate((e0[:, :, None], e), axis=2)
-            uu = np.concatenate((u0[:, :, None], u), axis=2)
-        else:
-            tt, ee, uu = t, e, u
-        if len(tt) >= 2:
-            dt = np.diff(tt)
-            ae = np.abs(ee)
-            nn = np.sqrt((ee * ee).sum(axis=0))[None]
-            u2 = uu * uu
-
-            def trap(f: np.ndarray) -> np.ndarray:
-                return (0.5 * (f[:, :, 1:] + f[:, :, :-1]) * dt).sum(axis=2)
-
-            s["energy"] += trap(u2)
-            s["iae"] += trap(ae)
-            s["ise"] += trap(ee * ee)
-            s["itae"] += trap(tt * ae)
-            s["tv"] += np.abs(np.diff(uu, axis=2)).sum(axis=2)
-            self._norm["iae"] += trap(nn)
-            self._norm["ise"] += trap(nn * nn)
-            self._norm["itae"] += trap(tt * nn)
+                self._n_d2 += len(w_u) - 2
+            self._w_tail = w_u[-2:].copy()
+        sums, nrm = self._sums, self._norm
+        sums["e2"] += e2.sum(axis=2)
+        nrm["e2"] += norm2.sum(axis=2)
+        w = np.zeros(n)                                       # trapezoid weights (s)
+        if n >= 2:
+            dt = np.diff(t)
+            w[:-1] += 0.5 * dt
+            w[1:] += 0.5 * dt
+        tw = t * w
+        u2 = u * u
+        sums["energy"] += (u2 * w).sum(axis=2)
+        sums["iae"] += (abs_e * w).sum(axis=2)
+        sums["ise"] += (e2 * w).sum(axis=2)
+        sums["itae"] += (abs_e * tw).sum(axis=2)
+        nrm["iae"] += (norm * w).sum(axis=2)
+        nrm["ise"] += (norm2 * w).sum(axis=2)
+        nrm["itae"] += (norm * tw).sum(axis=2)
+        sums["tv"] += np.abs(np.diff(u, axis=2)).sum(axis=2)
+        if self._prev is not None:  # the interval from the previous block's last tick
+            t_p, e_p, u_p = self._prev
+            h = 0.5 * (t[0] - t_p)
+            ae_p, ae_0 = np.abs(e_p), abs_e[:, :, 0]
+            n_p, n_0 = np.sqrt((e_p * e_p).sum(axis=0))[None], norm[:, :, 0]
+            sums["energy"] += h * (u_p * u_p + u2[:, :, 0])
+            sums["iae"] += h * (ae_p + ae_0)
+            sums["ise"] += h * (e_p * e_p + e2[:, :, 0])
+            sums["itae"] += h * (t_p * ae_p + t[0] * ae_0)
+            nrm["iae"] += h * (n_p + n_0)
+            nrm["ise"] += h * (n_p * n_p + norm2[:, :, 0])
+            nrm["itae"] += h * (t_p * n_p + t[0] * n_0)
+            sums["tv"] += np.abs(u[:, :, 0] - u_p)
         self._prev = (float(t[-1]), e[:, :, -1].copy(), u[:, :, -1].copy())
         self._n = 0
 
     def finish(self) -> None:
-        """Fold in the ticks still buffered (call once, after the last tick)."""
+        """Fold in the ticks still buffered and compute the final per-column values (call
+        once, after the last tick; :meth:`metrics` calls it if needed)."""
         self._reduce()
+        n_ticks = max(self.ticks, 1)
+        sums, nrm = self._sums, self._norm
+        chat = (np.sqrt(self._d2_sq / self._n_d2) if self._n_d2 >= 1
+                else np.full_like(self._d2_sq, np.nan))
+        self._final = (
+            np.where(self._over_now, np.inf, self._last_over), self._acc, sums["energy"],
+            self._peak, chat, sums["iae"], sums["ise"], sums["itae"],
+            np.sqrt(sums["e2"] / n_ticks), self._max_e, sums["tv"])
+        self._final_norm = (nrm["iae"][0], nrm["ise"][0], nrm["itae"][0],
+                            np.sqrt(nrm["e2"][0] / n_ticks), nrm["max"][0])
 
     def convergence_time_s(self) -> np.ndarray:
         """``(nv, N)``: last time ``|e_i| > tol`` (s); 0 if never, ``inf`` if at the end."""
-        self._reduce()
-        return np.where(self._over_now, np.inf, self._last_over)
+        if self._final is None:
+            self.finish()
+        assert self._final is not None
+        return self._final[0]
 
     def metrics(self, j: int, saturated_s: np.ndarray | None = None) -> Metrics:
         """Column ``j`` as a :class:`fxst.metrics.Metrics`; ``saturated_s`` ``(nv,)`` (s)."""
-        self._reduce()
-
-        def col(a: np.ndarray) -> tuple[float, ...]:
-            return tuple(float(x) for x in a[:, j])
-
-        n_ticks = max(self.ticks, 1)
-        chat = (np.sqrt(self._d2_sq / self._n_d2) if self._n_d2 >= 1
-                else np.full_like(self._d2_sq, np.nan))
-        s, nrm = self._sums, self._norm
-        return Metrics(
-            col(self.convergence_time_s()), col(self._acc), col(s["energy"]), col(self._peak),
-            col(chat), col(s["iae"]), col(s["ise"]), col(s["itae"]),
-            col(np.sqrt(s["e2"] / n_ticks)), col(self._max_e), col(s["tv"]),
-            float(nrm["iae"][0, j]), float(nrm["ise"][0, j]), float(nrm["itae"][0, j]),
-            float(np.sqrt(nrm["e2"][0, j] / n_ticks)), float(nrm["max"][0, j]),
-            self.tol, self.window,
-            tuple(float(x) for x in saturated_s) if saturated_s is not None else None)
+        if self._final is None:
+            self.finish()
+        assert self._final is not None and self._final_norm is not None
+        c = [tuple(float(x) for x in a[:, j]) for a in self._final]
+        n = [float(a[j]) for a in self._final_norm]
+        return Metrics(c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10],
+                       n[0], n[1], n[2], n[3], n[4], self.tol, self.window,
+                       tuple(float(x) for x in saturated_s) if saturated_s is not None else None)

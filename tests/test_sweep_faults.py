@@ -509,14 +509,3 @@ def test_an_exception_in_a_worker_is_raised_with_its_traceback_and_stops_the_wor
                                           r"that differ only in x0.*Traceback.*simulate_batch"):
         list(run_local([good, bad], 2))
     assert workers_of(os.getpid()) == []  # none left running
-
-
-def test_fxst_sets_the_passive_openmp_policy_unless_told(tmp_path):
-    probe = "import os, fxst; print(os.environ['OMP_WAIT_POLICY'])"
-    base = {k: v for k, v in env().items() if k != "OMP_WAIT_POLICY"}
-    out = subprocess.run([sys.executable, "-c", probe], env=base, capture_output=True,
-                         text=True, timeout=60)
-    assert out.stdout.strip() == "PASSIVE", out.stderr
-    out = subprocess.run([sys.executable, "-c", probe], env={**base, "OMP_WAIT_POLICY": "active"},
-                         capture_output=True, text=True, timeout=60)
-    assert out.stdout.strip() == "active", out.stderr

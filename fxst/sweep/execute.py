@@ -19,9 +19,9 @@ tied to the parent's thread that started the worker, so call :func:`run_local` f
 that lives as long as the sweep), and exits if the parent died before it asked. A Python
 exception inside a chunk is a bug: it is raised in the parent with the worker's traceback.
 
-Threads: ``fxst`` sets ``OMP_WAIT_POLICY=PASSIVE`` (unless set) before Pinocchio is loaded, so
-idle OpenMP threads sleep instead of spinning and a busy machine costs a fair share, not a
-multiple; the workers inherit it. Threads are still never oversubscribed: ``workers × threads ≤
+Threads (:mod:`fxst.threads`): a batch in this process gets the cores not busy with other work
+when it starts, so a busy machine costs a fair share, not a multiple. Threads are never
+oversubscribed: ``workers × threads ≤
 cores`` locally (default: one single-threaded worker process per core when there are at least as
 many chunks, else fewer workers with more threads each); one thread per task on Dask
 (``threads_per_worker = 1`` for a ``LocalCluster``).
