@@ -117,14 +117,20 @@ class RunningMetrics:
             w[1:] += 0.5 * dt
         tw = t * w
         u2 = u * u
-        sums["energy"] += (u2 * w).sum(axis=2)
-        sums["iae"] += (abs_e * w).sum(axis=2)
-        sums["ise"] += (e2 * w).sum(axis=2)
-        sums["itae"] += (abs_e * tw).sum(axis=2)
-        nrm["iae"] += (norm * w).sum(axis=2)
-        nrm["ise"] += (norm2 * w).sum(axis=2)
-        nrm["itae"] += (norm * tw).sum(axis=2)
-        sums["tv"] += np.abs(np.diff(u, axis=2)).sum(axis=2)
+
+        def wsum(f: np.ndarray, weights: np.ndarray) -> np.ndarray:
+            """``Σ_k f[..., k] w_k`` along the contiguous time axis (einsum's own loop, the
+            same for every row: a column's sum does not depend on the others)."""
+            return np.einsum("ijk,k->ij", f, weights)
+
+        sums["energy"] += wsum(u2, w)
+        sums["iae"] += wsum(abs_e, w)
+        sums["ise"] += wsum(e2, w)
+        sums["itae"] += wsum(abs_e, tw)
+        nrm["iae"] += wsum(norm, w)
+        nrm["ise"] += wsum(norm2, w)
+        nrm["itae"] += wsum(norm, tw)
+        sums["tv"] += np.abs(u[:, :, 1:] - u[:, :, :-1]).sum(axis=2)
         if self._prev is not None:  # the interval from the previous block's last tick
             t_p, e_p, u_p = self._prev
             h = 0.5 * (t[0] - t_p)
