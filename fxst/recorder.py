@@ -48,11 +48,13 @@ def available_memory_bytes() -> int | None:
 
 
 def check_memory(n_ticks: int, record_every: int | None, nq: int, nv: int, n_runs: int,
-                 control_period_s: float) -> None:
+                 control_period_s: float, *,
+                 option: str = "record_every") -> None:
     """ScenarioError when the record of this run cannot fit in the memory available.
 
-    The message gives the size, what is available, and the ``record_every`` that would fit.
-    The limit can be set with ``FXST_MAX_RECORD_BYTES`` (bytes).
+    The message gives the size, what is available, and the value of ``option`` (the setting
+    that keeps one tick in so many) that would fit. The limit can be set with
+    ``FXST_MAX_RECORD_BYTES`` (bytes).
     """
     need = record_bytes(n_ticks, record_every, nq, nv, n_runs)
     if need == 0:
@@ -67,10 +69,13 @@ def check_memory(n_ticks: int, record_every: int | None, nq: int, nv: int, n_run
     fit = max(1, int(np.ceil(n_ticks * per_tick / max(limit, 1.0))))
     raise ScenarioError(
         f"the trajectory of {n_runs} run(s) over {n_ticks} control ticks "
-        f"({n_ticks * control_period_s:g} s) would take {need / 2**30:.1f} GiB, more than the "
-        f"{limit / 2**30:.1f} GiB available to it; record fewer ticks (record_every >= {fit}, "
-        "fxst run --record-every), shorten the run, or keep no trajectory (fxst sweep keeps none "
-        "by default)")
+        f"({n_ticks * control_period_s:g} s) would take {_size(need)}, more than the "
+        f"{_size(limit)} available to it; record fewer ticks ({option} >= {fit}), "
+        "shorten the run, or keep no trajectory")
+
+
+def _size(n_bytes: float) -> str:
+    return f"{n_bytes / 2**30:.1f} GiB" if n_bytes >= 2**30 else f"{n_bytes / 2**20:.1f} MiB"
 
 
 class Recorder:

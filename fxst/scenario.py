@@ -235,8 +235,13 @@ def _given(value: T | None) -> T:
     return value
 
 
-def resolve(scenario: Scenario, robot: Robot | None = None) -> ResolvedRun:
+def resolve(scenario: Scenario, robot: Robot | None = None, *, check_record: bool = False
+            ) -> ResolvedRun:
     """Load the robot, fill in defaults and check every value, once.
+
+    ``check_record``: also refuse a ``record_every`` whose trajectory cannot fit in memory
+    (:func:`fxst.recorder.check_memory`), for a single run that records it (:func:`fxst.simulate`,
+    ``fxst run``); batches record per their own setting, which the engine checks.
 
     Raises:
         ScenarioError (or RobotError / ControllerError, all :class:`fxst.errors.FxstError`):
@@ -265,7 +270,9 @@ def resolve(scenario: Scenario, robot: Robot | None = None) -> ResolvedRun:
             or s.record_every < 1:
         raise ScenarioError(f"record_every={s.record_every!r} must be an integer >= 1")
     _check_plant_parts(s, robot)
-    check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, period)
+    if check_record:
+        check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, period,
+                     option="record_every (fxst run --record-every)")
     return ResolvedRun(s, robot, cls, params, m, n_ticks, x0, v0, _given(s.reference),
                        _given(s.perturbation), _given(s.disturbance), float(period))
 

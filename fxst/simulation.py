@@ -78,8 +78,8 @@ def simulate(scenario: Scenario | ResolvedRun | None = None, robot: Robot | None
             resolved run.
         robot: an already loaded robot (skips loading ``scenario.robot``).
     """
-    run = scenario if isinstance(scenario, ResolvedRun) else resolve(scenario or Scenario(),
-                                                                     robot)
+    run = scenario if isinstance(scenario, ResolvedRun) else resolve(
+        scenario or Scenario(), robot, check_record=True)
     s = run.scenario
     t0 = time.perf_counter()
     res = run_batch(run, record_every=s.record_every)

@@ -57,7 +57,7 @@ def test_long_horizons_do_not_grow_memory(two_link):
 
 def test_a_record_that_cannot_fit_is_refused_before_the_run(two_link, monkeypatch):
     monkeypatch.setenv("FXST_MAX_RECORD_BYTES", str(10 * 2**20))
-    with pytest.raises(ScenarioError, match=r"record_every >= \d+"):
+    with pytest.raises(ScenarioError, match=r"record_every \(fxst run --record-every\) >= \d+"):
         simulate(Scenario(duration_s=20.0), two_link)  # 200 001 ticks × 18 arrays × 8 B
     r = simulate(Scenario(duration_s=0.05, perturbation=NO_PERTURBATION), two_link)
     assert r.ok  # a small record fits
@@ -91,3 +91,16 @@ def test_huge_initial_state_prints_no_numpy_warning(two_link, recwarn):
     r = simulate(Scenario(duration_s=0.01, x0=(1e300, 0.0)), two_link)
     assert not r.ok and r.trajectory.failure
     assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+def test_a_batch_keeps_no_record_so_a_long_sweep_is_not_refused(two_link, monkeypatch):
+    """The record check is the single run's (its record_every); a batch that records nothing
+    is not refused for a horizon whose trajectory would not fit."""
+    monkeypatch.setenv("FXST_MAX_RECORD_BYTES", str(2**20))
+    long = Scenario(duration_s=20.0)
+    run = resolve(long, two_link)  # a batch's resolve: no record check
+    assert run.n_ticks == 200_000
+    with pytest.raises(ScenarioError, match="record_every"):
+        resolve(long, two_link, check_record=True)
+    with pytest.raises(ScenarioError, match="record_every"):
+        run_batch(run, record_every=1)  # the engine checks what it is asked to keep

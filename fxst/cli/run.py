@@ -273,7 +273,7 @@ def run_command(args: argparse.Namespace) -> int:
     """``fxst run``."""
     check_view_options(args)
     scenario, loaded = scenario_from_args(args)
-    run = resolve(scenario, loaded)  # the robot is loaded once, the scenario checked once
+    run = resolve(scenario, loaded, check_record=True)  # loaded once, checked once
     scenario, robot = run.scenario, run.robot
     check_sizes(scenario, robot.joint_names, run.params)
     out_existed = args.out is not None and Path(args.out).exists()

@@ -66,6 +66,7 @@ from fxst.catalog import load_robot
 from fxst.controllers.base import ControllerError, get_controller, set_params
 from fxst.errors import FxstError, SweepError
 from fxst.payload import Payload
+from fxst.recorder import check_memory
 from fxst.robot import Robot
 from fxst.scenario import Scenario, robot_defaults
 from fxst.sweep.sampling import SamplingError, StateSet
@@ -537,7 +538,13 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
                                                 else combo["actuator_bandwidth_hz"]),
                          plant=combo["plant"])
             try:
-                base = resolve(s, robot).scenario
+                resolved_run = resolve(s, robot, check_record=False)
+                base = resolved_run.scenario
+                if spec.trajectory_every:  # one chunk's trajectories at a time
+                    check_memory(resolved_run.n_ticks, spec.trajectory_every, robot.model.nq,
+                                 robot.nv, min(spec.chunk_size, count_runs(spec)[0]),
+                                 resolved_run.control_period_s,
+                                 option="trajectory_every (--trajectory-every)")
             except (ScenarioError, ControllerError, FxstError, ValueError) as exc:
                 raise SweepError(f"runs with robot={r!r}, controller={c!r}, dt={dt:g}: "
                                  f"{exc}") from None
