@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 __all__ = ["sig", "surface_and_psi", "sliding_surface", "psi", "surface_rhs", "simulate_surface",
-           "lemma3_bound"]
+           "lemma3_bound", "surface_exponents"]
 
 
 def sig(x: np.ndarray, a: float | np.ndarray) -> np.ndarray:
@@ -90,8 +90,9 @@ def lemma3_bound(ke1: float, ke2: float, p1: float, q1: float, p2: float, q2: fl
     return 1.0 / (mu1 * (alpha - 1.0)) + 1.0 / (mu2 * (1.0 - beta))
 
 
-def _check_exponents(p1: float, q1: float, p2: float, q2: float) -> tuple[float, float]:
-    """Return ``(p1/q1, q2/p2)`` after checking ``p1 > q1 > 0`` and ``p2 > q2 > 0``."""
+def surface_exponents(p1: float, q1: float, p2: float, q2: float) -> tuple[float, float]:
+    """The exponents ``(p1/q1, q2/p2)`` of surface (13), after checking ``p1 > q1 > 0`` and
+    ``p2 > q2 > 0`` (ValueError otherwise)."""
     if not (p1 > q1 > 0 and p2 > q2 > 0) or not all(map(math.isfinite, (p1, q1, p2, q2))):
         raise ValueError(f"surface (13) needs p1 > q1 > 0 and p2 > q2 > 0; got p1={p1}, q1={q1},"
                          f" p2={p2}, q2={q2}")

@@ -12,7 +12,6 @@ or ``reaching="sign"`` (``−ks1 sign(S)``, no χ).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -23,7 +22,7 @@ from fxst.controllers.params import Gain, check_positive, tunable
 from fxst.dynamics import Dynamics
 from fxst.errors import ControllerError
 from fxst.observer import IIObserver
-from fxst.sliding import surface_and_psi
+from fxst.sliding import surface_and_psi, surface_exponents
 from fxst.super_twisting import GeneralizedSuperTwisting
 
 __all__ = ["FixTC", "FixTCParams"]
@@ -57,12 +56,8 @@ class FixTCParams:
 
     def __post_init__(self) -> None:
         check_positive(self, ("kII", "ke1", "ke2", "ks1", "ks2", "epsilon"))
-        exps = (self.p1, self.q1, self.p2, self.q2)
-        if not (all(map(math.isfinite, exps)) and self.p1 > self.q1 > 0
-                and self.p2 > self.q2 > 0):
-            raise ControllerError(f"surface (13) needs p1 > q1 > 0 and p2 > q2 > 0; got "
-                                  f"p1={self.p1}, q1={self.q1}, p2={self.p2}, q2={self.q2}")
         try:
+            surface_exponents(self.p1, self.q1, self.p2, self.q2)
             GeneralizedSuperTwisting(self.gamma1, self.gamma2, self.gamma3, self.alpha1,
                                      self.alpha2)
         except ValueError as exc:
@@ -86,8 +81,7 @@ class FixTC(ControllerBase):
         nv = nominal.nv
         self.nominal = nominal
         self.nv = nv
-        self.r1 = p.p1 / p.q1
-        self.r2 = p.q2 / p.p2
+        self.r1, self.r2 = surface_exponents(p.p1, p.q1, p.p2, p.q2)
         self.ke1 = self.gain("ke1", nv)
         self.ke2 = self.gain("ke2", nv)
         self.ks1 = self.gain("ks1", nv)
