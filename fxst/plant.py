@@ -116,11 +116,9 @@ class PinocchioPlant:
         self._synced = -1
         if pool:
             self.accel = self._accel_pool  # type: ignore[method-assign]
-        elif n_runs == 1 and self.friction is not None:
-            self.accel = self._single_run_accel_friction(  # type: ignore[method-assign,assignment]
-                self.friction)
         elif n_runs == 1:
-            self.accel = self._single_run_accel()  # type: ignore[method-assign,assignment]
+            self.accel = self._single_run_accel(  # type: ignore[method-assign,assignment]
+                self.friction)
         else:
             self.accel = self._accel_serial  # type: ignore[method-assign]
         if self.friction is not None and not (n_runs == 1 and not pool):
@@ -143,11 +141,17 @@ class PinocchioPlant:
         self._lo, self._hi, self._synced = lo, hi, -1
         self._block[:] = [lo, hi - lo, self._d]
 
-    def _single_run_accel(self) -> Accel:
-        """The hot path of one run: ``pin.aba`` with everything it needs bound locally."""
+    def _single_run_accel(self, friction: JointFriction | None = None) -> Accel:
+        """The hot path of one run: ``pin.aba`` with everything it needs bound locally, the
+        joint friction torque (if any) inlined."""
         aba, model, data, world = pin.aba, self.model, self.dynamics.data, ABA_CONVENTION
         at_index = self._perturbed_model.at_index if self.perturbed else None
         block, refill = self._block, self._refill
+        # on a (nv, 1) column, scalar arithmetic beats numpy's per-call overhead (~2x)
+        coeffs = (list(zip(friction.viscous_Nms_rad, friction.coulomb_Nm, strict=True))
+                  if friction is not None else None)
+        inv_vs = 1.0 / friction.v_smooth_rad_s if friction is not None else 0.0
+        tanh, array = math.tanh, np.array
 
         def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
             i = h - block[0]
@@ -156,33 +160,14 @@ class PinocchioPlant:
                 i = 0
             if at_index is not None:
                 at_index(i)
-            return aba(model, data, q, v, tau + block[2][i], world)[:, None]
-
-        return accel
-
-    def _single_run_accel_friction(self, friction: JointFriction) -> Accel:
-        """The hot path of one run with joint friction, its torque inlined."""
-        aba, model, data, world = pin.aba, self.model, self.dynamics.data, ABA_CONVENTION
-        at_index = self._perturbed_model.at_index if self.perturbed else None
-        block, refill = self._block, self._refill
-        # on a (nv, 1) column, scalar arithmetic beats numpy's per-call overhead (~2x)
-        coeffs = list(zip(friction.viscous_Nms_rad, friction.coulomb_Nm,
-                          strict=True))
-        inv_vs, tanh, array = 1.0 / friction.v_smooth_rad_s, math.tanh, np.array
-
-        def accel_friction(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
-                           ) -> np.ndarray:
-            i = h - block[0]
-            if not 0 <= i < block[1]:
-                refill(h)
-                i = 0
-            if at_index is not None:
-                at_index(i)
+            if coeffs is None:
+                return aba(model, data, q, v, tau + block[2][i], world)[:, None]
             fr = array([b * x + f * tanh(x * inv_vs)
                         for (b, f), x in zip(coeffs, v.ravel().tolist(), strict=True)])
             return aba(model, data, q, v, (tau + block[2][i]).ravel() - fr, world)[:, None]
 
-        return accel_friction
+        return accel
+
     def _accel_serial(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
                       ) -> np.ndarray:
         if not self._lo <= h < self._hi:
