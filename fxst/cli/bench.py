@@ -6,13 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from fxst.cli.common import positive_int
+from fxst.cli.common import name_list, positive_int
 
 __all__ = ["add_parser", "bench_command"]
-
-
-def _names(text: str) -> list[str]:
-    return [x.strip() for x in text.split(",") if x.strip()]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -25,7 +21,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "DIR/leaderboard.html. With --compare DIR1 DIR2 ..., rank bench folders of the same "
         "suite together without recomputing.")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    p.add_argument("--controller", type=_names, action="append", metavar="NAMES",
+    p.add_argument("--controller", type=name_list, action="append", metavar="NAMES",
                    help="controller name(s), comma-separated, or a plug-in (./mine.py:Mine, "
                    "pkg.mod:Class); 'all' for every registered controller (default); the "
                    "suite's two reference controllers are always run")
@@ -33,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "or a suite .toml file")
     p.add_argument("--quick", action="store_true", help="the suite's quick mode (fewer states, "
                    "shorter runs)")
-    p.add_argument("--task", type=_names, action="append", metavar="TASKS",
+    p.add_argument("--task", type=name_list, action="append", metavar="TASKS",
                    help="only these tasks: robot/condition, robot/* or */condition")
     p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
                    "together (same suite version) into --out; nothing is simulated")

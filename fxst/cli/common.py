@@ -62,9 +62,9 @@ def gain_pair(text: str) -> tuple[str, str]:
 
 
 def name_list(text: str) -> tuple[str, ...]:
-    """``"j1, j2"`` → ``("j1", "j2")``; at least one non-empty name."""
-    names = tuple(x.strip() for x in text.split(",") if x.strip())
-    if not names:
+    """``"j1, j2"`` → ``("j1", "j2")``; every name non-empty (``"j1,,j2"`` is refused)."""
+    names = tuple(x.strip() for x in text.split(","))
+    if not all(names):
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of names "
                                          "(e.g. joint1,joint2)")
     return names

@@ -20,17 +20,10 @@ import re
 from pathlib import Path
 from typing import Any
 
-from fxst.cli.common import float_list, nonnegative_int, positive_float
+from fxst.cli.common import float_list, name_list, nonnegative_int, positive_float
 from fxst.errors import UsageError
 
 __all__ = ["add_parser", "spec_from_args"]
-
-
-def _names(text: str) -> list[str]:
-    vals = [x.strip() for x in text.split(",")]
-    if not all(vals):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of names")
-    return vals
 
 
 def _ranges(text: str) -> tuple[list[float], list[float]]:
@@ -92,8 +85,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--dt", type=float_list, help="plant step(s), s (default 1e-4)")
     g.add_argument("--control-period", type=positive_float,
                    help="control period, s (default: the plant step)")
-    g.add_argument("--robot", type=_names, help="robot name(s) or URDF path(s)")
-    g.add_argument("--controller", type=_names, help="controller name(s)")
+    g.add_argument("--robot", type=name_list, help="robot name(s) or URDF path(s)")
+    g.add_argument("--controller", type=name_list, help="controller name(s)")
     g.add_argument("--gain", action="append", type=_gain, metavar="NAME=VALUE",
                    help="a gain; repeat a name for an axis (--gain ks1=300 --gain ks1=500); "
                    "NAME=V1,V2 is one value per joint; CONTROLLER.NAME=VALUE for one controller")
