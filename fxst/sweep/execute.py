@@ -88,7 +88,8 @@ def local_layout(n_chunks: int, workers: int | None = None, threads: int | None 
     Default: as many single-threaded workers as cores when there are that many chunks; with
     fewer chunks, one worker per chunk and the cores shared among them. ``workers = 1`` runs in
     this process, with threads ``None``: :func:`fxst.threads.batch_threads` (the cores free of
-    other work, at most one per 128 runs). Values given are kept (``workers × threads`` may exceed the cores).
+    other work, at most one per 128 runs). Values given are kept (``workers × threads`` may
+    exceed the cores).
 
     Raises:
         SweepError: ``workers`` or ``threads`` below 1.
