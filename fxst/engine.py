@@ -45,6 +45,7 @@ class EngineResult:
     Attributes:
         metrics: per column, accumulated online at every control tick (NaN for a failed run).
         failure: per column, ``""`` or why it failed; ``t_fail_s`` ``(N,)`` when (s, NaN if not).
+        failure_kind: per column, ``""`` or one of :data:`fxst.failures.FAILURE_KINDS`.
         e0: initial tracking error ``q0 ⊖ q_ref(0)`` (rad), ``(N, nv)``.
         t: recorded times (s), ``(K,)``; ``arrays`` the recorded signals ``(K, n, N)`` (see
             :data:`fxst.recorder.RECORDED`), both empty when nothing was recorded.
@@ -58,6 +59,7 @@ class EngineResult:
     t: np.ndarray
     arrays: dict[str, np.ndarray]
     saturated_s: np.ndarray | None
+    failure_kind: tuple[str, ...]
 
 
 def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
@@ -128,7 +130,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
         else:
             per_run.append(metrics.metrics(j, sat[:, j] if sat is not None else None))
     return EngineResult(tuple(per_run), out.failed, out.t_fail, out.e0.T.copy(), recorder.t,
-                        recorder.arrays(), sat)
+                        recorder.arrays(), sat, out.kinds)
 
 
 def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int,

@@ -9,7 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FailureTracker"]
+__all__ = ["FailureTracker", "FAILURE_KINDS", "DIVERGED", "CONTROLLER_ERROR", "TIMED_OUT",
+           "INFRASTRUCTURE"]
+
+#: the state left ``v_max`` or became non-finite
+DIVERGED = "diverged"
+#: the controller raised, or returned a torque of the wrong shape or not finite
+CONTROLLER_ERROR = "controller_error"
+#: the run exceeded its wall-time limit (a controller that does not return)
+TIMED_OUT = "timed_out"
+#: the run could not be computed (a worker process died, a Dask task was lost): not the
+#: controller's doing; a bench reruns it and never scores it
+INFRASTRUCTURE = "infrastructure"
+#: every kind a column of the engine may fail with (``""``: it did not fail)
+FAILURE_KINDS = ("", DIVERGED, CONTROLLER_ERROR, TIMED_OUT, INFRASTRUCTURE)
 
 
 class FailureTracker:
@@ -18,12 +31,14 @@ class FailureTracker:
     Attributes:
         alive: ``(N,)`` bool, the columns still running.
         reasons: per column, ``""`` or why it failed.
+        kinds: per column, ``""`` or one of :data:`FAILURE_KINDS`.
         t_fail: ``(N,)`` time of the failure (s), NaN for a column that did not fail.
     """
 
     def __init__(self, n_runs: int) -> None:
         self.alive = np.ones(n_runs, dtype=bool)
         self.reasons = [""] * n_runs
+        self.kinds = [""] * n_runs
         self.t_fail = np.full(n_runs, np.nan)
         self.frozen: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -33,11 +48,14 @@ class FailureTracker:
         return self.frozen is not None
 
     def fail(self, cols: np.ndarray, reason: str, t: float, q_good: np.ndarray,
-             v_good: np.ndarray) -> None:
+             v_good: np.ndarray, kind: str) -> None:
         """Mark the columns ``cols`` (``(N,)`` bool) that are still alive as failed at ``t`` (s)
-        and remember the state ``(q_good, v_good)`` they are frozen at."""
+        with ``reason`` and ``kind`` (one of :data:`FAILURE_KINDS`), and remember the state
+        ``(q_good, v_good)`` they are frozen at."""
+        assert kind in FAILURE_KINDS and kind, kind
         for j in np.flatnonzero(cols & self.alive):
             self.reasons[j] = reason
+            self.kinds[j] = kind
             self.t_fail[j] = t
         self.alive[cols] = False
         self.frozen = (q_good.copy(), v_good.copy())

@@ -31,7 +31,7 @@ from fxst.clock import Clock
 from fxst.controllers.base import Controller, ControlOutput
 from fxst.dynamics import Dynamics
 from fxst.errors import FxstError
-from fxst.failures import FailureTracker
+from fxst.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
 from fxst.plant import Plant
 from fxst.recorder import Recorder
 from fxst.reference import Reference
@@ -48,14 +48,15 @@ REFERENCE_BLOCK_TICKS = 2048
 class LoopOutcome:
     """What :func:`run_loop` leaves besides the recorder and the metrics it was given.
 
-    ``failed[j]`` is why column ``j`` failed (``""``: it did not), ``t_fail[j]`` when (s, NaN
-    if it did not); ``e0`` ``(nv, N)`` the initial true error (rad; NaN if the controller's
-    reset failed).
+    ``failed[j]`` is why column ``j`` failed (``""``: it did not), ``kinds[j]`` the kind
+    (:data:`fxst.failures.FAILURE_KINDS`), ``t_fail[j]`` when (s, NaN if it did not); ``e0``
+    ``(nv, N)`` the initial true error (rad; NaN if the controller's reset failed).
     """
 
     failed: tuple[str, ...]
     t_fail: np.ndarray
     e0: np.ndarray
+    kinds: tuple[str, ...]
 
 
 class _ReferenceSamples:
@@ -141,7 +142,8 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                 raise  # a gain or setting this robot does not accept: bad input
             except (Exception, SystemExit) as exc:  # user code may raise anything: all fail
                 reason = f"controller {name!r} raised {type(exc).__name__} in reset: {exc}"
-                return LoopOutcome((reason,) * n_runs, np.zeros(n_runs), e0)
+                return LoopOutcome((reason,) * n_runs, np.zeros(n_runs), e0,
+                                   (CONTROLLER_ERROR,) * n_runs)
         try:
             out = controller.law(t, qm, vm, em, dem, ar, x)
             u = out.u
@@ -150,14 +152,14 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                                  f"{(nv, n_runs)}")
         except (Exception, SystemExit) as exc:  # user code may raise anything: runs fail
             failures.fail(failures.alive, f"controller {name!r} raised {type(exc).__name__}: "
-                          f"{exc}", t, q_good, v_good)
+                          f"{exc}", t, q_good, v_good, CONTROLLER_ERROR)
             out = ControlOutput(u=zeros)
             u = zeros
         if not ideal:
             bad = ~np.isfinite(u).all(axis=0)
             if bad.any():  # an actuator would hide it: a non-finite torque fails its column
                 failures.fail(bad, f"controller {name!r} returned a non-finite torque", t,
-                              q_good, v_good)
+                              q_good, v_good, CONTROLLER_ERROR)
                 u = np.where(bad, 0.0, u)
             u = actuator(k, u)
         a1 = plant.accel(h0, q, v, u)
@@ -176,19 +178,19 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
             x = x + period * controller.derivative(t, qm, vm, em, dem, u, x, out)
         except (Exception, SystemExit) as exc:
             failures.fail(failures.alive, f"controller {name!r} raised {type(exc).__name__}: "
-                          f"{exc}", t, q_good, v_good)
+                          f"{exc}", t, q_good, v_good, CONTROLLER_ERROR)
         q, v = plant.advance(q, v, u, h0, m, a1)
         if not np.abs(v).max() < v_max and (
                 diverged := ~(np.abs(v).max(axis=0) < v_max) & failures.alive).any():
             bad_u = diverged & ~np.isfinite(u).all(axis=0)
             if bad_u.any():
                 failures.fail(bad_u, f"controller {name!r} returned a non-finite torque", t,
-                              q_good, v_good)
+                              q_good, v_good, CONTROLLER_ERROR)
             failures.fail(diverged, f"state diverged (|v| > {v_max:g} rad/s or not finite)",
-                          clock.stage_time(h0 + 2 * m), q_good, v_good)
+                          clock.stage_time(h0 + 2 * m), q_good, v_good, DIVERGED)
         if failures.any_failed:
             failures.restore(q, v)
             if not failures.alive.any():
                 break  # every column failed: keep what was recorded so far
     metrics.finish()
-    return LoopOutcome(tuple(failures.reasons), failures.t_fail, e0)
+    return LoopOutcome(tuple(failures.reasons), failures.t_fail, e0, tuple(failures.kinds))

@@ -31,6 +31,7 @@ class BatchResult:
     Attributes:
         metrics: per run (online, at every control tick; NaN for a failed run).
         failure: per run, "" or the reason it failed; ``t_fail_s`` its time (s, NaN if none).
+        failure_kind: per run, "" or one of :data:`fxst.failures.FAILURE_KINDS`.
         e0: initial tracking error ``q0 ⊖ q_ref(0)`` (rad), ``(N, nv)``.
         t: recorded times (s), ``(K,)``; ``trajectory`` the recorded arrays ``(K, n, N)``
             (``q, v, e, u, ...``); both empty unless ``record_every`` was given.
@@ -44,6 +45,7 @@ class BatchResult:
     t: np.ndarray
     trajectory: dict[str, np.ndarray]
     wall_time_s: float
+    failure_kind: tuple[str, ...]
 
 
 def batch_key(s: Scenario) -> str:
@@ -97,7 +99,7 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
     if progress is not None and done[0] < n_ticks:
         progress((n_ticks - done[0]) / n_ticks)
     return BatchResult(res.metrics, res.failure, res.t_fail_s, res.e0, res.t,
-                       res.arrays if record_every is not None else {}, wall)
+                       res.arrays if record_every is not None else {}, wall, res.failure_kind)
 
 
 def _is_resolved(s: Scenario) -> bool:

@@ -48,6 +48,7 @@ import numpy as np
 
 from fxst.dynamics import default_threads
 from fxst.errors import MissingExtraError, SweepError
+from fxst.failures import INFRASTRUCTURE
 from fxst.metrics import Metrics
 from fxst.robot import Robot
 from fxst.scenario import Scenario
@@ -145,7 +146,7 @@ def lost_chunk_result(task: ChunkTask, reason: str) -> BatchResult:
     m = undefined_metrics(nv, s0.convergence_tol_rad, s0.accuracy_window_fraction, s0.saturate)
     return BatchResult(metrics=(m,) * n, failure=(reason,) * n, t_fail_s=np.full(n, np.nan),
                        e0=np.full((n, nv), np.nan), t=np.zeros(0), trajectory={},
-                       wall_time_s=0.0)
+                       wall_time_s=0.0, failure_kind=(INFRASTRUCTURE,) * n)
 
 
 def _death_reason(exitcode: int | None, where: str = "this chunk") -> str:
