@@ -1,41 +1,81 @@
 """The engine's numbers against ``tests/golden/golden.json``, frozen before the engine was
 reshaped (``tests/golden/make_golden.py`` wrote it with the code of commit "golden numbers").
 
-Convergence times, accuracies, peak torques, final states and failures must be equal bit for
-bit; see ``SUM_METRICS`` for the two sums whose order of accumulation is allowed to differ.
+The frozen numbers were made on one machine; this test must pass on any. So each quantity is
+compared by the rule of its kind in :mod:`fxst.tolerance` (failures exactly, convergence times
+to 2 ticks, errors to 1e-8 rad + 1e-4 relative, peak torques to 1e-6, error integrals to 1e-5
+and torque integrals to 2e-2 of the run's total over joints, final positions to 1e-6 rad and
+velocities to 1e-3 rad/s). Why these bounds: a perturbation of rounding size moves the numbers
+of these very cases by (measured on the project's x86-64 machine, pin 4.1.0, numpy 2.4.6), as
+the largest difference over the cases,
+
+===================  ==============================  ==============================
+quantity             numpy on its baseline SIMD      x0 moved by one ulp
+                     (``NPY_DISABLE_CPU_FEATURES``)
+===================  ==============================  ==============================
+convergence time     0                               0
+accuracy             3.8e-11 rad                     1.3e-13 rad
+peak torque          3.0e-15 relative                1.6e-16 of the total
+error integral       2.9e-7 of the total             2.9e-7 of the total
+energy               1.1e-3 of the total (ur5)       1.2e-3 of the total (ur5)
+Σ|u| over the run    6.5e-3 of the total (ur5)       9.5e-3 of the total (ur5)
+final q / v          1.5e-9 rad / 6.1e-5 rad/s       1.5e-9 rad / 6.1e-5 rad/s
+===================  ==============================  ==============================
+
+— the two agree: FixTC at its 1e-9-rad floor chatters, and any change in the last bits gives
+another chattering sequence of the same size. Each bound is ≥ 2× the figure above (the torque
+sums: Σ|u|'s 9.5e-3 is the tightest, 2e-2 bounds it). The same machine stays bit for bit: that
+is tested elsewhere (single = batch column, rerun, resume, Dask, replay).
+
+``test_golden_on_another_simd_path`` reruns the cases in a subprocess with numpy held to its
+baseline SIMD kernels — another machine's arithmetic, on this one — and checks they hold too.
 """
 
 from __future__ import annotations
 
 import json
-import math
+import os
+import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from fxst.tolerance import compare
+
 GOLDEN = Path(__file__).parent / "golden"
 sys.path.insert(0, str(GOLDEN))
 import make_golden  # noqa: E402
 
-#: metrics that are sums over ticks: equal to 1e-12 relative (the order of summation may change)
-SUM_METRICS = ("energy_N2m2s", "chattering_index_Nm")
-EXACT = ("convergence_time_s", "accuracy_rad", "peak_torque_Nm")
+#: the golden cases' control period (s): the scenarios' default dt, control period = dt
+CONTROL_PERIOD_S = 1e-4
+#: numpy's SIMD dispatch limited to the x86-64 baseline (no AVX2/AVX-512 kernels)
+BASELINE_SIMD = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL"}
 
 
-def dec(x):
-    return float(x) if isinstance(x, str) else x
+def as_list(x):
+    return x if isinstance(x, list) else [x]
 
 
-def same(name, got, want, rel=0.0):
-    got, want = [dec(x) for x in got], [dec(x) for x in want]
-    for g, w in zip(got, want, strict=True):
-        if math.isnan(w):
-            assert math.isnan(g), name
-        elif rel == 0.0 or not math.isfinite(w):
-            assert g == w, f"{name}: {g!r} != {w!r}"
-        else:
-            assert abs(g - w) <= rel * abs(w), f"{name}: {g!r} vs {w!r}"
+def check_case(name: str, got: dict, want: dict) -> None:
+    """Every quantity of one case within its rule (failure exactly)."""
+    assert got["failure"] == want["failure"], name
+    bad = []
+    for key, w in want.items():
+        if key == "failure":
+            continue
+        c = compare(key, as_list(got[key]), as_list(w), control_period_s=CONTROL_PERIOD_S)
+        if c.verdict == "different":
+            bad.append(f"{name}.{key}: {got[key]!r} vs {w!r} ({c.max_rel_diff:.3g})")
+    assert not bad, "\n".join(bad)
+
+
+def check_all(got: dict, want: dict) -> None:
+    for case in sorted(make_golden.CASES):
+        check_case(case, got[case], want[case])
+    assert len(got["batch64"]) == len(want["batch64"]) == 64
+    for j, (g, w) in enumerate(zip(got["batch64"], want["batch64"], strict=True)):
+        check_case(f"batch64 run {j}", g, w)
 
 
 @pytest.fixture(scope="module")
@@ -46,23 +86,42 @@ def golden():
 @pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(make_golden.CASES))
 def test_single_runs_match_golden(golden, case):
-    got = make_golden.run_case(make_golden.CASES[case])
-    want = golden[case]
-    assert got["failure"] == want["failure"]
-    for k in EXACT + ("q_final", "v_final"):
-        same(f"{case}.{k}", got[k], want[k])
-    for k in SUM_METRICS:
-        same(f"{case}.{k}", got[k], want[k], rel=1e-12)
+    check_case(case, make_golden.run_case(make_golden.CASES[case]), golden[case])
 
 
 @pytest.mark.slow
 def test_batch_matches_golden(golden):
     got = make_golden.batch_case()
-    want = golden["batch64"]
-    assert len(got) == len(want) == 64
-    for j, (g, w) in enumerate(zip(got, want, strict=True)):
-        assert g["failure"] == w["failure"]
-        for k in EXACT:
-            same(f"run {j}.{k}", g[k], w[k])
-        for k in SUM_METRICS:
-            same(f"run {j}.{k}", g[k], w[k], rel=1e-12)
+    assert len(got) == 64
+    for j, (g, w) in enumerate(zip(got, golden["batch64"], strict=True)):
+        check_case(f"batch64 run {j}", g, w)
+
+
+@pytest.mark.slow
+def test_golden_on_another_simd_path(golden):
+    proc = subprocess.run([sys.executable, str(GOLDEN / "make_golden.py"), "--print"],
+                          capture_output=True, text=True, timeout=600,
+                          env={**os.environ, **BASELINE_SIMD})
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    check_all(got, golden)
+
+
+def test_tolerance_rules_can_fail(golden):
+    """The rules are not vacuous: the golden numbers moved by a little more than each bound
+    are refused, and by a little less accepted."""
+    case = golden["ur5_fixtc"]
+    energy = [float(x) for x in case["energy_N2m2s"]]
+    total = sum(energy)
+    over = [energy[0] + 2.1e-2 * total] + energy[1:]
+    under = [energy[0] + 1.9e-2 * total] + energy[1:]
+    assert compare("energy_N2m2s", over, energy).verdict == "different"
+    assert compare("energy_N2m2s", under, energy).verdict == "close"
+    acc = [float(x) for x in case["accuracy_rad"]]
+    assert compare("accuracy_rad", [acc[0] + 2e-8] + acc[1:], acc).verdict == "different"
+    assert compare("accuracy_rad", [acc[0] + 5e-9] + acc[1:], acc).verdict == "close"
+    t = [float(x) for x in case["convergence_time_s"]]
+    assert compare("convergence_time_s", [t[0] + 3e-4] + t[1:], t,
+                   control_period_s=CONTROL_PERIOD_S).verdict == "different"
+    assert compare("convergence_time_s", t, t).verdict == "exact"
+    assert compare("peak_torque_Nm", [float("nan")], [1.0]).verdict == "different"

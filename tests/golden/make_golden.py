@@ -66,9 +66,19 @@ CASES = {
 }
 
 
-def main() -> int:
+def all_cases() -> dict:
+    """Every case's numbers, as written to ``golden.json``."""
     data = {name: run_case(s) for name, s in CASES.items()}
     data["batch64"] = batch_case()
+    return data
+
+
+def main() -> int:
+    """Write ``golden.json``; with ``--print``, print the numbers as JSON instead."""
+    data = all_cases()
+    if "--print" in sys.argv[1:]:
+        print(json.dumps(data))
+        return 0
     OUT.write_text(json.dumps(data, indent=1) + "\n")
     print(f"wrote {OUT}")
     return 0
