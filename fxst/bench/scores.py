@@ -1,7 +1,7 @@
 """Scores: per run (from the run's :class:`fxst.metrics.Metrics`, accumulated at every control
-tick), per task (interquartile mean with a bootstrap
-95 % CI, failure rate, CVaR of the worst 10 %), normalised between two reference controllers,
-over the suite (mean of the task scores, stratified-bootstrap CI), and robustness margins.
+tick) and the task score of one controller on one task (the definitions of
+:data:`SCORING_VERSION`); the aggregates over tasks and the bootstrap are in
+:mod:`fxst.bench.aggregate`, the pairwise verdicts in :mod:`fxst.bench.pairwise`.
 
 Per run (all on the error norm ``‖e(t)‖₂`` over ``[0, T]``, ``T`` the run's duration):
 
@@ -9,18 +9,17 @@ Per run (all on the error norm ``‖e(t)‖₂`` over ``[0, T]``, ``T`` the run'
   ``∫t‖e‖dt``, ``rmse_norm_rad`` (RMS of ``‖e‖`` over the control ticks): the Metrics fields;
 - ``settling_time_s``: ``max_i convergence_time_s_i`` with the suite's tolerance (inf: not
   settled); ``peak_torque_Nm`` ``max_i``; ``energy_N2m2s`` ``Σ_i ∫u_i²dt``;
-- ``total_variation_Nm``: ``Σ_i total_variation_Nm_i`` (``Σ|Δu|`` at the control period);
-- failure kind: ``diverged`` (the state left ``v_max`` or became non-finite), ``controller``
-  (it raised, or returned a bad torque), ``lost`` (saturated and lost: with torques clipped at
-  the effort limits, ``max_i accuracy_rad_i`` over the final window above ``lost_band_rad``),
-  or "".
+- ``total_variation_Nm``: ``Σ_i total_variation_Nm_i`` (``Σ|Δu|`` at the control period).
 
-The *cost* ranked is the suite's ``primary`` score; a failed run costs
-``max(its value, 2 ‖e(0)‖ T)`` (twice the IAE of holding the initial error for the whole run;
-NaN values count as 0 there), so failures weigh, finitely. Task score:
-``100 (J_worst − J) / (J_worst − J_best)`` with ``J`` the IQM of the costs, ``J_best`` /
-``J_worst`` those of the two reference controllers on the same task (100 = ``ctc``, 0 = PD +
-gravity by default).
+Task score (version :data:`SCORING_VERSION`; docs/bench.md states the reasons): with ``c_k``
+the unit-free cost of run ``k`` (:func:`fxst.cost.run_cost`, ``+inf`` for a failed run) and
+``G_ref`` the geometric mean of the reference controller's successful costs on the same task
+(:func:`reference_cost`),
+
+    r_k = clip(ln(G_ref / c_k), −L, L)   (successful run),   r_k = FAIL_SCORE = −2L (failed),
+
+and the task score is the mean of ``r_k`` over the task's runs (:func:`task_score`), failures
+included: never trimmed. ``L`` = :data:`CLIP_L` = ln 100.
 """
 
 from __future__ import annotations
@@ -29,13 +28,28 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 from fxst.metrics import Metrics
 
-__all__ = ["RUN_SCORES", "PRIMARY_COSTS", "run_scores", "failure_kind", "run_cost", "iqm",
-           "cvar", "TaskStats", "task_stats", "normalise", "SuiteScore", "suite_score",
+__all__ = ["RUN_SCORES", "PRIMARY_COSTS", "SCORING_VERSION", "CLIP_L", "FAIL_SCORE",
+           "NO_PROGRESS_COST", "COST_FLOOR", "run_scores", "failure_kind", "run_cost", "iqm",
+           "cvar", "geometric_mean", "reference_cost", "run_log_scores", "task_score",
            "margin"]
+
+#: the version of the score definitions below and in :mod:`fxst.bench.aggregate` /
+#: :mod:`fxst.bench.pairwise` (part of what a suite hash covers: results scored by other
+#: definitions are not ranked together)
+SCORING_VERSION = "2"
+#: a successful run's log-ratio score is clipped to [−CLIP_L, CLIP_L]: 100× the reference's
+#: cost either way is as good, or as bad, as a run can score
+CLIP_L = math.log(100.0)
+#: the score of a failed run: below anything a successful run can score
+FAIL_SCORE = -2.0 * CLIP_L
+#: the reference cost of a task on which the reference succeeded on no run: the unit-free
+#: cost of holding the initial error for the whole run (no progress, no effort)
+NO_PROGRESS_COST = 1.0
+#: costs are floored here before taking logarithms (unit-free)
+COST_FLOOR = 1e-9
 
 #: per-run scores, lower is better, with their units
 RUN_SCORES = {
@@ -60,8 +74,9 @@ def run_scores(metrics: Metrics) -> dict[str, float]:
 
 
 def failure_kind(failure: str, metrics: Metrics, lost_band_rad: float) -> str:
-    """``"diverged"``, ``"controller"``, ``"lost"`` (saturated runs only) or "" (see the module
-    docstring)."""
+    """The runner's per-run failure kind: ``"diverged"`` (the state left ``v_max`` or became
+    non-finite), ``"controller"`` (it raised, or returned a bad torque), ``"lost"`` (saturated
+    and ``max_i accuracy_rad_i`` over the final window above ``lost_band_rad``) or ""."""
     if failure:
         return "controller" if failure.startswith("controller") else "diverged"
     if metrics.saturated_time_s is None:
@@ -73,7 +88,8 @@ def failure_kind(failure: str, metrics: Metrics, lost_band_rad: float) -> str:
 
 
 def run_cost(value: float, failed: bool, e0_norm_rad: float, duration_s: float) -> float:
-    """The cost ranked: ``value``, or for a failed run ``max(value, 2 ‖e0‖ T)``."""
+    """The runner's per-run cost column: ``value``, or for a failed run ``max(value, 2 ‖e0‖ T)``
+    (the scores ignore a failed run's cost: it ranks below every successful run)."""
     if not failed:
         return float(value)
     v = float(value) if np.isfinite(value) else 0.0
@@ -81,8 +97,24 @@ def run_cost(value: float, failed: bool, e0_norm_rad: float, duration_s: float) 
 
 
 def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Interquartile mean (the mean of the middle 50 %; ``scipy.stats.trim_mean(x, 0.25)``)."""
-    return stats.trim_mean(x, 0.25, axis=axis)
+    """Interquartile mean along ``axis`` of the non-NaN values (the mean of the middle 50 %:
+    ``int(n / 4)`` cut at each end, as ``scipy.stats.trim_mean(x, 0.25)``); NaN where no
+    value is. ``+inf`` values rank last (trimmed away only while they are ≤ 25 %)."""
+    a = np.moveaxis(np.asarray(x, dtype=float), axis, -1)
+    srt = np.sort(a, axis=-1)  # NaN last
+    n = np.sum(~np.isnan(srt), axis=-1)
+    g = n // 4
+    padded = np.concatenate([np.zeros(srt.shape[:-1] + (1,)), srt], axis=-1)
+    finite = np.where(np.isfinite(padded), padded, 0.0)
+    cs = np.cumsum(finite, axis=-1)
+    infs = np.cumsum(np.isposinf(padded), axis=-1)
+    hi, lo = (n - g)[..., None], g[..., None]
+    total = (np.take_along_axis(cs, hi, -1) - np.take_along_axis(cs, lo, -1))[..., 0]
+    n_inf = (np.take_along_axis(infs, hi, -1) - np.take_along_axis(infs, lo, -1))[..., 0]
+    count = n - 2 * g
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.where(n_inf > 0, np.inf, total / np.maximum(count, 1))
+    return np.where(n > 0, out, np.nan)
 
 
 def cvar(x: np.ndarray, fraction: float = CVAR_FRACTION) -> float:
@@ -92,79 +124,44 @@ def cvar(x: np.ndarray, fraction: float = CVAR_FRACTION) -> float:
     return float(s[:k].mean())
 
 
-@dataclass(frozen=True)
-class TaskStats:
-    """One controller on one task: IQM of the cost and its 95 % bootstrap CI, failure and
-    converged fractions, CVaR of the worst 10 % (cost units), the number of runs."""
-
-    iqm: float
-    ci_low: float
-    ci_high: float
-    failure_rate: float
-    converged_rate: float
-    cvar10: float
-    n: int
-
-
-def _bootstrap(samples: list[np.ndarray], statistic, resamples: int, seed: int
-               ) -> tuple[float, float]:
-    if all(np.ptp(s) == 0 for s in samples):  # degenerate: every resample is the estimate
-        v = float(statistic(*[s[None, :] for s in samples], axis=-1)[0])
-        return v, v
-    res = stats.bootstrap(samples, statistic, n_resamples=resamples, vectorized=True,
-                          paired=False, confidence_level=0.95, method="percentile",
-                          random_state=np.random.default_rng(seed))
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
-
-
-def task_stats(costs: np.ndarray, failed: np.ndarray, converged: np.ndarray, *,
-               resamples: int, seed: int) -> TaskStats:
-    """Statistics of one task's runs; ``costs`` ``(n,)``, ``failed``/``converged`` bools."""
+def geometric_mean(costs: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Geometric mean along ``axis`` of the finite costs (each floored at
+    :data:`COST_FLOOR`); NaN where none is finite. ``+inf`` (failed) and NaN (missing) are
+    left out."""
     c = np.asarray(costs, dtype=float)
-    lo, hi = _bootstrap([c], lambda x, axis: iqm(x, axis), resamples, seed)
-    return TaskStats(float(iqm(c)), lo, hi, float(np.mean(failed)), float(np.mean(converged)),
-                     cvar(c), len(c))
+    ok = np.isfinite(c)
+    logs = np.where(ok, np.log(np.maximum(np.where(ok, c, 1.0), COST_FLOOR)), 0.0)
+    n = ok.sum(axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, np.exp(logs.sum(axis=axis) / np.maximum(n, 1)), np.nan)
 
 
-def normalise(j: float, j_best: float, j_worst: float) -> float:
-    """``100 (J_worst − J) / (J_worst − J_best)``; NaN when the references tie."""
-    span = j_worst - j_best
-    if not np.isfinite(span) or span == 0:
-        return math.nan
-    return 100.0 * (j_worst - j) / span
+def reference_cost(ref_costs: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``G_ref``: the geometric mean of the reference's successful costs along ``axis``, or
+    :data:`NO_PROGRESS_COST` where the reference succeeded on no run."""
+    g = geometric_mean(ref_costs, axis=axis)
+    return np.where(np.isnan(g), NO_PROGRESS_COST, g)
 
 
-@dataclass(frozen=True)
-class SuiteScore:
-    """Mean normalised task score over the scored tasks, its 95 % stratified-bootstrap CI
-    (states resampled within each task), and the tasks counted."""
+def run_log_scores(costs: np.ndarray, g_ref: np.ndarray | float) -> np.ndarray:
+    """Per-run scores ``r_k`` (module docstring): ``costs`` any shape (``+inf`` failed, NaN
+    missing: stays NaN), ``g_ref`` broadcast against it (unit-free, > 0)."""
+    c = np.asarray(costs, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.clip(np.log(np.asarray(g_ref, dtype=float) / np.maximum(c, COST_FLOOR)),
+                    -CLIP_L, CLIP_L)
+    r = np.where(np.isposinf(c), FAIL_SCORE, r)
+    return np.where(np.isnan(c), np.nan, r)
 
-    score: float
-    ci_low: float
-    ci_high: float
-    n_tasks: int
 
-
-def suite_score(task_costs: list[np.ndarray], refs: list[tuple[float, float]], *,
-                resamples: int, seed: int) -> SuiteScore:
-    """Suite score from each task's costs and its ``(J_best, J_worst)`` reference IQMs (fixed
-    at their point estimates); tasks whose references tie are left out."""
-    keep = [(c, r) for c, r in zip(task_costs, refs, strict=True)
-            if np.isfinite(r[1] - r[0]) and r[1] != r[0]]
-    if not keep:
-        return SuiteScore(math.nan, math.nan, math.nan, 0)
-    samples = [np.asarray(c, dtype=float) for c, _ in keep]
-    best = np.array([r[0] for _, r in keep])
-    worst = np.array([r[1] for _, r in keep])
-
-    def statistic(*xs: np.ndarray, axis: int = -1) -> np.ndarray:
-        j = np.stack([iqm(x, axis=axis) for x in xs])  # (tasks, ...)
-        shape = (-1,) + (1,) * (j.ndim - 1)
-        return (100.0 * (worst.reshape(shape) - j) / (worst - best).reshape(shape)).mean(axis=0)
-
-    point = float(statistic(*[s[None, :] for s in samples])[0])
-    lo, hi = _bootstrap(samples, statistic, resamples, seed)
-    return SuiteScore(point, lo, hi, len(samples))
+def task_score(costs: np.ndarray, g_ref: np.ndarray | float, axis: int = -1) -> np.ndarray:
+    """The task score: the mean of :func:`run_log_scores` along ``axis`` (the runs), NaN
+    (missing) runs left out; NaN where no run is. Bounded in [FAIL_SCORE, CLIP_L], and
+    non-decreasing as any run's cost falls."""
+    r = run_log_scores(costs, g_ref)
+    n = np.sum(~np.isnan(r), axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, np.nansum(r, axis=axis) / np.maximum(n, 1), np.nan)
 
 
 def margin(factors: list[float], converged_rates: list[float], needed: float) -> float:
