@@ -1,73 +1,75 @@
-"""The leaderboard of one or more bench folders: ``leaderboard.md`` and one self-contained
-``leaderboard.html`` (tables and inline PNG charts as base64 data URIs: it opens offline and
-requests nothing).
+"""The leaderboard of one or more bench folders: ``leaderboard.md``, one self-contained
+``leaderboard.html`` (its Markdown rendered, PNG charts inlined as data URIs: it opens offline
+and requests nothing) and the machine-readable ``leaderboard.json``
+(:mod:`fxst.bench.board_json`).
 
-Contents: the ranking (suite score with its 95 % stratified-bootstrap CI, failure rate, mean
-CVaR₁₀ of the cost, robustness margin), the per-task scores with CIs, the
-performance profiles (Dolan & Moré 2002: for each controller the fraction of tasks whose IQM
-cost is within a factor τ of the best controller's), and settling time against the initial
-error. Folders of different suite hashes or modes are refused side by side, with the reason.
+Entries are (folder, track, controller): the same controller with tuned gains (track
+``"tuned"``) is its own entry, shown beside its default-gains one. Every entry is scored against
+the reference rows of its own folder (the ``source`` column). The definitions are those of
+:mod:`fxst.bench.scores` (task score), :mod:`fxst.bench.aggregate` (suite score, intervals,
+leave-one-task-out) and :mod:`fxst.bench.pairwise` (verdicts, tied ranks); docs/bench.md states
+them. Other parts of fxst add sections through :data:`SECTION_PROVIDERS`.
 """
 
 from __future__ import annotations
 
 import base64
-import html
+import importlib
+import importlib.util
 import io
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fxst.bench.scores import SuiteScore, TaskStats, margin, normalise, suite_score, task_stats
+from fxst.bench.aggregate import (
+    CONFIDENCE,
+    BootstrapScores,
+    bootstrap_scores,
+    leave_one_task_out,
+    percentile_interval,
+)
+from fxst.bench.board import (
+    Board,
+    BoardSection,
+    Entry,
+    EntryScore,
+    Interval,
+    PairVerdict,
+    ParetoPoint,
+    TaskCell,
+)
+from fxst.bench.markup import markdown_html
+from fxst.bench.pairwise import (
+    paired_differences,
+    probability_of_improvement,
+    rank_labels,
+    tied_ranks,
+)
+from fxst.bench.scores import CLIP_L, FAIL_SCORE, SCORING_VERSION, margin, run_log_scores
 from fxst.bench.store import read_bench, read_bench_runs
 from fxst.bench.suite import BenchError
+from fxst.failures import INFRASTRUCTURE
 from fxst.rundir import atomic_write_text
 
-__all__ = ["Board", "ControllerRow", "load_results", "build_board", "markdown", "html_page",
-           "write_leaderboard"]
+__all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "ParetoPoint",
+           "BoardSection", "Board", "SECTION_PROVIDERS", "load_results", "board_rows",
+           "build_board", "markdown", "html_page", "write_leaderboard"]
 
-
-@dataclass(frozen=True)
-class ControllerRow:
-    """One controller's line of the ranking: label, spec, suite score, failure rate over the
-    scored runs, mean CVaR₁₀ of the cost over the scored tasks, and margins per robot (the
-    largest factor on the margin condition with enough runs converged; NaN if not run)."""
-
-    label: str
-    spec: str
-    suite: SuiteScore
-    failure_rate: float
-    cvar10_mean: float
-    margins: dict[str, float]
-
-
-@dataclass(frozen=True)
-class Board:
-    """Everything the leaderboard shows."""
-
-    suite: str
-    suite_version: str
-    suite_hash: str
-    mode: str
-    ranking: tuple[ControllerRow, ...]
-    tasks: tuple[str, ...]
-    stats: dict[tuple[str, str], TaskStats]           # (spec, task) → stats of the cost
-    scores: dict[tuple[str, str], tuple[float, float, float]]  # normalised score, CI
-    skipped: tuple[tuple[str, str], ...]
-    sources: tuple[str, ...]
-    references: tuple[str, str]
-    primary: str
-    notes: tuple[str, ...]
+#: ``"module:function"`` of the functions that add a section to the board, each called as
+#: ``f(board, rows) -> BoardSection | None`` when its module exists (the robustness ladders'
+#: section); :func:`write_leaderboard` also takes more.
+SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.ladders:leaderboard_section",)
 
 
 def load_results(dirs: Sequence[str | Path]):  # -> tuple[pandas.DataFrame, dict]
-    """The rows of every folder, concatenated (a controller present in several folders is
-    taken from the first), and the first folder's ``bench.json``. Folders of another suite
-    hash or mode are refused (BenchError naming both)."""
+    """The rows of every folder, concatenated with a ``source`` column (the folder), and the
+    first folder's ``bench.json``. A controller present in several folders is taken from the
+    first, except the suite's reference controllers: every folder keeps its own (its entries
+    are scored against them). Folders of another suite hash or mode are refused (BenchError
+    naming both)."""
     import pandas as pd
 
     metas = [(str(d), read_bench(d)) for d in dirs]
@@ -86,92 +88,295 @@ def load_results(dirs: Sequence[str | Path]):  # -> tuple[pandas.DataFrame, dict
                              f"({', '.join(only[:4])}{' ...' if len(only) > 4 else ''} in one "
                              "only: --task, or a condition this fxst skipped); their suite "
                              "scores cannot be ranked together")
+    refs = {first.get("reference_best"), first.get("reference_worst")}
     frames: list = []
-    seen: set[str] = set()
+    seen: set[tuple[str, str]] = set()
     for d, _ in metas:
         df = read_bench_runs(d)
         if not len(df):
             continue
-        df = df[~df["controller_spec"].isin(seen)]
-        seen |= set(df["controller_spec"])
+        df = board_rows(df)
+        pairs = list(zip(df["controller_spec"], df["track"], strict=True))
+        dup = np.array([k in seen and k[0] not in refs for k in pairs], dtype=bool)
+        df = df[~dup].copy()
+        seen |= set(pairs)
+        df["source"] = d
         frames.append(df)
     if not frames:
         raise BenchError(f"no finished runs in {', '.join(map(str, dirs))}")
     return pd.concat(frames, ignore_index=True), first
 
 
+def board_rows(df):  # (pandas.DataFrame) -> pandas.DataFrame
+    """The rows with the columns the board reads, defaults filled in for rows written before
+    them: ``source`` "", ``track`` "default", ``plant_draw`` 0, ``kind_of_task`` from
+    ``scored`` ("scored"/"margin"), ``cost_tracking``/``cost_effort`` NaN, ``converged``
+    (succeeded and settled)."""
+    df = df.copy()
+    defaults: dict[str, Any] = {"source": "", "track": "default", "plant_draw": 0,
+                                "cost_tracking": math.nan, "cost_effort": math.nan,
+                                "score_total_variation_Nm": math.nan, "failure_kind": ""}
+    for col, val in defaults.items():
+        if col not in df.columns:
+            df[col] = val
+    if "kind_of_task" not in df.columns:
+        df["kind_of_task"] = np.where(df["scored"].astype(bool), "scored", "margin")
+    if "converged" not in df.columns:
+        df["converged"] = (df["status"] == "ok") & np.isfinite(
+            df.get("score_settling_time_s", math.nan))
+    df["failure_kind"] = df["failure_kind"].fillna("").astype(str)
+    df["plant_draw"] = df["plant_draw"].fillna(0).astype(np.int64)
+    df["track"] = df["track"].fillna("default").astype(str)
+    df["source"] = df["source"].fillna("").astype(str)
+    return df
+
+
+def _entries(df, reference: str) -> list[Entry]:
+    """The board's entries in row order, with unique keys; a reference of a later folder
+    whose spec is already an entry is scored against but not ranked (left out here)."""
+    combos = list(dict.fromkeys(zip(df["source"], df["track"], df["controller_spec"],
+                                    df["controller"], strict=True)))
+    first_src = combos[0][0] if combos else ""
+    out: list[tuple[str, str, str, str]] = []
+    for src, track, spec, label in combos:
+        if spec == reference and src != first_src and any(
+                c[0] == first_src and c[1] == track and c[2] == spec for c in combos):
+            continue
+        out.append((src, track, spec, label))
+    names = [lb + (" (tuned)" if tr == "tuned" else "") for _, tr, _, lb in out]
+    entries = []
+    for (src, track, spec, label), name in zip(out, names, strict=True):
+        key = name if names.count(name) == 1 else f"{name} [{Path(src).name or src}]"
+        entries.append(Entry(key, label, spec, track, src))
+    return entries
+
+
 def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: int = 2000,
                 primary: str = "iae_norm_rad_s", converged_needed: float = 0.95,
                 seed: int = 0) -> Board:
-    """Compute the leaderboard from the rows ``df`` (see :func:`fxst.bench.runner.chunk_rows`)."""
-    best, worst = meta["reference_best"], meta["reference_worst"]
-    specs = list(dict.fromkeys(df["controller_spec"]))
-    labels = dict(zip(df["controller_spec"], df["controller"], strict=False))
-    scored = df[df["scored"]]
-    tasks = tuple(dict.fromkeys(scored["task"]))
-    stats: dict[tuple[str, str], TaskStats] = {}
-    costs: dict[tuple[str, str], np.ndarray] = {}
-    for (spec, task), g in df.groupby(["controller_spec", "task"], sort=False):
-        g = g.sort_values("state")
-        c = g["cost"].to_numpy(float)
-        costs[spec, task] = c
-        stats[spec, task] = task_stats(c, (g["status"] != "ok").to_numpy(),
-                                       g["converged"].to_numpy(bool), resamples=resamples,
-                                       seed=seed)
-    notes: list[str] = []
-    refs: dict[str, tuple[float, float]] = {}
-    for task in tasks:
-        if (best, task) in stats and (worst, task) in stats:
-            refs[task] = (stats[best, task].iqm, stats[worst, task].iqm)
-            if refs[task][0] >= refs[task][1]:
-                notes.append(f"{task}: the 0-point reference {labels.get(worst, worst)} is not "
-                             f"worse than the 100-point one {labels.get(best, best)} "
-                             f"(IQM {refs[task][1]:.4g} vs {refs[task][0]:.4g})")
-    scores: dict[tuple[str, str], tuple[float, float, float]] = {}
-    ranking = []
-    for spec in specs:
-        task_costs, task_refs = [], []
-        for task in tasks:
-            if (spec, task) not in stats or task not in refs:
-                continue
-            s, (jb, jw) = stats[spec, task], refs[task]
-            lo, hi = normalise(s.ci_high, jb, jw), normalise(s.ci_low, jb, jw)
-            scores[spec, task] = (normalise(s.iqm, jb, jw), lo, hi)
-            task_costs.append(costs[spec, task])
-            task_refs.append(refs[task])
-        ss = suite_score(task_costs, task_refs, resamples=resamples, seed=seed)
-        mine = scored[scored["controller_spec"] == spec]
-        fr = float((mine["status"] != "ok").mean()) if len(mine) else math.nan
-        cv = [stats[spec, t].cvar10 for t in tasks if (spec, t) in stats]
-        margins: dict[str, float] = {}
-        mrows = df[(df["controller_spec"] == spec) & (~df["scored"])]
-        for robot, g in mrows.groupby("robot", sort=False):
-            base = df[(df["controller_spec"] == spec) & df["scored"] & (df["robot"] == robot)
-                      & (df["condition"] == g["condition"].iloc[0])]
-            parts = [base, g]
-            allr = [p for p in parts if len(p)]
-            import pandas as pd
+    """Compute the leaderboard from the rows ``df`` (the row contract of docs/bench.md; columns
+    written before it get the defaults of :func:`board_rows`).
 
-            both = pd.concat(allr)
-            rates = both.groupby("factor")["converged"].mean()
-            margins[robot] = margin(list(rates.index), list(rates.values), converged_needed)
-        ranking.append(ControllerRow(labels.get(spec, spec), spec, ss, fr,
-                                     float(np.mean(cv)) if cv else math.nan, margins))
-    ranking.sort(key=lambda r: (-r.suite.score if np.isfinite(r.suite.score) else math.inf,
-                                r.label))
+    Args:
+        meta: the first folder's ``bench.json`` (suite, hash, mode, ``reference_best``).
+        sources: the folders, as shown.
+        resamples: bootstrap resamples ``B``; seed: the bootstrap's seed.
+        converged_needed: the converged fraction a margin factor needs.
+    """
+    rows = board_rows(df)
+    reference = meta["reference_best"]
+    infra_mask = (rows["failure_kind"] == INFRASTRUCTURE).to_numpy()
+    infra = rows[infra_mask]
+    rows = rows[~infra_mask]
+    notes: list[str] = []
+    entries = _entries(rows, reference)
+    index = {(e.source, e.track, e.spec): i for i, e in enumerate(entries)}
+    hidden_refs = sorted({s for s, t, sp in zip(rows["source"], rows["track"],
+                                                 rows["controller_spec"], strict=True)
+                          if (s, t, sp) not in index})
+    # the rows of hidden references get their own (unranked) entries for scoring
+    all_keys = list(index) + [(s, "default", reference) for s in hidden_refs
+                              if (s, "default", reference) not in index]
+    full_index = {k: i for i, k in enumerate(all_keys)}
+    n_all = len(all_keys)
+    ref_of = np.array([full_index.get((k[0], "default", reference), -1) for k in all_keys])
+    for src in dict.fromkeys(k[0] for k in all_keys):
+        if (src, "default", reference) not in full_index:
+            notes.append(f"{src or 'the rows'}: no run of the reference {reference}: its "
+                         "entries are scored against the no-progress cost 1")
+    scored = rows[rows["kind_of_task"] == "scored"]
+    tasks = tuple(sorted(dict.fromkeys(scored["task"])))
+    costs, groups = [], []
+    ent = np.array([full_index.get(k, -1) for k in zip(
+        scored["source"], scored["track"], scored["controller_spec"], strict=True)])
+    cost_val = np.where(scored["status"].to_numpy() == "ok",
+                        scored["cost"].to_numpy(float), np.inf)
+    task_col = scored["task"].to_numpy()
+    draw_col = scored["plant_draw"].to_numpy(np.int64)
+    state_col = scored["state"].to_numpy(np.int64)
+    for t in tasks:
+        sel = np.flatnonzero(task_col == t)
+        units = sorted(set(zip(draw_col[sel], state_col[sel], strict=True)))
+        slot = {u: j for j, u in enumerate(units)}
+        c = np.full((n_all, len(units)), np.nan)
+        for r in sel:
+            c[ent[r], slot[draw_col[r], state_col[r]]] = cost_val[r]
+        costs.append(c)
+        groups.append(np.array([u[0] for u in units], dtype=np.int64))
+        if (np.isnan(scored["cost"].to_numpy(float)[sel])
+                & (scored["status"].to_numpy()[sel] == "ok")).any():
+            notes.append(f"{t}: successful runs without a cost are left out")
+    bs = bootstrap_scores(costs, groups, ref_of, resamples=resamples, seed=seed)
+    for j, t in enumerate(tasks):
+        for src in dict.fromkeys(k[0] for k in all_keys):
+            ri = full_index.get((src, "default", reference))
+            if ri is not None and not np.isfinite(costs[j][ri]).any():
+                notes.append(f"{t}: the reference {reference} succeeded on no run"
+                             f"{' of ' + src if len(sources) > 1 else ''}: scored against "
+                             "the no-progress cost 1")
+    n_e = len(entries)
+    sel_e = np.arange(n_e)
+    return _assemble(meta, sources, rows, scored, infra, entries, tasks, costs, bs,
+                     sel_e, resamples, seed, primary, converged_needed, reference, notes)
+
+
+def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
+              entries: list[Entry], tasks: tuple[str, ...], costs: list[np.ndarray],
+              bs: BootstrapScores, sel_e: np.ndarray, resamples: int, seed: int,
+              primary: str, converged_needed: float, reference: str,
+              notes: list[str]) -> Board:
+    task_s = bs.task[sel_e]
+    suite_pt = bs.suite[sel_e]
+    suite_samples = bs.suite_samples[sel_e]
+    s_lo, s_hi = percentile_interval(suite_samples)
+    t_lo, t_hi = percentile_interval(bs.task_samples[sel_e])
+    i_lo, i_hi = percentile_interval(bs.iqm_ok_samples[sel_e])
+    d, d_lo, d_hi = paired_differences(suite_pt, suite_samples)
+    p_imp = probability_of_improvement([c[sel_e] for c in costs]) if costs else \
+        np.full((len(sel_e), len(sel_e)), np.nan)
+    order, rank = tied_ranks(suite_pt, d_lo)
+    labels = rank_labels(rank)
+    loto, loto_which = leave_one_task_out(task_s) if tasks else (
+        np.zeros(len(sel_e)), np.full(len(sel_e), -1))
+    kinds_by = _failure_kinds(scored)
+    cells: dict[tuple[str, str], TaskCell] = {}
+    for e, en in enumerate(entries):
+        for j, t in enumerate(tasks):
+            if bs.n_runs[e, j] == 0:
+                continue
+            cells[en.key, t] = TaskCell(
+                Interval(float(task_s[e, j]), float(t_lo[e, j]), float(t_hi[e, j])),
+                Interval(float(bs.iqm_ok[e, j]), float(i_lo[e, j]), float(i_hi[e, j])),
+                float(bs.success[e, j]), int(bs.n_runs[e, j]), float(bs.g_ref[e, j]),
+                kinds_by.get((en.source, en.track, en.spec, t), {}))
+        missing = [t for j, t in enumerate(tasks) if bs.n_runs[e, j] == 0]
+        if missing:
+            notes.append(f"{en.key}: no scored run of {', '.join(missing[:4])}"
+                         f"{' ...' if len(missing) > 4 else ''} (its suite score is over the "
+                         "other tasks)")
+    ranking = []
+    for e in order:
+        en = entries[e]
+        mine = scored[(scored["source"] == en.source) & (scored["track"] == en.track)
+                      & (scored["controller_spec"] == en.spec)]
+        succ = float((mine["status"] == "ok").mean()) if len(mine) else math.nan
+        ranking.append(EntryScore(
+            en, Interval(float(suite_pt[e]), float(s_lo[e]), float(s_hi[e])), int(rank[e]),
+            labels[e], succ, int(np.sum(bs.n_runs[e] > 0)), float(loto[e]),
+            tasks[loto_which[e]] if loto_which[e] >= 0 else "",
+            _margins(rows, en, converged_needed)))
+    pairs = {}
+    for x, ex in enumerate(entries):
+        for y, ey in enumerate(entries):
+            if x != y:
+                iv = Interval(float(d[x, y]), float(d_lo[x, y]), float(d_hi[x, y]))
+                tie = not (iv.low > 0 or iv.high < 0)
+                pairs[ex.key, ey.key] = PairVerdict(float(p_imp[x, y]), iv, tie)
+    tracks: dict[str, dict[str, Interval]] = {}
+    if {"default", "tuned"} <= {en.track for en in entries}:
+        for e, en in enumerate(entries):
+            name = en.label if len(sources) < 2 else f"{en.label} [{Path(en.source).name}]"
+            tracks.setdefault(name, {})[en.track] = Interval(
+                float(suite_pt[e]), float(s_lo[e]), float(s_hi[e]))
+        for e, en in enumerate(entries):
+            if en.track != "tuned":
+                continue
+            base = [k for k, o in enumerate(entries) if o.track == "default"
+                    and o.spec == en.spec and o.source == en.source]
+            if base:
+                name = en.label if len(sources) < 2 else f"{en.label} [{Path(en.source).name}]"
+                b = base[0]
+                tracks[name]["tuned − default"] = Interval(
+                    float(d[e, b]), float(d_lo[e, b]), float(d_hi[e, b]))
+    run_sc: dict[str, np.ndarray] = {}
+    for e, en in enumerate(entries):
+        parts = [run_log_scores(c[sel_e[e]], bs.g_ref[sel_e[e], j]) for j, c in
+                 enumerate(costs)]
+        allr = np.concatenate(parts) if parts else np.zeros(0)
+        run_sc[en.key] = allr[~np.isnan(allr)]
+    infra_list = tuple(
+        {"run_id": int(r.run_id), "source": str(r.source), "controller": str(r.controller),
+         "track": str(r.track), "task": str(r.task), "state": int(r.state),
+         "failure": str(r.failure)} for r in infra.itertuples())
     skipped = tuple((s["task"], s["reason"]) for s in meta.get("skipped", []))
     return Board(meta.get("suite", "?"), str(meta.get("suite_version", "?")),
-                 meta.get("suite_hash", "?"), meta.get("mode", "?"), tuple(ranking), tasks,
-                 stats, scores, skipped, tuple(map(str, sources)), (best, worst), primary,
-                 tuple(notes))
+                 meta.get("suite_hash", "?"), meta.get("mode", "?"), SCORING_VERSION,
+                 reference, resamples, seed, tuple(ranking), tasks, cells, pairs, tracks,
+                 _pareto(scored, entries), infra_list, skipped, tuple(map(str, sources)),
+                 primary, tuple(dict.fromkeys(notes)), run_sc)
 
 
-def _fmt(x: float, digits: int = 1) -> str:
-    return "—" if x is None or not np.isfinite(x) else f"{x:.{digits}f}"
+def _failure_kinds(scored) -> dict[tuple[str, str, str, str], dict[str, int]]:
+    failed = scored[scored["status"] != "ok"]
+    out: dict[tuple[str, str, str, str], dict[str, int]] = {}
+    for (src, track, spec, task, kind), g in failed.groupby(
+            ["source", "track", "controller_spec", "task", "failure_kind"], sort=True):
+        out.setdefault((src, track, spec, task), {})[kind or "failed"] = len(g)
+    return out
 
 
-def _ci(t: tuple[float, float, float]) -> str:
-    return f"{_fmt(t[0])} [{_fmt(t[1])}, {_fmt(t[2])}]"
+def _margins(rows, en: Entry, needed: float) -> dict[str, float]:
+    import pandas as pd
+
+    if "factor" not in rows.columns:
+        return {}
+    mine = rows[(rows["source"] == en.source) & (rows["track"] == en.track)
+                & (rows["controller_spec"] == en.spec)]
+    out: dict[str, float] = {}
+    for robot, g in mine[mine["kind_of_task"] == "margin"].groupby("robot", sort=False):
+        base = mine[(mine["kind_of_task"] == "scored") & (mine["robot"] == robot)
+                    & (mine["condition"] == g["condition"].iloc[0])]
+        both = pd.concat([p for p in (base, g) if len(p)])
+        rates = both.groupby("factor")["converged"].mean()
+        out[str(robot)] = margin(list(rates.index), list(rates.values), needed)
+    return out
+
+
+def _pareto(scored, entries: list[Entry]) -> tuple[ParetoPoint, ...]:
+    from fxst.bench.scores import iqm
+
+    ok = scored[scored["status"] == "ok"]
+    out = []
+    for robot in sorted(dict.fromkeys(ok["robot"])):
+        r = ok[ok["robot"] == robot]
+        for en in entries:
+            g = r[(r["source"] == en.source) & (r["track"] == en.track)
+                  & (r["controller_spec"] == en.spec)]
+            if not len(g):
+                continue
+            vals = [float(iqm(g[c].to_numpy(float))) for c in
+                    ("cost_tracking", "cost_effort", "score_total_variation_Nm")]
+            out.append(ParetoPoint(str(robot), en.key, *vals))
+    return tuple(out)
+
+
+# --- text -----------------------------------------------------------------------------------
+
+def _fmt(x: float | None, digits: int = 2) -> str:
+    if x is None or not np.isfinite(x):
+        return "—"
+    v = round(float(x), digits)
+    return f"{v if v != 0 else 0.0:.{digits}f}"  # no "-0.00"
+
+
+def _iv(iv: Interval, digits: int = 2) -> str:
+    if not np.isfinite(iv.point):
+        return "—"
+    return f"{_fmt(iv.point, digits)} [{_fmt(iv.low, digits)}, {_fmt(iv.high, digits)}]"
+
+
+def _g(x: float) -> str:
+    return "—" if not np.isfinite(x) else f"{x:.3g}"
+
+
+def _pct(x: float) -> str:
+    return "—" if not np.isfinite(x) else f"{100 * x:.0f} %"
+
+
+def _table(h: list[str], rs: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(h) + " |", "|" + "---|" * len(h)]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rs]
+    return "\n".join(lines)
 
 
 def _margin_text(m: dict[str, float]) -> str:
@@ -180,52 +385,101 @@ def _margin_text(m: dict[str, float]) -> str:
     return f"{min(m.values()):g} (" + ", ".join(f"{k} {v:g}" for k, v in m.items()) + ")"
 
 
-def _label(board: Board, spec: str) -> str:
-    for r in board.ranking:
-        if r.spec == spec:
-            return r.label
-    return spec
+def _definitions(board: Board) -> str:
+    pct = f"{100 * CONFIDENCE:g} %"
+    return (
+        f"Scoring version {board.scoring_version}. Per run: `r = clip(ln(G_ref / c), −L, L)` "
+        f"with `c` the run's unit-free cost (tracking + effort), `G_ref` the geometric mean of "
+        f"the successful costs of the reference **{board.reference}** on the same task and "
+        f"folder, `L = ln 100`; a failed run scores `{FAIL_SCORE:.2f}` (−2L), below any "
+        "success. **Task score**: the mean of `r` over the task's runs (failures never "
+        "trimmed; 0 = the reference's typical cost, +1 ≈ 2.7× cheaper). **Suite score**: the "
+        f"interquartile mean over the scored tasks. {pct} intervals: percentile, from "
+        f"{board.resamples} two-level bootstrap resamples (plant draws, then initial states, "
+        "within each task), the same resampled runs for every controller and the reference "
+        "(paired), seed "
+        f"{board.seed}. Ranks tie (`2=`) when the {pct} interval of the paired difference of "
+        "suite scores contains 0. Infrastructure failures are left out of every statistic.")
 
 
-def _tables(board: Board) -> tuple[list[str], list[list[str]], list[str], list[list[str]]]:
-    head = ["rank", "controller", "suite score [95 % CI]", "failure rate", "mean CVaR10 cost",
+def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[str, str]]:
+    """(title, Markdown body) of every section of the page, in order; ``"Charts"`` is where
+    the HTML puts its figures."""
+    keys = [r.entry.key for r in board.ranking]
+    head = ["rank", "controller", "track", f"suite score [{100 * CONFIDENCE:g} % CI]",
+            "success rate", "tasks", "max leave-one-task-out change (task)",
             "margin (min; per robot)"]
-    rows = [[str(i + 1), r.label,
-             f"{_fmt(r.suite.score)} [{_fmt(r.suite.ci_low)}, {_fmt(r.suite.ci_high)}]",
-             f"{100 * r.failure_rate:.1f} %" if np.isfinite(r.failure_rate) else "—",
-             f"{r.cvar10_mean:.4g}" if np.isfinite(r.cvar10_mean) else "—",
-             _margin_text(r.margins)] for i, r in enumerate(board.ranking)]
-    thead = ["task"] + [r.label for r in board.ranking]
-    trows = [[t] + [_ci(board.scores[r.spec, t]) if (r.spec, t) in board.scores else "—"
-                    for r in board.ranking] for t in board.tasks]
-    return head, rows, thead, trows
-
-
-def markdown(board: Board) -> str:
-    """The leaderboard as Markdown."""
-    head, rows, thead, trows = _tables(board)
-
-    def table(h: list[str], rs: list[list[str]]) -> str:
-        lines = ["| " + " | ".join(h) + " |", "|" + "---|" * len(h)]
-        lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rs]
-        return "\n".join(lines)
-
-    best, worst = (_label(board, s) for s in board.references)
-    out = [f"# Leaderboard: {board.suite} v{board.suite_version} ({board.mode})", "",
-           f"Suite hash `{board.suite_hash}`; results from {', '.join(board.sources)}.", "",
-           f"Task score: `100 (J_worst − J) / (J_worst − J_best)`, `J` the interquartile mean "
-           f"of the cost `{board.primary}` over the task's initial states (failed runs: "
-           f"`max(value, 2‖e0‖T)`), `J_best` = {best} (100), `J_worst` = {worst} (0). Suite "
-           "score: the mean over tasks; 95 % CIs by (stratified) bootstrap over the states. "
-           "Margin: the largest factor on the margin condition's perturbation with ≥ 95 % of "
-           "runs converged.", "", "## Ranking", "", table(head, rows), "",
-           "## Scores per task [95 % CI]", "", table(thead, trows), ""]
+    rows = [[r.rank_label, r.entry.key, r.entry.track, _iv(r.suite), _pct(r.success_rate),
+             str(r.n_tasks), f"{_fmt(r.loto_max_change, 3)} ({r.loto_task or '—'})",
+             _margin_text(r.margins)] for r in board.ranking]
+    out = [("Ranking", _table(head, rows))]
+    if board.tracks:
+        cols = ["default", "tuned", "tuned − default"]
+        out.append(("Default and tuned gains", _table(
+            ["controller"] + cols,
+            [[name] + [_iv(v[c]) if c in v else "—" for c in cols]
+             for name, v in board.tracks.items()])))
+    out.append(("Charts", ""))
+    trows = [[t] + [f"{_iv(board.cells[k, t].score)} · {_pct(board.cells[k, t].success_rate)}"
+                    if (k, t) in board.cells else "—" for k in keys] for t in board.tasks]
+    out.append(("Task scores [95 % CI] · success rate", _table(["task"] + keys, trows)))
+    crows = [[t] + [f"{_iv(board.cells[k, t].iqm_cost, 3)} · "
+                    f"{_pct(board.cells[k, t].success_rate)}"
+                    if (k, t) in board.cells else "—" for k in keys] for t in board.tasks]
+    out.append(("IQM cost of the successful runs [95 % CI] · success rate",
+                _table(["task"] + keys, crows)))
+    kinds = sorted({k for c in board.cells.values() for k in c.failure_kinds})
+    frows = [[t, k] + [str(board.cells[k, t].failure_kinds.get(kind, 0)) for kind in kinds]
+             + [str(board.cells[k, t].n_runs)]
+             for t in board.tasks for k in keys
+             if (k, t) in board.cells and board.cells[k, t].failure_kinds]
+    out.append(("Failures per task and kind",
+                _table(["task", "controller"] + kinds + ["runs"], frows) if frows
+                else "No scored run failed."))
+    prow = [[x] + ["·" if x == y else _fmt(board.pairs[x, y].prob_improvement)
+                   for y in keys] for x in keys]
+    out.append(("Probability of improvement P(row < column)", _table(["X \\ Y"] + keys, prow)))
+    drow = [[x] + ["·" if x == y else _iv(board.pairs[x, y].difference)
+                   + (" (tie)" if board.pairs[x, y].tie else "") for y in keys] for x in keys]
+    out.append(("Paired difference of suite scores S(row) − S(column) [95 % CI]",
+                _table(["X \\ Y"] + keys, drow)))
+    if board.pareto:
+        out.append(("Tracking, effort and smoothness per robot (IQM over successful runs)",
+                    _table(["robot", "controller", "tracking", "effort",
+                            "total variation (N·m)"],
+                           [[p.robot, p.key, _g(p.tracking), _g(p.effort),
+                             _g(p.total_variation_Nm)] for p in board.pareto])))
+    for s in sections:
+        out.append((s.title, s.markdown))
+    if board.infrastructure:
+        out.append((f"Infrastructure failures ({len(board.infrastructure)}, not scored)",
+                    "\n".join(f"- run {r['run_id']} ({r['controller']}, `{r['task']}`, "
+                              f"state {r['state']}): {r['failure']}"
+                              for r in board.infrastructure)))
     if board.skipped:
-        out += ["## Skipped tasks", ""] + [f"- `{t}`: {r}" for t, r in board.skipped] + [""]
+        out.append(("Skipped tasks", "\n".join(f"- `{t}`: {r}" for t, r in board.skipped)))
     if board.notes:
-        out += ["## Notes", ""] + [f"- {n}" for n in board.notes] + [""]
+        out.append(("Notes", "\n".join(f"- {n}" for n in board.notes)))
+    return out
+
+
+def _intro(board: Board) -> list[str]:
+    return [f"# Leaderboard: {board.suite} v{board.suite_version} ({board.mode})", "",
+            f"Suite hash `{board.suite_hash}`; results from "
+            f"{', '.join(f'`{s}`' for s in board.sources)}.", "", _definitions(board), ""]
+
+
+def markdown(board: Board, sections: Sequence[BoardSection] = ()) -> str:
+    """The leaderboard as Markdown."""
+    out = _intro(board)
+    for title, body in _sections_md(board, sections):
+        if title == "Charts":
+            continue
+        out += [f"## {title}", "", body, ""]
     return "\n".join(out)
 
+
+# --- charts and the page --------------------------------------------------------------------
 
 def _png(fig) -> str:
     buf = io.BytesIO()
@@ -240,55 +494,75 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
     import matplotlib.pyplot as plt
 
     out = []
-    labels = [r.label for r in board.ranking]
-    fig, ax = plt.subplots(figsize=(7, 0.4 * len(labels) + 1.2))
-    y = np.arange(len(labels))[::-1]
-    sc = np.array([r.suite.score for r in board.ranking])
-    lo = np.array([r.suite.ci_low for r in board.ranking])
-    hi = np.array([r.suite.ci_high for r in board.ranking])
+    colors = [plt.get_cmap("tab20")(i) for i in range(20)]
+    keys = [r.entry.key for r in board.ranking]
+    fig, ax = plt.subplots(figsize=(7, 0.4 * len(keys) + 1.2))
+    y = np.arange(len(keys))[::-1]
+    sc = np.array([r.suite.point for r in board.ranking])
+    lo = np.array([r.suite.low for r in board.ranking])
+    hi = np.array([r.suite.high for r in board.ranking])
     ax.barh(y, np.nan_to_num(sc), color="#4c78a8")
-    ax.errorbar(np.nan_to_num(sc), y, xerr=[np.nan_to_num(sc - lo), np.nan_to_num(hi - sc)],
+    ax.errorbar(np.nan_to_num(sc), y, xerr=[np.maximum(np.nan_to_num(sc - lo), 0),
+                                            np.maximum(np.nan_to_num(hi - sc), 0)],
                 fmt="none", ecolor="k", capsize=3)
-    ax.set_yticks(y, labels)
+    ax.set_yticks(y, [f"{r.rank_label}  {r.entry.key}" for r in board.ranking])
     ax.axvline(0, color="grey", lw=0.8)
-    ax.axvline(100, color="grey", lw=0.8, ls="--")
-    ax.set_xlabel("suite score (95 % CI)")
+    ax.set_xlabel(f"suite score ({100 * CONFIDENCE:g} % CI; 0 = {board.reference})")
     out.append(("Suite score", _png(fig)))
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    all_ratios: dict[str, np.ndarray] = {}
-    for r in board.ranking:
-        ratios = []
-        for t in board.tasks:
-            vals = [board.stats[s.spec, t].iqm for s in board.ranking
-                    if (s.spec, t) in board.stats]
-            m = min(vals)
-            if (r.spec, t) in board.stats and m > 0:
-                ratios.append(board.stats[r.spec, t].iqm / m)
-        if ratios:
-            all_ratios[r.label] = np.array(ratios)
-    top = max([10.0] + [1.1 * float(a.max()) for a in all_ratios.values()])
-    tau = np.logspace(0, np.log10(top), 300)
-    colors = [plt.get_cmap("tab20")(i) for i in range(20)]
-    for i, (label, ratios_a) in enumerate(all_ratios.items()):
-        ax.step(tau, [(ratios_a <= x).mean() for x in tau], where="post", label=label,
-                color=colors[i % len(colors)], ls=("-", "--", ":")[(i // len(colors)) % 3])
-    ax.set_xscale("log")
-    ax.set_xlabel("τ (cost within τ × the best controller's)")
-    ax.set_ylabel("fraction of tasks")
+    tau = np.linspace(FAIL_SCORE - 0.5, CLIP_L + 0.5, 400)
+    for i, k in enumerate(keys):
+        r = board.run_scores.get(k, np.zeros(0))
+        if len(r):
+            ax.step(tau, [(r > x).mean() for x in tau], where="post", label=k,
+                    color=colors[i % len(colors)], ls=("-", "--", ":")[(i // len(colors)) % 3])
+    ax.axvline(0, color="grey", lw=0.8)
+    ax.set_xlabel("τ (per-run score; failed runs at −2L)")
+    ax.set_ylabel("fraction of runs with score > τ")
     ax.set_ylim(0, 1.02)
     ax.legend(fontsize=7, ncol=2)
-    out.append(("Performance profiles", _png(fig)))
+    out.append(("Performance profiles (score distributions over every scored run)", _png(fig)))
     plt.close(fig)
 
+    robots = list(dict.fromkeys(p.robot for p in board.pareto))
+    if robots:
+        ncol = min(3, len(robots))
+        nrow = math.ceil(len(robots) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
+        tv = np.array([p.total_variation_Nm for p in board.pareto], dtype=float)
+        for a, robot in zip(axes.flat, robots, strict=False):
+            pts = [p for p in board.pareto if p.robot == robot]
+            rtv = np.array([p.total_variation_Nm for p in pts], dtype=float)
+            top = np.nanmax(rtv) if np.isfinite(rtv).any() else 1.0
+            for p in pts:
+                i = keys.index(p.key) if p.key in keys else 0
+                size = 20 + 180 * (p.total_variation_Nm / top if np.isfinite(
+                    p.total_variation_Nm) and top > 0 else 0.0)
+                a.scatter([p.effort], [p.tracking], s=size, color=colors[i % len(colors)],
+                          label=p.key, alpha=0.8)
+            a.set_title(robot)
+            a.set_xlabel("effort (IQM)")
+            a.set_ylabel("tracking (IQM)")
+        for a in list(axes.flat)[len(robots):]:
+            a.axis("off")
+        if np.isfinite(tv).any():
+            axes.flat[0].legend(fontsize=6)
+        fig.tight_layout()
+        out.append(("Tracking against effort per robot (marker area: total variation of the "
+                    "torque)", _png(fig)))
+        plt.close(fig)
+
     fig, ax = plt.subplots(figsize=(7, 4))
-    sd = df[df["scored"]]
+    sd = df[df["kind_of_task"] == "scored"] if "kind_of_task" in df else df[df["scored"]]
     plotted = 0
-    for i, r in enumerate(board.ranking):
-        g = sd[(sd["controller_spec"] == r.spec) & np.isfinite(sd["score_settling_time_s"])]
+    for i, line in enumerate(board.ranking):
+        en = line.entry
+        g = sd[(sd["controller_spec"] == en.spec) & (sd["track"] == en.track)
+               & (sd["source"] == en.source) & np.isfinite(sd["score_settling_time_s"])]
         if len(g):
-            ax.scatter(g["e0_norm_rad"], g["score_settling_time_s"], s=8, label=r.label,
+            ax.scatter(g["e0_norm_rad"], g["score_settling_time_s"], s=8, label=en.key,
                        alpha=0.7, color=colors[i % len(colors)],
                        marker="os^v"[(i // len(colors)) % 4])
             plotted += 1
@@ -303,41 +577,60 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
     return out
 
 
-def html_page(board: Board, df) -> str:
-    """The leaderboard as one self-contained HTML page (no external resource)."""
-    head, rows, thead, trows = _tables(board)
-    esc = html.escape
+def html_page(board: Board, df, sections: Sequence[BoardSection] = ()) -> str:
+    """The leaderboard as one self-contained HTML page (no external resource): the Markdown of
+    :func:`markdown` rendered, and the charts."""
+    import html
 
-    def table(h: list[str], rs: list[list[str]]) -> str:
-        th = "".join(f"<th>{esc(c)}</th>" for c in h)
-        body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in rs)
-        return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
-
-    md = markdown(board).split("## Ranking")[0].splitlines()[2:]
-    intro = "".join(f"<p>{esc(line)}</p>" for line in md if line.strip())
-    charts = "".join(f"<figure><img alt='{esc(t)}' src='{src}'><figcaption>{esc(t)}"
-                     "</figcaption></figure>" for t, src in _charts(board, df))
-    extra = ""
-    if board.skipped:
-        extra += "<h2>Skipped tasks</h2><ul>" + "".join(
-            f"<li><code>{esc(t)}</code>: {esc(r)}</li>" for t, r in board.skipped) + "</ul>"
-    if board.notes:
-        extra += "<h2>Notes</h2><ul>" + "".join(f"<li>{esc(n)}</li>" for n in board.notes) \
-            + "</ul>"
-    style = ("body{font-family:sans-serif;margin:2em;max-width:80em}table{border-collapse:"
+    rows = board_rows(df)
+    body = [markdown_html("\n".join(_intro(board)))]
+    for title, md in _sections_md(board, sections):
+        if title == "Charts":
+            figs = _charts(board, rows)
+        else:
+            figs = []
+        sec = [s for s in sections if s.title == title]
+        if sec:
+            figs += list(sec[0].figures)
+        body.append(markdown_html(f"## {title}\n\n{md}"))
+        body += [f"<figure><img alt='{html.escape(t)}' src='{src}'><figcaption>"
+                 f"{html.escape(t)}</figcaption></figure>" for t, src in figs]
+    style = ("body{font-family:sans-serif;margin:2em;max-width:90em}table{border-collapse:"
              "collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px;"
              "text-align:right}td:first-child,th:first-child{text-align:left}img{max-width:100%}"
-             "figure{display:inline-block;margin:0 1em 1em 0}")
+             "figure{display:inline-block;margin:0 1em 1em 0}code{background:#f3f3f3}")
     title = f"Leaderboard: {board.suite} v{board.suite_version} ({board.mode})"
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{esc(title)}</title>"
-            f"<style>{style}</style></head><body><h1>{esc(title)}</h1>{intro}"
-            f"<h2>Ranking</h2>{table(head, rows)}<h2>Charts</h2>{charts}"
-            f"<h2>Scores per task [95 % CI]</h2>{table(thead, trows)}{extra}</body></html>\n")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+            f"</title><style>{style}</style></head><body>{''.join(body)}</body></html>\n")
 
 
-def write_leaderboard(dirs: Sequence[str | Path], out: str | Path) -> tuple[Path, Path]:
-    """Rank the results of ``dirs`` together and write ``leaderboard.md`` and
-    ``leaderboard.html`` into ``out`` (atomically)."""
+def _providers(extra: Sequence[Callable[..., BoardSection | None]]
+               ) -> list[Callable[..., BoardSection | None]]:
+    out: list[Callable[..., BoardSection | None]] = []
+    for ref in SECTION_PROVIDERS:
+        mod, _, fn = ref.partition(":")
+        try:
+            found = importlib.util.find_spec(mod) is not None
+        except ModuleNotFoundError:
+            found = False
+        if found:
+            f = getattr(importlib.import_module(mod), fn, None)
+            if f is not None:
+                out.append(f)
+    return out + list(extra)
+
+
+def write_leaderboard(dirs: Sequence[str | Path], out: str | Path, *,
+                      sections: Sequence[Callable[..., BoardSection | None]] = ()
+                      ) -> tuple[Path, Path, Path]:
+    """Rank the results of ``dirs`` together and write ``leaderboard.md``, ``leaderboard.html``
+    and ``leaderboard.json`` into ``out`` (atomically).
+
+    Args:
+        sections: more section providers ``f(board, rows) -> BoardSection | None``, after
+            those of :data:`SECTION_PROVIDERS`.
+    """
+    from fxst.bench.board_json import board_json
     from fxst.bench.suite import load_suite
 
     df, meta = load_results(dirs)
@@ -352,8 +645,10 @@ def write_leaderboard(dirs: Sequence[str | Path], out: str | Path) -> tuple[Path
         pass  # the suite file moved: the defaults above
     board = build_board(df, meta, [str(d) for d in dirs], resamples=resamples,
                         primary=primary, converged_needed=needed)
+    secs = [s for s in (f(board, df) for f in _providers(sections)) if s is not None]
     p = Path(out)
-    md, page = p / "leaderboard.md", p / "leaderboard.html"
-    atomic_write_text(md, markdown(board))
-    atomic_write_text(page, html_page(board, df))
-    return md, page
+    md, page, js = p / "leaderboard.md", p / "leaderboard.html", p / "leaderboard.json"
+    atomic_write_text(md, markdown(board, secs))
+    atomic_write_text(page, html_page(board, df, secs))
+    atomic_write_text(js, board_json(board, secs))
+    return md, page, js

@@ -25,7 +25,6 @@ included: never trimmed. ``L`` = :data:`CLIP_L` = ln 100.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -110,7 +109,7 @@ def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray:
     infs = np.cumsum(np.isposinf(padded), axis=-1)
     hi, lo = (n - g)[..., None], g[..., None]
     total = (np.take_along_axis(cs, hi, -1) - np.take_along_axis(cs, lo, -1))[..., 0]
-    n_inf = (np.take_along_axis(infs, hi, -1) - np.take_along_axis(infs, lo, -1))[..., 0]
+    n_inf: np.ndarray = (np.take_along_axis(infs, hi, -1) - np.take_along_axis(infs, lo, -1))[..., 0]
     count = n - 2 * g
     with np.errstate(invalid="ignore", divide="ignore"):
         out = np.where(n_inf > 0, np.inf, total / np.maximum(count, 1))

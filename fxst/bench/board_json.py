@@ -1,0 +1,105 @@
+"""``leaderboard.json``: the board as data (every number of leaderboard.md, unrounded).
+
+Top level: ``format`` (this file's layout, :data:`JSON_FORMAT`), ``scoring_version``, the
+suite (name, version, hash, mode), ``reference``, ``resamples``, ``seed``, ``confidence``,
+``definitions`` (one line per quantity), ``sources``, ``tasks``; ``ranking`` (per entry: key,
+label, spec, track, source, rank and its label, suite score and interval, CI half-width,
+success rate, tasks, the largest leave-one-task-out change and its task, margins);
+``tasks_table`` (per task and entry: task score and interval, IQM cost of the successful runs
+and interval, success rate, runs, ``g_ref``, counts per failure kind); ``pairwise`` (per
+ordered pair: probability of improvement, paired difference and interval, tie); ``tracks``;
+``pareto``; ``infrastructure`` (the runs left out); ``skipped``; ``notes``; ``sections`` (those
+added by other parts of fxst). Non-finite numbers are ``null``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from typing import Any
+
+from fxst.bench.aggregate import CONFIDENCE
+from fxst.bench.board import Board, BoardSection, Interval
+
+__all__ = ["JSON_FORMAT", "DEFINITIONS", "board_dict", "board_json"]
+
+#: the layout of leaderboard.json
+JSON_FORMAT = 1
+#: what each quantity is (docs/bench.md has the reasons)
+DEFINITIONS = {
+    "cost": "unit-free run cost fxst.cost.run_cost(...).total (tracking + effort_weight · "
+            "effort); lower is better",
+    "run_score": "clip(ln(g_ref / cost), -L, L) for a successful run, -2L for a failed one "
+                 "(any kind but infrastructure), L = ln 100",
+    "g_ref": "geometric mean of the reference controller's successful costs on the task, in "
+             "the same folder (1, the no-progress cost, if it succeeded on none)",
+    "task_score": "mean of the run scores over the task's runs (failures included)",
+    "suite_score": "interquartile mean over the scored tasks of the task scores",
+    "interval": "95 % percentile interval over a two-level (plant draw, then state) "
+                "bootstrap stratified by task, the same resamples for every entry and the "
+                "reference (g_ref recomputed in each)",
+    "prob_improvement": "P(row < column): per task the probability that a run of X costs "
+                        "less than a run of Y (failures +inf, ties 1/2), averaged over tasks",
+    "tie": "the interval of the paired difference of suite scores contains 0",
+    "loto_max_change": "largest |suite score − suite score without one task| over tasks",
+    "iqm_cost": "interquartile mean of the successful runs' costs",
+}
+
+
+def _num(x: float | int | None) -> float | int | None:
+    if x is None:
+        return None
+    if isinstance(x, (int,)) and not isinstance(x, bool):
+        return x
+    return float(x) if math.isfinite(float(x)) else None
+
+
+def _iv(iv: Interval) -> dict[str, float | int | None]:
+    return {"point": _num(iv.point), "low": _num(iv.low), "high": _num(iv.high)}
+
+
+def board_dict(board: Board, sections: Sequence[BoardSection] = ()) -> dict[str, Any]:
+    """The board as a JSON-ready dict (the layout of the module docstring)."""
+    return {
+        "format": JSON_FORMAT, "scoring_version": board.scoring_version,
+        "suite": board.suite, "suite_version": board.suite_version,
+        "suite_hash": board.suite_hash, "mode": board.mode, "reference": board.reference,
+        "resamples": board.resamples, "seed": board.seed, "confidence": CONFIDENCE,
+        "definitions": DEFINITIONS, "sources": list(board.sources), "tasks": list(board.tasks),
+        "ranking": [{
+            "key": r.entry.key, "label": r.entry.label, "spec": r.entry.spec,
+            "track": r.entry.track, "source": r.entry.source, "rank": r.rank,
+            "rank_label": r.rank_label, "suite_score": _iv(r.suite),
+            "ci_half_width": _num(r.suite.half_width), "success_rate": _num(r.success_rate),
+            "n_tasks": r.n_tasks, "loto_max_change": _num(r.loto_max_change),
+            "loto_task": r.loto_task,
+            "loto_within_ci": bool(r.loto_max_change <= r.suite.half_width)
+            if math.isfinite(r.suite.half_width) else None,
+            "margins": {k: _num(v) for k, v in r.margins.items()}}
+            for r in board.ranking],
+        "tasks_table": [{
+            "task": t, "key": k, "task_score": _iv(c.score), "iqm_cost": _iv(c.iqm_cost),
+            "success_rate": _num(c.success_rate), "n_runs": c.n_runs, "g_ref": _num(c.g_ref),
+            "failure_kinds": dict(c.failure_kinds)}
+            for (k, t), c in sorted(board.cells.items(), key=lambda kv: (kv[0][1], kv[0][0]))],
+        "pairwise": [{
+            "x": x, "y": y, "prob_improvement": _num(v.prob_improvement),
+            "difference": _iv(v.difference), "tie": v.tie}
+            for (x, y), v in board.pairs.items()],
+        "tracks": {name: {tr: _iv(iv) for tr, iv in v.items()}
+                   for name, v in board.tracks.items()},
+        "pareto": [{"robot": p.robot, "key": p.key, "tracking": _num(p.tracking),
+                    "effort": _num(p.effort), "total_variation_Nm": _num(p.total_variation_Nm)}
+                   for p in board.pareto],
+        "infrastructure": list(board.infrastructure),
+        "skipped": [{"task": t, "reason": r} for t, r in board.skipped],
+        "notes": list(board.notes),
+        "sections": {s.key: s.data for s in sections},
+    }
+
+
+def board_json(board: Board, sections: Sequence[BoardSection] = ()) -> str:
+    """:func:`board_dict` as JSON text (sorted keys, no NaN)."""
+    return json.dumps(board_dict(board, sections), indent=1, sort_keys=True,
+                      allow_nan=False) + "\n"
