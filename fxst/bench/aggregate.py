@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.bench.scores import iqm, reference_cost, task_score
+from fxst.bench.scores import NO_PROGRESS_COST, iqm, reference_cost, task_score
 
 __all__ = ["CONFIDENCE", "BootstrapScores", "resample_indices", "suite_scores",
            "percentile_interval", "leave_one_task_out", "bootstrap_scores"]
@@ -175,8 +175,9 @@ def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray],
         if c.shape[1] == 0:
             continue
         cb = c[:, idx]  # (E, B, m)
-        gb = reference_cost(np.where(has_ref[:, None, None], cb[np.maximum(ref_of, 0)],
-                                     np.nan))  # (E, B)
+        gb = np.full((n_e, resamples), NO_PROGRESS_COST)
+        for r in np.unique(ref_of[has_ref]):  # each reference's G_ref once per resample
+            gb[ref_of == r] = reference_cost(cb[r])
         task_s[:, t] = task_score(cb, gb[..., None])
         iqm_s[:, t] = iqm(_ok(cb))
     suite = suite_scores(task)

@@ -128,4 +128,4 @@ class Board:
     sources: tuple[str, ...]
     primary: str
     notes: tuple[str, ...]
-    run_scores: dict[str, np.ndarray] = field(default_factory=dict)
+    run_scores: dict[str, np.ndarray] = field(default_factory=dict, compare=False)
