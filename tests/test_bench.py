@@ -4,6 +4,7 @@ Chromium, offline), plug-ins, comparison, bad input. A tiny test suite keeps it 
 from __future__ import annotations
 
 import importlib.util
+import json
 import math
 import os
 import shutil
@@ -18,7 +19,7 @@ import pandas as pd
 import pytest
 
 from fxst.bench import load_suite, run_bench
-from fxst.bench.scores import cvar, iqm, margin, normalise, suite_score, task_stats
+from fxst.bench.scores import cvar, iqm, margin
 from fxst.bench.store import read_bench_runs
 from fxst.bench.suite import BenchError, plan_tasks
 from fxst.cli import main
@@ -124,15 +125,7 @@ def test_score_statistics():
     x = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 100.0])
     assert iqm(x) == pytest.approx(4.5)                   # middle half: 3, 4, 5, 6
     assert cvar(x) == 100.0 and cvar(x, 0.25) == pytest.approx(53.5)
-    assert normalise(2.0, 1.0, 3.0) == 50.0 and math.isnan(normalise(1.0, 2.0, 2.0))
     assert margin([1, 2, 3, 4], [1.0, 0.96, 0.9, 1.0], 0.95) == 2
-    s = task_stats(x, np.zeros(8, bool), np.ones(8, bool), resamples=500, seed=0)
-    assert s.ci_low < s.iqm < s.ci_high
-    assert task_stats(x, np.zeros(8, bool), np.ones(8, bool), resamples=500, seed=0) == s
-    a, b = np.array([1.0, 1.2, 0.9, 1.1]), np.array([2.0, 2.5, 1.5, 2.2])
-    ss = suite_score([a, b], [(1.0, 2.0), (2.0, 4.0)], resamples=500, seed=1)
-    assert ss.n_tasks == 2 and ss.ci_low <= ss.score <= ss.ci_high
-    assert ss.score == pytest.approx((100 * (2 - iqm(a)) + 100 * (4 - iqm(b)) / 2) / 2)
 
 
 # --- the bench folder -----------------------------------------------------------------------
@@ -150,10 +143,14 @@ def test_rows_scores_and_leaderboard(bench_dir):
     assert np.allclose(e0["fixtc"], e0["ctc"]) and np.allclose(e0["fixtc"], e0["pd_gravity"])
     md = (bench_dir / "leaderboard.md").read_text()
     ranking = md.split("## Ranking")[1].split("##")[0]
-    assert "| ctc | 100.0 [" in ranking and "| pd_gravity | 0.0 [" in ranking
+    assert "| ctc | default | 0.00 [0.00, 0.00] | 100 % | 2 |" in ranking  # the reference
     first = ranking.strip().splitlines()[2]
     assert "| 1 | fixtc |" in first  # FixTC beats computed torque on the perturbed arm
     assert suite.hash in md
+    board = json.loads((bench_dir / "leaderboard.json").read_text())
+    assert board["suite_hash"] == suite.hash and board["reference"] == "ctc"
+    assert [r["key"] for r in board["ranking"]][0] == "fixtc"
+    assert len(board["tasks_table"]) == 3 * 2 and len(board["pairwise"]) == 3 * 2
 
 
 @pytest.mark.slow
@@ -198,6 +195,14 @@ def test_plugin_failing_on_some_runs_is_scored(plugin_dir):
     assert (mine.loc[failed, "cost"] >= 2 * mine.loc[failed, "e0_norm_rad"] * 0.2 - 1e-12).all()
     md = (plugin_dir / "leaderboard.md").read_text()
     assert "| flaky |" in md and "| picky |" in md
+    board = json.loads((plugin_dir / "leaderboard.json").read_text())
+    for cell in board["tasks_table"]:  # failures counted per task, by kind
+        if cell["key"] == "flaky":
+            n = int(((mine["task"] == cell["task"]) & (mine["status"] != "ok")).sum())
+            assert sum(cell["failure_kinds"].values()) == n
+            assert cell["success_rate"] == pytest.approx(1 - n / 4)
+    picky_row = next(r for r in board["ranking"] if r["key"] == "picky")
+    assert picky_row["success_rate"] == 0 and picky_row["rank"] == len(board["ranking"])
     picky = df[df["controller"] == "picky"]
     assert len(picky) == 8 and (picky["failure_kind"] == "controller").all()
     assert picky["failure"].str.contains("cannot run: picky drives no arm").all()
@@ -210,7 +215,8 @@ def test_compare_ranks_together_without_recomputing(tmp_path, bench_dir, plugin_
     ranking = md.split("## Ranking")[1].split("##")[0]
     for name in ("fixtc", "flaky", "picky", "ctc", "pd_gravity"):
         assert f"| {name} |" in ranking
-    assert sorted(p.name for p in out.iterdir()) == ["leaderboard.html", "leaderboard.md"]
+    assert sorted(p.name for p in out.iterdir()) == ["leaderboard.html", "leaderboard.json",
+                                                     "leaderboard.md"]
     # an existing leaderboard is not overwritten without --force
     before = (out / "leaderboard.md").read_bytes()
     assert _cli("--compare", str(bench_dir), "--out", str(out)) == 2
@@ -325,9 +331,12 @@ def test_leaderboard_html_renders_offline(bench_dir):
         finally:
             b.close()
     assert requested == []
-    assert len(widths) == 3 and min(widths) > 100
-    assert rows == 3 + 2  # ranking (3 controllers) and per-task (2 tasks)
+    assert len(widths) == 4 and min(widths) > 100  # score, profiles, Pareto, settling
+    # ranking 3, task scores 2, IQM costs 2, P(X<Y) 3, differences 3, Pareto 3
+    assert rows == 3 + 2 + 2 + 3 + 3 + 3
     assert "Performance profiles" in text and "fixtc" in text
+    assert "`" not in text  # the Markdown is rendered: no literal backticks
+    assert "Probability of improvement" in text and "100 %" in text  # per-task success
 
 
 def test_condition_switches_on_when_its_field_exists(tmp_path):

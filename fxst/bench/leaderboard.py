@@ -14,6 +14,7 @@ them. Other parts of fxst add sections through :data:`SECTION_PROVIDERS`.
 from __future__ import annotations
 
 import base64
+import dataclasses
 import importlib
 import importlib.util
 import io
@@ -131,24 +132,24 @@ def board_rows(df):  # (pandas.DataFrame) -> pandas.DataFrame
     return df
 
 
-def _entries(df, reference: str) -> list[Entry]:
-    """The board's entries in row order, with unique keys; a reference of a later folder
-    whose spec is already an entry is scored against but not ranked (left out here)."""
+def _entries(df) -> tuple[list[tuple[str, str, str]], list[Entry]]:
+    """Every (folder, track, spec) of the rows in row order, and the ranked entries with
+    unique keys: a combination whose (track, spec) an earlier folder already has (a reference
+    controller, which every folder keeps) is scored but not ranked again."""
     combos = list(dict.fromkeys(zip(df["source"], df["track"], df["controller_spec"],
                                     df["controller"], strict=True)))
-    first_src = combos[0][0] if combos else ""
     out: list[tuple[str, str, str, str]] = []
+    seen: set[tuple[str, str]] = set()
     for src, track, spec, label in combos:
-        if spec == reference and src != first_src and any(
-                c[0] == first_src and c[1] == track and c[2] == spec for c in combos):
-            continue
-        out.append((src, track, spec, label))
+        if (track, spec) not in seen:
+            out.append((src, track, spec, label))
+        seen.add((track, spec))
     names = [lb + (" (tuned)" if tr == "tuned" else "") for _, tr, _, lb in out]
     entries = []
     for (src, track, spec, label), name in zip(out, names, strict=True):
         key = name if names.count(name) == 1 else f"{name} [{Path(src).name or src}]"
         entries.append(Entry(key, label, spec, track, src))
-    return entries
+    return [c[:3] for c in combos], entries
 
 
 def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: int = 2000,
@@ -169,14 +170,7 @@ def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: 
     infra = rows[infra_mask]
     rows = rows[~infra_mask]
     notes: list[str] = []
-    entries = _entries(rows, reference)
-    index = {(e.source, e.track, e.spec): i for i, e in enumerate(entries)}
-    hidden_refs = sorted({s for s, t, sp in zip(rows["source"], rows["track"],
-                                                 rows["controller_spec"], strict=True)
-                          if (s, t, sp) not in index})
-    # the rows of hidden references get their own (unranked) entries for scoring
-    all_keys = list(index) + [(s, "default", reference) for s in hidden_refs
-                              if (s, "default", reference) not in index]
+    all_keys, entries = _entries(rows)
     full_index = {k: i for i, k in enumerate(all_keys)}
     n_all = len(all_keys)
     ref_of = np.array([full_index.get((k[0], "default", reference), -1) for k in all_keys])
@@ -187,7 +181,7 @@ def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: 
     scored = rows[rows["kind_of_task"] == "scored"]
     tasks = tuple(sorted(dict.fromkeys(scored["task"])))
     costs, groups = [], []
-    ent = np.array([full_index.get(k, -1) for k in zip(
+    ent = np.array([full_index[k] for k in zip(
         scored["source"], scored["track"], scored["controller_spec"], strict=True)])
     cost_val = np.where(scored["status"].to_numpy() == "ok",
                         scored["cost"].to_numpy(float), np.inf)
@@ -214,8 +208,8 @@ def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: 
                 notes.append(f"{t}: the reference {reference} succeeded on no run"
                              f"{' of ' + src if len(sources) > 1 else ''}: scored against "
                              "the no-progress cost 1")
-    n_e = len(entries)
-    sel_e = np.arange(n_e)
+    sel_e = np.array([full_index[e.source, e.track, e.spec] for e in entries], dtype=np.int64)
+    bs = BootstrapScores(*(getattr(bs, f.name)[sel_e] for f in dataclasses.fields(bs)))
     return _assemble(meta, sources, rows, scored, infra, entries, tasks, costs, bs,
                      sel_e, resamples, seed, primary, converged_needed, reference, notes)
 
@@ -225,12 +219,10 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
               bs: BootstrapScores, sel_e: np.ndarray, resamples: int, seed: int,
               primary: str, converged_needed: float, reference: str,
               notes: list[str]) -> Board:
-    task_s = bs.task[sel_e]
-    suite_pt = bs.suite[sel_e]
-    suite_samples = bs.suite_samples[sel_e]
+    task_s, suite_pt, suite_samples = bs.task, bs.suite, bs.suite_samples
     s_lo, s_hi = percentile_interval(suite_samples)
-    t_lo, t_hi = percentile_interval(bs.task_samples[sel_e])
-    i_lo, i_hi = percentile_interval(bs.iqm_ok_samples[sel_e])
+    t_lo, t_hi = percentile_interval(bs.task_samples)
+    i_lo, i_hi = percentile_interval(bs.iqm_ok_samples)
     d, d_lo, d_hi = paired_differences(suite_pt, suite_samples)
     p_imp = probability_of_improvement([c[sel_e] for c in costs]) if costs else \
         np.full((len(sel_e), len(sel_e)), np.nan)
@@ -290,8 +282,7 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
                     float(d[e, b]), float(d_lo[e, b]), float(d_hi[e, b]))
     run_sc: dict[str, np.ndarray] = {}
     for e, en in enumerate(entries):
-        parts = [run_log_scores(c[sel_e[e]], bs.g_ref[sel_e[e], j]) for j, c in
-                 enumerate(costs)]
+        parts = [run_log_scores(c[sel_e[e]], bs.g_ref[e, j]) for j, c in enumerate(costs)]
         allr = np.concatenate(parts) if parts else np.zeros(0)
         run_sc[en.key] = allr[~np.isnan(allr)]
     infra_list = tuple(

@@ -109,7 +109,8 @@ def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray:
     infs = np.cumsum(np.isposinf(padded), axis=-1)
     hi, lo = (n - g)[..., None], g[..., None]
     total = (np.take_along_axis(cs, hi, -1) - np.take_along_axis(cs, lo, -1))[..., 0]
-    n_inf: np.ndarray = (np.take_along_axis(infs, hi, -1) - np.take_along_axis(infs, lo, -1))[..., 0]
+    n_inf: np.ndarray = (np.take_along_axis(infs, hi, -1)
+                         - np.take_along_axis(infs, lo, -1))[..., 0]
     count = n - 2 * g
     with np.errstate(invalid="ignore", divide="ignore"):
         out = np.where(n_inf > 0, np.inf, total / np.maximum(count, 1))
