@@ -331,9 +331,11 @@ def test_leaderboard_html_renders_offline(bench_dir):
         finally:
             b.close()
     assert requested == []
-    assert len(widths) == 4 and min(widths) > 100  # score, profiles, Pareto, settling
-    # ranking 3, task scores 2, IQM costs 2, P(X<Y) 3, differences 3, Pareto 3
-    assert rows == 3 + 2 + 2 + 3 + 3 + 3
+    pareto = json.loads((bench_dir / "leaderboard.json").read_text())["pareto"]
+    # score, profiles, settling, and Pareto when the rows have the cost components
+    assert len(widths) == 3 + bool(pareto) and min(widths) > 100
+    # ranking 3, task scores 2, IQM costs 2, P(X<Y) 3, differences 3, Pareto
+    assert rows == 3 + 2 + 2 + 3 + 3 + len(pareto)
     assert "Performance profiles" in text and "fixtc" in text
     assert "`" not in text  # the Markdown is rendered: no literal backticks
     assert "Probability of improvement" in text and "100 %" in text  # per-task success

@@ -1,11 +1,12 @@
 """``fxst bench``: a versioned suite of tasks (robot × condition over seeded initial states),
-scores with bootstrap CIs normalised between two reference controllers, a leaderboard (Markdown
-and one offline HTML page), and comparison of bench folders of the same suite.
+scores against a reference controller with paired bootstrap CIs, a leaderboard (Markdown, one
+offline HTML page, JSON), and comparison of bench folders of the same suite.
 
 Modules: :mod:`~fxst.bench.suite` (the suite file, tasks, scenarios), :mod:`~fxst.bench.scores`
-(per run, per task, suite, margins), :mod:`~fxst.bench.store` (the resumable output folder),
+(per run, per task), :mod:`~fxst.bench.aggregate` (suite, bootstrap), :mod:`~fxst.bench.pairwise`
+(verdicts, ranks), :mod:`~fxst.bench.store` (the resumable output folder),
 :mod:`~fxst.bench.runner` (end to end), :mod:`~fxst.bench.leaderboard` (tables and charts),
-:mod:`~fxst.bench.pd_gravity` (the 0-point reference controller), :mod:`~fxst.bench.replay`
+:mod:`~fxst.bench.pd_gravity` (the baseline regulator), :mod:`~fxst.bench.replay`
 (rerun any row of a sweep or bench exactly).
 """
 

@@ -107,7 +107,12 @@ class BoardSection:
 
 @dataclass(frozen=True)
 class Board:
-    """Everything the leaderboard shows (entries best first)."""
+    """Everything the leaderboard shows: the suite, the scoring version, the reference, the
+    bootstrap's resamples and seed; the ranking (best first); per (entry key, task) the cells;
+    per ordered pair of keys the verdicts; per controller its tracks' suite scores (when both
+    tracks are present); the Pareto points; the infrastructure runs left out; skipped tasks;
+    the folders; notes; and per entry key every scored run's score ``r`` (for the score
+    distributions)."""
 
     suite: str
     suite_version: str

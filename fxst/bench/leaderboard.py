@@ -337,7 +337,8 @@ def _pareto(scored, entries: list[Entry]) -> tuple[ParetoPoint, ...]:
                 continue
             vals = [float(iqm(g[c].to_numpy(float))) for c in
                     ("cost_tracking", "cost_effort", "score_total_variation_Nm")]
-            out.append(ParetoPoint(str(robot), en.key, *vals))
+            if np.isfinite(vals[:2]).any():  # rows without the cost components: no point
+                out.append(ParetoPoint(str(robot), en.key, *vals))
     return tuple(out)
 
 
