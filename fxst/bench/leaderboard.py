@@ -257,6 +257,11 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
             labels[e], succ, int(np.sum(bs.n_runs[e] > 0)), float(loto[e]),
             tasks[loto_which[e]] if loto_which[e] >= 0 else "",
             _margins(rows, en, converged_needed)))
+    for line in ranking:
+        if line.loto_max_change > line.suite.half_width:
+            notes.append(f"{line.entry.key}: leaving out {line.loto_task} moves its suite "
+                         f"score by {line.loto_max_change:.3f}, more than its interval's "
+                         f"half-width {line.suite.half_width:.3f}")
     pairs = {}
     for x, ex in enumerate(entries):
         for y, ey in enumerate(entries):
@@ -505,16 +510,19 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     tau = np.linspace(FAIL_SCORE - 0.5, CLIP_L + 0.5, 400)
+    drawn = 0
     for i, k in enumerate(keys):
         r = board.run_scores.get(k, np.zeros(0))
         if len(r):
             ax.step(tau, [(r > x).mean() for x in tau], where="post", label=k,
                     color=colors[i % len(colors)], ls=("-", "--", ":")[(i // len(colors)) % 3])
+            drawn += 1
     ax.axvline(0, color="grey", lw=0.8)
     ax.set_xlabel("τ (per-run score; failed runs at −2L)")
     ax.set_ylabel("fraction of runs with score > τ")
     ax.set_ylim(0, 1.02)
-    ax.legend(fontsize=7, ncol=2)
+    if drawn:
+        ax.legend(fontsize=7, ncol=2)
     out.append(("Performance profiles (score distributions over every scored run)", _png(fig)))
     plt.close(fig)
 
