@@ -234,6 +234,28 @@ def test_plant_draws_resampled_with_the_states():
     assert hi2 - lo2 > 1.4 * (hi1 - lo1) > 0
 
 
+def test_intervals_cover_the_true_score():
+    """Coverage: 200 boards drawn afresh (new states and plants for the reference AND the
+    controller, as another suite seed would), true task score ln 2 on every task: the 95 %
+    suite-score interval holds it in most boards, and the intervals of two boards (two
+    seeds) nearly always overlap."""
+    rng = np.random.default_rng(11)
+    hits, lows, highs = 0, [], []
+    for _ in range(200):
+        costs = [np.stack([rng.lognormal(0, 0.4, 16), 0.5 * rng.lognormal(0, 0.4, 16)])
+                 for _ in range(4)]
+        bs = bootstrap_scores(costs, [np.repeat(np.arange(4), 4)] * 4, np.array([0, 0]),
+                              resamples=300, seed=0)
+        lo, hi = percentile_interval(bs.suite_samples[1])
+        hits += int(lo <= math.log(2) <= hi)
+        lows.append(lo)
+        highs.append(hi)
+    assert hits / 200 >= 0.85
+    lo_a, hi_a = np.array(lows), np.array(highs)
+    overlap = (lo_a[:-1] <= hi_a[1:]) & (lo_a[1:] <= hi_a[:-1])  # board i and i + 1
+    assert overlap.mean() >= 0.97
+
+
 # --- pairwise ---------------------------------------------------------------------------------
 
 def test_probability_of_improvement_by_hand():
