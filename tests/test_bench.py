@@ -341,6 +341,26 @@ def test_leaderboard_html_renders_offline(bench_dir):
     assert "Probability of improvement" in text and "100 %" in text  # per-task success
 
 
+def test_sections_added_by_providers(tmp_path, bench_dir):
+    """Another part of fxst (the robustness ladders) adds a section: its Markdown in the .md
+    and rendered in the .html, its data under ``sections`` in leaderboard.json."""
+    from fxst.bench.leaderboard import BoardSection, write_leaderboard
+
+    seen = []
+
+    def ladders(board, rows):
+        seen.append((len(board.ranking), len(rows)))
+        return BoardSection("ladders", "Robustness ladders", "Rung `payload@2`: **ok**",
+                            (), {"rungs": [2.0]})
+
+    md, page, js = write_leaderboard([bench_dir], tmp_path, sections=[ladders, lambda b, r: None])
+    assert seen == [(3, 24)]
+    assert "## Robustness ladders\n\nRung `payload@2`: **ok**" in md.read_text()
+    assert "<h2>Robustness ladders</h2><p>Rung <code>payload@2</code>: <b>ok</b></p>" in \
+        page.read_text().replace("\n", "")
+    assert json.loads(js.read_text())["sections"] == {"ladders": {"rungs": [2.0]}}
+
+
 def test_condition_switches_on_when_its_field_exists(tmp_path):
     """A condition whose required field exists runs, with its ``scenario`` table applied (the
     mechanism by which payload / friction / delay / plant switch on when their fields land)."""
