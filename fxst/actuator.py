@@ -8,8 +8,10 @@ controller's ``derivative`` is told.
 
 Stages, in the order the engine chains them (:func:`fxst.engine.run_batch`): a transport
 :class:`TransportDelay` of whole ticks (communication), then the motor's :class:`FirstOrderLag`,
-then :class:`Saturation` (clip at the URDF effort limits, time clipped counted): the torque limit
-acts on what the motor delivers. The torque a stage returns is held over the control period
+then the motor's :class:`TorqueNoiseStage` (torque ripple and current noise on what the motor
+delivers, ``TorqueNoise``), then :class:`Saturation` (clip at the URDF effort limits, time
+clipped counted): the torque limit acts on what the motor delivers, noise included, so no
+applied torque exceeds it. The torque a stage returns is held over the control period
 (zero-order hold, like the command). Before the first command the actuator is taken to have been
 holding it (the delay's buffer and the lag's state start at the command of tick 0): the run's
 start adds no zero-torque drop of its own.
@@ -22,19 +24,26 @@ start adds no zero-torque drop of its own.
   is ``τ_k``). The torque held over period ``k`` is the lag's mean over it,
   ``u_k + (τ_k − u_k)(1 − a) / (2π f T_c)``: the plant gets the exact impulse ``∫τ dt`` of every
   period, and ``f → ∞`` gives back the command itself (not the command one tick late).
+- :class:`TorqueNoiseStage` of a :class:`TorqueNoise` ``(σ_m, σ_a, seed)``: the torque held over
+  period ``k`` is ``(1 + σ_m ξ_m) τ + σ_a ξ_a`` with ``ξ_m, ξ_a ~ N(0, 1)`` drawn per joint per
+  control tick (``(nv, 1)`` each, shared by the columns of a batch, like
+  :class:`fxst.sensors.Sensor`'s noise: a run gives the same numbers alone or in a batch),
+  from ``numpy.random.default_rng(seed)`` restarted at every :meth:`~TorqueNoiseStage.reset`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Protocol, runtime_checkable
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from fxst.errors import ScenarioError
 
-__all__ = ["ActuatorStage", "Actuator", "Saturation", "TransportDelay", "FirstOrderLag"]
+__all__ = ["ActuatorStage", "Actuator", "Saturation", "TransportDelay", "FirstOrderLag",
+           "TorqueNoise", "TorqueNoiseStage"]
 
 
 @runtime_checkable
@@ -183,4 +192,77 @@ class FirstOrderLag:
         y = self._y if self._y is not None else u
         out = u + (y - u) * self._mean
         self._y = self.a * y + (1.0 - self.a) * u
+        return out
+
+
+@dataclass(frozen=True)
+class TorqueNoise:
+    """Multiplicative and additive white noise on the applied torque (``Scenario.torque_noise``):
+    ``τ_applied = (1 + σ_m ξ_m) τ + σ_a ξ_a``, ``ξ ~ N(0, 1)`` per joint per control tick.
+
+    Attributes:
+        multiplicative: ``σ_m`` ≥ 0, the standard deviation of the relative torque error
+            (dimensionless: 0.05 is 5 % of the torque).
+        additive_Nm: ``σ_a`` ≥ 0, the standard deviation of the additive torque noise (N·m).
+        seed: seed of the noise generator, an integer ≥ 0.
+    """
+
+    multiplicative: float = 0.0
+    additive_Nm: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("multiplicative", "additive_Nm"):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int | float) or \
+                    not (math.isfinite(val) and val >= 0):
+                raise ScenarioError(f"torque_noise {name}={val!r} must be a finite number >= 0")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) \
+                or self.seed < 0:
+            raise ScenarioError(f"torque_noise seed={self.seed!r} must be an integer >= 0")
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the torque is applied unchanged."""
+        return not (self.multiplicative or self.additive_Nm)
+
+    def to_dict(self) -> dict[str, Any]:
+        """As a JSON-ready dict (its ``config.json`` form)."""
+        return {"multiplicative": float(self.multiplicative),
+                "additive_Nm": float(self.additive_Nm), "seed": int(self.seed)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TorqueNoise:
+        """Inverse of :meth:`to_dict` (ScenarioError on an unknown key)."""
+        keys = ("multiplicative", "additive_Nm", "seed")
+        unknown = sorted(set(d) - set(keys))
+        if unknown:
+            raise ScenarioError(f"torque_noise key(s) {', '.join(unknown)} unknown; accepted: "
+                                f"{', '.join(keys)}")
+        return cls(**d)
+
+
+class TorqueNoiseStage:
+    """The stage of a :class:`TorqueNoise` (see the module docstring): ``(nv, N)`` N·m in, out.
+
+    Args:
+        noise: the noise levels and seed.
+    """
+
+    def __init__(self, noise: TorqueNoise) -> None:
+        self.noise = noise
+        self._rng = np.random.default_rng(noise.seed)
+
+    def reset(self, nv: int, n_runs: int, control_period: float) -> None:
+        """Start a run: the generator restarts from the seed."""
+        self._rng = np.random.default_rng(self.noise.seed)
+
+    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
+        """The torque ``(1 + σ_m ξ_m) u + σ_a ξ_a`` held over period ``k``."""
+        n, nv = self.noise, u.shape[0]
+        out = u
+        if n.multiplicative:
+            out = out * (1.0 + n.multiplicative * self._rng.standard_normal((nv, 1)))
+        if n.additive_Nm:
+            out = out + n.additive_Nm * self._rng.standard_normal((nv, 1))
         return out

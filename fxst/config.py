@@ -142,6 +142,12 @@ _SENSORS = _object({
     "seed": _integer(low=0, what="an integer >= 0"),
 })
 
+_TORQUE_NOISE = _object({
+    "multiplicative": _number(low=0, what="a finite number >= 0 (σ_m, a fraction)"),
+    "additive_Nm": _number(low=0, what="a finite number >= 0 (σ_a, N·m)"),
+    "seed": _integer(low=0, what="an integer >= 0"),
+})
+
 
 def _gain_value(key: str, value: Any) -> None:
     if isinstance(value, bool | str) or (_is_number(value) and math.isfinite(value)):
@@ -214,6 +220,7 @@ SCHEMA: dict[str, Check] = {
     "actuator_bandwidth_hz": _nullable(_number(low=0, low_open=True,
                                                what="a positive number of Hz"),
                                        "a positive number of Hz"),
+    "torque_noise": _nullable(_TORQUE_NOISE, "an object {multiplicative, additive_Nm, seed}"),
     "plant": _string(),
     "nominal_friction": _boolean,
 }

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from fxst.actuator import Actuator, FirstOrderLag, Saturation, TransportDelay
+from fxst.actuator import Actuator, FirstOrderLag, Saturation, TorqueNoiseStage, TransportDelay
 from fxst.clock import Clock
 from fxst.controllers.base import Controller
 from fxst.dynamics import Dynamics, PoolDynamics
@@ -102,11 +102,13 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     plant = _plant(run, clock, n_runs, use_pool, threads or 1, friction)
     saturation = (Saturation(run.effort_limit, clock.n_ticks)
                   if run.effort_limit is not None else None)
-    stages: list = []  # delay -> lag -> saturation (fxst.actuator)
+    stages: list = []  # delay -> lag -> torque noise -> saturation (fxst.actuator)
     if s.actuator_delay_ticks:
         stages.append(TransportDelay(s.actuator_delay_ticks))
     if s.actuator_bandwidth_hz is not None:
         stages.append(FirstOrderLag(s.actuator_bandwidth_hz))
+    if s.torque_noise is not None and not s.torque_noise.is_zero:  # ladders (task L)
+        stages.append(TorqueNoiseStage(s.torque_noise))
     if saturation is not None:
         stages.append(saturation)
     actuator = Actuator(stages)

@@ -17,6 +17,7 @@ import numpy as np
 from fxst import disturbance as dist_mod
 from fxst import joint_limits
 from fxst import perturbation as pert_mod
+from fxst.actuator import TorqueNoise
 from fxst.catalog import load_robot
 from fxst.clock import control_ticks, steps_per_period
 from fxst.controllers.base import default_params, get_controller, set_params
@@ -63,8 +64,9 @@ class Scenario:
     the Coulomb smoothing velocity ``friction_v_smooth_rad_s``; ``armature`` (``none``, or
     kg·m² for every joint or one per joint joined by ``/``); ``payload``
     (:class:`fxst.payload.Payload`); the actuator's ``actuator_delay_ticks`` (whole control
-    ticks) and ``actuator_bandwidth_hz`` (a first-order lag, ``None``: none); ``plant``, one of
-    :data:`PLANTS`.
+    ticks) and ``actuator_bandwidth_hz`` (a first-order lag, ``None``: none); ``torque_noise``
+    (:class:`fxst.actuator.TorqueNoise`: multiplicative and additive white noise on the applied
+    torque, ``None``: none); ``plant``, one of :data:`PLANTS`.
     """
 
     robot: str = "two_link"
@@ -92,6 +94,7 @@ class Scenario:
     payload: Payload | None = None
     actuator_delay_ticks: int = 0
     actuator_bandwidth_hz: float | None = None
+    torque_noise: TorqueNoise | None = None
     plant: str = "pinocchio"
     nominal_friction: bool = False
 
@@ -106,6 +109,8 @@ class Scenario:
             d[k] = d[k].to_dict() if d[k] is not None else None
         d["sensors"] = dataclasses.asdict(self.sensors) if self.sensors is not None else None
         d["payload"] = self.payload.to_dict() if self.payload is not None else None
+        d["torque_noise"] = (self.torque_noise.to_dict() if self.torque_noise is not None
+                             else None)
         for k in ("x0", "v0", "package_dirs", "joints"):
             d[k] = list(d[k]) if d[k] is not None else None
         d["gains"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.gains.items()}
@@ -131,6 +136,8 @@ class Scenario:
             kw["sensors"] = SensorModel(**kw["sensors"])
         if kw.get("payload") is not None:
             kw["payload"] = Payload.from_dict(kw["payload"])
+        if kw.get("torque_noise") is not None:
+            kw["torque_noise"] = TorqueNoise.from_dict(kw["torque_noise"])
         if "gains" in kw:
             kw["gains"] = {k: tuple(v) if isinstance(v, list) else v
                            for k, v in kw["gains"].items()}
@@ -302,3 +309,6 @@ def _check_plant_parts(s: Scenario, robot: Robot) -> None:
     TransportDelay(s.actuator_delay_ticks)
     if s.actuator_bandwidth_hz is not None:
         FirstOrderLag(s.actuator_bandwidth_hz)
+    if s.torque_noise is not None and not isinstance(s.torque_noise, TorqueNoise):
+        raise ScenarioError(f"torque_noise {s.torque_noise!r} must be a TorqueNoise "
+                            "(multiplicative, additive_Nm, seed) or None")

@@ -465,3 +465,71 @@ def test_nominal_friction_lets_computed_torque_cancel_it():
         "known": {"friction": "5,5", "nominal_friction": True}}.items()}
     assert acc["friction"] > 10 * acc["none"]
     assert acc["known"] == pytest.approx(acc["none"], rel=0.05)
+
+
+def test_torque_noise_statistics_match_the_setting():
+    """The applied − command of a constant command: multiplicative noise has std σ_m |τ|,
+    additive std σ_a, both zero-mean, independent per joint and tick, shared by the columns."""
+    from fxst.actuator import TorqueNoise, TorqueNoiseStage
+
+    n_ticks, tau = 20000, np.array([[10.0, 10.0], [-4.0, -4.0]])
+    for sm, sa in ((0.05, 0.0), (0.0, 0.3), (0.1, 0.2)):
+        stage = TorqueNoiseStage(TorqueNoise(sm, sa, seed=3))
+        stage.reset(2, 2, 1e-3)
+        d = np.stack([stage(k, tau) - tau for k in range(n_ticks)])  # (K, nv, N)
+        assert np.array_equal(d[:, :, 0], d[:, :, 1])  # one draw per tick, shared by columns
+        want = np.sqrt((sm * np.abs(tau[:, 0])) ** 2 + sa ** 2)
+        np.testing.assert_allclose(d[:, :, 0].std(axis=0), want, rtol=0.03)
+        assert np.all(np.abs(d[:, :, 0].mean(axis=0)) < 4 * want / np.sqrt(n_ticks))
+        assert abs(np.corrcoef(d[1:, 0, 0], d[:-1, 0, 0])[0, 1]) < 0.03  # white in time
+        assert abs(np.corrcoef(d[:, 0, 0], d[:, 1, 0])[0, 1]) < 0.03  # independent joints
+    assert TorqueNoise().is_zero and not TorqueNoise(additive_Nm=1.0).is_zero
+
+
+def test_torque_noise_is_deterministic_and_equal_alone_or_in_a_batch(two_link):
+    from fxst import Scenario, simulate
+    from fxst.actuator import TorqueNoise
+    from fxst.engine import run_batch
+    from fxst.scenario import resolve
+    from fxst.sweep.batch import simulate_batch
+
+    noise = TorqueNoise(0.05, 5.0, seed=7)
+    base = Scenario(duration_s=0.05, torque_noise=noise)
+    scs = [base.replace(x0=(1.5 + 0.1 * i, 0.2)) for i in range(3)]
+    batch = simulate_batch(scs, two_link)
+    for i, sc in enumerate(scs):
+        single = simulate(sc, two_link)
+        assert np.array_equal(single.metrics.iae_rad_s, batch.metrics[i].iae_rad_s)
+    again = simulate(scs[0], two_link)
+    assert np.array_equal(again.metrics.iae_rad_s, batch.metrics[0].iae_rad_s)
+    quiet = simulate(scs[0].replace(torque_noise=None), two_link)
+    other = simulate(scs[0].replace(torque_noise=TorqueNoise(0.05, 5.0, seed=8)), two_link)
+    for s in (quiet, other):
+        assert not np.allclose(s.metrics.iae_rad_s, batch.metrics[0].iae_rad_s, rtol=1e-9)
+    # in the loop: what the plant gets is the command with the noise, before saturation
+    ol = Scenario(duration_s=0.01, control_period_s=1e-3)
+    u0 = run_batch(resolve(ol), controller=OpenLoop(), record_every=1).arrays["u"][:, :, 0]
+    un = run_batch(resolve(ol.replace(torque_noise=TorqueNoise(0.0, 0.5, seed=1))),
+                   controller=OpenLoop(), record_every=1).arrays["u"][:, :, 0]
+    assert 0.05 < np.std(un - u0) < 2.0
+
+
+def test_torque_noise_in_config_and_bad_values(two_link):
+    from fxst import Scenario
+    from fxst.actuator import TorqueNoise
+    from fxst.config import scenario_from_config
+    from fxst.scenario import resolve
+
+    s = resolve(Scenario(duration_s=0.01, torque_noise=TorqueNoise(0.1, 2.0, 5)),
+                two_link).scenario
+    d = s.to_dict()
+    assert d["torque_noise"] == {"multiplicative": 0.1, "additive_Nm": 2.0, "seed": 5}
+    assert scenario_from_config({"scenario": d}) == s
+    assert Scenario.from_dict(s.to_dict()) == s
+    for bad in ({"multiplicative": -0.1}, {"additive_Nm": float("nan")}, {"seed": -1},
+                {"multiplicative": "x"}, {"sigma": 1.0}):
+        with pytest.raises(ScenarioError, match="torque_noise") as exc:
+            scenario_from_config({"scenario": {**d, "torque_noise": bad}})
+        assert "\n" not in str(exc.value)
+        with pytest.raises(ScenarioError, match="torque_noise"):
+            TorqueNoise.from_dict(bad)
