@@ -14,6 +14,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -340,20 +341,30 @@ def write_leaderboard(dirs: Sequence[str | Path], out: str | Path) -> tuple[Path
     ``leaderboard.html`` into ``out`` (atomically)."""
     from fxst.bench.suite import load_suite
 
+    from fxst.bench.ladders import DEFAULT_PASS_RATE
+    from fxst.bench.robustness import robustness_section
+
     df, meta = load_results(dirs)
     resamples, primary, needed = 2000, "iae_norm_rad_s", 0.95
+    pass_rate = DEFAULT_PASS_RATE
     src = meta.get("suite_source")
     try:
         st = load_suite(src)
         if st.hash == meta.get("suite_hash"):
             resamples, primary = st.bootstrap_resamples, st.primary
             needed = st.margin.converged_fraction if st.margin else needed
+            pass_rate = st.ladders.pass_rate if st.ladders else pass_rate
     except BenchError:
         pass  # the suite file moved: the defaults above
+    # robustness ladders (task L, fxst.bench.robustness): their own section and numbers
+    rob_md, rob_html, rob_json = robustness_section(df, pass_rate=pass_rate, resamples=1000)
+    if "kind_of_task" in df.columns:
+        df = df[df["kind_of_task"] != "ladder"]  # ladder rows are not in the main board
     board = build_board(df, meta, [str(d) for d in dirs], resamples=resamples,
                         primary=primary, converged_needed=needed)
     p = Path(out)
     md, page = p / "leaderboard.md", p / "leaderboard.html"
-    atomic_write_text(md, markdown(board))
-    atomic_write_text(page, html_page(board, df))
+    atomic_write_text(md, markdown(board) + (f"\n{rob_md}\n" if rob_md else ""))
+    atomic_write_text(page, html_page(board, df).replace("</body>", f"{rob_html}</body>"))
+    atomic_write_text(p / "leaderboard.json", json.dumps({"robustness": rob_json}, indent=1))
     return md, page

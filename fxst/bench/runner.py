@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
+from fxst.bench.ladders import ladder_columns
 from fxst.bench.scores import failure_kind, run_cost, run_scores
 from fxst.bench.store import FORMAT, BenchDir, read_bench_runs
 from fxst.bench.suite import Suite, Task, load_suite, plan_tasks, task_scenarios
@@ -87,14 +88,15 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
                 robots: dict[str, Robot], *, quick: bool) -> list[BenchChunk]:
     """Every chunk, in a fixed order (controller-major); run ids are consecutive."""
     chunks: list[BenchChunk] = []
-    states = suite.modes["quick" if quick else "full"].states
+    next_id = 0  # run ids: consecutive over the chunks (a ladder rung has fewer states)
     refused: dict[tuple[str, str], str] = {}  # (controller, robot) → why it cannot start
     for ctrl in controllers:
         for task in tasks:
             cid = len(chunks)
-            ids = tuple(range(cid * states, (cid + 1) * states))
             robot = robots[task.robot]
             raw = task_scenarios(suite, task, ctrl, robot, quick=quick)
+            ids = tuple(range(next_id, next_id + len(raw)))
+            next_id += len(raw)
             try:
                 runs = [resolve(s, robot) for s in raw]
                 scen = tuple(r.scenario for r in runs)
@@ -179,6 +181,7 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
         }
         for i in range(MAX_JOINTS):
             row[f"e0_j{i + 1}"] = float(e0[i]) if i < nv else None
+        row.update(ladder_columns(chunk.task.ladder, chunk.task.scored))  # rows.md (task L)
         row.update(_metric_columns(m, nv))
         row.update({f"score_{k}": v for k, v in scores.items()})
         row["cost"] = run_cost(scores[suite.primary], bool(kind), e0_norm, s.duration_s)

@@ -33,6 +33,7 @@ import numpy as np
 
 from fxst import disturbance as dist_mod
 from fxst import perturbation as pert_mod
+from fxst.bench.ladders import Ladders, Rung, apply_rung, ladder_tasks, parse_ladders
 from fxst.errors import FxstError
 from fxst.joint_limits import tangent_limits
 from fxst.robot import Robot
@@ -134,6 +135,7 @@ class Suite:
     margin: Margin | None
     source: str
     hash: str
+    ladders: Ladders | None = None  # robustness ladders (fxst.bench.ladders)
 
     def condition(self, name: str) -> Condition:
         """The condition called ``name`` (BenchError if none)."""
@@ -162,6 +164,7 @@ class Task:
     condition: str
     factor: float = 1.0
     scored: bool = True
+    ladder: Rung | None = None  # a ladder's rung (fxst.bench.ladders), None for other tasks
 
 
 @dataclass(frozen=True)
@@ -199,7 +202,7 @@ def _positive(val: float, key: str) -> float:
 
 
 _KEYS = {
-    "": {"suite", "modes", "robots", "conditions", "margin"},
+    "": {"suite", "modes", "robots", "conditions", "margin", "ladders"},
     "[suite]": {"name", "version", "seed", "dt_s", "band_rad", "band_rad_s",
                 "convergence_tol_rad", "lost_band_rad", "accuracy_window_fraction",
                 "primary", "reference_best", "reference_worst",
@@ -313,7 +316,9 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         reference_worst=_get(s, "reference_worst", str, "[suite]"),
         bootstrap_resamples=_get(s, "bootstrap_resamples", int, "[suite]", 2000),
         modes=modes, robots=tuple(robots), conditions=tuple(conditions), margin=margin,
-        source=source, hash=digest)
+        source=source, hash=digest,
+        ladders=parse_ladders(data.get("ladders"), source, tuple(r.name for r in robots),
+                              tuple(c.name for c in conditions)))  # [ladders] (task L)
     if margin is not None:
         suite.condition(margin.condition)
         for r in margin.robots + margin.quick_robots:
@@ -400,6 +405,15 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
                     skipped.append(SkippedTask(tid, why))
                 else:
                     tasks.append(Task(tid, name, m.condition, f, scored=False))
+    # robustness ladders (fxst.bench.ladders): one unscored task per rung
+    rungs, why = ladder_tasks(suite.ladders, tuple(r.name for r in suite.robots), quick=quick)
+    for rung in rungs:
+        reason = _requires_missing(suite.condition(rung.base))
+        if reason:
+            skipped.append(SkippedTask(rung.task_id, reason))
+        else:
+            tasks.append(Task(rung.task_id, rung.robot, rung.base, scored=False, ladder=rung))
+    skipped += [SkippedTask(t, r) for t, r in why]
     if only:
         keep: list[Task] = []
         for pat in only:
@@ -459,8 +473,9 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
     room = np.maximum(np.minimum(th0 - lim.lower, lim.upper - th0), 0.0)
     band = np.minimum(entry.band_rad or suite.band_rad, 0.5 * room)
     rng = np.random.default_rng(seed)
-    e0 = rng.uniform(-1.0, 1.0, (mode.states, robot.nv)) * band
-    dv0 = rng.uniform(-1.0, 1.0, (mode.states, robot.nv)) * suite.band_rad_s
+    n_states = task.ladder.states if task.ladder is not None else mode.states  # a rung's
+    e0 = rng.uniform(-1.0, 1.0, (n_states, robot.nv)) * band
+    dv0 = rng.uniform(-1.0, 1.0, (n_states, robot.nv)) * suite.band_rad_s
     dt = mode.dt_s or suite.dt_s
     base = Scenario(robot=task.robot, controller=controller, duration_s=mode.duration_s,
                     dt_s=dt, control_period_s=dt, perturbation=pert,
@@ -475,6 +490,7 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
         except (FxstError, TypeError, ValueError) as exc:
             raise BenchError(f"suite condition {cond.name!r}: scenario = {fields} is not "
                              f"accepted: {exc}") from None
+    base = apply_rung(base, task.ladder, robot, seed)  # a ladder's rung (fxst.bench.ladders)
     return tuple(base.replace(x0=tuple(float(x) for x in th0 + e0[i]),
                               v0=tuple(float(x) for x in dth0 + dv0[i]))
-                 for i in range(mode.states))
+                 for i in range(n_states))

@@ -1,0 +1,349 @@
+"""Robustness profiles from a bench's ladder rows: per robot, ladder, controller and rung the
+success rate and the IQM cost of the successful runs, with 95 % CIs; per ladder the robustness
+score; one small-multiples figure per robot.
+
+Pure functions of the rows DataFrame (``runs.parquet``, rows with ``kind_of_task == "ladder"``
+and the columns ``ladder``, ``rung``, ``rung_index``; see :mod:`fxst.bench.ladders`):
+
+- success: ``status == "ok"`` (a failed run of any kind, ``not_converged`` included, is not a
+  success); rows of ``failure_kind == "infrastructure"`` are left out of every statistic and
+  counted separately.
+- success rate ``k / n`` with the 95 % Wilson score interval; the IQM (mean of the middle half)
+  of ``cost`` over the successful runs with a 95 % percentile bootstrap CI (seeded; none below
+  2 successful runs).
+- fraction passed: the number of rungs, consecutive from the mildest, whose success rate is
+  ≥ ``pass_rate``, over the ladder's rungs (a rung passed after a failed one does not count:
+  success that is not monotone in severity counts up to the first failed rung only).
+- AUC: the area under the success-rate step curve over the rung index, normalised to [0, 1]
+  (the mean success rate over the rungs).
+
+A controller is its ``controller`` label, with `` (tuned)`` for rows of ``track == "tuned"``
+and `` [source]`` when the rows come from several folders (``source``).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+import zlib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fxst.bench.ladders import DEFAULT_PASS_RATE, UNITS
+
+__all__ = ["RungStats", "LadderScore", "ladder_rows", "wilson_interval", "interquartile_mean",
+           "rung_stats", "ladder_scores", "robustness_json", "robustness_figure",
+           "robustness_section"]
+
+#: the z of a two-sided 95 % interval
+Z95 = 1.959963984540054
+
+
+@dataclass(frozen=True)
+class RungStats:
+    """One controller on one rung: runs ``n`` (infrastructure rows left out), successes
+    ``n_ok``, success rate with its 95 % Wilson CI, IQM cost of the successful runs with its
+    95 % bootstrap CI (NaN without successful runs; CI NaN below 2)."""
+
+    robot: str
+    ladder: str
+    controller: str
+    rung: float
+    rung_index: int
+    n: int
+    n_ok: int
+    success: float
+    success_low: float
+    success_high: float
+    iqm_cost: float
+    cost_low: float
+    cost_high: float
+
+
+@dataclass(frozen=True)
+class LadderScore:
+    """One controller on one ladder: rungs, the fraction passed, the AUC of the success curve,
+    and the first rung not passed (its value; NaN when every rung is passed)."""
+
+    robot: str
+    ladder: str
+    controller: str
+    n_rungs: int
+    fraction_passed: float
+    auc: float
+    first_failed_rung: float
+
+
+def ladder_rows(df: Any) -> Any:
+    """The ladder rows of ``df`` (a pandas DataFrame), a ``who`` column added (the controller
+    as shown), infrastructure rows removed; an empty frame when there are none."""
+    if not len(df) or "ladder" not in df.columns:
+        return df.iloc[0:0].assign(who=[])
+    if "kind_of_task" in df.columns:
+        lad = df[df["kind_of_task"] == "ladder"]
+    else:
+        lad = df[df["ladder"].notna()]
+    if "failure_kind" in lad.columns:
+        lad = lad[lad["failure_kind"] != "infrastructure"]
+    who = lad["controller"].astype(str)
+    if "track" in lad.columns:
+        who = who + np.where(lad["track"] == "tuned", " (tuned)", "")
+    if "source" in lad.columns and lad["source"].nunique() > 1:
+        who = who + " [" + lad["source"].astype(str) + "]"
+    return lad.assign(who=who)
+
+
+def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval of ``k`` successes in ``n`` trials (NaN, NaN for ``n = 0``)."""
+    if n <= 0:
+        return math.nan, math.nan
+    p = k / n
+    den = 1 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, mid - half), min(1.0, mid + half)
+
+
+def interquartile_mean(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The mean of the middle half along ``axis`` (``int(n/4)`` values cut at each end, as
+    ``scipy.stats.trim_mean(x, 0.25)``)."""
+    s = np.sort(np.asarray(x, dtype=float), axis=axis)
+    n = s.shape[axis]
+    cut = int(0.25 * n)
+    return np.take(s, np.arange(cut, n - cut), axis=axis).mean(axis=axis)
+
+
+def _bootstrap_iqm(cost: np.ndarray, resamples: int, key: str, seed: int
+                   ) -> tuple[float, float]:
+    if len(cost) < 2:
+        return math.nan, math.nan
+    rng = np.random.default_rng([seed, zlib.crc32(key.encode())])
+    idx = rng.integers(0, len(cost), (resamples, len(cost)))
+    boot = interquartile_mean(cost[idx], axis=1)
+    lo, hi = np.percentile(boot, [2.5, 97.5])
+    return float(lo), float(hi)
+
+
+def rung_stats(df: Any, *, resamples: int = 1000, seed: int = 0) -> tuple[RungStats, ...]:
+    """Every (robot, ladder, controller, rung) of the ladder rows of ``df``, sorted by robot,
+    ladder, controller and rung index."""
+    lad = ladder_rows(df)
+    out = []
+    for (robot, ladder, who, idx), g in lad.groupby(["robot", "ladder", "who", "rung_index"],
+                                                    sort=True):
+        ok = (g["status"] == "ok").to_numpy()
+        n, k = len(g), int(ok.sum())
+        lo, hi = wilson_interval(k, n)
+        cost = g["cost"].to_numpy(float)[ok]
+        cost = cost[np.isfinite(cost)]
+        key = f"{robot}/{ladder}/{who}/{idx}"
+        clo, chi = _bootstrap_iqm(cost, resamples, key, seed)
+        out.append(RungStats(str(robot), str(ladder), str(who), float(g["rung"].iloc[0]),
+                             int(idx), n, k, k / n, lo, hi,
+                             float(interquartile_mean(cost)) if len(cost) else math.nan,
+                             clo, chi))
+    return tuple(out)
+
+
+def ladder_scores(stats: tuple[RungStats, ...], pass_rate: float = DEFAULT_PASS_RATE
+                  ) -> tuple[LadderScore, ...]:
+    """The robustness score of each (robot, ladder, controller) from its rungs' stats (see the
+    module docstring: fraction passed, AUC)."""
+    groups: dict[tuple[str, str, str], list[RungStats]] = {}
+    for s in stats:
+        groups.setdefault((s.robot, s.ladder, s.controller), []).append(s)
+    out = []
+    for (robot, ladder, who), rungs in groups.items():
+        rungs = sorted(rungs, key=lambda s: s.rung_index)
+        passed, first_failed = 0, math.nan
+        for s in rungs:
+            if s.success >= pass_rate:
+                passed += 1
+            else:
+                first_failed = s.rung
+                break
+        out.append(LadderScore(robot, ladder, who, len(rungs), passed / len(rungs),
+                               float(np.mean([s.success for s in rungs])), first_failed))
+    return tuple(out)
+
+
+def _unit(ladder: str) -> str:
+    if ladder in UNITS:
+        return UNITS[ladder]
+    if ladder.startswith("mass_j"):
+        return UNITS["link_mass"]
+    return ""
+
+
+def _num(x: float) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def robustness_json(df: Any, *, pass_rate: float = DEFAULT_PASS_RATE, resamples: int = 1000,
+                    seed: int = 0) -> dict[str, Any]:
+    """The numbers for ``leaderboard.json``: ``{"pass_rate", "definitions",
+    "n_infrastructure", "robots": {robot: {ladder: {"unit", "rungs": [...], "controllers":
+    {controller: {"fraction_passed", "auc", "first_failed_rung", "per_rung": [{"rung",
+    "rung_index", "n", "n_ok", "success", "success_ci", "iqm_cost", "iqm_cost_ci"}]}}}}}}``
+    (NaN written as null)."""
+    stats = rung_stats(df, resamples=resamples, seed=seed)
+    scores = {(s.robot, s.ladder, s.controller): s for s in ladder_scores(stats, pass_rate)}
+    n_infra = 0
+    if len(df) and "failure_kind" in df.columns and "ladder" in df.columns:
+        lad = df[df["kind_of_task"] == "ladder"] if "kind_of_task" in df.columns else \
+            df[df["ladder"].notna()]
+        n_infra = int((lad["failure_kind"] == "infrastructure").sum())
+    robots: dict[str, Any] = {}
+    for s in stats:
+        lad_d = robots.setdefault(s.robot, {}).setdefault(
+            s.ladder, {"unit": _unit(s.ladder), "rungs": [], "controllers": {}})
+        if s.rung not in lad_d["rungs"]:
+            lad_d["rungs"].append(s.rung)
+        sc = scores[s.robot, s.ladder, s.controller]
+        c = lad_d["controllers"].setdefault(s.controller, {
+            "fraction_passed": sc.fraction_passed, "auc": sc.auc,
+            "first_failed_rung": _num(sc.first_failed_rung), "per_rung": []})
+        c["per_rung"].append({
+            "rung": s.rung, "rung_index": s.rung_index, "n": s.n, "n_ok": s.n_ok,
+            "success": s.success, "success_ci": [_num(s.success_low), _num(s.success_high)],
+            "iqm_cost": _num(s.iqm_cost), "iqm_cost_ci": [_num(s.cost_low), _num(s.cost_high)]})
+    for lads in robots.values():
+        for lad_d in lads.values():
+            lad_d["rungs"].sort(key=lambda r: next(
+                p["rung_index"] for c in lad_d["controllers"].values() for p in c["per_rung"]
+                if p["rung"] == r))
+    return {"pass_rate": pass_rate, "n_infrastructure": n_infra, "definitions": {
+        "success": "status ok (not failed, not_converged included in failed)",
+        "success_ci": "95 % Wilson score interval",
+        "iqm_cost": "interquartile mean of cost over the successful runs; CI: 95 % "
+                    f"percentile bootstrap, {resamples} resamples",
+        "fraction_passed": f"rungs with success >= {pass_rate:g}, consecutive from the "
+                           "mildest, over the ladder's rungs",
+        "auc": "mean success rate over the rungs (area under the step curve over the rung "
+               "index, normalised to [0, 1])"}, "robots": robots}
+
+
+def robustness_figure(df: Any, robot: str, *, pass_rate: float = DEFAULT_PASS_RATE) -> bytes:
+    """A PNG: a panel per ladder of ``robot`` (success rate against rung, mildest left), a line
+    per controller, the pass rate dashed. Empty bytes when the robot has no ladder rows."""
+    stats = [s for s in rung_stats(df, resamples=1) if s.robot == robot]
+    if not stats:
+        return b""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ladders = list(dict.fromkeys(s.ladder for s in stats))
+    whos = list(dict.fromkeys(s.controller for s in sorted(stats, key=lambda s: s.controller)))
+    ncol = min(4, len(ladders))
+    nrow = math.ceil(len(ladders) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.5 * nrow), squeeze=False,
+                             sharey=True)
+    colors = [plt.get_cmap("tab10")(i) for i in range(10)]
+    for ax, ladder in zip(axes.flat, ladders, strict=False):
+        mine = [s for s in stats if s.ladder == ladder]
+        rungs = sorted({(s.rung_index, s.rung) for s in mine})
+        for i, who in enumerate(whos):
+            pts = sorted((s.rung_index, s.success) for s in mine if s.controller == who)
+            if pts:
+                x, y = zip(*pts, strict=True)
+                ax.plot(x, y, marker="o", ms=3, label=who, color=colors[i % 10],
+                        ls=("-", "--", ":")[(i // 10) % 3])
+        ax.axhline(pass_rate, color="grey", lw=0.8, ls="--")
+        ax.set_xticks([r[0] for r in rungs], [f"{r[1]:g}" for r in rungs], fontsize=7)
+        ax.set_title(ladder, fontsize=9)
+        ax.set_xlabel(_unit(ladder), fontsize=7)
+        ax.set_ylim(-0.05, 1.05)
+    for ax in list(axes.flat)[len(ladders):]:
+        ax.axis("off")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("success rate", fontsize=8)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=7,
+               bbox_to_anchor=(0.5, -0.02))
+    fig.suptitle(f"{robot}: robustness ladders (success rate per rung)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _fmt(x: float | None, spec: str = ".2f") -> str:
+    return "—" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def robustness_section(df: Any, *, pass_rate: float = DEFAULT_PASS_RATE,
+                       resamples: int = 1000, seed: int = 0) -> tuple[str, str, dict[str, Any]]:
+    """The leaderboard's "Robustness ladders" section: Markdown, HTML (with one inline PNG per
+    robot) and the JSON numbers (:func:`robustness_json`). Empty strings and ``{}`` when
+    ``df`` has no ladder rows."""
+    data = robustness_json(df, pass_rate=pass_rate, resamples=resamples, seed=seed)
+    if not data["robots"]:
+        return "", "", {}
+    esc = html.escape
+    intro = (f"Each ladder steps one perturbation through severities (the mildest first); a "
+             f"rung is passed when ≥ {100 * pass_rate:g} % of its runs succeed (status ok). "
+             "Score: the fraction of the ladder passed (consecutive rungs from the mildest) "
+             "and the AUC (the mean success rate over the rungs). Success rates with 95 % "
+             "Wilson CIs; IQM cost of the successful runs with 95 % bootstrap CIs in "
+             "leaderboard.json.")
+    md = ["## Robustness ladders", "", intro, ""]
+    page = [f"<h2>Robustness ladders</h2><p>{esc(intro)}</p>"]
+    if data["n_infrastructure"]:
+        note = f"{data['n_infrastructure']} ladder runs could not be computed (infrastructure)"
+        md += [note, ""]
+        page.append(f"<p>{esc(note)}</p>")
+    for robot, lads in data["robots"].items():
+        whos = sorted({w for lad in lads.values() for w in lad["controllers"]})
+        head = ["ladder", "unit", "rungs"] + whos
+        rows = []
+        for name, lad in lads.items():
+            cells = []
+            for w in whos:
+                c = lad["controllers"].get(w)
+                cells.append("—" if c is None else
+                             f"{_fmt(c['fraction_passed'])} (AUC {_fmt(c['auc'])})")
+            rows.append([name, lad["unit"], ", ".join(f"{r:g}" for r in lad["rungs"])] + cells)
+        rung_head = ["ladder", "rung"] + whos
+        rung_rows = []
+        for name, lad in lads.items():
+            for i, r in enumerate(lad["rungs"]):
+                cells = []
+                for w in whos:
+                    c = lad["controllers"].get(w)
+                    p = next((p for p in c["per_rung"] if p["rung_index"] == i), None) \
+                        if c else None
+                    cells.append("—" if p is None else
+                                 f"{p['n_ok']}/{p['n']} [{_fmt(p['success_ci'][0])}, "
+                                 f"{_fmt(p['success_ci'][1])}]")
+                rung_rows.append([name, f"{r:g}"] + cells)
+        md += [f"### {robot}: fraction passed (AUC)", "", _md_table(head, rows), "",
+               f"Success per rung (successes/runs [95 % CI]):", "",
+               _md_table(rung_head, rung_rows), ""]
+        png = robustness_figure(df, robot, pass_rate=pass_rate)
+        img = ("<figure><img alt='robustness ladders of " + esc(robot) + "' src='data:image/png;"
+               "base64," + base64.b64encode(png).decode("ascii") + "'><figcaption>"
+               + esc(robot) + ": success rate per rung</figcaption></figure>") if png else ""
+        page += [f"<h3>{esc(robot)}: fraction passed (AUC)</h3>", _html_table(head, rows), img,
+                 "<details><summary>success per rung (successes/runs [95 % CI])</summary>",
+                 _html_table(rung_head, rung_rows), "</details>"]
+    return "\n".join(md), "".join(page), data
+
+
+def _md_table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _html_table(head: list[str], rows: list[list[str]]) -> str:
+    esc = html.escape
+    th = "".join(f"<th>{esc(c)}</th>" for c in head)
+    body = "".join("<tr>" + "".join(f"<td>{esc(c)}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
