@@ -239,8 +239,8 @@ def parse_ladders(table: Any, source: str, robots: tuple[str, ...],
                                 json.dumps(fields, sort_keys=True),
                                 tuple([req] if isinstance(req, str) else req),
                                 _get(lad, "stated", str, where, ""), additive))
-    names = [s.name for s in specs]
-    dup = sorted({n for n in names if names.count(n) > 1})
+    given = [s.name for s in specs]
+    dup = sorted({n for n in given if given.count(n) > 1})
     if dup:
         raise LadderError(f"suite [ladders]: ladder {', '.join(dup)} given twice")
     return Ladders(base, states, quick_states, pass_rate, sel[0], sel[1], tuple(specs))

@@ -339,10 +339,9 @@ def html_page(board: Board, df) -> str:
 def write_leaderboard(dirs: Sequence[str | Path], out: str | Path) -> tuple[Path, Path]:
     """Rank the results of ``dirs`` together and write ``leaderboard.md`` and
     ``leaderboard.html`` into ``out`` (atomically)."""
-    from fxst.bench.suite import load_suite
-
     from fxst.bench.ladders import DEFAULT_PASS_RATE
     from fxst.bench.robustness import robustness_section
+    from fxst.bench.suite import load_suite
 
     df, meta = load_results(dirs)
     resamples, primary, needed = 2000, "iae_norm_rad_s", 0.95

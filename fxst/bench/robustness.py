@@ -324,7 +324,7 @@ def robustness_section(df: Any, *, pass_rate: float = DEFAULT_PASS_RATE,
                                  f"{_fmt(p['success_ci'][1])}]")
                 rung_rows.append([name, f"{r:g}"] + cells)
         md += [f"### {robot}: fraction passed (AUC)", "", _md_table(head, rows), "",
-               f"Success per rung (successes/runs [95 % CI]):", "",
+               "Success per rung (successes/runs [95 % CI]):", "",
                _md_table(rung_head, rung_rows), ""]
         png = robustness_figure(df, robot, pass_rate=pass_rate)
         img = ("<figure><img alt='robustness ladders of " + esc(robot) + "' src='data:image/png;"

@@ -406,14 +406,15 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
                 else:
                     tasks.append(Task(tid, name, m.condition, f, scored=False))
     # robustness ladders (fxst.bench.ladders): one unscored task per rung
-    rungs, why = ladder_tasks(suite.ladders, tuple(r.name for r in suite.robots), quick=quick)
+    rungs, not_run = ladder_tasks(suite.ladders, tuple(r.name for r in suite.robots),
+                                  quick=quick)
     for rung in rungs:
         reason = _requires_missing(suite.condition(rung.base))
         if reason:
             skipped.append(SkippedTask(rung.task_id, reason))
         else:
             tasks.append(Task(rung.task_id, rung.robot, rung.base, scored=False, ladder=rung))
-    skipped += [SkippedTask(t, r) for t, r in why]
+    skipped += [SkippedTask(t, r) for t, r in not_run]
     if only:
         keep: list[Task] = []
         for pat in only:
