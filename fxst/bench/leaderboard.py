@@ -365,5 +365,7 @@ def write_leaderboard(dirs: Sequence[str | Path], out: str | Path) -> tuple[Path
     md, page = p / "leaderboard.md", p / "leaderboard.html"
     atomic_write_text(md, markdown(board) + (f"\n{rob_md}\n" if rob_md else ""))
     atomic_write_text(page, html_page(board, df).replace("</body>", f"{rob_html}</body>"))
-    atomic_write_text(p / "leaderboard.json", json.dumps({"robustness": rob_json}, indent=1))
+    if rob_json:  # the ladders' numbers (B1's leaderboard.json takes them as "robustness")
+        atomic_write_text(p / "leaderboard.json", json.dumps({"robustness": rob_json},
+                                                             indent=1))
     return md, page
