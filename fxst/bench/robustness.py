@@ -230,7 +230,8 @@ def robustness_json(df: Any, *, pass_rate: float = DEFAULT_PASS_RATE, resamples:
 
 def robustness_figure(df: Any, robot: str, *, pass_rate: float = DEFAULT_PASS_RATE) -> bytes:
     """A PNG: a panel per ladder of ``robot`` (success rate against rung, mildest left), a line
-    per controller, the pass rate dashed. Empty bytes when the robot has no ladder rows."""
+    per controller (each shifted by a multiple of 0.02 so that equal lines show), the pass rate
+    dashed. Empty bytes when the robot has no ladder rows."""
     stats = [s for s in rung_stats(df, resamples=1) if s.robot == robot]
     if not stats:
         return b""
@@ -253,22 +254,24 @@ def robustness_figure(df: Any, robot: str, *, pass_rate: float = DEFAULT_PASS_RA
             pts = sorted((s.rung_index, s.success) for s in mine if s.controller == who)
             if pts:
                 x, y = zip(*pts, strict=True)
-                ax.plot(x, y, marker="o", ms=3, label=who, color=colors[i % 10],
+                dy = 0.02 * (i - (len(whos) - 1) / 2)  # equal curves side by side, not hidden
+                ax.plot(x, np.array(y) + dy, marker="o", ms=3, label=who, color=colors[i % 10],
                         ls=("-", "--", ":")[(i // 10) % 3])
         ax.axhline(pass_rate, color="grey", lw=0.8, ls="--")
         ax.set_xticks([r[0] for r in rungs], [f"{r[1]:g}" for r in rungs], fontsize=7)
         ax.set_title(ladder, fontsize=9)
         ax.set_xlabel(_unit(ladder), fontsize=7)
-        ax.set_ylim(-0.05, 1.05)
+        ax.set_ylim(-0.1, 1.1)
     for ax in list(axes.flat)[len(ladders):]:
         ax.axis("off")
     for ax in axes[:, 0]:
         ax.set_ylabel("success rate", fontsize=8)
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=7,
-               bbox_to_anchor=(0.5, -0.02))
-    fig.suptitle(f"{robot}: robustness ladders (success rate per rung)", fontsize=10)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+               bbox_to_anchor=(0.5, 0.0))
+    fig.suptitle(f"{robot}: robustness ladders (success rate per rung; lines offset by "
+                 "0.02 so that equal ones show)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.3 / (2.5 * nrow), 1, 1))
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
     plt.close(fig)
