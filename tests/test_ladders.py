@@ -246,6 +246,11 @@ def test_ladder_kinds_with_bad_rungs(tmp_path):
         with pytest.raises(LadderError, match=needle):
             load_suite(path)
     assert ladder_tasks(None, ("ur5",), quick=True) == ((), ())
+    path.write_text(text.replace('name = "payload"\nkind = "payload"',
+                                 'name = "mass"\nkind = "link_mass"').replace(
+        'name = "torque_noise"\nkind = "torque_noise"', 'name = "mass_j1"\nkind = "payload"'))
+    with pytest.raises(LadderError, match="two ladders"):
+        plan_tasks(load_suite(path), quick=True)
 
 
 def test_cli_bad_ladder_is_exit_2(tmp_path, capsys):

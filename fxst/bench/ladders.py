@@ -294,6 +294,10 @@ def ladder_tasks(ladders: Ladders | None, robots: tuple[str, ...], *, quick: boo
                     else:
                         out.append(Rung(tid, robot, ladders.base, name, spec.kind, r, i,
                                         len(values), n_states, joint, spec))
+    ids = [r.task_id for r in out] + [t for t, _ in skipped]
+    dup = sorted({t for t in ids if ids.count(t) > 1})
+    if dup:  # e.g. a ladder named mass_j1 next to a link_mass ladder named mass
+        raise LadderError(f"suite [ladders]: task {dup[0]!r} comes from two ladders; rename one")
     return tuple(out), tuple(skipped)
 
 
