@@ -111,8 +111,8 @@ class Board:
     bootstrap's resamples and seed; the ranking (best first); per (entry key, task) the cells;
     per ordered pair of keys the verdicts; per controller its tracks' suite scores (when both
     tracks are present); the Pareto points; the infrastructure runs left out; skipped tasks;
-    the folders; notes; and per entry key every scored run's score ``r`` (for the score
-    distributions)."""
+    the folders; notes; per entry key every scored run's score ``r`` (for the score
+    distributions); and the suite file it was read from."""
 
     suite: str
     suite_version: str
@@ -134,3 +134,4 @@ class Board:
     primary: str
     notes: tuple[str, ...]
     run_scores: dict[str, np.ndarray] = field(default_factory=dict, compare=False)
+    suite_source: str = ""

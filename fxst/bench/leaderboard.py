@@ -62,7 +62,7 @@ __all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "Pareto
 #: ``"module:function"`` of the functions that add a section to the board, each called as
 #: ``f(board, rows) -> BoardSection | None`` when its module exists (the robustness ladders'
 #: section); :func:`write_leaderboard` also takes more.
-SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.ladders:leaderboard_section",)
+SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.robustness:leaderboard_section",)
 
 
 def load_results(dirs: Sequence[str | Path]):  # -> tuple[pandas.DataFrame, dict]
@@ -299,7 +299,8 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
                  meta.get("suite_hash", "?"), meta.get("mode", "?"), SCORING_VERSION,
                  reference, resamples, seed, tuple(ranking), tasks, cells, pairs, tracks,
                  _pareto(scored, entries), infra_list, skipped, tuple(map(str, sources)),
-                 primary, tuple(dict.fromkeys(notes)), run_sc)
+                 primary, tuple(dict.fromkeys(notes)), run_sc,
+                 str(meta.get("suite_source", "")))
 
 
 def _failure_kinds(scored) -> dict[tuple[str, str, str, str], dict[str, int]]:
