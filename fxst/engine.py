@@ -99,7 +99,9 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     friction = run.joint_friction
     if s.nominal_friction and friction is not None:
         nominal = NominalWithFriction(nominal, friction)  # type: ignore[assignment]
-    plant = _plant(run, clock, n_runs, use_pool, threads or 1, friction)
+    neutral = np.repeat(pin.neutral(model)[:, None], n_runs, axis=1)
+    q0 = nominal.integrate(neutral, x0)
+    plant = _plant(run, clock, n_runs, use_pool, threads or 1, friction, q0)
     saturation = (Saturation(run.effort_limit, clock.n_ticks)
                   if run.effort_limit is not None else None)
     stages: list = []  # delay -> lag -> saturation (fxst.actuator)
@@ -115,8 +117,6 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     recorder = Recorder(model.nq, nv, n_runs, clock.n_ticks, record_every)
     metrics = RunningMetrics(nv, n_runs, s.duration_s, s.convergence_tol_rad,
                              s.accuracy_window_fraction)
-    neutral = np.repeat(pin.neutral(model)[:, None], n_runs, axis=1)
-    q0 = nominal.integrate(neutral, x0)
     out = run_loop(nominal=nominal, controller=controller or run.make_controller(),
                    plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
                    clock=clock, q0=q0, v0=v0, recorder=recorder, metrics=metrics,
@@ -134,17 +134,18 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
 
 
 def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int,
-           friction: JointFriction | None) -> Plant:
-    """The scenario's plant (``Scenario.plant``) with its friction, armature and payload."""
+           friction: JointFriction | None, q0: np.ndarray) -> Plant:
+    """The scenario's plant (``Scenario.plant``) with its friction, armature and payload; its
+    RK4 stiffness check at the initial configurations ``q0`` ``(nq, N)``."""
     s = run.scenario
     assert s.perturbation is not None and s.disturbance is not None
     armature = run.armature_kgm2
     if s.plant == "pinocchio":
         return PinocchioPlant(run.robot.model, s.perturbation, s.disturbance, clock,
                               n_runs=n_runs, pool=pool, threads=threads, friction=friction,
-                              armature_kgm2=armature, payload=s.payload)
+                              armature_kgm2=armature, payload=s.payload, q0=q0)
     from fxst.mujoco_plant import MujocoPlant
 
     return MujocoPlant(run.robot, s.perturbation, s.disturbance, clock, n_runs=n_runs,
                        native=s.plant == "mujoco-native", friction=friction,
-                       armature_kgm2=armature, payload=s.payload)
+                       armature_kgm2=armature, payload=s.payload, q0=q0)

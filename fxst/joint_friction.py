@@ -234,26 +234,31 @@ def armature_from_spec(spec: str, nv: int) -> np.ndarray | None:
 
 def friction_rate_s_inv(model: pin.Model, q: np.ndarray, friction: JointFriction) -> float:
     """The fastest decay rate (1/s) friction gives the plant near ``v = 0`` at configuration
-    ``q`` ``(nq,)``: the largest eigenvalue of ``M(q)⁻¹ (diag(b) + diag(f_c) / v_s)`` (``M``
-    with the model's armature)."""
+    ``q`` ``(nq,)``, or the fastest over the columns of ``q`` ``(nq, N)``: the largest
+    eigenvalue of ``M(q)⁻¹ (diag(b) + diag(f_c) / v_s)`` (``M`` with the model's armature)."""
     data = model.createData()
-    mass = pin.crba(model, data, np.asarray(q, dtype=float))
-    mass = np.triu(mass) + np.triu(mass, 1).T
     damping = np.diag(np.asarray(friction.viscous_Nms_rad)
                       + np.asarray(friction.coulomb_Nm) / friction.v_smooth_rad_s)
-    return float(np.linalg.eigvals(np.linalg.solve(mass, damping)).real.max())
+    qs = np.asarray(q, dtype=float).reshape(model.nq, -1)
+    rate = -math.inf
+    for j in range(qs.shape[1]):
+        mass = pin.crba(model, data, np.ascontiguousarray(qs[:, j]))
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        rate = max(rate, float(np.linalg.eigvals(np.linalg.solve(mass, damping)).real.max()))
+    return rate
 
 
 def check_rk4_step(model: pin.Model, q: np.ndarray, friction: JointFriction, dt_s: float,
-                   where: str = "the robot") -> float:
+                   where: str = "the robot", at: str = "home") -> float:
     """ScenarioError when the plant step ``dt_s`` (s) puts friction's fastest rate outside
-    RK4's stability (``dt · rate > 2.785``, :func:`friction_rate_s_inv` at ``q``): the run would
-    diverge. Returns the rate (1/s)."""
+    RK4's stability (``dt · rate > 2.785``, :func:`friction_rate_s_inv` at ``q``, ``(nq,)`` or
+    the columns of ``(nq, N)``; ``at`` names them in the message): the run would diverge.
+    Returns the rate (1/s)."""
     rate = friction_rate_s_inv(model, q, friction)
     if dt_s * rate > RK4_REAL_STABILITY:
         raise ScenarioError(
             f"friction on {where} is too stiff for RK4 at dt={dt_s:g} s (rate {rate:.3g} 1/s "
-            f"at home needs dt <= {RK4_REAL_STABILITY / rate:.2g} s): use a smaller --dt, a "
+            f"at {at} needs dt <= {RK4_REAL_STABILITY / rate:.2g} s): use a smaller --dt, a "
             f"larger friction smoothing velocity (now {friction.v_smooth_rad_s:g} rad/s), or "
             "--plant mujoco-native")
     return rate

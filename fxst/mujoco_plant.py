@@ -42,18 +42,18 @@ import pinocchio as pin
 
 from fxst.clock import Clock
 from fxst.disturbance import Disturbance
-from fxst.errors import MissingExtraError, RobotError, ScenarioError
-from fxst.integrator import rk4_zoh
-from fxst.joint_friction import JointFriction
-from fxst.payload import Payload, ScheduledInertials
-from fxst.perturbation import Perturbation, PerturbedModel
+from fxst.dynamics import Dynamics
+from fxst.errors import MissingExtraError, RobotError
+from fxst.integrator import Accel, rk4_zoh
+from fxst.joint_friction import JointFriction, with_armature
+from fxst.payload import Payload
+from fxst.perturbation import Perturbation
+from fxst.plant import PlantSchedule, check_friction_step, plant_inertials
 from fxst.robot import Robot
 
 __all__ = ["import_mujoco", "urdf_for_mujoco", "check_compiles", "MujocoModel", "MujocoPlant",
            "NATIVE_INTEGRATOR", "FRICTION_SOLIMP"]
 
-#: Stage times sampled at once for the time-dependent parts (as :mod:`fxst.plant`)
-BLOCK_STAGES = 4096
 #: MuJoCo's integrator in the native mode (``mjINT_IMPLICITFAST``: damping implicit)
 NATIVE_INTEGRATOR = "implicitfast"
 #: ``dof_solimp`` of the friction loss in the native mode (MuJoCo's ``solimpfriction``)
@@ -221,7 +221,13 @@ class MujocoModel:
         m.opt.gravity[:] = pmodel.gravity.linear
         m.opt.timestep = float(timestep_s)
         m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{NATIVE_INTEGRATOR.upper()}")
-        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        # no contacts; no silent reset of an MjData whose state went bad (step() fails it)
+        m.opt.disableflags |= (int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+                               | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET))
+        self._const_data = mujoco.MjData(m)  # mj_setConst's scratch
+        self._bad_state = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                                 mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                 mujoco.mjtWarning.mjWARN_BADQACC))
         # bodies without a mapped joint (the world, static bodies fusestatic kept) carry no mass
         moving = set(self.body_of_joint.values())
         for b in range(m.nbody):
@@ -244,7 +250,10 @@ class MujocoModel:
 
     def set_inertials(self, model: pin.Model, joint_ids: tuple[int, ...] | None = None) -> None:
         """Copy the link inertials of the Pinocchio ``model`` (joints ``joint_ids``, default
-        all) into MuJoCo's bodies: mass, COM, principal moments and their frame."""
+        all) into MuJoCo's bodies: mass, COM, principal moments and their frame; then
+        ``mj_setConst`` (the constants the compiler derived from the inertials, e.g.
+        ``dof_invweight0``, which scales the friction-loss constraint: as if MuJoCo had
+        compiled the model with them)."""
         m, mujoco = self.model, self.mujoco
         ids = self.body_of_joint if joint_ids is None else joint_ids
         quat = np.zeros(4)
@@ -259,6 +268,7 @@ class MujocoModel:
             m.body_ipos[b] = inertia.lever
             m.body_iquat[b] = quat
             m.body_inertia[b] = moments
+        mujoco.mj_setConst(m, self._const_data)
 
     def qpos(self, q: np.ndarray) -> np.ndarray:
         """MuJoCo's ``qpos`` ``(nv,)`` of one fxst configuration ``q`` ``(nq,)``."""
@@ -302,7 +312,13 @@ class MujocoModel:
         """Advance ``n_steps`` MuJoCo timesteps with ``τ`` held (N·m), MuJoCo's own integrator
         and constraints on (friction loss): the new ``(q, v)``, shapes as given. Each column has
         its own ``MjData`` (its solver's warm start), so a column's result does not depend on
-        the others."""
+        the others.
+
+        A column whose state MuJoCo finds bad during the steps (a ``mjWARN_BADQPOS``,
+        ``mjWARN_BADQVEL`` or ``mjWARN_BADQACC`` warning: NaN, infinite or above ``mjMAXVAL``,
+        e.g. from a NaN or huge torque) comes back as NaN, which the loop fails as diverged;
+        its ``MjData`` is reset for the next call. (MuJoCo's own auto-reset, which would put
+        the arm back at ``qpos0`` and go on, is disabled.)"""
         mujoco, m = self.mujoco, self.model
         m.opt.disableflags = self._all_flags
         n = tau.shape[1]
@@ -311,12 +327,19 @@ class MujocoModel:
         q_out, v_out = np.empty_like(q, dtype=float), np.empty_like(v, dtype=float)
         idx, angle = self._idx_cos, self.angle
         sin_idx = idx[angle] + 1
+        bad_state = self._bad_state
         for j, d in enumerate(self._datas):
             d.qpos[self.qpos_adr] = self.qpos(q[:, j])
             d.qvel[self.dof_adr] = v[:, j]
             d.qfrc_applied[self.dof_adr] = tau[:, j]
             for _ in range(n_steps):
                 mujoco.mj_step(m, d)
+            warning = d.warning
+            if any(warning[w].number for w in bad_state):
+                q_out[:, j] = np.nan
+                v_out[:, j] = np.nan
+                mujoco.mj_resetData(m, d)
+                continue
             th = d.qpos[self.qpos_adr]
             qj = q_out[:, j]
             qj[idx] = np.where(angle, np.cos(th), th)
@@ -328,9 +351,10 @@ class MujocoModel:
 class MujocoPlant:
     """A :class:`fxst.plant.Plant` simulated by MuJoCo (``--plant mujoco`` / ``mujoco-native``).
 
-    The same parts as :class:`fxst.plant.PinocchioPlant` — perturbed inertials (copied into
-    MuJoCo's bodies at each stage where they change), ``d(t)``, friction, armature, payload —
-    with MuJoCo in place of Pinocchio's ABA:
+    The same parts as :class:`fxst.plant.PinocchioPlant`, over the same
+    :class:`fxst.plant.PlantSchedule` — perturbed inertials (copied into MuJoCo's bodies at each
+    stage where they change), ``d(t)``, friction, armature, payload — with MuJoCo in place of
+    Pinocchio's ABA:
 
     - ``native=False`` (``mujoco``): the loop's RK4 under the zero-order hold on MuJoCo's
       forward dynamics, friction the smooth ``τ_f(v)`` added to the torque: with no friction it
@@ -339,91 +363,83 @@ class MujocoPlant:
       step ``dt``, ``d`` and the inertials taken at each step's start, viscous friction as
       ``dof_damping`` (implicit) and Coulomb friction as ``dof_frictionloss`` (a constraint:
       exact stick–slip). :meth:`accel` (the loop's ``η`` record) is then MuJoCo's forward
-      dynamics with the damping but without the friction loss (a constraint force).
+      dynamics with the damping but without the friction loss (a constraint force). A column
+      MuJoCo finds unstable (:meth:`MujocoModel.step`) comes back as NaN: the loop fails it.
 
     Args:
         robot: the fxst robot; its nominal model is the base of the plant's inertials.
         perturbation, disturbance, clock: as :class:`fxst.plant.PinocchioPlant`.
         n_runs: columns ``N``.
         native: MuJoCo's own integrator (see above).
-        friction, armature_kgm2, payload: as :class:`fxst.plant.PinocchioPlant`.
+        friction, armature_kgm2, payload, q0: as :class:`fxst.plant.PinocchioPlant` (the RK4
+            stiffness check only without ``native``).
+
+    Attributes:
+        stage_accel: the :data:`fxst.integrator.Accel` that :meth:`accel` calls and the RK4 of
+            ``native=False`` integrates.
     """
 
     def __init__(self, robot: Robot, perturbation: Perturbation, disturbance: Disturbance,
                  clock: Clock, *, n_runs: int, native: bool = False,
                  friction: JointFriction | None = None, armature_kgm2: np.ndarray | None = None,
-                 payload: Payload | None = None) -> None:
+                 payload: Payload | None = None, q0: np.ndarray | None = None) -> None:
         model = robot.model
-        nv = model.nv
-        if len(disturbance.terms) != nv:
-            raise ScenarioError(f"disturbance has {len(disturbance.terms)} terms; the robot has "
-                                f"{nv} joints")
-        self.nq, self.nv, self.clock, self.native = model.nq, nv, clock, native
-        self.disturbance = disturbance
+        self.nq, self.nv, self.clock, self.native = model.nq, model.nv, clock, native
         self.friction = friction if friction is not None and not friction.is_zero else None
-        self.perturbed = not perturbation.is_zero or (payload is not None
-                                                      and not payload.constant)
-        self._inertials: PerturbedModel | ScheduledInertials = (
-            ScheduledInertials(model, perturbation, payload) if payload is not None
-            else PerturbedModel(model, perturbation))
-        self._joint_ids = (self._inertials.joint_ids
-                           if isinstance(self._inertials, ScheduledInertials) else
-                           tuple(model.getJointId(lp.joint) for lp in perturbation.links))
+        # the armature goes to MuJoCo's dof_armature; on the Pinocchio copy for the check only
+        inertial_model, inertials = plant_inertials(
+            with_armature(model, armature_kgm2) if armature_kgm2 is not None else model,
+            perturbation, payload)
+        if self.friction is not None and q0 is not None and not native:
+            check_friction_step(inertial_model, inertials, self.friction, q0, clock.dt)
+        if inertials is not None:
+            inertials.at(0.0)
         fr = self.friction if native else None
         self.mujoco_model = MujocoModel(
-            robot, inertials=self._inertials.at(0.0), armature_kgm2=armature_kgm2,
+            robot, inertials=inertial_model, armature_kgm2=armature_kgm2,
             damping_Nms_rad=None if fr is None else np.asarray(fr.viscous_Nms_rad),
             frictionloss_Nm=None if fr is None else np.asarray(fr.coulomb_Nm),
             timestep_s=clock.dt)
-        self._lo, self._hi, self._synced = 0, 0, -1
-        self._d = np.zeros((0, nv, 1))
-        self._euclidean = model.nq == nv
-        self._model = model
+        sync = None
+        if inertials is not None:
+            mm, ids = self.mujoco_model, inertials.joint_ids
 
-    def _refill(self, h: int) -> None:
-        lo, hi = h, min(h + BLOCK_STAGES, self.clock.n_stages)
-        if hi <= lo:
-            raise IndexError(f"stage {h} is past the horizon ({self.clock.n_stages} stages)")
-        t = self.clock.stage_times(lo, hi)
-        self._d = (self.disturbance.sample(t) if not self.disturbance.is_zero
-                   else np.zeros((hi - lo, self.nv)))[:, :, None]
-        if self.perturbed:
-            self._inertials.precompute(t)
-        self._lo, self._hi, self._synced = lo, hi, -1
+            def sync() -> None:
+                mm.set_inertials(inertial_model, ids)
+        self.schedule = PlantSchedule(clock, disturbance, self.nv, inertials, sync)
+        self._dynamics = Dynamics(model)  # q ⊕ dv
+        self.stage_accel: Accel = self._accel()
 
-    def _stage(self, h: int) -> int:
-        """Bring the time-dependent parts to stage ``h``; the index into the block."""
-        if not self._lo <= h < self._hi:
-            self._refill(h)
-        i = h - self._lo
-        if self.perturbed and h != self._synced:
-            self.mujoco_model.set_inertials(self._inertials.at_index(i), self._joint_ids)
-            self._synced = h
-        return i
+    def _accel(self) -> Accel:
+        aba, schedule, stage = self.mujoco_model.aba, self.schedule, self.schedule.stage
+        torque = (self.friction.torque if self.friction is not None and not self.native
+                  else None)
+
+        def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+            i = stage(h)  # first: a refill replaces schedule.d
+            applied = tau + schedule.d[i]
+            if torque is not None:
+                applied = applied + torque(v)
+            return aba(q, v, applied)
+
+        return accel
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` under the applied ``tau``."""
-        i = self._stage(h)
-        tau = tau + self._d[i]
-        if self.friction is not None and not self.native:
-            tau = tau + self.friction.torque(v)
-        return self.mujoco_model.aba(q, v, tau)
+        return self.stage_accel(h, q, v, tau)
 
     def integrate(self, q: np.ndarray, dv: np.ndarray) -> np.ndarray:
         """``q ⊕ dv`` (``pin.integrate``), ``(nq, N)``."""
-        if self._euclidean:
-            return q + dv
-        out = np.empty_like(q)
-        for j in range(q.shape[1]):
-            out[:, j] = pin.integrate(self._model, q[:, j], dv[:, j])
-        return out
+        return self._dynamics.integrate(q, dv)
 
     def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
                 a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``m`` plant steps from stage ``h0`` under the held torque ``u`` (N·m)."""
         if not self.native:
-            return rk4_zoh(self.accel, self.integrate, q, v, u, h0, m, self.clock.dt, a_first)
+            return rk4_zoh(self.stage_accel, self.integrate, q, v, u, h0, m, self.clock.dt,
+                           a_first)
+        schedule, stage, step = self.schedule, self.schedule.stage, self.mujoco_model.step
         for j in range(m):
-            i = self._stage(h0 + 2 * j)
-            q, v = self.mujoco_model.step(q, v, u + self._d[i], 1)
+            i = stage(h0 + 2 * j)
+            q, v = step(q, v, u + schedule.d[i], 1)
         return q, v

@@ -224,10 +224,11 @@ class ScheduledInertials:
     """
 
     def __init__(self, model: pin.Model, perturbation: Perturbation, payload: Payload) -> None:
-        PerturbedModel(model, perturbation)  # checks the perturbation's joint names
+        self._links = PerturbedModel(model, perturbation)  # checks the joint names
         self.model = pin.Model(model)
         self.payload = payload
         self.payload_joint, payload_inertia = payload.joint_inertia(model)
+        self._payload_inertia = payload_inertia
         schedules = {model.getJointId(lp.joint): (lp.mass, lp.inertia)
                      for lp in perturbation.links}
         self.joint_ids = tuple(sorted(set(schedules) | {self.payload_joint}))
@@ -260,15 +261,17 @@ class ScheduledInertials:
             if sched is None:
                 sm = si = np.zeros_like(t)
             else:
-                sm, si = (s.offset + s.amplitude * np.sin(s.frequency_rad_s * t + s.phase_rad)
-                          for s in sched)
+                sm, si = sched[0].sample(t), sched[1].sample(t)
             m = m0 * (1.0 + sm)
             c = np.repeat(c0[None], t.size, axis=0)
             inertia = i0[None] * (1.0 + si)[:, None, None]
             if j == self.payload_joint:  # the link plus σ · payload, about their joint COM
                 mp = sigma * self._mp
                 total = m + mp
-                com = (m[:, None] * c + mp[:, None] * self._cp[None]) / total[:, None]
+                # a massless link without its payload yet (total 0) keeps its own COM
+                massive = total > 0.0
+                com = np.where(massive[:, None], m[:, None] * c + mp[:, None] * self._cp[None],
+                               c) / np.where(massive, total, 1.0)[:, None]
                 dl, dp = c - com, self._cp[None] - com
                 inertia = (inertia + sigma[:, None, None] * self._ip[None]
                            + m[:, None, None] * _shift(dl, eye)
@@ -276,6 +279,18 @@ class ScheduledInertials:
                 m, c = total, com
             self._sampled.append((m, c, inertia))
         self._h = -1
+
+    def lightest(self) -> pin.Model:
+        """A new copy of the model at its smallest inertials over ``t ≥ 0``: the links at
+        :meth:`fxst.perturbation.PerturbedModel.lightest`, the payload at ``σ(0)`` (``σ`` never
+        decreases)."""
+        out = self._links.lightest()
+        s = float(self.payload.fraction(0.0))
+        if s > 0.0:
+            y = self._payload_inertia
+            j = self.payload_joint
+            out.inertias[j] = out.inertias[j] + pin.Inertia(s * y.mass, y.lever, s * y.inertia)
+        return out
 
     def at_index(self, h: int) -> pin.Model:
         """The model at the ``h``-th time given to :meth:`precompute`."""

@@ -82,11 +82,6 @@ class Perturbation:
 NO_PERTURBATION = Perturbation()
 
 
-def _sample(s: Sinusoid, t: np.ndarray) -> np.ndarray:
-    """A schedule at many times at once."""
-    return s.offset + s.amplitude * np.sin(s.frequency_rad_s * t + s.phase_rad)
-
-
 def table1(joints: tuple[str, str] = ("joint1", "joint2")) -> Perturbation:
     """Table 1: ``Δm1 = 0.5 sin t``, ``Δm2 = 0.25 sin t``, ``ΔI1 = 0.083 sin t``,
     ``ΔI2 = 0.03 cos t`` — as relative schedules of the Table 1 arm (m1 = 10, m2 = 5,
@@ -197,6 +192,10 @@ class PerturbedModel:
 
     ``at(t)`` sets the copy's ``inertias`` for time ``t`` (s) and returns the model; it does
     nothing when ``t`` repeats (RK4's two mid-point stages).
+
+    Attributes:
+        model: the copy.
+        joint_ids: the joints whose inertia changes (to copy into a ``ModelPool``).
     """
 
     def __init__(self, model: pin.Model, perturbation: Perturbation) -> None:
@@ -213,6 +212,9 @@ class PerturbedModel:
             live = self.model.inertias[jid]
             self._items.append((jid, live, lp.mass, lp.inertia, float(live.mass),
                                 live.inertia.copy()))
+        self.joint_ids = tuple(item[0] for item in self._items)
+        self._sampled: list[tuple[pin.Inertia, np.ndarray, np.ndarray]] = []
+        self._h = -1
 
     def at(self, t: float) -> pin.Model:
         """The model with its inertials at time ``t`` (s)."""
@@ -226,8 +228,8 @@ class PerturbedModel:
     def precompute(self, t: np.ndarray) -> None:
         """Sample the schedules at the times ``t`` (s) once, for :meth:`at_index`."""
         t = np.asarray(t, dtype=float)
-        self._sampled = [(live, m0 * (1.0 + _sample(mass, t)),
-                          i0[None] * (1.0 + _sample(inertia, t))[:, None, None])
+        self._sampled = [(live, m0 * (1.0 + mass.sample(t)),
+                          i0[None] * (1.0 + inertia.sample(t))[:, None, None])
                          for _, live, mass, inertia, m0, i0 in self._items]
         self._h = -1
 
@@ -239,6 +241,17 @@ class PerturbedModel:
                 live.inertia = inertias[h]
             self._h = h
         return self.model
+
+    def lightest(self) -> pin.Model:
+        """A new copy of the model with every link at its smallest inertials over all times
+        (each schedule at :attr:`fxst.schedule.Sinusoid.minimum`): the smallest mass matrix the
+        plant can have at any configuration, so the fastest rate a damping gives it."""
+        out = pin.Model(self.model)
+        for jid, _, mass, inertia, m0, i0 in self._items:
+            y = out.inertias[jid]
+            y.mass = m0 * (1.0 + mass.minimum)
+            y.inertia = i0 * (1.0 + inertia.minimum)
+        return out
 
     def inertials(self, t: float) -> dict[str, tuple[float, np.ndarray]]:
         """Mass (kg) and rotational inertia about the COM (kg·m², 3×3) of each perturbed link."""

@@ -14,17 +14,22 @@ payload fixed to a frame (a constant one is added to the copy once; a scheduled 
 a perturbation, through :class:`fxst.payload.ScheduledInertials` at each stage).
 
 Everything that depends on time alone (the perturbed inertials, ``d``) is sampled in blocks of
-:data:`BLOCK_STAGES` stage times, so memory does not grow with the horizon.
+:data:`BLOCK_STAGES` stage times by a :class:`PlantSchedule`, so memory does not grow with the
+horizon; :class:`PinocchioPlant` and :class:`fxst.mujoco_plant.MujocoPlant` share it, the joint
+friction law (:meth:`fxst.joint_friction.JointFriction.torque`, applied as ``τ + d + τ_f`` by
+both) and the RK4 stiffness check (:func:`check_friction_step`).
 
-Backends: one run calls ``pin.aba`` directly (the hot path); a batch (``N > 1``) calls
-``pin.abaInParallel`` over a ``pin.ModelPool`` (the perturbed inertials of a stage are copied
-into every model of the pool and serve all ``N`` columns). Both use the ``WORLD`` convention,
-so a column computes the same bits alone or in a batch.
+Backends, chosen once at construction (:attr:`PinocchioPlant.stage_accel`): one run calls
+``pin.aba`` directly (the hot path); a batch (``N > 1``) calls ``pin.abaInParallel`` over a
+``pin.ModelPool`` (the perturbed inertials of a stage are copied into every model of the pool
+and serve all ``N`` columns), or ``pin.aba`` column by column without a pool. All use the
+``WORLD`` convention and the same expressions, so a column computes the same bits alone or in a
+batch.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -35,14 +40,18 @@ from fxst.disturbance import Disturbance
 from fxst.dynamics import ABA_CONVENTION, Dynamics, PoolDynamics
 from fxst.errors import ScenarioError
 from fxst.integrator import Accel, rk4_zoh
-from fxst.joint_friction import JointFriction, with_armature
+from fxst.joint_friction import JointFriction, check_rk4_step, with_armature
 from fxst.payload import Payload, ScheduledInertials
 from fxst.perturbation import Perturbation, PerturbedModel
 
-__all__ = ["Plant", "PinocchioPlant", "BLOCK_STAGES"]
+__all__ = ["Plant", "PinocchioPlant", "PlantSchedule", "BLOCK_STAGES", "plant_inertials",
+           "check_friction_step"]
 
 #: Stage times sampled at once for the time-dependent parts of a plant.
 BLOCK_STAGES = 4096
+
+#: the inertials of a plant that change in time (None: constant)
+Inertials = PerturbedModel | ScheduledInertials
 
 
 @runtime_checkable
@@ -62,6 +71,99 @@ class Plant(Protocol):
         ...
 
 
+def plant_inertials(model: pin.Model, perturbation: Perturbation, payload: Payload | None
+                    ) -> tuple[pin.Model, Inertials | None]:
+    """The plant's private model and, when its inertials change in time, their schedule.
+
+    A constant payload without a perturbation is added to the copy once (no cost per stage);
+    a scheduled one, or one with a perturbation, is a :class:`fxst.payload.ScheduledInertials`;
+    a perturbation alone a :class:`fxst.perturbation.PerturbedModel`. Returns ``(model,
+    inertials)`` with ``model`` the copy the schedule edits (``inertials.model``) or, with
+    nothing scheduled, a plain copy.
+    """
+    perturbed = not perturbation.is_zero
+    if payload is not None and payload.constant and not perturbed:
+        return payload.applied(model), None
+    if payload is not None:
+        inertials: Inertials = ScheduledInertials(model, perturbation, payload)
+        return inertials.model, inertials
+    if perturbed:
+        inertials = PerturbedModel(model, perturbation)
+        return inertials.model, inertials
+    PerturbedModel(model, perturbation)  # checks the perturbation's joint names
+    return pin.Model(model), None
+
+
+def check_friction_step(model: pin.Model, inertials: Inertials | None,
+                        friction: JointFriction, q0: np.ndarray, dt_s: float) -> None:
+    """ScenarioError when joint friction is too stiff for RK4 at the plant step ``dt_s`` (s)
+    (:func:`fxst.joint_friction.check_rk4_step`) at any of the initial configurations ``q0``
+    ``(nq, N)``, with the plant at its lightest inertials over the run (the worst case:
+    ``inertials.lightest()``, else ``model``)."""
+    worst = inertials.lightest() if inertials is not None else model
+    check_rk4_step(worst, q0, friction, dt_s, "the plant", "the initial state")
+
+
+class PlantSchedule:
+    """The time-dependent parts of a plant, sampled in blocks of :data:`BLOCK_STAGES` stage
+    times: the disturbance ``d`` (N·m, :attr:`d` ``(S, nv, 1)`` for the block's ``S`` stages)
+    and the scheduled inertials.
+
+    :meth:`stage` brings both to a stage: it refills the block when the stage is outside it and
+    sets the inertials' model to the stage (``inertials.at_index``), then calls
+    ``on_inertials`` (a plant copying them elsewhere: a ``ModelPool``, MuJoCo's bodies) once
+    per stage — RK4's two mid-point evaluations share one.
+
+    Args:
+        clock: the run's clock (stage times).
+        disturbance: ``d(t)``, one term per joint (ScenarioError otherwise).
+        nv: joints.
+        inertials: the scheduled inertials, None when constant.
+        on_inertials: called after the inertials changed (None: nothing to copy).
+    """
+
+    def __init__(self, clock: Clock, disturbance: Disturbance, nv: int,
+                 inertials: Inertials | None = None,
+                 on_inertials: Callable[[], None] | None = None) -> None:
+        if len(disturbance.terms) != nv:
+            raise ScenarioError(f"disturbance has {len(disturbance.terms)} terms; the robot has "
+                                f"{nv} joints")
+        self.clock, self.disturbance, self.nv = clock, disturbance, nv
+        self.inertials, self.on_inertials = inertials, on_inertials
+        self.disturbed = not disturbance.is_zero
+        #: the block's first stage and length
+        self.lo, self.length = 0, 0
+        #: ``d`` at the block's stages (N·m), ``(S, nv, 1)``
+        self.d = np.zeros((0, nv, 1))
+        self._synced = -1
+
+    def refill(self, h: int) -> None:
+        """Sample the time-dependent parts for the block of stages starting at ``h``."""
+        lo, hi = h, min(h + BLOCK_STAGES, self.clock.n_stages)
+        if hi <= lo:
+            raise IndexError(f"stage {h} is past the horizon ({self.clock.n_stages} stages)")
+        t = self.clock.stage_times(lo, hi)
+        self.d = (self.disturbance.sample(t) if self.disturbed
+                  else np.zeros((hi - lo, self.nv)))[:, :, None]
+        if self.inertials is not None:
+            self.inertials.precompute(t)
+        self.lo, self.length, self._synced = lo, hi - lo, -1
+
+    def stage(self, h: int) -> int:
+        """Bring the time-dependent parts to stage ``h`` (time ``h dt/2``); the index of ``h``
+        in :attr:`d`."""
+        i = h - self.lo
+        if not 0 <= i < self.length:
+            self.refill(h)
+            i = 0
+        if h != self._synced and self.inertials is not None:
+            self.inertials.at_index(i)
+            if self.on_inertials is not None:
+                self.on_inertials()
+            self._synced = h
+        return i
+
+
 class PinocchioPlant:
     """The nominal Pinocchio model with its inertials perturbed and the disturbance added.
 
@@ -76,128 +178,81 @@ class PinocchioPlant:
         friction: joint friction ``τ_f(v)`` added to the applied torque (None: none).
         armature_kgm2: rotor inertia per joint ``(nv,)`` (kg·m², None: the model's).
         payload: a payload on the plant (None: none).
+        q0: the initial configurations ``(nq, N)``; with a friction, the RK4 stiffness check
+            (:func:`check_friction_step`) runs at them (None: no check).
+
+    Attributes:
+        stage_accel: the backend's :data:`fxst.integrator.Accel`, chosen once here; what
+            :meth:`accel` calls and :meth:`advance` integrates.
     """
 
     def __init__(self, model: pin.Model, perturbation: Perturbation, disturbance: Disturbance,
                  clock: Clock, *, n_runs: int, pool: bool, threads: int = 1,
                  friction: JointFriction | None = None,
                  armature_kgm2: np.ndarray | None = None,
-                 payload: Payload | None = None) -> None:
+                 payload: Payload | None = None, q0: np.ndarray | None = None) -> None:
         nv = model.nv
-        if len(disturbance.terms) != nv:
-            raise ScenarioError(f"disturbance has {len(disturbance.terms)} terms; the robot has "
-                                f"{nv} joints")
         self.nq, self.nv, self.clock = model.nq, nv, clock
-        self.perturbation, self.disturbance = perturbation, disturbance
         if armature_kgm2 is not None:
             model = with_armature(model, armature_kgm2)
-        self.perturbed = not perturbation.is_zero
-        if payload is not None and payload.constant and not self.perturbed:
-            model = payload.applied(model)  # once, at construction: no cost per stage
-            payload = None
-        self._perturbed_model: PerturbedModel | ScheduledInertials
-        if payload is not None:
-            self._perturbed_model = ScheduledInertials(model, perturbation, payload)
-            self.perturbed = True
-        else:
-            self._perturbed_model = PerturbedModel(model, perturbation)
-        self.model = self._perturbed_model.model
+        self.model, inertials = plant_inertials(model, perturbation, payload)
         self.friction = friction if friction is not None and not friction.is_zero else None
-        self.disturbed = not disturbance.is_zero
+        if self.friction is not None and q0 is not None:
+            check_friction_step(self.model, inertials, self.friction, q0, clock.dt)
         self.dynamics: Dynamics = (PoolDynamics(self.model, threads) if pool
                                    else Dynamics(self.model))
         self.euclidean = self.dynamics.euclidean
-        self._joint_ids = (self._perturbed_model.joint_ids
-                           if isinstance(self._perturbed_model, ScheduledInertials) else
-                           tuple(self.model.getJointId(lp.joint) for lp in perturbation.links))
-        self._lo, self._hi = 0, 0
-        self._d = np.zeros((0, nv, 1))
-        self._block: list = [0, 0, self._d]  # lo, length, d: read by the single-run closure
-        self._synced = -1
-        if pool:
-            self.accel = self._accel_pool  # type: ignore[method-assign]
-        elif n_runs == 1:
-            self.accel = self._single_run_accel(  # type: ignore[method-assign,assignment]
-                self.friction)
-        else:
-            self.accel = self._accel_serial  # type: ignore[method-assign]
-        if self.friction is not None and not (n_runs == 1 and not pool):
-            rigid, torque = self.accel, self.friction.torque
+        sync = None
+        if pool and inertials is not None:
+            dynamics, ids = self.dynamics, inertials.joint_ids
 
-            def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-                return rigid(h, q, v, tau + torque(v))
-            self.accel = accel  # type: ignore[method-assign]
+            def sync() -> None:
+                dynamics.sync_inertias(ids)  # type: ignore[attr-defined]
+        self.schedule = PlantSchedule(clock, disturbance, nv, inertials, sync)
+        self.stage_accel: Accel = self._accel_one() if n_runs == 1 and not pool else (
+            self._accel_columns())
 
-    def _refill(self, h: int) -> None:
-        """Sample the time-dependent parts for the block of stages starting at ``h``."""
-        lo, hi = h, min(h + BLOCK_STAGES, self.clock.n_stages)
-        if hi <= lo:
-            raise IndexError(f"stage {h} is past the horizon ({self.clock.n_stages} stages)")
-        t = self.clock.stage_times(lo, hi)
-        self._d = (self.disturbance.sample(t) if self.disturbed
-                   else np.zeros((hi - lo, self.nv)))[:, :, None]
-        if self.perturbed:
-            self._perturbed_model.precompute(t)
-        self._lo, self._hi, self._synced = lo, hi, -1
-        self._block[:] = [lo, hi - lo, self._d]
-
-    def _single_run_accel(self, friction: JointFriction | None = None) -> Accel:
-        """The hot path of one run: ``pin.aba`` with everything it needs bound locally, the
-        joint friction torque (if any) inlined."""
+    def _accel_one(self) -> Accel:
+        """The hot path of one run: ``pin.aba`` with everything it needs bound locally."""
         aba, model, data, world = pin.aba, self.model, self.dynamics.data, ABA_CONVENTION
-        at_index = self._perturbed_model.at_index if self.perturbed else None
-        block, refill = self._block, self._refill
-        # on a (nv, 1) column, scalar arithmetic beats numpy's per-call overhead (~2x)
-        coeffs = (list(zip(friction.viscous_Nms_rad, friction.coulomb_Nm, strict=True))
-                  if friction is not None else None)
-        inv_vs = 1.0 / friction.v_smooth_rad_s if friction is not None else 0.0
-        tanh, array = math.tanh, np.array
+        schedule, stage = self.schedule, self.schedule.stage
+        torque = self.friction.torque if self.friction is not None else None
 
         def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-            i = h - block[0]
-            if not 0 <= i < block[1]:
-                refill(h)
-                i = 0
-            if at_index is not None:
-                at_index(i)
-            if coeffs is None:
-                return aba(model, data, q, v, tau + block[2][i], world)[:, None]
-            fr = array([b * x + f * tanh(x * inv_vs)
-                        for (b, f), x in zip(coeffs, v.ravel().tolist(), strict=True)])
-            return aba(model, data, q, v, (tau + block[2][i]).ravel() - fr, world)[:, None]
+            i = stage(h)  # first: a refill replaces schedule.d
+            applied = tau + schedule.d[i]
+            if torque is not None:
+                applied = applied + torque(v)
+            return aba(model, data, q, v, applied, world)[:, None]
 
         return accel
 
-    def _accel_serial(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
-                      ) -> np.ndarray:
-        if not self._lo <= h < self._hi:
-            self._refill(h)
-        i = h - self._lo
-        if self.perturbed:
-            self._perturbed_model.at_index(i)
-        return self.dynamics.aba(q, v, tau + self._d[i])
+    def _accel_columns(self) -> Accel:
+        """A batch: :meth:`fxst.dynamics.Dynamics.aba` (the pool's, or column by column) on
+        the same applied torque as :meth:`_accel_one`."""
+        aba, schedule, stage = self.dynamics.aba, self.schedule, self.schedule.stage
+        torque = self.friction.torque if self.friction is not None else None
 
-    def _accel_pool(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        if not self._lo <= h < self._hi:
-            self._refill(h)
-        i = h - self._lo
-        if self.perturbed and h != self._synced:  # RK4's two mid-point stages share h
-            self._perturbed_model.at_index(i)
-            self.dynamics.sync_inertias(self._joint_ids)  # type: ignore[attr-defined]
-            self._synced = h
-        return self.dynamics.aba(q, v, tau + self._d[i])
+        def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+            i = stage(h)  # first: a refill replaces schedule.d
+            applied = tau + schedule.d[i]
+            if torque is not None:
+                applied = applied + torque(v)
+            return aba(q, v, applied)
+
+        return accel
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` (time ``h dt/2``) under the
-        applied torque ``tau`` (N·m); replaced per instance by the backend's version."""
-        raise NotImplementedError  # pragma: no cover - bound in __init__
+        applied torque ``tau`` (N·m)."""
+        return self.stage_accel(h, q, v, tau)
 
     def integrate(self, q: np.ndarray, dv: np.ndarray) -> np.ndarray:
         """``q ⊕ dv`` on the plant's configuration space."""
-        return q + dv if self.euclidean else self.dynamics.integrate(q, dv)
+        return self.dynamics.integrate(q, dv)
 
     def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
                 a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``m`` RK4 steps from stage ``h0`` under the held torque ``u`` (N·m)."""
         integrate = None if self.euclidean else self.dynamics.integrate
-        return rk4_zoh(self.accel, integrate, q, v, u, h0, m, self.clock.dt, a_first)
+        return rk4_zoh(self.stage_accel, integrate, q, v, u, h0, m, self.clock.dt, a_first)

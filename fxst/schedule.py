@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 __all__ = ["Sinusoid"]
 
 
@@ -23,6 +25,16 @@ class Sinusoid:
     def __call__(self, t: float) -> float:
         """Value at time ``t`` (s)."""
         return self.offset + self.amplitude * math.sin(self.frequency_rad_s * t + self.phase_rad)
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """Values at many times ``t`` (s) at once, the shape of ``t`` (the expression every
+        block sampler uses: perturbations, payloads)."""
+        return self.offset + self.amplitude * np.sin(self.frequency_rad_s * t + self.phase_rad)
+
+    @property
+    def minimum(self) -> float:
+        """The smallest value over all times, ``offset − |amplitude|``."""
+        return self.offset - abs(self.amplitude)
 
     def derivative(self, t: float, order: int = 1) -> float:
         """The ``order``-th time derivative at ``t`` (units per s^order)."""
