@@ -48,7 +48,7 @@ from fxst.integrator import Accel, rk4_zoh
 from fxst.joint_friction import JointFriction, with_armature
 from fxst.payload import Payload
 from fxst.perturbation import Perturbation
-from fxst.plant import PlantSchedule, check_friction_step, plant_inertials
+from fxst.plant import PlantSchedule, check_friction_step, plant_inertials, staged_accel
 from fxst.robot import Robot
 
 __all__ = ["import_mujoco", "urdf_for_mujoco", "check_compiles", "MujocoModel", "MujocoPlant",
@@ -242,6 +242,7 @@ class MujocoModel:
         self.set_inertials(inertials if inertials is not None else pmodel)
         self._all_flags = int(m.opt.disableflags)
         self._datas: list = []
+        self._warned: list[int] = []
         self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
         self._euclidean = pmodel.nq == pmodel.nv
         order = np.arange(self.nv)
@@ -324,6 +325,7 @@ class MujocoModel:
         n = tau.shape[1]
         if len(self._datas) != n:
             self._datas = [mujoco.MjData(m) for _ in range(n)]
+            self._warned = [0] * n  # bad-state warnings seen per column
         q_out, v_out = np.empty_like(q, dtype=float), np.empty_like(v, dtype=float)
         idx, angle = self._idx_cos, self.angle
         sin_idx = idx[angle] + 1
@@ -335,10 +337,14 @@ class MujocoModel:
             for _ in range(n_steps):
                 mujoco.mj_step(m, d)
             warning = d.warning
-            if any(warning[w].number for w in bad_state):
+            counts = [warning[w].number for w in bad_state]
+            if sum(counts) != self._warned[j]:
                 q_out[:, j] = np.nan
                 v_out[:, j] = np.nan
                 mujoco.mj_resetData(m, d)
+                for w, c in zip(bad_state, counts, strict=True):
+                    d.warning[w].number = c  # MuJoCo prints a warning the first time only
+                self._warned[j] = sum(counts)
                 continue
             th = d.qpos[self.qpos_adr]
             qj = q_out[:, j]
@@ -408,21 +414,8 @@ class MujocoPlant:
                 mm.set_inertials(inertial_model, ids)
         self.schedule = PlantSchedule(clock, disturbance, self.nv, inertials, sync)
         self._dynamics = Dynamics(model)  # q ⊕ dv
-        self.stage_accel: Accel = self._accel()
-
-    def _accel(self) -> Accel:
-        aba, schedule, stage = self.mujoco_model.aba, self.schedule, self.schedule.stage
-        torque = (self.friction.torque if self.friction is not None and not self.native
-                  else None)
-
-        def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-            i = stage(h)  # first: a refill replaces schedule.d
-            applied = tau + schedule.d[i]
-            if torque is not None:
-                applied = applied + torque(v)
-            return aba(q, v, applied)
-
-        return accel
+        self.stage_accel: Accel = staged_accel(
+            self.schedule, self.mujoco_model.aba, None if native else self.friction)
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` under the applied ``tau``."""

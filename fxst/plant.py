@@ -45,13 +45,15 @@ from fxst.payload import Payload, ScheduledInertials
 from fxst.perturbation import Perturbation, PerturbedModel
 
 __all__ = ["Plant", "PinocchioPlant", "PlantSchedule", "BLOCK_STAGES", "plant_inertials",
-           "check_friction_step"]
+           "check_friction_step", "staged_accel", "ForwardDynamics"]
 
 #: Stage times sampled at once for the time-dependent parts of a plant.
 BLOCK_STAGES = 4096
 
 #: the inertials of a plant that change in time (None: constant)
 Inertials = PerturbedModel | ScheduledInertials
+#: ``forward(q, v, tau) -> a``: forward dynamics of ``N`` columns (rad/s², ``(nv, N)``)
+ForwardDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 @runtime_checkable
@@ -164,6 +166,25 @@ class PlantSchedule:
         return i
 
 
+def staged_accel(schedule: PlantSchedule, forward: ForwardDynamics,
+                 friction: JointFriction | None) -> Accel:
+    """The plant's :data:`fxst.integrator.Accel`: at stage ``h``,
+    ``forward(q, v, τ + d(t_h) + τ_f(v))`` after ``schedule.stage(h)`` — the one expression of
+    the torque a plant applies, for every plant and backend (so a column gets the same bits
+    alone or in a batch). ``friction`` None: no ``τ_f``."""
+    stage = schedule.stage
+    torque = friction.torque if friction is not None else None
+
+    def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        i = stage(h)  # first: a refill replaces schedule.d
+        applied = tau + schedule.d[i]
+        if torque is not None:
+            applied = applied + torque(v)
+        return forward(q, v, applied)
+
+    return accel
+
+
 class PinocchioPlant:
     """The nominal Pinocchio model with its inertials perturbed and the disturbance added.
 
@@ -209,38 +230,18 @@ class PinocchioPlant:
             def sync() -> None:
                 dynamics.sync_inertias(ids)  # type: ignore[attr-defined]
         self.schedule = PlantSchedule(clock, disturbance, nv, inertials, sync)
-        self.stage_accel: Accel = self._accel_one() if n_runs == 1 and not pool else (
-            self._accel_columns())
+        forward = self._forward_one() if n_runs == 1 and not pool else self.dynamics.aba
+        self.stage_accel: Accel = staged_accel(self.schedule, forward, self.friction)
 
-    def _accel_one(self) -> Accel:
-        """The hot path of one run: ``pin.aba`` with everything it needs bound locally."""
+    def _forward_one(self) -> ForwardDynamics:
+        """The hot path of one run: ``pin.aba`` on the ``(nv, 1)`` column with everything it
+        needs bound locally."""
         aba, model, data, world = pin.aba, self.model, self.dynamics.data, ABA_CONVENTION
-        schedule, stage = self.schedule, self.schedule.stage
-        torque = self.friction.torque if self.friction is not None else None
 
-        def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-            i = stage(h)  # first: a refill replaces schedule.d
-            applied = tau + schedule.d[i]
-            if torque is not None:
-                applied = applied + torque(v)
-            return aba(model, data, q, v, applied, world)[:, None]
+        def forward(q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+            return aba(model, data, q, v, tau, world)[:, None]
 
-        return accel
-
-    def _accel_columns(self) -> Accel:
-        """A batch: :meth:`fxst.dynamics.Dynamics.aba` (the pool's, or column by column) on
-        the same applied torque as :meth:`_accel_one`."""
-        aba, schedule, stage = self.dynamics.aba, self.schedule, self.schedule.stage
-        torque = self.friction.torque if self.friction is not None else None
-
-        def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-            i = stage(h)  # first: a refill replaces schedule.d
-            applied = tau + schedule.d[i]
-            if torque is not None:
-                applied = applied + torque(v)
-            return aba(q, v, applied)
-
-        return accel
+        return forward
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` (time ``h dt/2``) under the
