@@ -224,20 +224,14 @@ class ScheduledInertials:
     """
 
     def __init__(self, model: pin.Model, perturbation: Perturbation, payload: Payload) -> None:
-        self._links = PerturbedModel(model, perturbation)  # checks the joint names
+        self._links = PerturbedModel(model, perturbation)  # samples the links' schedules
         self.model = pin.Model(model)
         self.payload = payload
         self.payload_joint, payload_inertia = payload.joint_inertia(model)
         self._payload_inertia = payload_inertia
-        schedules = {model.getJointId(lp.joint): (lp.mass, lp.inertia)
-                     for lp in perturbation.links}
-        self.joint_ids = tuple(sorted(set(schedules) | {self.payload_joint}))
-        # per joint: its link's (mass, lever, inertia about the COM) and its schedules
-        self._base = []
-        for j in self.joint_ids:
-            y = model.inertias[j]
-            self._base.append((j, float(y.mass), np.array(y.lever), y.inertia.copy(),
-                               schedules.get(j)))
+        self.joint_ids = tuple(sorted(set(self._links.joint_ids) | {self.payload_joint}))
+        # per joint: its link's COM (the perturbation keeps it)
+        self._levers = [np.array(model.inertias[j].lever) for j in self.joint_ids]
         self._mp = float(payload_inertia.mass)
         self._cp = np.array(payload_inertia.lever)
         self._ip = payload_inertia.inertia.copy()
@@ -256,15 +250,11 @@ class ScheduledInertials:
         t = np.asarray(t, dtype=float).reshape(-1)
         sigma = self.payload.fraction(t)
         eye = np.eye(3)
+        self._links.precompute(t)
         self._sampled = []
-        for j, m0, c0, i0, sched in self._base:
-            if sched is None:
-                sm = si = np.zeros_like(t)
-            else:
-                sm, si = sched[0].sample(t), sched[1].sample(t)
-            m = m0 * (1.0 + sm)
+        for j, c0 in zip(self.joint_ids, self._levers, strict=True):
+            m, inertia = self._links.sampled(j)
             c = np.repeat(c0[None], t.size, axis=0)
-            inertia = i0[None] * (1.0 + si)[:, None, None]
             if j == self.payload_joint:  # the link plus σ · payload, about their joint COM
                 mp = sigma * self._mp
                 total = m + mp

@@ -214,6 +214,7 @@ class PerturbedModel:
                                 live.inertia.copy()))
         self.joint_ids = tuple(item[0] for item in self._items)
         self._sampled: list[tuple[pin.Inertia, np.ndarray, np.ndarray]] = []
+        self._times = 0
         self._h = -1
 
     def at(self, t: float) -> pin.Model:
@@ -231,7 +232,20 @@ class PerturbedModel:
         self._sampled = [(live, m0 * (1.0 + mass.sample(t)),
                           i0[None] * (1.0 + inertia.sample(t))[:, None, None])
                          for _, live, mass, inertia, m0, i0 in self._items]
+        self._times = t.size
         self._h = -1
+
+    def sampled(self, joint_id: int) -> tuple[np.ndarray, np.ndarray]:
+        """The mass (kg, ``(S,)``) and rotational inertia about the COM (kg·m², ``(S, 3, 3)``)
+        of the link of joint ``joint_id`` at the ``S`` times of the last :meth:`precompute`
+        (a link the perturbation leaves alone: its own, repeated)."""
+        for jid, (_, masses, inertias) in zip(reversed(self.joint_ids),
+                                              reversed(self._sampled), strict=True):
+            if jid == joint_id:  # the last schedule of a joint named twice (as at_index)
+                return masses, inertias
+        y = self.model.inertias[joint_id]
+        return (np.full(self._times, float(y.mass)),
+                np.repeat(y.inertia.copy()[None], self._times, axis=0))
 
     def at_index(self, h: int) -> pin.Model:
         """The model at the ``h``-th time given to :meth:`precompute`."""
