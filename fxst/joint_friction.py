@@ -100,7 +100,7 @@ class JointFriction:
         object.__setattr__(self, "viscous_Nms_rad", tuple(map(float, b)))
         object.__setattr__(self, "coulomb_Nm", tuple(map(float, f)))
         object.__setattr__(self, "v_smooth_rad_s", vs)
-        object.__setattr__(self, "_b", b[:, None])
+        object.__setattr__(self, "_minus_b", -b[:, None])
         object.__setattr__(self, "_f", f[:, None])
 
     @classmethod
@@ -143,9 +143,12 @@ class JointFriction:
 
     def torque(self, v: np.ndarray) -> np.ndarray:
         """The friction torque (N·m) at joint velocities ``v`` (rad/s), ``(nv, N)`` → ``(nv, N)``.
+
+        The one expression of the law: every plant and backend calls it, so a column gets the
+        same bits alone or in a batch (numpy's ``tanh`` is not ``math.tanh`` to the last bit).
         """
-        b, f = self._b, self._f  # type: ignore[attr-defined]
-        return -b * v - f * np.tanh(v / self.v_smooth_rad_s)
+        minus_b, f = self._minus_b, self._f  # type: ignore[attr-defined]
+        return minus_b * v - f * np.tanh(v / self.v_smooth_rad_s)
 
     def to_dict(self) -> dict:
         """As a JSON-ready dict."""
