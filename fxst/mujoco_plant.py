@@ -28,7 +28,8 @@ Pinocchio and the angle ``θ`` in MuJoCo. Torques go in through ``data.qfrc_appl
 Two uses: :meth:`MujocoModel.aba` is ``qacc = f(q, v, τ)`` from ``mj_forward`` with every
 constraint disabled, for the loop's own RK4 (``--plant mujoco``); :meth:`MujocoModel.step`
 advances ``(q, v)`` with MuJoCo's own integrator at its timestep, constraints on, joint
-friction as ``dof_damping`` and ``dof_frictionloss`` (``--plant mujoco-native``).
+friction as ``dof_damping`` and ``dof_frictionloss`` (``--plant mujoco-native``), MuJoCo's
+auto-reset off: a column whose state goes bad comes back as NaN (``docs/plants.md``).
 """
 
 from __future__ import annotations
