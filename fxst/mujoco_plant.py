@@ -243,6 +243,7 @@ class MujocoModel:
         self.set_inertials(inertials if inertials is not None else pmodel)
         self._all_flags = int(m.opt.disableflags)
         self._datas: list = []
+        self._warnings: list[np.ndarray] = []
         self._warned: list[int] = []
         self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
         self._euclidean = pmodel.nq == pmodel.nv
@@ -326,26 +327,28 @@ class MujocoModel:
         n = tau.shape[1]
         if len(self._datas) != n:
             self._datas = [mujoco.MjData(m) for _ in range(n)]
+            self._warnings = [d.warning.number for d in self._datas]  # live views, (mjNWARNING,)
             self._warned = [0] * n  # bad-state warnings seen per column
         q_out, v_out = np.empty_like(q, dtype=float), np.empty_like(v, dtype=float)
         idx, angle = self._idx_cos, self.angle
         sin_idx = idx[angle] + 1
-        bad_state = self._bad_state
+        pos, vel, acc = self._bad_state
+        warnings, warned = self._warnings, self._warned
         for j, d in enumerate(self._datas):
             d.qpos[self.qpos_adr] = self.qpos(q[:, j])
             d.qvel[self.dof_adr] = v[:, j]
             d.qfrc_applied[self.dof_adr] = tau[:, j]
             for _ in range(n_steps):
                 mujoco.mj_step(m, d)
-            warning = d.warning
-            counts = [warning[w].number for w in bad_state]
-            if sum(counts) != self._warned[j]:
+            counts = warnings[j]
+            seen = int(counts[pos] + counts[vel] + counts[acc])
+            if seen != warned[j]:
                 q_out[:, j] = np.nan
                 v_out[:, j] = np.nan
+                kept = counts.copy()
                 mujoco.mj_resetData(m, d)
-                for w, c in zip(bad_state, counts, strict=True):
-                    d.warning[w].number = c  # MuJoCo prints a warning the first time only
-                self._warned[j] = sum(counts)
+                counts[:] = kept  # MuJoCo prints a warning the first time only
+                warned[j] = seen
                 continue
             th = d.qpos[self.qpos_adr]
             qj = q_out[:, j]
