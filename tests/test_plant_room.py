@@ -159,7 +159,9 @@ def test_changed_mujoco_inertials_equal_a_model_compiled_with_them(two_link):
 
     heavy = constant(["joint1", "joint2"], 0.8)
     model = PerturbedModel(two_link.model, heavy).at(0.0)
-    kw = {"frictionloss_Nm": np.array([2.0, 1.0]), "timestep_s": 1e-3}
+    # friction loss above gravity's torque: the joints stick, and how fast they creep depends
+    # on the constraint's regularisation, i.e. on dof_invweight0 (80 % off when stale)
+    kw = {"frictionloss_Nm": np.array([400.0, 100.0]), "timestep_s": 1e-3}
     changed = MujocoModel(two_link, **kw)
     changed.set_inertials(model)
     # the same inertials compiled by MuJoCo: the spec's bodies edited before compile
@@ -176,15 +178,17 @@ def test_changed_mujoco_inertials_equal_a_model_compiled_with_them(two_link):
     compiled = spec.compile()
     np.testing.assert_allclose(m.dof_invweight0, compiled.dof_invweight0, rtol=1e-9)
     np.testing.assert_allclose(m.body_subtreemass, compiled.body_subtreemass, rtol=1e-12)
-    reference = MujocoModel(two_link, **kw)
-    reference.model.dof_invweight0[:] = compiled.dof_invweight0
-    reference.set_inertials(model)
-    q, v, tau = np.array([[0.3], [0.2]]), np.array([[0.01], [-0.02]]), np.array([[1.0], [0.5]])
-    fresh = MujocoModel(two_link, inertials=model, **kw)
-    got = changed.step(q, v, tau, 20)
-    for want in (reference.step(q, v, tau, 20), fresh.step(q, v, tau, 20)):
-        np.testing.assert_allclose(got[0], want[0], rtol=1e-10, atol=1e-13)
-        np.testing.assert_allclose(got[1], want[1], rtol=1e-10, atol=1e-13)
+    # a native run with friction loss: as with the compiled model's constants
+    reference = MujocoModel(two_link, inertials=model, **kw)
+    r = reference.model
+    for name in ("dof_invweight0", "body_invweight0", "body_subtreemass"):
+        getattr(r, name)[:] = getattr(compiled, name)
+    r.stat.meaninertia = compiled.stat.meaninertia
+    q, v, tau = np.array([[0.3], [0.2]]), np.zeros((2, 1)), np.array([[1.0], [0.5]])
+    got, want = changed.step(q, v, tau, 20), reference.step(q, v, tau, 20)
+    assert 1e-7 < np.abs(want[1]).max() < 1e-4  # stuck, creeping
+    np.testing.assert_allclose(got[0], want[0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(got[1], want[1], rtol=1e-9, atol=1e-15)
 
 
 def test_a_payload_on_a_massless_link_is_finite_before_it_is_picked_up(two_link):
