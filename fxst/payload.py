@@ -224,19 +224,14 @@ class ScheduledInertials:
     """
 
     def __init__(self, model: pin.Model, perturbation: Perturbation, payload: Payload) -> None:
-        PerturbedModel(model, perturbation)  # checks the perturbation's joint names
+        self._links = PerturbedModel(model, perturbation)  # samples the links' schedules
         self.model = pin.Model(model)
         self.payload = payload
         self.payload_joint, payload_inertia = payload.joint_inertia(model)
-        schedules = {model.getJointId(lp.joint): (lp.mass, lp.inertia)
-                     for lp in perturbation.links}
-        self.joint_ids = tuple(sorted(set(schedules) | {self.payload_joint}))
-        # per joint: its link's (mass, lever, inertia about the COM) and its schedules
-        self._base = []
-        for j in self.joint_ids:
-            y = model.inertias[j]
-            self._base.append((j, float(y.mass), np.array(y.lever), y.inertia.copy(),
-                               schedules.get(j)))
+        self._payload_inertia = payload_inertia
+        self.joint_ids = tuple(sorted(set(self._links.joint_ids) | {self.payload_joint}))
+        # per joint: its link's COM (the perturbation keeps it)
+        self._levers = [np.array(model.inertias[j].lever) for j in self.joint_ids]
         self._mp = float(payload_inertia.mass)
         self._cp = np.array(payload_inertia.lever)
         self._ip = payload_inertia.inertia.copy()
@@ -255,20 +250,18 @@ class ScheduledInertials:
         t = np.asarray(t, dtype=float).reshape(-1)
         sigma = self.payload.fraction(t)
         eye = np.eye(3)
+        self._links.precompute(t)
         self._sampled = []
-        for j, m0, c0, i0, sched in self._base:
-            if sched is None:
-                sm = si = np.zeros_like(t)
-            else:
-                sm, si = (s.offset + s.amplitude * np.sin(s.frequency_rad_s * t + s.phase_rad)
-                          for s in sched)
-            m = m0 * (1.0 + sm)
+        for j, c0 in zip(self.joint_ids, self._levers, strict=True):
+            m, inertia = self._links.sampled(j)
             c = np.repeat(c0[None], t.size, axis=0)
-            inertia = i0[None] * (1.0 + si)[:, None, None]
             if j == self.payload_joint:  # the link plus σ · payload, about their joint COM
                 mp = sigma * self._mp
                 total = m + mp
-                com = (m[:, None] * c + mp[:, None] * self._cp[None]) / total[:, None]
+                # a massless link without its payload yet (total 0) keeps its own COM
+                massive = total > 0.0
+                com = np.where(massive[:, None], m[:, None] * c + mp[:, None] * self._cp[None],
+                               c) / np.where(massive, total, 1.0)[:, None]
                 dl, dp = c - com, self._cp[None] - com
                 inertia = (inertia + sigma[:, None, None] * self._ip[None]
                            + m[:, None, None] * _shift(dl, eye)
@@ -276,6 +269,18 @@ class ScheduledInertials:
                 m, c = total, com
             self._sampled.append((m, c, inertia))
         self._h = -1
+
+    def lightest(self) -> pin.Model:
+        """A new copy of the model at its smallest inertials over ``t ≥ 0``: the links at
+        :meth:`fxst.perturbation.PerturbedModel.lightest`, the payload at ``σ(0)`` (``σ`` never
+        decreases)."""
+        out = self._links.lightest()
+        s = float(self.payload.fraction(0.0))
+        if s > 0.0:
+            y = self._payload_inertia
+            j = self.payload_joint
+            out.inertias[j] = out.inertias[j] + pin.Inertia(s * y.mass, y.lever, s * y.inertia)
+        return out
 
     def at_index(self, h: int) -> pin.Model:
         """The model at the ``h``-th time given to :meth:`precompute`."""
