@@ -366,3 +366,27 @@ def test_one_run_loads_the_robot_once_and_resolves_once(monkeypatch, capsys):
                  "--no-disturbance"]) == 0
     assert calls == {"load": 1, "resolve": 1}
     assert "joint1" in capsys.readouterr().out
+
+
+HEAVY = ("scipy.stats", "optuna", "pandas", "pyarrow", "mujoco", "dask", "matplotlib")
+
+
+def test_the_parser_imports_no_heavy_module():
+    """``import fxst.cli`` and the full parser (every sub-command, ``fxst tune --help`` texts
+    deferred) load none of the slow packages: start-up stays near ``import pinocchio``."""
+    probe = ("import sys, fxst.cli\n"
+             "fxst.cli.build_parser()\n"
+             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "", f"building the parser imported {out.stdout.strip()}"
+
+
+def test_tune_help_lists_the_objectives(capsys):
+    from fxst.tune import OBJECTIVES
+
+    assert main(["tune", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "|".join(OBJECTIVES) in out
+    assert all(name in out for name in OBJECTIVES)

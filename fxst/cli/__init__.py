@@ -13,7 +13,7 @@ import importlib
 import os
 import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from fxst.errors import FxstError, UsageError
 
@@ -35,6 +35,21 @@ class ArgumentParser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = NEGATIVE_NUMBER
+        self._deferred: list[tuple[argparse.Action, Callable[[], tuple[str, str]]]] = []
+
+    def defer_help(self, action: argparse.Action,
+                   describe: Callable[[], tuple[str, str]]) -> None:
+        """Set ``action``'s ``(metavar, help)`` from ``describe()`` only when this parser's help
+        is printed: a text that needs a heavy module (``fxst tune --objective`` lists
+        :data:`fxst.tune.OBJECTIVES`, whose package imports ``scipy.stats``) then costs nothing
+        when the parser is built, for ``fxst --help`` or any other command."""
+        self._deferred.append((action, describe))
+
+    def format_help(self) -> str:
+        while self._deferred:
+            action, describe = self._deferred.pop()
+            action.metavar, action.help = describe()
+        return super().format_help()
 
     def error(self, message: str) -> None:  # type: ignore[override]
         message = " ".join(message.split())  # one line, whatever argparse composed

@@ -13,8 +13,6 @@ import inspect
 import re
 import sys
 
-from tabulate import tabulate
-
 from fxst.controllers import (
     ControllerError,
     controller_names,
@@ -83,6 +81,8 @@ def _first_line(text: str | None) -> str:
 
 def controllers_command(args: argparse.Namespace) -> int:
     """Print one row per controller, or describe the one asked for."""
+    from tabulate import tabulate  # only when printing a table (~20 ms)
+
     if args.controller:
         return _describe(args.controller)
     rows = []
@@ -101,6 +101,8 @@ def controllers_command(args: argparse.Namespace) -> int:
 
 
 def _describe(spec: str) -> int:
+    from tabulate import tabulate  # only when printing a table (~20 ms)
+
     cls = get_controller(spec)
     module = sys.modules.get(cls.__module__)
     print(f"{spec} — {_first_line(cls.__doc__)} [{controller_source(spec, cls)}]\n")

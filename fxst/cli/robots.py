@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import argparse
 
-from tabulate import tabulate
-
 from fxst.catalog import ERD, NOT_ARMS, catalogue, erd_share, erd_version
 
 __all__ = ["add_parser", "robots_command"]
@@ -27,6 +25,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def robots_command(args: argparse.Namespace) -> int:
     """Print one row per robot."""
+    from tabulate import tabulate  # only when printing a table (~20 ms)
+
     installed = erd_share() is not None
     version = erd_version()
     rows = []

@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from tabulate import tabulate
 
 from fxst.catalog import find_entry, load_robot
 from fxst.cli.common import float_list, gain_pair, name_list, positive_float, positive_int
@@ -215,6 +214,8 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
 
 def print_metrics(result: RunResult, file=None) -> None:
     """A short table of the metrics, one row per joint (to ``file``, default stdout)."""
+    from tabulate import tabulate  # only when printing a table (~20 ms)
+
     file = file if file is not None else sys.stdout  # looked up now: stdout may be replaced
     m, s = result.metrics, result.scenario
     rows = []

@@ -23,13 +23,11 @@ from fxst.controllers.params import GainRange, default_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.errors import ControllerError, UsageError
 
-__all__ = ["add_parser", "tune_command", "config_from_args"]
+__all__ = ["add_parser", "tune_command", "config_from_args", "describe_objectives"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``fxst tune``."""
-    from fxst.tune import OBJECTIVES
-
     p = sub.add_parser("tune", help="tune a controller's gains (Optuna), judged on held-out "
                        "scenarios", description="Tune the gains of a controller with an Optuna "
                        "study (TPE) over their declared ranges, resumable in DIR/study.db; "
@@ -45,8 +43,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="completed + pruned trials (default 100)")
     p.add_argument("--workers", type=positive_int, default=1,
                    help="worker processes sharing the study (default 1)")
-    p.add_argument("--objective", default="iae", metavar="|".join(OBJECTIVES),
-                   help="; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%"))
+    objective = p.add_argument("--objective", default="iae", metavar="NAME",
+                               help="the objective (default iae)")
+    p.defer_help(objective, describe_objectives)
     p.add_argument("--energy-weight", type=float, default=1e-8,
                    help="λ on Σ∫u²dt, rad/(N²·m²) (default 1e-8)")
     p.add_argument("--fail-penalty", type=positive_float, default=10.0,
@@ -79,6 +78,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="the sampler's seed")
     p.add_argument("--sampler", default="tpe", metavar="tpe|cmaes")
     p.set_defaults(func=tune_command)
+
+
+def describe_objectives() -> tuple[str, str]:
+    """The ``--objective`` metavar and help: :data:`fxst.tune.OBJECTIVES` (imported only when
+    ``fxst tune --help`` prints them)."""
+    from fxst.tune import OBJECTIVES
+
+    return ("|".join(OBJECTIVES),
+            "; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%"))
 
 
 def _parse_range(name: str, text: str, default: Any) -> GainRange:
