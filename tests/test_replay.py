@@ -60,8 +60,9 @@ def test_sweep_rows_replay_bit_for_bit(sweep_dir):
         assert r.result.scenario.controller == df.loc[df["run_id"] == rid, "controller"].iloc[0]
 
 
-def test_replay_detects_a_changed_row(tmp_path, sweep_dir, capsys):
-    """The comparison can fail: a row whose energy was altered is reported (exit status 1)."""
+def _tampered(tmp_path, sweep_dir, change):
+    """A copy of ``sweep_dir`` whose first row's ``energy_N2m2s_j1`` is ``change(value)``;
+    returns the folder and that row's run id."""
     import shutil
 
     d = tmp_path / "tampered"
@@ -69,13 +70,60 @@ def test_replay_detects_a_changed_row(tmp_path, sweep_dir, capsys):
     part = sorted((d / "runs.parquet").glob("chunk-*.parquet"))[0]
     table = pq.read_table(part)
     col = table.column("energy_N2m2s_j1").to_numpy().copy()
-    col[0] = np.nextafter(col[0], np.inf)  # one ulp
+    col[0] = change(col[0])
     i = table.schema.get_field_index("energy_N2m2s_j1")
     pq.write_table(table.set_column(i, table.schema.field(i), pa.array(col)), part)
-    rid = int(table.column("run_id")[0].as_py())
+    return d, int(table.column("run_id")[0].as_py())
+
+
+def test_replay_detects_a_changed_row(tmp_path, sweep_dir, capsys):
+    """The comparison can fail: a row whose energy was altered by 1 % is reported as different
+    (exit status 1)."""
+    d, rid = _tampered(tmp_path, sweep_dir, lambda x: x * 1.01)
     assert main(["replay", str(d), "--run", str(rid)]) == 1
     out = capsys.readouterr().out
-    assert "1 of" in out and "energy_N2m2s_j1" in out
+    assert "different: 1 of" in out and "energy_N2m2s_j1" in out and "beyond tolerance" in out
+    assert "largest relative difference 0.0099" in out  # |x - 1.01 x| / 1.01 x
+    r = replay(d, rid)
+    assert r.verdict == "different" and r.different == ("energy_N2m2s_j1",)
+
+
+def test_replay_reports_one_ulp_as_within_tolerance(tmp_path, sweep_dir, capsys):
+    """Not bit for bit but within the tolerance of a sum: reported, exit status 0."""
+    d, rid = _tampered(tmp_path, sweep_dir, lambda x: np.nextafter(x, np.inf))
+    assert main(["replay", str(d), "--run", str(rid)]) == 0
+    out = capsys.readouterr().out
+    assert "within tolerance: 1 of" in out and "energy_N2m2s_j1" in out
+    r = replay(d, rid)
+    assert r.verdict == "close" and r.mismatches == ("energy_N2m2s_j1",) and r.different == ()
+    assert 0 < r.max_relative_difference < 1e-15
+
+
+def _has_avx2() -> bool:
+    try:
+        from numpy._core._multiarray_umath import __cpu_features__
+    except ImportError:  # numpy < 2
+        from numpy.core._multiarray_umath import __cpu_features__
+    return bool(__cpu_features__.get("AVX2"))
+
+
+@pytest.mark.skipif(not _has_avx2(), reason="needs an x86-64 CPU with AVX2 to fake another one")
+def test_replay_of_a_folder_from_another_machine_is_within_tolerance(sweep_dir):
+    """"Another machine" faked here: numpy without its AVX2/AVX-512 paths sums and multiplies
+    otherwise, the FixTC run's energies move by ~1e-11 relative. The replay says so and passes
+    (exit 0), where a bit-for-bit check would fail for no physical reason."""
+    import os
+    import subprocess
+    import sys
+
+    df = read_runs(sweep_dir)
+    rid = int(df[df["controller"] == "fixtc"]["run_id"].iloc[1])
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL"}
+    out = subprocess.run([sys.executable, "-m", "fxst", "replay", str(sweep_dir), "--run",
+                          str(rid)], env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "within tolerance:" in out.stdout, out.stdout
+    assert "largest relative difference" in out.stdout
 
 
 def test_replay_cli_writes_run_and_html(tmp_path, bench_dir, capsys):
@@ -83,7 +131,7 @@ def test_replay_cli_writes_run_and_html(tmp_path, bench_dir, capsys):
     assert main(["replay", str(bench_dir), "--run", "5", "--out", str(run_dir),
                  "--html", str(html)]) == 0
     out = capsys.readouterr().out
-    assert "bit for bit" in out
+    assert "exact: all" in out and "bit for bit" in out
     assert sorted(p.name for p in run_dir.iterdir()) == ["config.json", "metrics.json",
                                                          "trajectory.npz"]
     assert html.stat().st_size > 10_000 and b"<html" in html.read_bytes()[:2000].lower()

@@ -5,6 +5,11 @@ metrics are accumulated tick by tick as in the batch (:class:`fxst.running_metri
 and a batch column and the same run alone are the same computation (:mod:`fxst.engine`; sensor
 noise is one draw per tick shared by a batch's columns), so they equal the row's bit for bit;
 for a bench row the scores and the cost are recomputed too.
+
+On the machine that wrote the folder a replay is ``"exact"``. A folder written on another
+machine (another CPU, other builds of numpy / Pinocchio) is judged by :func:`fxst.tolerance.compare`
+per value: ``"close"`` when every value that is not bit for bit equal is within its tolerance,
+``"different"`` otherwise (docs/bench.md "Replay").
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from fxst.errors import UsageError
 from fxst.metrics import Metrics
 from fxst.scenario import Scenario
 from fxst.simulation import RunResult, simulate
+from fxst.tolerance import Verdict, compare, relative_difference, worst
 
 __all__ = ["Replay", "find_row", "replay", "same"]
 
@@ -34,7 +40,10 @@ class Replay:
     """A replayed run: its id, the folder's kind (``"sweep"`` / ``"bench"``), how it was rerun
     (``"simulate"``), the result (trajectory at every control tick), the metrics
     as the engine accumulates them, and every compared column ``(name, row value, replay
-    value)`` with the names of those that differ (empty: bit for bit)."""
+    value)`` with the names of those that are not bit for bit equal (``mismatches``) and of
+    those beyond their tolerance (``different``, a subset); ``verdict`` is the worst
+    :func:`fxst.tolerance.compare` over the columns (``"exact"``: bit for bit) and
+    ``max_relative_difference`` the largest ``|replay − row| / |row|`` (0 when exact)."""
 
     run_id: int
     kind: str
@@ -43,6 +52,9 @@ class Replay:
     metrics: Metrics
     compared: tuple[tuple[str, Any, Any], ...]
     mismatches: tuple[str, ...]
+    different: tuple[str, ...] = ()
+    verdict: Verdict = "exact"
+    max_relative_difference: float = 0.0
 
 
 def find_row(path: str | Path, run_id: int):  # -> tuple[pandas.Series, str, DataFrame]
@@ -106,4 +118,10 @@ def replay(path: str | Path, run_id: int) -> Replay:
             values["failure"] = row["failure"]
     compared = tuple((k, row[k], v) for k, v in values.items() if k in row.index)
     bad = tuple(k for k, a, b in compared if not same(a, b))
-    return Replay(run_id, kind, method, res, metrics, compared, bad)
+    period = scenario.dt_s if scenario.control_period_s is None else scenario.control_period_s
+    verdicts = {k: compare(k, b, a, control_period_s=period) for k, a, b in compared}
+    return Replay(run_id, kind, method, res, metrics, compared, bad,
+                  different=tuple(k for k, v in verdicts.items() if v == "different"),
+                  verdict=worst(list(verdicts.values())),
+                  max_relative_difference=max((relative_difference(b, a)
+                                               for _, a, b in compared), default=0.0))

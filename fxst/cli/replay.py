@@ -1,5 +1,6 @@
-"""``fxst replay``: rerun one run of a sweep or bench folder exactly, check it against its row,
-write it as a run folder, show it in meshcat."""
+"""``fxst replay``: rerun one run of a sweep or bench folder, compare it with its row (exact,
+within tolerance, different: :mod:`fxst.tolerance`), write it as a run folder, show it in
+meshcat."""
 
 from __future__ import annotations
 
@@ -17,9 +18,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "replay", help="rerun one run of a sweep or bench folder exactly",
         description="Rerun the run --run ID of a sweep or bench folder from the full scenario "
-        "its row carries, check that its metrics equal the row's bit for bit (exit status 1 "
-        "if not), and optionally write it as a run folder (--out), show it live in meshcat "
-        "(--view) or as one HTML file (--html).")
+        "its row carries and compare its metrics with the row's: exact (bit for bit, as on "
+        "the machine that wrote the folder), within tolerance (a folder from another machine: "
+        "relative 1e-6 on sums and integrals, 1e-7 rad on errors, 2 control periods on "
+        "times, failures equal), or different (exit status 1); optionally write it as a run "
+        "folder (--out), show it live in meshcat (--view) or as one HTML file (--html).")
     p.add_argument("dir", metavar="DIR", help="a folder written by fxst sweep or fxst bench")
     p.add_argument("--run", type=nonnegative_int, required=True, metavar="ID",
                    help="the run's run_id")
@@ -31,6 +34,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="overwrite --out / --html if they exist")
     add_view_arguments(p)
     p.set_defaults(func=replay_command)
+
+
+def _shown(x: object) -> str:
+    """A value as Python writes it (a numpy scalar as a plain float, all its digits)."""
+    return repr(x.item() if hasattr(x, "item") else x)
 
 
 def replay_command(args: argparse.Namespace) -> int:
@@ -51,14 +59,22 @@ def replay_command(args: argparse.Namespace) -> int:
     if r.result.trajectory.failure:
         print(f"FAILED: {r.result.trajectory.failure}")
     n = len(r.compared)
-    if r.mismatches:
-        print(f"{len(r.mismatches)} of {n} values differ from the row:")
+    what = f"metrics per joint, failure{', scores, cost' if r.kind == 'bench' else ''}"
+    if r.verdict == "exact":
+        print(f"exact: all {n} compared values ({what}) equal the row's, bit for bit")
+    else:
+        worst_rel = f"largest relative difference {r.max_relative_difference:.3g}"
+        if r.verdict == "close":
+            print(f"within tolerance: {len(r.mismatches)} of {n} values are not bit for bit "
+                  f"equal to the row's, all within their tolerance ({worst_rel}); expected for "
+                  "a folder written on another machine, a bug on the one that wrote it")
+        else:
+            print(f"different: {len(r.different)} of {n} values are beyond their tolerance "
+                  f"({worst_rel}):")
         for k, a, b in r.compared:
             if k in r.mismatches:
-                print(f"  {k}: row {a!r}, replay {b!r}")
-    else:
-        print(f"all {n} compared values (metrics per joint, failure"
-              f"{', scores, cost' if r.kind == 'bench' else ''}) equal the row's, bit for bit")
+                mark = "  (beyond tolerance)" if k in r.different else ""
+                print(f"  {k}: row {_shown(a)}, replay {_shown(b)}{mark}")
     if args.out is not None:
         write_run(r.result, args.out)
         print(f"wrote {args.out}")
@@ -69,4 +85,4 @@ def replay_command(args: argparse.Namespace) -> int:
         from fxst.cli.view import play_live
 
         play_live(r.result, args.port, args.speed, args.open, file=sys.stdout)
-    return 1 if r.mismatches else 0
+    return 1 if r.verdict == "different" else 0
