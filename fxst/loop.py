@@ -31,12 +31,13 @@ from fxst.clock import Clock
 from fxst.controllers.base import Controller, ControlOutput
 from fxst.dynamics import Dynamics
 from fxst.errors import FxstError
-from fxst.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
+from fxst.failures import CONTROLLER_ERROR, DIVERGED, TIMED_OUT, FailureTracker
 from fxst.plant import Plant
 from fxst.recorder import Recorder
 from fxst.reference import Reference
 from fxst.running_metrics import RunningMetrics
 from fxst.sensors import Sensor
+from fxst.timeout import RunTimeout
 
 __all__ = ["LoopOutcome", "run_loop", "REFERENCE_BLOCK_TICKS"]
 
@@ -140,6 +141,9 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                 x = controller.reset(nominal, qm, vm, em, dem)
             except FxstError:
                 raise  # a gain or setting this robot does not accept: bad input
+            except RunTimeout as exc:  # fxst.timeout's alarm: the call did not return in time
+                return LoopOutcome((f"controller {name!r} did not return: {exc}",) * n_runs,
+                                   np.zeros(n_runs), e0, (TIMED_OUT,) * n_runs)
             except (Exception, SystemExit) as exc:  # user code may raise anything: all fail
                 reason = f"controller {name!r} raised {type(exc).__name__} in reset: {exc}"
                 return LoopOutcome((reason,) * n_runs, np.zeros(n_runs), e0,
@@ -150,6 +154,11 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
             if getattr(u, "shape", None) != (nv, n_runs):
                 raise ValueError(f"torque has shape {getattr(u, 'shape', None)}, expected "
                                  f"{(nv, n_runs)}")
+        except RunTimeout as exc:  # fxst.timeout's alarm: the call did not return in time
+            failures.fail(failures.alive, f"controller {name!r} did not return: {exc}", t,
+                          q_good, v_good, TIMED_OUT)
+            out = ControlOutput(u=zeros)
+            u = zeros
         except (Exception, SystemExit) as exc:  # user code may raise anything: runs fail
             failures.fail(failures.alive, f"controller {name!r} raised {type(exc).__name__}: "
                           f"{exc}", t, q_good, v_good, CONTROLLER_ERROR)
@@ -176,6 +185,9 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
         q_good, v_good = q, v
         try:
             x = x + period * controller.derivative(t, qm, vm, em, dem, u, x, out)
+        except RunTimeout as exc:  # fxst.timeout's alarm: the call did not return in time
+            failures.fail(failures.alive, f"controller {name!r} did not return: {exc}", t,
+                          q_good, v_good, TIMED_OUT)
         except (Exception, SystemExit) as exc:
             failures.fail(failures.alive, f"controller {name!r} raised {type(exc).__name__}: "
                           f"{exc}", t, q_good, v_good, CONTROLLER_ERROR)

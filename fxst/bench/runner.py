@@ -35,6 +35,7 @@ from fxst.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult
 from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
+from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
            "chunk_rows", "run_bench", "MAX_JOINTS"]
@@ -211,7 +212,8 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
               tasks: Sequence[str] | None = None, workers: int | None = None,
               dask: str | None = None, dask_workers: int = 2, force: bool = False,
               progress: bool = True, leaderboard: bool = True,
-              stream: TextIO | None = None) -> BenchOutcome:
+              stream: TextIO | None = None,
+              run_timeout_s: float | None = RUN_TIMEOUT_S) -> BenchOutcome:
     """Run (or resume) the bench into ``out`` and write its leaderboard.
 
     Args:
@@ -222,6 +224,8 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         workers: local worker processes (default one per core); ``dask``: ``"local"`` or a
             scheduler address.
         force: start a folder of another bench afresh.
+        run_timeout_s: wall-time limit of a run, s (None: none; see
+            :func:`fxst.sweep.execute.simulate_limited`).
 
     Bad input (BenchError, ControllerError, …) is raised before anything is written.
     """
@@ -255,8 +259,8 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         if c.setup_error:
             bdir.write_chunk(c.chunk_id, chunk_rows(st, c, None, quick))
     sim = [c for c in todo if not c.setup_error]
-    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1, None)
-                 for c in sim]
+    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1, None,
+                           run_timeout_s) for c in sim]
     n_total = sum(len(c.run_ids) for c in chunks)
     bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
                disable=not progress, dynamic_ncols=True)

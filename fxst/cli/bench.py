@@ -6,7 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from fxst.cli.common import name_list, positive_int
+from fxst.cli.common import RUN_TIMEOUT_HELP, name_list, positive_int, run_timeout
+from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["add_parser", "bench_command"]
 
@@ -42,6 +43,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="start a folder holding another bench "
                    "(or a leaderboard, with --compare) afresh")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
+                   help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
+                                                "on --dask"))
     p.set_defaults(func=bench_command)
 
 
@@ -80,7 +84,7 @@ def bench_command(args: argparse.Namespace) -> int:
     out = run_bench(args.out, controllers=controllers, suite=args.suite, quick=args.quick,
                     tasks=tasks, workers=args.workers, dask=args.dask,
                     dask_workers=args.dask_workers, force=args.force,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, run_timeout_s=args.run_timeout)
     if out.n_failed:
         print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
               file=sys.stderr)

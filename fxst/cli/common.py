@@ -6,7 +6,12 @@ import argparse
 import math
 
 __all__ = ["float_list", "positive_float", "positive_int", "nonnegative_int", "gain_pair",
-           "name_list"]
+           "name_list", "run_timeout", "RUN_TIMEOUT_HELP"]
+
+#: The help of ``--run-timeout`` (run, sweep, bench, tune); ``{default}`` is the command's.
+RUN_TIMEOUT_HELP = ("wall-time limit of one run, s, or 'none': a run past it (a controller "
+                    "that does not return) is failed as timed_out, the others go on "
+                    "(default {default})")
 
 
 def float_list(text: str) -> tuple[float, ...]:
@@ -68,3 +73,18 @@ def name_list(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of names "
                                          "(e.g. joint1,joint2)")
     return names
+
+
+def run_timeout(text: str) -> float | None:
+    """``--run-timeout``: a finite number of seconds > 0, or ``"none"`` (no limit: None)."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        val = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds or 'none'"
+                                         ) from None
+    if not (math.isfinite(val) and val > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds or "
+                                         "'none'")
+    return val

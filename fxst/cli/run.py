@@ -11,7 +11,15 @@ from pathlib import Path
 import numpy as np
 
 from fxst.catalog import find_entry, load_robot
-from fxst.cli.common import float_list, gain_pair, name_list, positive_float, positive_int
+from fxst.cli.common import (
+    RUN_TIMEOUT_HELP,
+    float_list,
+    gain_pair,
+    name_list,
+    positive_float,
+    positive_int,
+    run_timeout,
+)
 from fxst.cli.view import add_view_arguments
 from fxst.disturbance import zero as zero_disturbance
 from fxst.errors import ScenarioError, UsageError
@@ -24,6 +32,7 @@ from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import PLANTS, Scenario, resolve, robot_defaults
 from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
+from fxst.timeout import RunTimeout, time_limit
 
 __all__ = ["add_parser", "scenario_from_args", "print_metrics"]
 
@@ -43,6 +52,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--view", action="store_true", help="then play the run in the browser "
                    "(meshcat on 127.0.0.1, as `fxst view`; Ctrl-C to stop); with --port, "
                    "--speed, --open")
+    p.add_argument("--run-timeout", type=run_timeout, metavar="S",
+                   help=RUN_TIMEOUT_HELP.format(default="none"))
     add_view_arguments(p, speed_default=None)
     p.set_defaults(func=run_command)
 
@@ -280,10 +291,18 @@ def run_command(args: argparse.Namespace) -> int:
     out_existed = args.out is not None and Path(args.out).exists()
     out = prepare_out_dir(args.out, args.force) if args.out is not None else None
     try:
-        with np.errstate(all="ignore"):  # a diverging run is reported as FAILED, not warned
+        # a diverging run is reported as FAILED, not warned; a controller that does not return
+        # within --run-timeout as FAILED (timed_out) too
+        with np.errstate(all="ignore"), time_limit(args.run_timeout):
             result = simulate(run)
         if out is not None:
             write_run(result, out)
+    except RunTimeout as exc:  # the limit passed in fxst's code: no result to show
+        if out is not None and not out_existed:
+            _remove_if_empty(out)
+        sys.stderr.write(f"fxst run: FAILED (timed_out): the run did not finish: {exc} "
+                         "(--run-timeout)\n")
+        return 1
     except BaseException:
         if out is not None and not out_existed:
             _remove_if_empty(out)  # leave no empty run folder behind

@@ -20,8 +20,16 @@ import re
 from pathlib import Path
 from typing import Any
 
-from fxst.cli.common import float_list, name_list, nonnegative_int, positive_float
+from fxst.cli.common import (
+    RUN_TIMEOUT_HELP,
+    float_list,
+    name_list,
+    nonnegative_int,
+    positive_float,
+    run_timeout,
+)
 from fxst.errors import UsageError
+from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["add_parser", "spec_from_args"]
 
@@ -127,6 +135,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="worker processes of --dask local (default 2)")
     e.add_argument("--dask-timeout", type=positive_float, default=10.0, metavar="S",
                    help="give up connecting to the --dask scheduler after S seconds (default 10)")
+    e.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
+                   help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
+                                                "on --dask"))
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.add_argument("--no-plot", action="store_true", help="do not write convergence.png")
     p.set_defaults(func=sweep_command)
@@ -217,5 +228,5 @@ def sweep_command(args: argparse.Namespace) -> int:
     outcome = run_sweep(spec, args.out, workers=args.workers, threads=args.threads,
                         dask=args.dask, dask_workers=args.dask_workers,
                         progress=not args.no_progress, plot=not args.no_plot,
-                        dask_timeout_s=args.dask_timeout)
+                        dask_timeout_s=args.dask_timeout, run_timeout_s=args.run_timeout)
     return 0 if outcome.ok else 1

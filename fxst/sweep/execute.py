@@ -19,6 +19,15 @@ tied to the parent's thread that started the worker, so call :func:`run_local` f
 that lives as long as the sweep), and exits if the parent died before it asked. A Python
 exception inside a chunk is a bug: it is raised in the parent with the worker's traceback.
 
+Run time limit (``run_timeout_s``, :func:`simulate_limited`): a chunk's runs are computed
+together, so the chunk's loop is limited to ``run_timeout_s`` of wall time (:mod:`fxst.timeout`).
+When it passes, every run of the chunk is computed again alone, each limited to
+``run_timeout_s``: a run that passes it again is failed with kind ``timed_out``, the others get
+the numbers they have alone, which equal their columns' bit for bit. A controller that hangs on
+some states thus fails those runs only, at the cost of ``run_timeout_s`` for the chunk and for
+each hanging run. The limit is enforced where a chunk runs in its process's main thread (here, a
+local worker process); on Dask (tasks run in threads) it is not: a hanging run blocks its task.
+
 Threads (:mod:`fxst.threads`): a batch in this process gets the cores not busy with other work
 when it starts, so a busy machine costs a fair share, not a multiple. Threads are never
 oversubscribed: ``workers × threads ≤
@@ -36,6 +45,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import time
 import traceback
 import typing
 from collections import deque
@@ -48,15 +58,16 @@ import numpy as np
 
 from fxst.dynamics import default_threads
 from fxst.errors import MissingExtraError, SweepError
-from fxst.failures import INFRASTRUCTURE
+from fxst.failures import INFRASTRUCTURE, TIMED_OUT
 from fxst.metrics import Metrics
 from fxst.robot import Robot
 from fxst.scenario import Scenario
 from fxst.sweep.batch import BatchResult, simulate_batch
+from fxst.timeout import RunTimeout, time_limit
 
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
-           "undefined_metrics", "MAX_RETRIES", "WorkerError"]
+           "undefined_metrics", "MAX_RETRIES", "WorkerError", "simulate_limited"]
 
 #: How many times a chunk whose worker died is run again before its runs are marked failed.
 MAX_RETRIES = 2
@@ -66,20 +77,77 @@ _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 @dataclass(frozen=True)
 class ChunkTask:
-    """One chunk to simulate: its id, robot, scenarios, OpenMP threads, trajectory sampling."""
+    """One chunk to simulate: its id, robot, scenarios, OpenMP threads, trajectory sampling,
+    and the wall-time limit of a run in s (None: none; see :func:`simulate_limited`)."""
 
     chunk_id: int
     robot: Robot
     scenarios: tuple[Scenario, ...]
     threads: int | None = 1
     record_every: int | None = None
+    run_timeout_s: float | None = None
 
 
 def run_task(task: ChunkTask, progress: Callable[[float], None] | None = None
              ) -> tuple[int, BatchResult]:
     """Simulate one chunk (in whatever process this is called)."""
-    return task.chunk_id, simulate_batch(task.scenarios, task.robot, task.threads,
-                                         task.record_every, progress=progress)
+    if task.run_timeout_s is None:
+        return task.chunk_id, simulate_batch(task.scenarios, task.robot, task.threads,
+                                             task.record_every, progress=progress)
+    return task.chunk_id, simulate_limited(task.scenarios, task.robot, task.run_timeout_s,
+                                           task.threads, task.record_every, progress)
+
+
+def simulate_limited(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s: float,
+                     threads: int | None = None, record_every: int | None = None,
+                     progress: Callable[[float], None] | None = None) -> BatchResult:
+    """:func:`fxst.sweep.batch.simulate_batch` with a wall-time limit of ``run_timeout_s`` s
+    per run (see the module docstring): the batch within the limit, or every run again alone
+    within it, those that pass it again failed with kind ``timed_out``.
+
+    The result is that of the batch when no run timed out. Otherwise the runs' own results, in
+    order (``wall_time_s`` the whole time; recorded arrays ``(K, n, N)`` of the longest run, a
+    shorter one, which failed, padded with NaN). ``progress`` is not called for the reruns.
+    """
+    t0 = time.perf_counter()
+    try:
+        with time_limit(run_timeout_s):
+            res: BatchResult | None = simulate_batch(scenarios, robot, threads, record_every,
+                                                     progress=progress)
+    except RunTimeout as exc:  # it passed in fxst's code, not in the controller's
+        res, reason = None, f"the run did not finish: {exc}"
+    if res is not None and TIMED_OUT not in res.failure_kind:
+        return res
+    if len(scenarios) > 1:
+        parts = [simulate_limited([s], robot, run_timeout_s, 1, record_every)
+                 for s in scenarios]
+        return _joined(parts, time.perf_counter() - t0)
+    if res is not None:
+        return res
+    task = ChunkTask(0, robot, tuple(scenarios))
+    return dataclasses.replace(lost_chunk_result(task, reason), failure_kind=(TIMED_OUT,),
+                               wall_time_s=time.perf_counter() - t0)
+
+
+def _joined(parts: Sequence[BatchResult], wall_time_s: float) -> BatchResult:
+    """Single-run results as one batch (columns in order; shorter recordings NaN-padded)."""
+    longest = max(parts, key=lambda r: len(r.t))
+    trajectory: dict[str, np.ndarray] = {}
+    for name, arr in longest.trajectory.items():
+        cols = []
+        for r in parts:
+            col = np.full(arr.shape[:-1] + (1,), np.nan)
+            got = r.trajectory.get(name)
+            if got is not None:
+                col[:got.shape[0]] = got
+            cols.append(col)
+        trajectory[name] = np.concatenate(cols, axis=-1)
+    return BatchResult(metrics=tuple(m for r in parts for m in r.metrics),
+                       failure=tuple(f for r in parts for f in r.failure),
+                       t_fail_s=np.concatenate([r.t_fail_s for r in parts]),
+                       e0=np.concatenate([r.e0 for r in parts], axis=0),
+                       t=longest.t, trajectory=trajectory, wall_time_s=wall_time_s,
+                       failure_kind=tuple(k for r in parts for k in r.failure_kind))
 
 
 def local_layout(n_chunks: int, workers: int | None = None, threads: int | None = None,

@@ -31,6 +31,7 @@ from fxst.sweep.execute import (
 from fxst.sweep.report import failure_note, plot_convergence, summary_table
 from fxst.sweep.spec import MAX_RUNS, Plan, SweepSpec, plan
 from fxst.sweep.store import SweepDir, read_runs
+from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["SweepOutcome", "run_sweep"]
 
@@ -54,11 +55,13 @@ class SweepOutcome:
         return self.n_failed == 0
 
 
-def _tasks(p: Plan, chunk_ids: list[int], threads: int | None) -> list[ChunkTask]:
+def _tasks(p: Plan, chunk_ids: list[int], threads: int | None,
+           run_timeout_s: float | None) -> list[ChunkTask]:
     spec = p.spec
     every = spec.trajectory_every or None
     return [ChunkTask(c.chunk_id, p.robots[c.robot],
-                      tuple(p.runs[i].scenario for i in c.run_ids), threads, every)
+                      tuple(p.runs[i].scenario for i in c.run_ids), threads, every,
+                      run_timeout_s)
             for c in (p.chunks[i] for i in chunk_ids)]
 
 
@@ -66,7 +69,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
               threads: int | None = None, dask: str | None = None, dask_workers: int = 2,
               progress: bool = True, plot: bool = True, robots: dict[str, Robot] | None = None,
               stream: TextIO | None = None, max_runs: int = MAX_RUNS,
-              dask_timeout_s: float = 10.0) -> SweepOutcome:
+              dask_timeout_s: float = 10.0,
+              run_timeout_s: float | None = RUN_TIMEOUT_S) -> SweepOutcome:
     """Run (or resume) the sweep ``spec`` into the folder ``out``.
 
     Args:
@@ -79,6 +83,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         plot: write ``convergence.png`` at the end.
         stream: where the summary is printed (default ``sys.stdout``).
         max_runs: refuse a spec with more runs (counted before anything is expanded).
+        run_timeout_s: wall-time limit of a run, s (None: none): a run past it is failed
+            with kind ``timed_out``, the others of its chunk keep their numbers
+            (:func:`fxst.sweep.execute.simulate_limited`; not enforced on Dask).
 
     Bad input (spec values, an output folder of a different spec or not writable, another
     sweep holding the folder, an unreachable scheduler) raises a
@@ -104,7 +111,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         raise
     try:
         return _run(p, sdir, conn, t_start, stream, workers=workers, threads=threads,
-                    progress=progress, plot=plot)
+                    progress=progress, plot=plot, run_timeout_s=run_timeout_s)
     finally:
         sdir.close()
         if conn is not None:
@@ -113,7 +120,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
 
 def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
          stream: TextIO, *, workers: int | None, threads: int | None, progress: bool,
-         plot: bool) -> SweepOutcome:
+         plot: bool, run_timeout_s: float | None) -> SweepOutcome:
     """The sweep once its folder is open (and locked)."""
     done = sdir.done_chunks()
     if done and (note := sdir.version_change()):
@@ -142,10 +149,12 @@ def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
     computed = 0
     try:
         if conn is not None:
-            results = run_dask(_tasks(p, todo, threads or 1), conn.address, connection=conn)
+            results = run_dask(_tasks(p, todo, threads or 1, run_timeout_s), conn.address,
+                               connection=conn)
         else:
             n_workers, n_threads = local_layout(len(todo), workers, threads)
-            results = run_local(_tasks(p, todo, n_threads), n_workers, advance, on_event=event)
+            results = run_local(_tasks(p, todo, n_threads, run_timeout_s), n_workers, advance,
+                                on_event=event)
         for cid, result in results:
             chunk = p.chunks[cid]
             sdir.write_chunk(chunk, result)

@@ -1,0 +1,74 @@
+"""A wall-time limit on a run: an alarm that interrupts a controller call that never returns.
+
+:func:`time_limit` arms a ``SIGALRM`` timer (``signal.setitimer``) for the code in its
+``with`` block. When it expires, :class:`RunTimeout` is raised in whatever Python code is
+running: inside a plug-in's ``law`` / ``derivative`` / ``reset`` (fxst's loop then fails the
+alive columns with kind ``timed_out``, :data:`fxst.failures.TIMED_OUT`), or in fxst's own code
+(the caller then counts every run of the batch as timed out). A ``time.sleep``, a busy Python
+loop and a wait on a lock or socket are all interrupted; a C call that never returns to Python
+(a deadlock inside an extension) is not.
+
+Signals reach the main thread only, so the limit is enforced where a run or a chunk runs in its
+process's main thread: ``fxst run``, a sweep/bench in this process or in its local worker
+processes. In any other thread (a Dask worker runs its tasks in threads) :func:`time_limit`
+enforces nothing and says so (it yields False).
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+__all__ = ["RunTimeout", "RUN_TIMEOUT_S", "can_limit", "time_limit"]
+
+#: The default per-run limit of ``fxst sweep`` and ``fxst bench``, s (``fxst run``: none).
+RUN_TIMEOUT_S = 600.0
+
+
+class RunTimeout(BaseException):
+    """A run passed its wall-time limit (raised by :func:`time_limit`'s alarm).
+
+    A ``BaseException``, like ``KeyboardInterrupt``: a plug-in's ``except Exception`` does not
+    swallow it, and fxst's guards around user code catch it by name (failure kind
+    ``timed_out``). Its message: ``"the run time limit of S s passed"``.
+    """
+
+
+def can_limit() -> bool:
+    """True where :func:`time_limit` can enforce a limit (the main thread, a POSIX alarm)."""
+    return hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
+
+
+@contextmanager
+def time_limit(seconds: float | None) -> Iterator[bool]:
+    """Raise :class:`RunTimeout` in the code of the ``with`` block once it has run ``seconds``
+    s of wall time (None: no limit). Yields whether the limit is enforced (False outside the
+    main thread: see the module docstring). The alarm fires once; the previous ``SIGALRM``
+    handler is restored on exit.
+
+    Raises:
+        ValueError: ``seconds`` is not a positive number (a bug of the caller: the CLI checks).
+    """
+    if seconds is None or not can_limit():
+        yield False
+        return
+    if not seconds > 0:
+        raise ValueError(f"time_limit({seconds!r}): the limit must be > 0 s")
+    armed = [True]
+
+    def on_alarm(signum: int, frame: FrameType | None) -> None:
+        if armed[0]:
+            armed[0] = False
+            raise RunTimeout(f"the run time limit of {seconds:g} s passed")
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield True
+    finally:
+        armed[0] = False  # an alarm arriving now is ignored
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
