@@ -16,8 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from tqdm import tqdm
-
 from fxst.robot import Robot
 from fxst.sweep.execute import (
     ChunkTask,
@@ -122,6 +120,8 @@ def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
          stream: TextIO, *, workers: int | None, threads: int | None, progress: bool,
          plot: bool, run_timeout_s: float | None) -> SweepOutcome:
     """The sweep once its folder is open (and locked)."""
+    from tqdm import tqdm  # not at import: ``import fxst.sweep`` stays light
+
     done = sdir.done_chunks()
     if done and (note := sdir.version_change()):
         print(f"warning: {note}", file=sys.stderr)

@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import qmc
 
 from fxst.errors import UsageError
 from fxst.scenario import ResolvedRun, Scenario, resolve, robot_defaults
@@ -102,6 +101,8 @@ class EvalSet:
 def initial_errors(evalset: EvalSet, nv: int) -> np.ndarray:
     """The set's initial errors ``e0`` (rad), ``(count, nv)``: a seeded, scrambled Latin
     hypercube in ``[−band, band]^nv``, the same on every machine."""
+    from scipy.stats import qmc  # ~1 s to import: only when a set is drawn, not for --help
+
     unit = qmc.LatinHypercube(d=nv, seed=evalset.seed).random(evalset.count)
     return (2.0 * unit - 1.0) * evalset.band_rad
 
