@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import signal
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
@@ -47,7 +48,8 @@ def time_limit(seconds: float | None) -> Iterator[bool]:
     """Raise :class:`RunTimeout` in the code of the ``with`` block once it has run ``seconds``
     s of wall time (None: no limit). Yields whether the limit is enforced (False outside the
     main thread: see the module docstring). The alarm fires once; the previous ``SIGALRM``
-    handler is restored on exit.
+    handler is restored on exit, and a timer that was running (another limit, a test
+    harness's) is re-armed with the time it had left (at once if that passed meanwhile).
 
     Raises:
         ValueError: ``seconds`` is not a positive number (a bug of the caller: the CLI checks).
@@ -65,10 +67,14 @@ def time_limit(seconds: float | None) -> Iterator[bool]:
             raise RunTimeout(f"the run time limit of {seconds:g} s passed")
 
     previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    t0 = time.monotonic()
+    left, interval = signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         yield True
     finally:
         armed[0] = False  # an alarm arriving now is ignored
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+        if left > 0:
+            signal.setitimer(signal.ITIMER_REAL, max(1e-6, left - (time.monotonic() - t0)),
+                             interval)

@@ -137,3 +137,21 @@ def test_the_limit_interrupts_python_code_and_is_disarmed_after():
     time.sleep(0.4)  # the alarm of a block that ended does not fire
     with time_limit(None) as enforced:
         assert not enforced
+
+
+def test_a_timer_running_before_is_re_armed():
+    import signal
+
+    fired = []
+    old = signal.signal(signal.SIGALRM, lambda *a: fired.append(time.monotonic()))
+    try:
+        t0 = time.monotonic()
+        signal.setitimer(signal.ITIMER_REAL, 0.5)
+        with time_limit(5.0):
+            time.sleep(0.1)
+        assert not fired and signal.getitimer(signal.ITIMER_REAL)[0] > 0.2
+        time.sleep(1.0)
+        assert len(fired) == 1 and 0.4 < fired[0] - t0 < 0.9
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)

@@ -32,7 +32,8 @@ import numpy as np
 from fxst.controllers.params import GainRange, default_params, params_to_dict
 from fxst.errors import MissingExtraError, UsageError
 from fxst.scenario import ResolvedRun, Scenario, resolve
-from fxst.sweep.batch import simulate_batch
+from fxst.sweep.execute import simulate_limited
+from fxst.timeout import RUN_TIMEOUT_S
 from fxst.tune.objective import Objective, RunCosts, run_costs
 from fxst.tune.sets import Condition, EvalSet
 
@@ -189,7 +190,7 @@ def evaluate(config: TuneConfig, base: ResolvedRun, gains: dict[str, Any], evals
     e0s: list[np.ndarray] = []
     by_cond: dict[str, float] = {}
     for i, (cond, scenarios) in enumerate(batches(base, evalset, gains)):
-        res = simulate_batch(scenarios, base.robot, threads=threads)
+        res = simulate_limited(scenarios, base.robot, RUN_TIMEOUT_S, threads)  # a hang: failed
         costs = run_costs(config.objective, res, config.duration_s)
         parts.append(costs)
         e0s.append(res.e0)
