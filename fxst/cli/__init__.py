@@ -41,8 +41,8 @@ class ArgumentParser(argparse.ArgumentParser):
                    describe: Callable[[], tuple[str, str]]) -> None:
         """Set ``action``'s ``(metavar, help)`` from ``describe()`` only when this parser's help
         is printed: a text that needs a heavy module (``fxst tune --objective`` lists
-        :data:`fxst.tune.OBJECTIVES`, whose package imports ``scipy.stats``) then costs nothing
-        when the parser is built, for ``fxst --help`` or any other command."""
+        :data:`fxst.tune.OBJECTIVES`, whose package imports the sweep store and pyarrow) costs
+        nothing when the parser is built, for ``fxst --help`` or any other command."""
         self._deferred.append((action, describe))
 
     def format_help(self) -> str:
