@@ -99,18 +99,24 @@ def test_replay_reports_one_ulp_as_within_tolerance(tmp_path, sweep_dir, capsys)
     assert 0 < r.max_relative_difference < 1e-15
 
 
-def _has_avx2() -> bool:
+#: numpy's SIMD paths beyond SSE4 (group names of numpy >= 2.4, single names of older ones)
+WIDE_SIMD = ("X86_V3", "X86_V4", "AVX512F", "AVX512CD", "AVX512_SKX", "AVX512_CLX", "AVX512_CNL",
+             "AVX512_ICL", "AVX2", "FMA3")
+
+
+def _wide_simd() -> str:
+    """The features of :data:`WIDE_SIMD` this numpy has found on this CPU (space-separated)."""
     try:
         from numpy._core._multiarray_umath import __cpu_features__
     except ImportError:  # numpy < 2
         from numpy.core._multiarray_umath import __cpu_features__
-    return bool(__cpu_features__.get("AVX2"))
+    return " ".join(f for f in WIDE_SIMD if __cpu_features__.get(f))
 
 
-@pytest.mark.skipif(not _has_avx2(), reason="needs an x86-64 CPU with AVX2 to fake another one")
+@pytest.mark.skipif(not _wide_simd(), reason="needs an x86-64 CPU with AVX2 to fake another one")
 def test_replay_of_a_folder_from_another_machine_is_within_tolerance(sweep_dir):
     """"Another machine" faked here: numpy without its AVX2/AVX-512 paths sums and multiplies
-    otherwise, the FixTC run's energies move by ~1e-11 relative. The replay says so and passes
+    otherwise, the FixTC run's energies move by ~4e-11 relative. The replay says so and passes
     (exit 0), where a bit-for-bit check would fail for no physical reason."""
     import os
     import subprocess
@@ -118,7 +124,7 @@ def test_replay_of_a_folder_from_another_machine_is_within_tolerance(sweep_dir):
 
     df = read_runs(sweep_dir)
     rid = int(df[df["controller"] == "fixtc"]["run_id"].iloc[1])
-    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL"}
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": _wide_simd()}
     out = subprocess.run([sys.executable, "-m", "fxst", "replay", str(sweep_dir), "--run",
                           str(rid)], env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stdout + out.stderr
