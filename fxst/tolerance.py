@@ -1,121 +1,168 @@
-"""How close two machines' numbers of the same run must be: one rule per kind of quantity.
+"""How far a number computed on another machine may be from the one frozen here: one rule per
+kind of quantity, used by ``fxst replay`` and the golden tests.
 
-On one machine fxst is deterministic bit for bit. Across machines floating point is not: SIMD
-width, FMA contraction and library builds change the last bits of a sum or of ``sin``, and a
-sliding-mode controller at its noise floor turns those bits into a different (equally valid)
-chattering sequence. So a number made elsewhere is compared with a tolerance set by what the
-quantity is, never by one global ``rtol``:
+Same machine, same command: the same numbers bit for bit (fxst's determinism). Another CPU or
+another build of numpy / Pinocchio / BLAS takes other SIMD paths, fuses other multiply-adds and
+sums in another order, so the last bits move — and a sliding-mode controller at its noise floor
+turns them into another chattering sequence of the same size (measured on the golden cases,
+``tests/test_golden.py``: energies up to 1.2e-3 of the run's total apart, an accuracy at the
+1e-9 rad floor 3 % apart, convergence times equal). So each quantity (picked by its name, a
+``_j<i>`` joint suffix and a ``score_`` prefix read through) is compared by what it is:
 
 ======================  ====================================================================
-kind                    rule (``w`` the reference value, ``g`` the other one)
+rule                    ``|got − want| ≤`` (``s`` the scale: ``|want|``, or for a per-joint
+                        quantity the run's ``Σ_i |want_i|`` when the caller gives it)
 ======================  ====================================================================
-``exact``               equal (failure status, counts)
-``time``                ``|g − w| ≤ 2`` control periods (a threshold crossing moves by a tick
-                        when the error sits at the tolerance)
-``error``               ``|g − w| ≤ 1e-8 rad + 1e-4 |w|`` (errors and accuracies: FixTC's
-                        floor is ~1e-9 rad, where nothing physical differs)
-``peak``                ``|g − w| ≤ 1e-6 |w|`` (the peak torque is set in the transient)
-``error_integral``      ``|g − w| ≤ 1e-5 Σ|w|`` over the run's joints (∫|e|, ∫e², ...)
-``torque_integral``     ``|g − w| ≤ 2e-2 Σ|w|`` over the run's joints (∫u², chattering, total
-                        variation: the chattering at the floor is a different sequence)
-``position``            ``|g − w| ≤ 1e-6`` rad (a final position)
-``velocity``            ``|g − w| ≤ 1e-3`` rad/s (a final velocity: it chatters at the floor)
+``time``                2 control periods (a tick at which an error crosses a tolerance moves
+                        by one when the error sits at the tolerance)
+``error``               ``1e-8 rad + 1e-4 |want|`` (errors, accuracies: FixTC's floor is
+                        ~1e-9 rad, where nothing physical differs)
+``position``            ``1e-6`` rad (a final position)
+``velocity``            ``1e-3`` rad/s (a final velocity: it chatters at the floor)
+``peak``                ``1e-6 s`` (a peak torque is set in the transient)
+``error_integral``      ``1e-5 s`` (∫|e|, ∫e², ∫t|e|, the tracking cost)
+``torque_integral``     ``2e-2 s`` (∫u², chattering, total variation, the effort and total cost:
+                        the chattering at the floor is another sequence)
+``relative``            ``1e-6 s`` (any other number)
 ======================  ====================================================================
 
-The bounds are set with a margin over what a perturbation of rounding size does to the numbers
-of the golden cases (``tests/test_golden.py`` gives the measured figures).
+Strings and booleans (``failure``, ``failure_kind``) must be equal. ``"exact"`` means equal bit
+for bit (NaN equals NaN, None equals NaN: a missing per-joint value), ``"close"`` within the
+rule, ``"different"`` beyond it. Each bound is at least twice what a rounding-size perturbation
+(numpy on its baseline SIMD kernels, or ``x0`` moved by one ulp) does to the golden cases.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
-__all__ = ["KINDS", "Verdict", "Comparison", "kind_of", "compare", "worst"]
+import numpy as np
 
-#: ``(atol, rtol, scale)`` per kind: ``|g − w| ≤ atol + rtol · s`` with ``s = |w|`` ("self") or
-#: ``Σ|w|`` over the joints ("total"); ``time``'s atol is in control periods.
-KINDS: dict[str, tuple[float, float, str]] = {
-    "exact": (0.0, 0.0, "self"),
-    "time": (2.0, 0.0, "self"),
-    "error": (1e-8, 1e-4, "self"),
-    "peak": (0.0, 1e-6, "self"),
-    "error_integral": (0.0, 1e-5, "total"),
-    "torque_integral": (0.0, 2e-2, "total"),
-    "position": (1e-6, 0.0, "self"),
-    "velocity": (1e-3, 0.0, "self"),
-}
+__all__ = ["Verdict", "EXACT", "CLOSE", "DIFFERENT", "RULES", "TIME_PERIODS", "rule",
+           "bound", "compare", "relative_difference", "worst"]
 
 Verdict = Literal["exact", "close", "different"]
+EXACT: Verdict = "exact"
+CLOSE: Verdict = "close"
+DIFFERENT: Verdict = "different"
 
+#: ``rule → (atol, rtol)``: ``|got − want| ≤ atol + rtol · scale`` (``time``: see
+#: :data:`TIME_PERIODS`)
+RULES: dict[str, tuple[float, float]] = {
+    "error": (1e-8, 1e-4),
+    "position": (1e-6, 0.0),
+    "velocity": (1e-3, 0.0),
+    "peak": (0.0, 1e-6),
+    "error_integral": (0.0, 1e-5),
+    "torque_integral": (0.0, 2e-2),
+    "relative": (0.0, 1e-6),
+}
+#: times (a tick where an error crosses a tolerance) may move by this many control periods
+TIME_PERIODS = 2
+
+#: name prefix → rule, first match wins (after ``score_`` and ``_j<i>`` are stripped)
 _PREFIXES = (
-    ("convergence_time", "time"), ("settling_time", "time"), ("saturated_time", "time"),
-    ("t_fail", "time"),
-    ("accuracy", "error"), ("max_abs_error", "error"), ("rmse", "error"), ("e0", "exact"),
+    ("velocity_limit_violation", "time"), ("t_fail", "time"),
+    ("accuracy", "error"), ("max_abs_error", "error"), ("max_error", "error"),
+    ("rmse", "error"),
+    ("q_final", "position"), ("v_final", "velocity"),
     ("peak_torque", "peak"),
     ("iae", "error_integral"), ("ise", "error_integral"), ("itae", "error_integral"),
-    ("e_sum", "error_integral"),
+    ("e_sum", "error_integral"), ("cost_tracking", "error_integral"),
     ("energy", "torque_integral"), ("chattering", "torque_integral"),
     ("total_variation", "torque_integral"), ("u_sum", "torque_integral"),
-    ("q_final", "position"), ("v_final", "velocity"),
+    ("cost", "torque_integral"),
 )
+_ORDER = {EXACT: 0, CLOSE: 1, DIFFERENT: 2}
 
 
-def kind_of(name: str) -> str:
-    """The kind of the quantity ``name`` (a Metrics field, a score or a golden key; ``score_``
-    and ``cost`` prefixes are read through), ``"exact"`` when it is none of the known ones."""
-    base = name.removeprefix("score_")
+def rule(name: str) -> str:
+    """The rule of a numeric quantity (see the module docstring): ``"time"`` for names ending
+    in ``_time_s``, else by prefix, ``"relative"`` for the rest."""
+    base = re.sub(r"_j\d+$", "", name.removeprefix("score_"))
+    if base.endswith("_time_s"):
+        return "time"
     for prefix, kind in _PREFIXES:
         if base.startswith(prefix):
             return kind
-    if base.startswith("cost"):
-        return "error_integral"  # the run cost is dominated by the tracking integral
-    return "exact"
+    return "relative"
 
 
-@dataclass(frozen=True)
-class Comparison:
-    """One quantity compared: its verdict and the largest difference relative to the bound's
-    scale (``|g − w| / s``; 0 when equal)."""
-
-    name: str
-    verdict: Verdict
-    max_rel_diff: float
-
-
-def compare(name: str, got: Sequence[float], want: Sequence[float], *,
-            control_period_s: float = 1e-4, kind: str | None = None) -> Comparison:
-    """Compare the per-joint values ``got`` with the reference ``want`` (same length; NaN equals
-    NaN, inf equals inf) by the rule of ``kind`` (default :func:`kind_of` ``(name)``)."""
-    kind = kind or kind_of(name)
-    atol, rtol, scale = KINDS[kind]
+def bound(name: str, want: float, *, scale: float | None = None,
+          control_period_s: float | None = None) -> float:
+    """The largest ``|got − want|`` that is ``"close"`` for ``name`` (``scale``: the per-joint
+    total ``Σ|want_i|``, default ``|want|``; ``control_period_s`` needed for times)."""
+    kind = rule(name)
     if kind == "time":
-        atol *= control_period_s
-    g = [float(x) for x in got]
-    w = [float(x) for x in want]
-    if len(g) != len(w):
-        return Comparison(name, "different", math.inf)
-    total = sum(abs(x) for x in w if math.isfinite(x))
-    verdict: Verdict = "exact"
-    worst_rel = 0.0
-    for a, b in zip(g, w, strict=True):
-        if a == b or (math.isnan(a) and math.isnan(b)):
-            continue
-        if not (math.isfinite(a) and math.isfinite(b)):
-            return Comparison(name, "different", math.inf)
-        s = total if scale == "total" else abs(b)
-        diff = abs(a - b)
-        worst_rel = max(worst_rel, diff / s if s > 0 else math.inf)
-        verdict = "close" if diff <= atol + rtol * s else "different"
-        if verdict == "different":
-            return Comparison(name, verdict, worst_rel)
-    return Comparison(name, verdict, worst_rel)
+        if control_period_s is None:
+            raise ValueError(f"compare({name!r}): a time needs the run's control period")
+        return TIME_PERIODS * control_period_s * (1 + 1e-9)
+    atol, rtol = RULES[kind]
+    return atol + rtol * (abs(want) if scale is None else scale)
 
 
-def worst(comparisons: Sequence[Comparison]) -> Verdict:
-    """The overall verdict of several comparisons (``different`` > ``close`` > ``exact``)."""
-    verdicts = {c.verdict for c in comparisons}
-    return "different" if "different" in verdicts else "close" if "close" in verdicts \
-        else "exact"
+def _number(x: Any) -> float | None:
+    """``x`` as a float (None → NaN), or None if it is not a number (a string, a bool)."""
+    if x is None:
+        return math.nan
+    if isinstance(x, bool | np.bool_ | str):
+        return None
+    if isinstance(x, int | float | np.integer | np.floating):
+        return float(x)
+    return None
+
+
+def relative_difference(got: Any, want: Any) -> float:
+    """``|got − want| / |want|`` of two numbers (0 if both are equal or both NaN; ``inf`` if
+    ``want`` is 0 or not finite and ``got`` differs, or one is NaN and not the other); for
+    anything else 0 if equal, else ``inf``."""
+    g, w = _number(got), _number(want)
+    if g is None or w is None:
+        return 0.0 if got == want else math.inf
+    if (math.isnan(g) and math.isnan(w)) or g == w:
+        return 0.0
+    if not (math.isfinite(g) and math.isfinite(w)) or w == 0.0:
+        return math.inf
+    return abs(g - w) / abs(w)
+
+
+def worst(verdicts: Sequence[Verdict]) -> Verdict:
+    """The worst of some verdicts (``"exact"`` for none)."""
+    return max(verdicts, key=_ORDER.__getitem__, default=EXACT)
+
+
+def compare(name: str, got: Any, want: Any, control_period_s: float | None = None, *,
+            scale: float | None = None) -> Verdict:
+    """How ``got`` (recomputed) compares with ``want`` (frozen) under the rule of ``name``.
+
+    Args:
+        name: the quantity (a metric, ``<metric>_j<i>``, ``score_<metric>``, ``cost``,
+            ``failure``, ``q_final``, …), which picks the rule (:func:`rule`).
+        got, want: numbers (None counts as NaN), strings or booleans, or equal-length sequences
+            of them (per joint: the worst element counts, each scaled by ``Σ_i |want_i|``).
+        control_period_s: the run's control period, s; needed for times only.
+        scale: the scale of a relative bound (default ``|want|``; a sequence's own total).
+
+    Raises:
+        ValueError: a time compared without ``control_period_s`` (a bug of the caller).
+    """
+    if isinstance(got, Sequence | np.ndarray) and not isinstance(got, str):
+        if not isinstance(want, Sequence | np.ndarray) or isinstance(want, str) \
+                or len(got) != len(want):
+            return DIFFERENT
+        nums = [_number(w) for w in want]
+        total = sum(abs(w) for w in nums if w is not None and math.isfinite(w))
+        return worst([compare(name, g, w, control_period_s, scale=total if scale is None
+                              else scale) for g, w in zip(got, want, strict=True)])
+    g, w = _number(got), _number(want)
+    if g is None or w is None:  # a string or a boolean: equal or not
+        return EXACT if bool(got == want) else DIFFERENT
+    if (math.isnan(g) and math.isnan(w)) or g == w:
+        return EXACT
+    if not (math.isfinite(g) and math.isfinite(w)):
+        return DIFFERENT  # NaN against a number, inf against another value
+    ok = abs(g - w) <= bound(name, w, scale=scale, control_period_s=control_period_s)
+    return CLOSE if ok else DIFFERENT

@@ -64,9 +64,8 @@ def check_case(name: str, got: dict, want: dict) -> None:
     for key, w in want.items():
         if key == "failure":
             continue
-        c = compare(key, as_list(got[key]), as_list(w), control_period_s=CONTROL_PERIOD_S)
-        if c.verdict == "different":
-            bad.append(f"{name}.{key}: {got[key]!r} vs {w!r} ({c.max_rel_diff:.3g})")
+        if compare(key, as_list(got[key]), as_list(w), CONTROL_PERIOD_S) == "different":
+            bad.append(f"{name}.{key}: {got[key]!r} vs {w!r}")
     assert not bad, "\n".join(bad)
 
 
@@ -115,13 +114,13 @@ def test_tolerance_rules_can_fail(golden):
     total = sum(energy)
     over = [energy[0] + 2.1e-2 * total] + energy[1:]
     under = [energy[0] + 1.9e-2 * total] + energy[1:]
-    assert compare("energy_N2m2s", over, energy).verdict == "different"
-    assert compare("energy_N2m2s", under, energy).verdict == "close"
+    assert compare("energy_N2m2s", over, energy) == "different"
+    assert compare("energy_N2m2s", under, energy) == "close"
     acc = [float(x) for x in case["accuracy_rad"]]
-    assert compare("accuracy_rad", [acc[0] + 2e-8] + acc[1:], acc).verdict == "different"
-    assert compare("accuracy_rad", [acc[0] + 5e-9] + acc[1:], acc).verdict == "close"
+    assert compare("accuracy_rad", [acc[0] + 2e-8] + acc[1:], acc) == "different"
+    assert compare("accuracy_rad", [acc[0] + 5e-9] + acc[1:], acc) == "close"
     t = [float(x) for x in case["convergence_time_s"]]
-    assert compare("convergence_time_s", [t[0] + 3e-4] + t[1:], t,
-                   control_period_s=CONTROL_PERIOD_S).verdict == "different"
-    assert compare("convergence_time_s", t, t).verdict == "exact"
-    assert compare("peak_torque_Nm", [float("nan")], [1.0]).verdict == "different"
+    assert compare("convergence_time_s", [t[0] + 3e-4] + t[1:], t, CONTROL_PERIOD_S) \
+        == "different"
+    assert compare("convergence_time_s", t, t, CONTROL_PERIOD_S) == "exact"
+    assert compare("peak_torque_Nm", [float("nan")], [1.0]) == "different"
