@@ -1,8 +1,9 @@
-"""Run directories: ``trajectory.npz``, ``metrics.json``, ``config.json``.
+"""Run directories: ``trajectory.npz``, ``metrics.json``, ``config.json``, ``manifest.json``
+(what computed the run: :func:`fxst.provenance.manifest`).
 
 Writing never loses what is there: the folder is checked before any work starts
-(:func:`prepare_out_dir`), and the three files are written to temporary names first and renamed
-into place only when all three are written (a full disk leaves the folder as it was and names the
+(:func:`prepare_out_dir`), and the files are written to temporary names first and renamed
+into place only when all are written (a full disk leaves the folder as it was and names the
 file: ``OSError`` with ``filename``). Reading checks what it reads: ``config.json`` through
 :func:`fxst.config.scenario_from_config`, ``trajectory.npz`` without pickles.
 """
@@ -25,6 +26,7 @@ import numpy as np
 from fxst.config import scenario_from_config
 from fxst.errors import MotionError, OutDirError, ScenarioError
 from fxst.metrics import Metrics
+from fxst.provenance import manifest
 from fxst.scenario import Scenario
 from fxst.simulation import RunResult
 
@@ -32,7 +34,7 @@ __all__ = ["RUN_FILES", "OutDirError", "prepare_out_dir", "write_run", "read_run
            "read_trajectory", "metrics_document", "metrics_json", "versions", "atomic_write_bytes",
            "atomic_write_text", "atomic_write_files", "METRIC_SETTINGS"]
 
-RUN_FILES = ("trajectory.npz", "metrics.json", "config.json")
+RUN_FILES = ("trajectory.npz", "metrics.json", "config.json", "manifest.json")
 
 
 
@@ -177,7 +179,7 @@ def metrics_json(result: RunResult) -> str:
 
 def write_run(result: RunResult, path: str | Path) -> Path:
     """Write the run directory of ``result`` (into a folder checked by :func:`prepare_out_dir`):
-    all three files, or none of them.
+    all of :data:`RUN_FILES`, or none of them.
 
     Raises:
         OSError: naming the file that could not be written (the folder is left as it was).
@@ -190,6 +192,7 @@ def write_run(result: RunResult, path: str | Path) -> Path:
         p / "trajectory.npz": buf.getvalue(),
         p / "metrics.json": metrics_json(result).encode("utf-8"),
         p / "config.json": _json(config).encode("utf-8"),
+        p / "manifest.json": _json(manifest()).encode("utf-8"),
     })
     return p
 

@@ -1,14 +1,24 @@
 """The benchmark suite: a versioned TOML file (``fxst/bench/suite.toml``) → tasks and runs.
 
 A *task* is one robot under one condition (``"ur5/random20"``), over a set of seeded initial
-states; margin tasks (``"ur5/random20@x2.5"``) scale the margin condition's perturbation and
-are not scored. The suite's content hash (SHA-256 of its canonical JSON, 16 hex digits) goes
-into every result, and results of different hashes are never ranked together.
+states; margin tasks (``"ur5/random20@x2"``) scale the margin condition's perturbation and
+are not scored. The suite hash (:func:`suite_hash`: the suite's canonical JSON with its
+effective seed, the reference controllers' default gains, the scoring version and the robots'
+defaults the tasks use, 16 hex digits) goes into every result, and results of different hashes
+are never ranked together.
 
-Initial states of a task (the same for every controller): joint ``i`` starts at
-``θ_ref,i(0) + e0_i``, ``e0_i ~ U(−b_i, b_i)``, ``b_i = min(band_rad, ½ room to the nearer
-position limit from θ_ref,i(0))`` rad, and ``v0_i = θ̇_ref,i(0) + U(−band_rad_s, band_rad_s)``;
-drawn by ``numpy.random.default_rng([seed, crc32(task)])``.
+Every task runs in the physical regime: torques clipped at the URDF effort limits, unless its
+condition says ``saturate = false`` (allowed only in a condition named ``unlimited…``).
+
+Draws (the same for every controller: common random numbers). State ``j`` of a task: joint
+``i`` starts at ``θ_ref,i(0) + e0_i``, ``e0_i ~ U(−b_i, b_i)``, ``b_i = min(band_rad, ½ room
+to the nearer position limit from θ_ref,i(0))`` rad, and ``v0_i = θ̇_ref,i(0) + U(−band_rad_s,
+band_rad_s)``, drawn from ``SeedSequence([seed, crc32(task), 0, j])``: a state does not depend
+on how many there are, so the quick mode's states are a prefix of the full mode's. A task
+whose condition is random (a ``random:`` perturbation) draws its plant per *plant draw*
+``d = j // states_per_plant_draw`` from ``SeedSequence([seed, crc32(task), 1, d])``; other
+tasks have one plant (draw 0). Sensor noise is seeded per plant draw
+(``SeedSequence([seed, crc32(task), 2, d])``). A margin task shares its condition's draws.
 
 A condition may set any :class:`fxst.scenario.Scenario` field through its ``scenario`` table
 (the field's ``config.json`` form, read by :meth:`Scenario.from_dict`). A condition whose
@@ -19,9 +29,11 @@ A condition may set any :class:`fxst.scenario.Scenario` field through its ``scen
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import importlib.util
 import json
+import math
 import sys
 import zlib
 from dataclasses import dataclass
@@ -46,10 +58,14 @@ else:  # pragma: no cover
 
 __all__ = ["BenchError", "Condition", "RobotEntry", "Mode", "Margin", "Suite", "Task",
            "SkippedTask", "load_suite", "DEFAULT_SUITE", "plan_tasks", "task_scenarios",
-           "scenario_fields"]
+           "scenario_fields", "plant_draws", "is_random", "task_seed", "suite_hash",
+           "effort_limits", "velocity_limits", "check_limits", "UNLIMITED"]
 
 #: the suite shipped with fxst
 DEFAULT_SUITE = "fxst-bench"
+#: the word a condition that does not clip the torques must have in its name and ``about``
+UNLIMITED = "unlimited"
+_STREAM_STATE, _STREAM_PLANT, _STREAM_SENSOR = 0, 1, 2
 _CONDITION_KEYS = {"name", "about", "perturbation", "disturbance", "sensors", "saturate",
                    "requires", "scenario"}
 
@@ -63,9 +79,10 @@ class Condition:
     """What a task changes in the plant or the loop.
 
     ``perturbation``: ``"default"`` (the robot's), ``"none"``, or a
-    :func:`fxst.perturbation.from_spec` text (``random:P`` gets the task's seed); ``disturbance``:
-    ``"default"`` or ``"none"``; ``sensors``: :class:`fxst.sensors.SensorModel` fields (its seed
-    is the task's); ``saturate``: clip at the URDF effort limits; ``requires``: the Scenario
+    :func:`fxst.perturbation.from_spec` text (``random:P`` gets the plant draw's seed);
+    ``disturbance``: ``"default"`` or ``"none"``; ``sensors``: :class:`fxst.sensors.SensorModel`
+    fields (its seed is the plant draw's); ``saturate``: clip at the URDF effort limits (the
+    default; ``False`` only for an ``unlimited`` condition); ``requires``: the Scenario
     fields the condition needs (skipped while one is absent); ``scenario``: Scenario fields to
     set, as JSON (their ``config.json`` form).
     """
@@ -75,27 +92,28 @@ class Condition:
     perturbation: str = "default"
     disturbance: str = "default"
     sensors: tuple[tuple[str, Any], ...] | None = None
-    saturate: bool = False
+    saturate: bool = True
     requires: tuple[str, ...] = ()
     scenario: str = "{}"
 
 
 @dataclass(frozen=True)
 class RobotEntry:
-    """A robot of the suite (catalogue name) and its initial-error band (rad, None: suite's)."""
+    """A robot of the suite (catalogue name), its initial-error band (rad) and its runs'
+    duration (s); None: the suite's."""
 
     name: str
     band_rad: float | None = None
+    duration_s: float | None = None
 
 
 @dataclass(frozen=True)
 class Mode:
-    """``full`` or ``quick``: initial states per task, simulated time (s), plant step and
-    control period (s; None: the suite's ``dt_s``)."""
+    """``full`` or ``quick``: initial states per task (a multiple of the suite's
+    ``states_per_plant_draw``). Both modes share the step, the durations and the draws: the
+    quick mode's states are the first ``states`` of the full mode's."""
 
     states: int
-    duration_s: float
-    dt_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -119,11 +137,14 @@ class Suite:
     version: str
     seed: int
     dt_s: float
+    duration_s: float
     band_rad: float
     band_rad_s: float
     convergence_tol_rad: float
-    lost_band_rad: float
+    not_converged_band_rad: float
     accuracy_window_fraction: float
+    effort_weight: float
+    states_per_plant_draw: int
     primary: str
     reference_best: str
     reference_worst: str
@@ -143,6 +164,10 @@ class Suite:
         raise BenchError(f"unknown condition {name!r}; the suite has "
                          f"{', '.join(c.name for c in self.conditions)}")
 
+    def duration(self, robot: str) -> float:
+        """The duration (s) of the runs of ``robot``'s tasks."""
+        return self.robot(robot).duration_s or self.duration_s
+
     def robot(self, name: str) -> RobotEntry:
         """The robot entry called ``name`` (BenchError if none)."""
         for r in self.robots:
@@ -154,14 +179,25 @@ class Suite:
 
 @dataclass(frozen=True)
 class Task:
-    """One task: id, robot, condition, factor on the condition's perturbation, scored or a
-    margin task."""
+    """One task: id, robot, condition, factor on the condition's perturbation, scored or not,
+    and what kind it is (``kind``: ``"scored"``, ``"margin"`` or ``"ladder"``; "" : scored or
+    margin after ``scored``). A ladder task also has its perturbation type (``ladder``), its
+    severity (``rung``, in the ladder's unit) and the rung's index."""
 
     task_id: str
     robot: str
     condition: str
     factor: float = 1.0
     scored: bool = True
+    kind: str = ""
+    ladder: str | None = None
+    rung: float | None = None
+    rung_index: int | None = None
+
+    @property
+    def kind_of_task(self) -> str:
+        """``"scored"``, ``"margin"`` or ``"ladder"``."""
+        return self.kind or ("scored" if self.scored else "margin")
 
 
 @dataclass(frozen=True)
@@ -200,12 +236,12 @@ def _positive(val: float, key: str) -> float:
 
 _KEYS = {
     "": {"suite", "modes", "robots", "conditions", "margin"},
-    "[suite]": {"name", "version", "seed", "dt_s", "band_rad", "band_rad_s",
-                "convergence_tol_rad", "lost_band_rad", "accuracy_window_fraction",
-                "primary", "reference_best", "reference_worst",
-                "bootstrap_resamples"},
-    "[modes.*]": {"states", "duration_s", "dt_s"},
-    "[[robots]]": {"name", "band_rad"},
+    "[suite]": {"name", "version", "seed", "dt_s", "duration_s", "band_rad", "band_rad_s",
+                "convergence_tol_rad", "not_converged_band_rad", "accuracy_window_fraction",
+                "effort_weight", "states_per_plant_draw", "primary", "reference_best",
+                "reference_worst", "bootstrap_resamples"},
+    "[modes.*]": {"states"},
+    "[[robots]]": {"name", "band_rad", "duration_s"},
     "[margin]": {"condition", "factors", "converged_fraction", "robots", "quick_robots",
                  "quick_factors"},
 }
@@ -235,23 +271,29 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
     s = data.get("suite")
     if not isinstance(s, dict):
         raise BenchError(f"suite {source!r} has no [suite] table")
+    per_draw = _get(s, "states_per_plant_draw", int, "[suite]", 4)
+    if per_draw < 1:
+        raise BenchError(f"suite [suite]: states_per_plant_draw = {per_draw} must be >= 1")
     modes: dict[str, Mode] = {}
     for mode in ("full", "quick"):
         m = data.get("modes", {}).get(mode)
         if not isinstance(m, dict):
             raise BenchError(f"suite {source!r} has no [modes.{mode}] table")
         states = _get(m, "states", int, f"[modes.{mode}]")
-        if states < 4:
-            raise BenchError(f"suite [modes.{mode}]: states = {states} must be >= 4")
-        dt = _get(m, "dt_s", float, f"[modes.{mode}]", None)
-        modes[mode] = Mode(states, _positive(_get(m, "duration_s", float, f"[modes.{mode}]"),
-                                             f"modes.{mode}.duration_s"),
-                           _positive(dt, f"modes.{mode}.dt_s") if dt is not None else None)
+        if states < 4 or states % per_draw:
+            raise BenchError(f"suite [modes.{mode}]: states = {states} must be >= 4 and a "
+                             f"multiple of states_per_plant_draw = {per_draw}")
+        modes[mode] = Mode(states)
+    if modes["quick"].states > modes["full"].states:
+        raise BenchError(f"suite [modes.quick]: states = {modes['quick'].states} must be <= "
+                         f"the full mode's {modes['full'].states} (its states are a prefix)")
     robots = []
     for r in data.get("robots", []):
         name = _get(r, "name", str, "[[robots]]")
         band = _get(r, "band_rad", float, f"[[robots]] {name}", None)
-        robots.append(RobotEntry(name, band))
+        dur = _get(r, "duration_s", float, f"[[robots]] {name}", None)
+        robots.append(RobotEntry(name, band, None if dur is None else
+                                 _positive(dur, f"[[robots]] {name} duration_s")))
     conditions = []
     for c in data.get("conditions", []):
         name = _get(c, "name", str, "[[conditions]]")
@@ -273,12 +315,19 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         req = _get(c, "requires", (str, list), where, [])
         req = [req] if isinstance(req, str) else req
         fields = _get(c, "scenario", dict, where, {})
+        about = _get(c, "about", str, where, "")
+        saturate = _get(c, "saturate", bool, where, True)
+        if not saturate and not (UNLIMITED in name and UNLIMITED in about):
+            raise BenchError(f"suite {where}: saturate = false (torques not clipped at the "
+                             f"effort limits) is accepted only in a condition whose name and "
+                             f"about say {UNLIMITED!r}")
+        if "saturate" in fields:
+            raise BenchError(f"suite {where}: set saturate as the condition's own key, not in "
+                             "its scenario table")
         conditions.append(Condition(
-            name, _get(c, "about", str, where, ""), _get(c, "perturbation", str, where,
-                                                         "default"), dist,
+            name, about, _get(c, "perturbation", str, where, "default"), dist,
             tuple(sorted(sensors.items())) if sensors is not None else None,
-            _get(c, "saturate", bool, where, False), tuple(str(x) for x in req),
-            json.dumps(fields, sort_keys=True)))
+            saturate, tuple(str(x) for x in req), json.dumps(fields, sort_keys=True)))
     if not robots or not conditions:
         raise BenchError(f"suite {source!r} needs at least one [[robots]] and one "
                          "[[conditions]]")
@@ -297,23 +346,37 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
                         tuple(_get(m, "quick_robots", list, "[margin]", [])),
                         tuple(float(x) for x in _get(m, "quick_factors", list, "[margin]",
                                                      list(factors))))
+        if not (set(margin.quick_factors) <= set(factors)
+                and set(margin.quick_robots) <= set(margin.robots)):
+            raise BenchError("suite [margin]: quick_factors and quick_robots must be among "
+                             f"factors {list(factors)} and robots {list(margin.robots)} (the "
+                             "quick mode runs a subset of the full one)")
     suite = Suite(
         name=_get(s, "name", str, "[suite]"), version=str(_get(s, "version", (str, int),
                                                                "[suite]")),
         seed=_get(s, "seed", int, "[suite]", 0),
         dt_s=_positive(_get(s, "dt_s", float, "[suite]"), "dt_s"),
+        duration_s=_positive(_get(s, "duration_s", float, "[suite]"), "duration_s"),
         band_rad=_positive(_get(s, "band_rad", float, "[suite]"), "band_rad"),
         band_rad_s=float(_get(s, "band_rad_s", float, "[suite]", 0.0)),
         convergence_tol_rad=_positive(_get(s, "convergence_tol_rad", float, "[suite]"),
                                       "convergence_tol_rad"),
-        lost_band_rad=_positive(_get(s, "lost_band_rad", float, "[suite]"), "lost_band_rad"),
+        not_converged_band_rad=_positive(_get(s, "not_converged_band_rad", float, "[suite]"),
+                                         "not_converged_band_rad"),
         accuracy_window_fraction=_get(s, "accuracy_window_fraction", float, "[suite]", 0.2),
+        effort_weight=_get(s, "effort_weight", float, "[suite]", 1.0),
+        states_per_plant_draw=per_draw,
         primary=_get(s, "primary", str, "[suite]", "iae_norm_rad_s"),
         reference_best=_get(s, "reference_best", str, "[suite]"),
         reference_worst=_get(s, "reference_worst", str, "[suite]"),
         bootstrap_resamples=_get(s, "bootstrap_resamples", int, "[suite]", 2000),
         modes=modes, robots=tuple(robots), conditions=tuple(conditions), margin=margin,
         source=source, hash=digest)
+    if not (math.isfinite(suite.effort_weight) and suite.effort_weight >= 0):
+        raise BenchError(f"suite [suite]: effort_weight = {suite.effort_weight!r} must be a "
+                         "finite number >= 0")
+    if not 0 <= suite.seed < 2**63:
+        raise BenchError(f"suite [suite]: seed = {suite.seed} must be in [0, 2**63)")
     if margin is not None:
         suite.condition(margin.condition)
         for r in margin.robots + margin.quick_robots:
@@ -328,11 +391,14 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
     return suite
 
 
-def load_suite(path: str | Path | None = None) -> Suite:
+def load_suite(path: str | Path | None = None, *, seed: int | None = None) -> Suite:
     """The suite in the TOML file ``path`` (``None`` or ``"fxst-bench"``: the shipped one).
 
+    ``seed``: the suite's draws (initial states, plants, sensor noise) instead of its own
+    ``[suite] seed``; the hash covers the seed used.
+
     Raises:
-        BenchError: no such file, not TOML, or a key that is not accepted.
+        BenchError: no such file, not TOML, a key that is not accepted, or a bad seed.
     """
     if path is None or str(path) == DEFAULT_SUITE:
         text = resources.files("fxst.bench").joinpath("suite.toml").read_text(encoding="utf-8")
@@ -352,8 +418,79 @@ def load_suite(path: str | Path | None = None) -> Suite:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise BenchError(f"suite {source!r} is not valid TOML: {exc}") from None
-    digest = hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
-    return _parse(data, source, digest)
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise BenchError(f"--seed {seed!r} must be an integer in [0, 2**63)")
+        if isinstance(data.get("suite"), dict):
+            data["suite"]["seed"] = seed
+    suite = _parse(data, source, "")
+    return dataclasses.replace(suite, hash=suite_hash(suite, data))
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=str)
+
+
+@functools.lru_cache(maxsize=32)
+def _robot_fingerprint(name: str) -> str:
+    """What the tasks take from a robot: its joints, effort and velocity limits, and its
+    defaults (reference, perturbation, disturbance), as canonical JSON."""
+    from fxst.catalog import load_robot
+
+    robot = load_robot(name)
+    d = robot_defaults(robot)
+    return _canonical({
+        "joints": list(robot.joint_names), "nq": robot.model.nq, "nv": robot.nv,
+        "effort_Nm": effort_limits(robot).tolist(),
+        "velocity_rad_s": velocity_limits(robot).tolist(),
+        "lower": robot.model.lowerPositionLimit.tolist(),
+        "upper": robot.model.upperPositionLimit.tolist(),
+        "reference": d["reference"].to_dict(), "perturbation": d["perturbation"].to_dict(),
+        "disturbance": d["disturbance"].to_dict()})
+
+
+def suite_hash(suite: Suite, data: dict[str, Any]) -> str:
+    """SHA-256 (16 hex digits) over everything that defines a score: the suite file's
+    content ``data`` (with the seed used), the default gains of the two reference controllers,
+    :data:`fxst.bench.version.SCORING_VERSION`, and each robot's fingerprint (joints, effort and
+    velocity limits, position limits, default reference, perturbation and disturbance)."""
+    from fxst.bench.version import SCORING_VERSION
+    from fxst.controllers.base import get_controller
+    from fxst.controllers.params import default_params, params_to_dict
+    from fxst.controllers.plugins import canonical_spec
+
+    refs = {}
+    for spec in (suite.reference_best, suite.reference_worst):
+        try:
+            refs[canonical_spec(spec)] = params_to_dict(default_params(get_controller(spec)))
+        except FxstError as exc:
+            raise BenchError(f"suite [suite]: reference controller {spec!r}: {exc}") from None
+    robots = {r.name: _robot_fingerprint(r.name) for r in suite.robots}
+    doc = {"suite": data, "references": refs, "scoring_version": SCORING_VERSION,
+           "robots": robots}
+    return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:16]
+
+
+def effort_limits(robot: Robot) -> np.ndarray:
+    """The URDF effort limits of ``robot``'s joints (N·m, ``(nv,)``; inf where none)."""
+    return np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv].copy()
+
+
+def velocity_limits(robot: Robot) -> np.ndarray:
+    """The URDF velocity limits of ``robot``'s joints (rad/s, ``(nv,)``; inf where none)."""
+    return np.asarray(robot.model.velocityLimit, dtype=float)[:robot.nv].copy()
+
+
+def check_limits(robot: Robot) -> None:
+    """BenchError unless every joint of ``robot`` has a finite effort limit > 0 (the bench
+    clips torques at them and scales the effort cost by them)."""
+    eff = effort_limits(robot)
+    bad = [n for n, x in zip(robot.joint_names, eff, strict=True)
+           if not (np.isfinite(x) and x > 0)]
+    if bad:
+        raise BenchError(f"robot {robot.name!r} has no finite effort limit on joint(s) "
+                         f"{', '.join(bad)}; the bench needs one per joint (URDF <limit "
+                         "effort=...>)")
 
 
 def _requires_missing(cond: Condition) -> str:
@@ -416,65 +553,98 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
     return tuple(tasks), tuple(skipped)
 
 
-def task_seed(suite: Suite, task_id: str) -> int:
-    """The task's seed (initial states, random perturbation, sensor noise)."""
-    base = task_id.split("@")[0]  # a margin task shares its condition's draws
-    return int(np.random.SeedSequence([suite.seed, zlib.crc32(base.encode())])
-               .generate_state(1)[0])
+def _base(task_id: str) -> str:
+    return task_id.split("@")[0]  # a margin (or ladder) task shares its condition's draws
+
+
+def _stream(suite: Suite, task_id: str, stream: int, index: int) -> np.random.SeedSequence:
+    return np.random.SeedSequence([suite.seed, zlib.crc32(_base(task_id).encode()), stream,
+                                   index])
+
+
+def task_seed(suite: Suite, task_id: str, stream: int = _STREAM_PLANT, index: int = 0) -> int:
+    """A 31-bit seed of the task's draws: ``stream`` 0 initial states (``index`` the state),
+    1 the plant, 2 the sensor noise (``index`` the plant draw)."""
+    return int(_stream(suite, task_id, stream, index).generate_state(1)[0] % 2**31)
+
+
+def is_random(cond: Condition) -> bool:
+    """True when ``cond`` draws its plant at random (a ``random:`` perturbation)."""
+    return cond.perturbation.split(":")[0].strip().lower() == "random"
+
+
+def plant_draws(suite: Suite, task: Task, *, quick: bool) -> tuple[int, ...]:
+    """The plant draw of each of the task's states, ``(states,)``: ``j // states_per_plant_draw``
+    for a random condition, else 0."""
+    states = suite.modes["quick" if quick else "full"].states
+    if not is_random(suite.condition(task.condition)):
+        return (0,) * states
+    return tuple(j // suite.states_per_plant_draw for j in range(states))
 
 
 def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, quick: bool
                    ) -> tuple[Scenario, ...]:
     """The task's runs for ``controller`` (a name or ``module:Class`` / ``file.py:Class``), one
-    per initial state, every field explicit (what a result row stores, and replays)."""
+    per initial state (in state order; state ``j``'s plant is that of draw
+    ``plant_draws(...)[j]``), every field explicit (what a result row stores, and replays)."""
     mode = suite.modes["quick" if quick else "full"]
     cond = suite.condition(task.condition)
     entry = suite.robot(task.robot)
-    seed = task_seed(suite, task.task_id)
     d = robot_defaults(robot)
     joints = robot.joint_names
-    if cond.perturbation == "default":
-        pert = d["perturbation"]
-    else:
-        spec = cond.perturbation
-        if spec.split(":")[0].lower() == "random" and spec.count(":") < 2:
-            spec = f"{spec if ':' in spec else spec + ':0.05'}:{seed % 2**31}"
-        try:
-            pert = pert_mod.from_spec(spec, joints)
-        except ValueError as exc:
-            raise BenchError(f"suite condition {cond.name!r}: {exc}") from None
-    if task.factor != 1.0:
-        pert = pert.scaled(task.factor)
-        worst = max((abs(s.offset) + abs(s.amplitude) for lp in pert.links
-                     for s in (lp.mass, lp.inertia)), default=0.0)
-        if worst >= 1.0:
-            raise BenchError(f"margin factor {task.factor:g} on {cond.name!r} makes a link's "
-                             f"mass or inertia <= 0 (relative change {worst:g}); use smaller "
-                             "factors")
+    draws = plant_draws(suite, task, quick=quick)
+    perts: dict[int, Any] = {}
+    for draw in sorted(set(draws)):
+        if cond.perturbation == "default":
+            pert = d["perturbation"]
+        else:
+            spec = cond.perturbation
+            if is_random(cond) and spec.count(":") < 2:
+                seed = task_seed(suite, task.task_id, _STREAM_PLANT, draw)
+                spec = f"{spec if ':' in spec else spec + ':0.05'}:{seed}"
+            try:
+                pert = pert_mod.from_spec(spec, joints)
+            except ValueError as exc:
+                raise BenchError(f"suite condition {cond.name!r}: {exc}") from None
+        if task.factor != 1.0:
+            pert = pert.scaled(task.factor)
+            worst = max((abs(s.offset) + abs(s.amplitude) for lp in pert.links
+                         for s in (lp.mass, lp.inertia)), default=0.0)
+            if worst >= 1.0:
+                raise BenchError(f"margin factor {task.factor:g} on {cond.name!r} makes a "
+                                 f"link's mass or inertia <= 0 (relative change {worst:g}); "
+                                 "use smaller factors")
+        perts[draw] = pert
     dist = d["disturbance"] if cond.disturbance == "default" else dist_mod.zero(robot.nv)
-    sensors = SensorModel(**dict(cond.sensors), seed=seed % 2**31) if cond.sensors else None
     reference = d["reference"]
     th0, dth0, _ = reference(0.0)
     lim = tangent_limits(robot.model)
     room = np.maximum(np.minimum(th0 - lim.lower, lim.upper - th0), 0.0)
     band = np.minimum(entry.band_rad or suite.band_rad, 0.5 * room)
-    rng = np.random.default_rng(seed)
-    e0 = rng.uniform(-1.0, 1.0, (mode.states, robot.nv)) * band
-    dv0 = rng.uniform(-1.0, 1.0, (mode.states, robot.nv)) * suite.band_rad_s
-    dt = mode.dt_s or suite.dt_s
-    base = Scenario(robot=task.robot, controller=controller, duration_s=mode.duration_s,
-                    dt_s=dt, control_period_s=dt, perturbation=pert,
-                    disturbance=dist, reference=reference,
-                    convergence_tol_rad=suite.convergence_tol_rad,
-                    accuracy_window_fraction=suite.accuracy_window_fraction,
-                    saturate=cond.saturate, sensors=sensors)
     fields = json.loads(cond.scenario)
-    if fields:
-        try:
-            base = Scenario.from_dict({**base.to_dict(), **fields})
-        except (FxstError, TypeError, ValueError) as exc:
-            raise BenchError(f"suite condition {cond.name!r}: scenario = {fields} is not "
-                             f"accepted: {exc}") from None
-    return tuple(base.replace(x0=tuple(float(x) for x in th0 + e0[i]),
-                              v0=tuple(float(x) for x in dth0 + dv0[i]))
-                 for i in range(mode.states))
+    bases: dict[int, Scenario] = {}
+    for draw, pert in perts.items():
+        sensors = (SensorModel(**dict(cond.sensors),
+                               seed=task_seed(suite, task.task_id, _STREAM_SENSOR, draw))
+                   if cond.sensors else None)
+        base = Scenario(robot=task.robot, controller=controller,
+                        duration_s=suite.duration(task.robot), dt_s=suite.dt_s,
+                        control_period_s=suite.dt_s, perturbation=pert, disturbance=dist,
+                        reference=reference, convergence_tol_rad=suite.convergence_tol_rad,
+                        accuracy_window_fraction=suite.accuracy_window_fraction,
+                        saturate=cond.saturate, sensors=sensors)
+        if fields:
+            try:
+                base = Scenario.from_dict({**base.to_dict(), **fields})
+            except (FxstError, TypeError, ValueError) as exc:
+                raise BenchError(f"suite condition {cond.name!r}: scenario = {fields} is not "
+                                 f"accepted: {exc}") from None
+        bases[draw] = base
+    out = []
+    for j in range(mode.states):
+        rng = np.random.default_rng(_stream(suite, task.task_id, _STREAM_STATE, j))
+        e0 = rng.uniform(-1.0, 1.0, robot.nv) * band
+        dv0 = rng.uniform(-1.0, 1.0, robot.nv) * suite.band_rad_s
+        out.append(bases[draws[j]].replace(x0=tuple(float(x) for x in th0 + e0),
+                                           v0=tuple(float(x) for x in dth0 + dv0)))
+    return tuple(out)

@@ -9,6 +9,14 @@
   the horizontal, as in the paper (G1 = (m1 lc1 + m2 l1) g cos q1 + ...).
   iyy (about the link's own long axis) is not given by the paper and does not
   enter the planar dynamics; it is set small but physically valid.
+  Effort limits (the paper states none): joint1 600 N m, joint2 100 N m. The paper's
+  Figure 6 shows FixTC's torques peaking at u1 = 584 N m and u2 = 50 N m in its
+  section 5.1 run, so that run fits under them; and they are 3.5 x the peak
+  inverse-dynamics torque |M(xd) xd'' + C xd' + G(xd)| of the nominal arm along the
+  section 5.1 reference xd = [sin 3t, cos 3t] (170.1 N m, 28.2 N m): tracking the
+  reference alone takes under 30 % of each. Used only where torques are clipped
+  (fxst bench; the saturate option of fxst run and sweep). The velocity limits
+  (100 rad/s) are not the paper's either: far above the reference's 3 rad/s.
 -->
 <robot name="two_link">
   <material name="link_blue"><color rgba="0.15 0.35 0.80 1.0"/></material>
@@ -28,7 +36,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="100000" velocity="100"/>
+    <limit lower="-6.283185307" upper="6.283185307" effort="600" velocity="100"/>
   </joint>
 
   <link name="link1">
@@ -54,7 +62,7 @@
     <child link="link2"/>
     <origin xyz="0 1.0 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-6.283185307" upper="6.283185307" effort="100000" velocity="100"/>
+    <limit lower="-6.283185307" upper="6.283185307" effort="100" velocity="100"/>
   </joint>
 
   <link name="link2">

@@ -1,0 +1,13 @@
+"""The version of the bench's scoring: part of every suite hash
+(:func:`fxst.bench.suite.suite_hash`).
+
+A change to how rows become scores (the run cost, the failure kinds, the task score, the
+aggregate) bumps it, so that folders scored differently are never ranked together.
+"""
+
+from __future__ import annotations
+
+__all__ = ["SCORING_VERSION"]
+
+#: the scoring version (a string: compared, never ordered)
+SCORING_VERSION = "2"
