@@ -1,10 +1,17 @@
 """Run a bench end to end: the suite's tasks × the controllers, one batched chunk per
-(controller, task) through :func:`fxst.sweep.batch.simulate_batch` (here, in local worker
-processes, or on Dask), each committed as it finishes, then the leaderboard.
+(controller, task, plant draw) through :func:`fxst.sweep.batch.simulate_batch` (here, in local
+worker processes, or on Dask), each committed as it finishes, then the leaderboard.
 
-A controller that fails on a task does not stop the bench: its runs are marked failed (and
-scored as failures); one that cannot even be set up on a robot (its gains refused) has every
-run of that task failed with the reason, without simulating.
+A controller that fails on a task does not stop the bench: its runs are marked failed with
+their kind (``diverged``, ``controller_error``, ``timed_out``: the engine's; ``not_converged``:
+the final-window accuracy above the suite's band); one that cannot even be set up on a robot
+(its gains refused) has every run of that task failed (``controller_error``) with the reason,
+without simulating. Runs that could not be computed (``infrastructure``: a dead worker, a lost
+Dask task) are written, and their chunk is computed again on the next resume.
+
+Velocity-limit violations: the engine has no per-joint velocity counter, so the runner records
+``v`` every :data:`VELOCITY_SAMPLE_S` (the recorder of :func:`fxst.engine.run_batch`, which does
+not change the numbers) and counts the samples with any ``|v_i|`` above the URDF limit.
 """
 
 from __future__ import annotations
@@ -22,25 +29,43 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
-from fxst.bench.scores import failure_kind, run_cost, run_scores
-from fxst.bench.store import FORMAT, BenchDir, read_bench_runs
-from fxst.bench.suite import Suite, Task, load_suite, plan_tasks, task_scenarios
+from fxst.bench.scores import run_scores
+from fxst.bench.store import FORMAT, MAX_JOINTS, BenchDir, read_bench_runs
+from fxst.bench.suite import (
+    Suite,
+    Task,
+    check_limits,
+    effort_limits,
+    load_suite,
+    plan_tasks,
+    plant_draws,
+    task_scenarios,
+    velocity_limits,
+)
 from fxst.catalog import load_robot
 from fxst.controllers.base import controller_names, get_controller
 from fxst.controllers.plugins import canonical_spec, is_spec
+from fxst.cost import run_cost
 from fxst.dynamics import Dynamics
 from fxst.errors import FxstError
+from fxst.failures import CONTROLLER_ERROR, FAILURE_KINDS, INFRASTRUCTURE
 from fxst.metrics import Metrics
+from fxst.provenance import DECIDING, manifest
 from fxst.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult
 from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
-           "chunk_rows", "run_bench", "MAX_JOINTS"]
+           "chunk_rows", "run_bench", "MAX_JOINTS", "NOT_CONVERGED", "ROW_FAILURE_KINDS",
+           "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s", "record_every"]
 
-#: per-joint columns are written for joints 1..MAX_JOINTS (NaN beyond a robot's own)
-MAX_JOINTS = 7
+#: a run that ended with ``max_i`` accuracy over the final window above the suite's band
+NOT_CONVERGED = "not_converged"
+#: every ``failure_kind`` of a bench row (``""``: the run did not fail)
+ROW_FAILURE_KINDS = FAILURE_KINDS + (NOT_CONVERGED,)
+#: the sampling period of the velocity-limit check (s; every control tick when longer)
+VELOCITY_SAMPLE_S = 1e-3
 
 
 def controller_specs(names: Sequence[str], suite: Suite) -> tuple[str, ...]:
@@ -72,8 +97,9 @@ def controller_label(spec: str) -> str:
 
 @dataclass(frozen=True)
 class BenchChunk:
-    """One (controller, task) batch: its id, run ids, resolved scenarios (empty when the
-    controller could not be set up: ``setup_error`` says why) and the task."""
+    """One (controller, task, plant draw) batch: its id, run ids, the task's states it holds,
+    resolved scenarios (unresolved when the controller could not be set up: ``setup_error``
+    says why) and the task."""
 
     chunk_id: int
     controller: str
@@ -81,18 +107,19 @@ class BenchChunk:
     run_ids: tuple[int, ...]
     scenarios: tuple[Scenario, ...]
     setup_error: str = ""
+    plant_draw: int = 0
+    states: tuple[int, ...] = ()
 
 
 def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
                 robots: dict[str, Robot], *, quick: bool) -> list[BenchChunk]:
-    """Every chunk, in a fixed order (controller-major); run ids are consecutive."""
+    """Every chunk, in a fixed order (controller-major, then task, then plant draw); run ids
+    are consecutive, and a task's states keep their order."""
     chunks: list[BenchChunk] = []
-    states = suite.modes["quick" if quick else "full"].states
     refused: dict[tuple[str, str], str] = {}  # (controller, robot) → why it cannot start
+    next_id = 0
     for ctrl in controllers:
         for task in tasks:
-            cid = len(chunks)
-            ids = tuple(range(cid * states, (cid + 1) * states))
             robot = robots[task.robot]
             raw = task_scenarios(suite, task, ctrl, robot, quick=quick)
             try:
@@ -105,7 +132,13 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
                 scen, err = raw, str(exc)
             if err:
                 err = f"controller {controller_label(ctrl)!r} cannot run: {err}"
-            chunks.append(BenchChunk(cid, ctrl, task, ids, scen, err))
+            draws = plant_draws(suite, task, quick=quick)
+            for draw in dict.fromkeys(draws):
+                idx = tuple(j for j, d in enumerate(draws) if d == draw)
+                ids = tuple(range(next_id, next_id + len(idx)))
+                next_id += len(idx)
+                chunks.append(BenchChunk(len(chunks), ctrl, task, ids,
+                                         tuple(scen[j] for j in idx), err, draw, idx))
     return chunks
 
 
@@ -140,15 +173,63 @@ def _metric_columns(m: Metrics, nv: int) -> dict[str, Any]:
     return out
 
 
+def record_every(dt_s: float) -> int:
+    """Control ticks between two samples of the velocity-limit check (≥ 1)."""
+    return max(1, round(VELOCITY_SAMPLE_S / dt_s))
+
+
+def velocity_violation_s(t: np.ndarray, v: np.ndarray, limit: np.ndarray,
+                         t_end: np.ndarray) -> np.ndarray:
+    """Time (s) each run spent with some ``|v_i|`` above its limit, ``(N,)``: the recorded
+    samples ``t`` ``(K,)`` (equally spaced), ``v`` ``(K, nv, N)`` rad/s, ``limit`` ``(nv,)``
+    rad/s (inf: none), counted up to ``t_end`` ``(N,)`` s (a failed run's failure time); each
+    sample above stands for one sampling period. 0 without samples."""
+    if len(t) < 2:
+        return np.zeros(v.shape[2] if v.ndim == 3 else 0)
+    period = float(t[1] - t[0])
+    over = (np.abs(v) > limit[None, :, None]).any(axis=1)  # (K, N)
+    live = (t[1:, None] <= t_end[None, :] + 1e-12)
+    return (over[1:] & live).sum(axis=0) * period
+
+
+def row_failure_kind(engine_kind: str, metrics: Metrics, band_rad: float) -> str:
+    """The row's ``failure_kind``: the engine's (``diverged``, ``controller_error``,
+    ``timed_out``, ``infrastructure``), else ``not_converged`` when ``max_i accuracy_rad_i``
+    over the final window is above ``band_rad`` (rad) or not finite, else ``""``."""
+    if engine_kind:
+        return engine_kind
+    acc = np.asarray(metrics.accuracy_rad, dtype=float)
+    if not np.isfinite(acc).all() or acc.max() > band_rad:
+        return NOT_CONVERGED
+    return ""
+
+
+def _saturated(m: Metrics) -> bool:
+    sat = np.asarray(m.saturated_time_s if m.saturated_time_s is not None else (), float)
+    return bool((sat[np.isfinite(sat)] > 0).any())
+
+
 def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
-               quick: bool) -> list[dict[str, Any]]:
-    """The rows of one finished chunk: ids, suite hash, task, controller, status and failure
-    (kind: diverged / controller / lost), initial error, every :class:`Metrics` field per joint,
-    the scores of :data:`fxst.bench.scores.RUN_SCORES` (``score_*``), the ranked ``cost``, and
-    the settings that made them (``lost_band_rad``, ``primary``) and the full ``scenario``
-    (JSON)."""
+               quick: bool, robot: Robot | None = None) -> list[dict[str, Any]]:
+    """The rows of one finished chunk (the columns of ``docs/bench.md`` and
+    :func:`fxst.bench.store.row_schema`): ids, suite hash and seed, task, controller, state and
+    plant draw, status and ``failure_kind`` (:data:`ROW_FAILURE_KINDS`), ``saturated``, the
+    initial error, every :class:`Metrics` field per joint, the scores of
+    :data:`fxst.bench.scores.RUN_SCORES` (``score_*``), the run cost
+    (:func:`fxst.cost.run_cost`: ``cost``, ``cost_tracking``, ``cost_effort``, NaN when
+    failed), ``velocity_limit_violation_s`` and the full ``scenario`` (JSON)."""
     rows = []
     label = controller_label(chunk.controller)
+    robot = robot if robot is not None else load_robot(chunk.task.robot)
+    scale = effort_limits(robot)
+    vlim = velocity_limits(robot)
+    n = len(chunk.run_ids)
+    if result is not None and "v" in result.trajectory and len(result.t):
+        t_end = np.where(np.isfinite(result.t_fail_s), result.t_fail_s, np.inf)
+        viol = velocity_violation_s(result.t, result.trajectory["v"], vlim, t_end)
+    else:
+        viol = np.zeros(n)
+    task = chunk.task
     for j, run_id in enumerate(chunk.run_ids):
         s = chunk.scenarios[j]
         nv = len(s.x0 or ())
@@ -156,33 +237,44 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
             m = Metrics.undefined(nv, s.convergence_tol_rad, s.accuracy_window_fraction,
                                   s.saturate)
             failure, t_fail, e0 = chunk.setup_error, 0.0, np.full(nv, np.nan)
+            kind = CONTROLLER_ERROR
         else:
             m, failure = result.metrics[j], result.failure[j]
             t_fail, e0 = float(result.t_fail_s[j]), result.e0[j]
+            kind = row_failure_kind(result.failure_kind[j], m, suite.not_converged_band_rad)
         if not np.isfinite(e0).all() and s.reference is not None:  # never simulated
             e0 = np.array(s.x0) - s.reference(0.0)[0]
         e0_norm = float(np.linalg.norm(e0))
-        kind = "controller" if result is None else failure_kind(failure, m, suite.lost_band_rad)
         scores = run_scores(m)
+        cost = run_cost(m, failed=bool(kind), e0_norm_rad=e0_norm, duration_s=s.duration_s,
+                        effort_scale_Nm=scale, effort_weight=suite.effort_weight)
+        if kind == NOT_CONVERGED and not failure:
+            failure = (f"not converged: max_i |e_i| over the final "
+                       f"{s.accuracy_window_fraction:g} of the run "
+                       f"{float(np.nanmax(m.accuracy_rad)):.3g} rad > "
+                       f"{suite.not_converged_band_rad:g} rad")
         row: dict[str, Any] = {
             "run_id": run_id, "chunk_id": chunk.chunk_id, "suite": suite.name,
-            "suite_version": suite.version, "suite_hash": suite.hash,
-            "mode": "quick" if quick else "full", "task": chunk.task.task_id,
-            "robot": chunk.task.robot, "condition": chunk.task.condition,
-            "factor": chunk.task.factor, "scored": chunk.task.scored,
-            "controller": label, "controller_spec": chunk.controller, "state": j,
-            "status": "failed" if kind else "ok", "failure_kind": kind,
-            "failure": failure or ("" if kind != "lost" else
-                                   f"lost: final error above {suite.lost_band_rad:g} rad"),
-            "t_fail_s": t_fail, "e0_norm_rad": e0_norm,
+            "suite_version": suite.version, "suite_hash": suite.hash, "seed": suite.seed,
+            "mode": "quick" if quick else "full", "task": task.task_id,
+            "robot": task.robot, "condition": task.condition,
+            "factor": task.factor, "scored": task.scored, "kind_of_task": task.kind_of_task,
+            "ladder": task.ladder, "rung": task.rung, "rung_index": task.rung_index,
+            "controller": label, "controller_spec": chunk.controller, "track": "default",
+            "state": chunk.states[j] if chunk.states else j, "plant_draw": chunk.plant_draw,
+            "status": "failed" if kind else "ok", "failure_kind": kind, "failure": failure,
+            "saturated": _saturated(m), "t_fail_s": t_fail, "e0_norm_rad": e0_norm,
             "converged": bool(not kind and np.isfinite(scores["settling_time_s"])),
         }
         for i in range(MAX_JOINTS):
             row[f"e0_j{i + 1}"] = float(e0[i]) if i < nv else None
         row.update(_metric_columns(m, nv))
         row.update({f"score_{k}": v for k, v in scores.items()})
-        row["cost"] = run_cost(scores[suite.primary], bool(kind), e0_norm, s.duration_s)
-        row["lost_band_rad"] = suite.lost_band_rad
+        row["cost"], row["cost_tracking"], row["cost_effort"] = (cost.total, cost.tracking,
+                                                                 cost.effort)
+        row["velocity_limit_violation_s"] = float(viol[j])
+        row["not_converged_band_rad"] = suite.not_converged_band_rad
+        row["effort_weight"] = suite.effort_weight
         row["primary"] = suite.primary
         row["scenario"] = json.dumps(s.to_dict(), default=str)
         rows.append(row)
@@ -211,7 +303,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
               tasks: Sequence[str] | None = None, workers: int | None = None,
               dask: str | None = None, dask_workers: int = 2, force: bool = False,
               progress: bool = True, leaderboard: bool = True,
-              stream: TextIO | None = None) -> BenchOutcome:
+              stream: TextIO | None = None, seed: int | None = None) -> BenchOutcome:
     """Run (or resume) the bench into ``out`` and write its leaderboard.
 
     Args:
@@ -221,13 +313,16 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         tasks: task ids / ``robot/*`` / ``*/condition`` to keep (default: all).
         workers: local worker processes (default one per core); ``dask``: ``"local"`` or a
             scheduler address.
-        force: start a folder of another bench afresh.
+        force: start a folder of another bench afresh; resume one computed with other versions
+            of :data:`fxst.provenance.DECIDING`.
+        seed: the suite's draws (initial states, plants, sensor noise; default the suite's
+            ``seed``); a folder of another seed is not resumed.
 
     Bad input (BenchError, ControllerError, …) is raised before anything is written.
     """
     t_start = time.perf_counter()
     stream = stream if stream is not None else sys.stdout
-    st = load_suite(suite)
+    st = load_suite(suite, seed=seed)
     if dask is not None:
         check_dask_address(dask)
     specs = controller_specs(controllers, st)
@@ -238,24 +333,30 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     for t in todo_tasks:
         if t.robot not in robots:
             robots[t.robot] = load_robot(t.robot)
+    for name in sorted({t.robot for t in todo_tasks}):
+        check_limits(robots[name])
     chunks = plan_chunks(st, specs, todo_tasks, robots, quick=quick)
     meta = {"format": FORMAT, "suite": st.name, "suite_version": st.version,
-            "suite_hash": st.hash, "suite_source": st.source,
+            "suite_hash": st.hash, "suite_source": st.source, "seed": st.seed,
+            "effort_weight": st.effort_weight,
+            "not_converged_band_rad": st.not_converged_band_rad,
             "mode": "quick" if quick else "full", "controllers": list(specs),
             "labels": {s: controller_label(s) for s in specs},
             "reference_best": canonical_spec(st.reference_best),
             "reference_worst": canonical_spec(st.reference_worst),
             "tasks": [t.task_id for t in todo_tasks],
-            "skipped": [{"task": s.task_id, "reason": s.reason} for s in skipped]}
-    bdir = BenchDir.open(out, meta, force=force)
+            "skipped": [{"task": s.task_id, "reason": s.reason} for s in skipped],
+            "manifest": manifest()}
+    bdir = BenchDir.open(out, meta, force=force, deciding=DECIDING)
     done = bdir.done_chunks({c.chunk_id: c.run_ids for c in chunks})
     n_resumed = sum(len(chunks[i].run_ids) for i in done)
     todo = [c for c in chunks if c.chunk_id not in done]
     for c in todo:
         if c.setup_error:
-            bdir.write_chunk(c.chunk_id, chunk_rows(st, c, None, quick))
+            bdir.write_chunk(c.chunk_id, chunk_rows(st, c, None, quick, robots[c.task.robot]))
     sim = [c for c in todo if not c.setup_error]
-    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1, None)
+    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1,
+                           record_every(c.scenarios[0].control_period_s or st.dt_s))
                  for c in sim]
     n_total = sum(len(c.run_ids) for c in chunks)
     bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
@@ -269,7 +370,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
             results = run_local(task_list, n_workers) if task_list else iter(())
         for cid, result in results:
             chunk = chunks[cid]
-            bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick))
+            bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick, robots[chunk.task.robot]))
             s0 = chunk.scenarios[0]
             run_steps += len(chunk.run_ids) * round(s0.duration_s / s0.dt_s)
             batch_wall += result.wall_time_s
@@ -284,8 +385,12 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         "run_steps": run_steps, "batch_wall_s": round(batch_wall, 3)})
     df = read_bench_runs(bdir.path)
     n_failed = int((df["status"] != "ok").sum()) if len(df) else 0
+    n_infra = int((df["failure_kind"] == INFRASTRUCTURE).sum()) if len(df) else 0
     print(f"{len(df)} runs ({n_resumed} from before, {computed} now), {n_failed} failed, "
           f"in {bdir.path}/runs.parquet", file=stream)
+    if n_infra:
+        print(f"note: {n_infra} runs could not be computed (infrastructure: a worker or task "
+              "was lost); rerun the same command to compute them", file=stream)
     for s in skipped:
         print(f"note: {s.task_id}: {s.reason}", file=stream)
     if leaderboard and len(df):

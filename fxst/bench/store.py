@@ -1,37 +1,75 @@
-"""The output folder of a bench: resumable Parquet parts, one per (controller, task) chunk.
+"""The output folder of a bench: resumable Parquet parts, one per (controller, task, plant
+draw) chunk, every part of one explicit schema (:func:`row_schema`), so that
+``pandas.read_parquet("DIR/runs.parquet")`` reads the whole folder.
 
 The sweep store (:class:`fxst.sweep.store.SweepDir`) is keyed by a sweep spec's plan and its
 fixed row schema (sweep axes: gains, perturbation and disturbance scales); a bench's runs are
 keyed by suite, task and condition instead, so this adapter keeps the same guarantees with its
 own rows: each part is written to a hidden name and renamed
 (:func:`fxst.rundir.atomic_write_bytes`), a rerun computes only the chunks whose part is
-missing, and a folder of another bench (other suite hash, mode, controllers or tasks) or of a
-sweep is refused before anything is written.
+missing or holds runs that could not be computed (``failure_kind`` ``infrastructure``), and a
+folder of another bench (other suite hash, seed, mode, controllers or tasks) or of a sweep is
+refused before anything is written, as is one computed with other versions of the libraries
+that decide the numbers (:data:`fxst.provenance.DECIDING`; ``force`` resumes it anyway).
 
-Layout of ``--out DIR``: ``bench.json`` (suite name, version, hash; mode; controllers; tasks,
-skipped tasks with the reason; library versions), ``runs.parquet/chunk-NNNNNN.parquet`` (one
-row per run, see :func:`fxst.bench.runner.chunk_rows`), ``leaderboard.md``,
-``leaderboard.html``.
+Layout of ``--out DIR``: ``bench.json`` (suite name, version, hash, seed; mode; controllers;
+tasks, skipped tasks with the reason; ``manifest``: what computed it,
+:func:`fxst.provenance.manifest`, and ``manifest_last_session``),
+``runs.parquet/chunk-NNNNNN.parquet`` (one row per run, see
+:func:`fxst.bench.runner.chunk_rows`), ``leaderboard.md``, ``leaderboard.html``.
 """
 
 from __future__ import annotations
 
 import json
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fxst.bench.suite import BenchError
-from fxst.rundir import atomic_write_bytes, atomic_write_text, versions
+from fxst.failures import INFRASTRUCTURE
+from fxst.provenance import DECIDING, manifest
+from fxst.rundir import atomic_write_bytes, atomic_write_text
+from fxst.sweep.store import metric_fields
 
-__all__ = ["FORMAT", "BenchDir", "read_bench", "read_bench_runs", "is_bench_dir"]
+__all__ = ["FORMAT", "BenchDir", "read_bench", "read_bench_runs", "is_bench_dir", "row_schema",
+           "read_bench_folders", "MAX_JOINTS", "IDENTITY"]
 
-FORMAT = "fxst-bench/1"
+FORMAT = "fxst-bench/2"
 #: the keys of bench.json that must match for a rerun to resume
-IDENTITY = ("format", "suite_hash", "mode", "controllers", "tasks")
+IDENTITY = ("format", "suite_hash", "seed", "mode", "controllers", "tasks")
+#: per-joint columns are written for joints 1..MAX_JOINTS (null beyond a robot's own)
+MAX_JOINTS = 7
+#: the per-run scores written as ``score_<name>`` (those of fxst.bench.scores.RUN_SCORES)
+SCORE_COLUMNS = ("iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_norm_rad",
+                 "settling_time_s", "peak_torque_Nm", "energy_N2m2s", "total_variation_Nm")
+
+
+def row_schema() -> pa.Schema:
+    """The columns of every part of a bench's ``runs.parquet`` (``docs/bench.md``): one
+    schema, every nullable column typed (never null-typed)."""
+    i64, f64, s, b = pa.int64(), pa.float64(), pa.string(), pa.bool_()
+    fields: list[tuple[str, pa.DataType]] = [
+        ("run_id", i64), ("chunk_id", i64), ("suite", s), ("suite_version", s),
+        ("suite_hash", s), ("seed", i64), ("mode", s), ("task", s), ("robot", s),
+        ("condition", s), ("factor", f64), ("scored", b), ("kind_of_task", s), ("ladder", s),
+        ("rung", f64), ("rung_index", i64), ("controller", s), ("controller_spec", s),
+        ("track", s), ("state", i64), ("plant_draw", i64), ("status", s),
+        ("failure_kind", s), ("failure", s), ("saturated", b), ("t_fail_s", f64),
+        ("e0_norm_rad", f64), ("converged", b)]
+    fields += [(f"e0_j{i}", f64) for i in range(1, MAX_JOINTS + 1)]
+    for name, per_joint in metric_fields():
+        fields += ([(f"{name}_j{i}", f64) for i in range(1, MAX_JOINTS + 1)] if per_joint
+                   else [(name, f64)])
+    fields += [(f"score_{k}", f64) for k in SCORE_COLUMNS]
+    fields += [("cost", f64), ("cost_tracking", f64), ("cost_effort", f64),
+               ("velocity_limit_violation_s", f64), ("not_converged_band_rad", f64),
+               ("effort_weight", f64), ("primary", s), ("scenario", s)]
+    return pa.schema(fields)
 
 
 def is_bench_dir(path: str | Path) -> bool:
@@ -57,16 +95,52 @@ def read_bench(path: str | Path) -> dict[str, Any]:
 
 
 def read_bench_runs(path: str | Path):  # -> pandas.DataFrame
-    """Every finished run of the bench in ``path``, one row per run, sorted by ``run_id``."""
+    """Every finished run of the bench in ``path``, one row per run, sorted by ``run_id``
+    (``pandas.read_parquet`` of its ``runs.parquet``)."""
     import pandas as pd
 
     read_bench(path)
-    parts = sorted((Path(path) / "runs.parquet").glob("chunk-*.parquet"))
-    if not parts:
-        return pd.DataFrame()
-    frames = [pq.read_table(f).to_pandas() for f in parts]
-    return pd.concat(frames, ignore_index=True).sort_values("run_id", kind="stable") \
-        .reset_index(drop=True)
+    parts = Path(path) / "runs.parquet"
+    if not any(parts.glob("chunk-*.parquet")):
+        return pd.DataFrame({f.name: pd.Series(dtype=object) for f in row_schema()})
+    df = pd.read_parquet(parts, schema=row_schema())
+    return df.sort_values("run_id", kind="stable").reset_index(drop=True)
+
+
+def read_bench_folders(dirs: Sequence[str | Path], *, stream: TextIO | None = None
+                       ):  # -> tuple[pandas.DataFrame, list[dict]]
+    """The rows of several bench folders to rank together, each with a ``source`` column (its
+    folder, as given), and their ``bench.json``.
+
+    Refuses (BenchError, one line naming both) folders of different suite hashes or modes;
+    warns on ``stream`` (one line each) where their manifests' library versions differ.
+    """
+    import pandas as pd
+
+    metas = [(str(d), read_bench(d)) for d in dirs]
+    first_dir, first = metas[0]
+    for d, m in metas[1:]:
+        for key, what in (("suite_hash", "suite versions or definitions"), ("mode", "modes")):
+            if m.get(key) != first.get(key):
+                raise BenchError(
+                    f"{d!r} and {first_dir!r} ran different {what} ({key} "
+                    f"{m.get(key)} (suite {m.get('suite')} v{m.get('suite_version')}) vs "
+                    f"{first.get(key)} (suite {first.get('suite')} v"
+                    f"{first.get('suite_version')})); their scores cannot be ranked together")
+    if stream is not None:
+        ref = (first.get("manifest") or {}).get("versions", {})
+        for d, m in metas[1:]:
+            vers = (m.get("manifest") or {}).get("versions", {})
+            for lib in sorted(set(ref) | set(vers)):
+                if ref.get(lib) != vers.get(lib):
+                    print(f"warning: {d!r} was computed with {lib} {vers.get(lib)}, "
+                          f"{first_dir!r} with {lib} {ref.get(lib)}", file=stream)
+    frames = []
+    for d, _ in metas:
+        df = read_bench_runs(d)
+        df.insert(0, "source", d)
+        frames.append(df)
+    return pd.concat(frames, ignore_index=True), [m for _, m in metas]
 
 
 class BenchDir:
@@ -78,10 +152,12 @@ class BenchDir:
         self.parts = path / "runs.parquet"
 
     @classmethod
-    def open(cls, path: str | Path, meta: dict[str, Any], *, force: bool = False) -> BenchDir:
+    def open(cls, path: str | Path, meta: dict[str, Any], *, force: bool = False,
+             deciding: Sequence[str] = DECIDING) -> BenchDir:
         """Create, or reopen to resume, the folder for the bench described by ``meta``
-        (``IDENTITY`` keys). ``force``: start a folder of another bench afresh (its runs and
-        leaderboard are removed; anything else in it is kept)."""
+        (``IDENTITY`` keys; ``meta["manifest"]`` what computes it now). ``force``: start a
+        folder of another bench afresh (its runs and leaderboard are removed; anything else in
+        it is kept), or resume one whose manifest has other versions of ``deciding``."""
         p = Path(path)
         if p.exists() and not p.is_dir():
             raise BenchError(f"--out {str(path)!r} is a file, not a folder")
@@ -91,6 +167,21 @@ class BenchDir:
         if (p / "bench.json").is_file():
             old = read_bench(p)
             diff = [k for k in IDENTITY if old.get(k) != meta.get(k)]
+            if diff == ["seed"] and not force:
+                raise BenchError(f"--out {str(path)!r} holds a bench of seed {old.get('seed')}, "
+                                 f"not {meta.get('seed')}: resuming with another seed is "
+                                 "refused; rerun with its seed, use --force to start it "
+                                 "afresh, or choose another folder")
+            was = (old.get("manifest") or {}).get("versions", {})
+            now = (meta.get("manifest") or {}).get("versions", {})
+            other = [f"{lib} {was.get(lib)} (then) vs {now.get(lib)} (now)" for lib in deciding
+                     if was.get(lib) != now.get(lib)]
+            if other and not diff and not force:
+                raise BenchError(f"--out {str(path)!r} was computed with other versions: "
+                                 f"{'; '.join(other)}; its numbers would mix; use --force to "
+                                 "resume it anyway, or choose another folder")
+            if not diff:
+                meta = {**meta, "manifest": old.get("manifest", meta.get("manifest"))}
             if diff and not force:
                 raise BenchError(f"--out {str(path)!r} holds another bench (differs in: "
                                  f"{', '.join(diff)}); rerun the same command to resume it, "
@@ -113,39 +204,45 @@ class BenchDir:
         return out
 
     def write_meta(self, **extra: Any) -> None:
-        """(Re)write ``bench.json`` with the library versions and ``extra``."""
-        first = versions()
-        meta = self.path / "bench.json"
-        if meta.is_file():
-            try:
-                first = json.loads(meta.read_text(encoding="utf-8")).get("versions", first)
-            except ValueError:
-                pass
-        data = {**self.meta, "versions": first, "versions_last_session": versions(), **extra}
-        atomic_write_text(meta, json.dumps(data, indent=2, default=str) + "\n")
+        """(Re)write ``bench.json``: ``meta`` (its ``manifest`` that of the first session),
+        ``manifest_last_session`` and ``extra``."""
+        data = {**self.meta, "manifest_last_session": manifest(), **extra}
+        atomic_write_text(self.path / "bench.json",
+                          json.dumps(data, indent=2, default=str) + "\n")
 
     def part_path(self, chunk_id: int) -> Path:
         """Where the part of chunk ``chunk_id`` goes."""
         return self.parts / f"chunk-{chunk_id:06d}.parquet"
 
     def done_chunks(self, run_ids: dict[int, tuple[int, ...]]) -> set[int]:
-        """Chunks whose part is in place, checked against ``run_ids`` (chunk id → run ids)."""
+        """Chunks whose part is in place, checked against ``run_ids`` (chunk id → run ids);
+        a part holding runs that could not be computed (``infrastructure``) is not done."""
         done = set()
         for f in sorted(self.parts.glob("chunk-*.parquet")):
             try:
                 cid = int(f.stem.split("-")[1])
-                ids = tuple(pq.read_table(f, columns=["run_id"]).column("run_id").to_pylist())
-            except (ValueError, IndexError, OSError, pa.ArrowException):
+                table = pq.read_table(f, columns=["run_id", "failure_kind"])
+                ids = tuple(table.column("run_id").to_pylist())
+                kinds = set(table.column("failure_kind").to_pylist())
+            except (ValueError, IndexError, OSError, pa.ArrowException, KeyError):
                 raise BenchError(f"{f} is not a part of this bench (unreadable); remove it to "
                                  "recompute its chunk") from None
             if run_ids.get(cid) != ids:
                 raise BenchError(f"{f} does not hold the runs of chunk {cid} of this bench; "
                                  "remove it to recompute that chunk")
-            done.add(cid)
+            if INFRASTRUCTURE not in kinds:
+                done.add(cid)
         return done
 
     def write_chunk(self, chunk_id: int, rows: list[dict[str, Any]]) -> None:
-        """Commit one finished chunk's rows (one Parquet part, written atomically)."""
+        """Commit one finished chunk's rows (one Parquet part of :func:`row_schema`, written
+        atomically)."""
+        schema = row_schema()
+        for row in rows:
+            if set(row) != set(schema.names):
+                extra, missing = set(row) - set(schema.names), set(schema.names) - set(row)
+                raise AssertionError(f"bench row columns differ from row_schema(): extra "
+                                     f"{sorted(extra)}, missing {sorted(missing)}")
         sink = pa.BufferOutputStream()
-        pq.write_table(pa.Table.from_pylist(rows), sink, compression="zstd")
+        pq.write_table(pa.Table.from_pylist(rows, schema=schema), sink, compression="zstd")
         atomic_write_bytes(self.part_path(chunk_id), sink.getvalue().to_pybytes())

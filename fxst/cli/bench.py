@@ -41,17 +41,34 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="worker processes of --dask local (default 2)")
     p.add_argument("--force", action="store_true", help="start a folder holding another bench "
                    "(or a leaderboard, with --compare) afresh")
+    p.add_argument("--seed", type=_seed, metavar="N", help="the suite's draws: initial "
+                   "states, random plants, sensor noise (default: the suite's seed); recorded "
+                   "in bench.json and every row; a folder of another seed is not resumed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=bench_command)
 
 
+def _seed(text: str) -> int:
+    """A ``--seed`` value: an integer in ``[0, 2**63)``."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer (accepted: 0 ... "
+                                         "2**63 - 1)") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"{text!r} is out of range (accepted: 0 ... "
+                                         "2**63 - 1)")
+    return value
+
+
 def _compare(args: argparse.Namespace) -> int:
     from fxst.bench.leaderboard import load_results, write_leaderboard
+    from fxst.bench.store import read_bench_folders
     from fxst.bench.suite import BenchError
 
-    if args.controller or args.task or args.quick or args.suite:
-        raise BenchError("--compare ranks existing folders: --controller, --task, --quick and "
-                         "--suite do not apply")
+    if args.controller or args.task or args.quick or args.suite or args.seed is not None:
+        raise BenchError("--compare ranks existing folders: --controller, --task, --quick, "
+                         "--suite and --seed do not apply")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise BenchError(f"--out {args.out!r} is a file, not a folder")
@@ -62,7 +79,8 @@ def _compare(args: argparse.Namespace) -> int:
         what = f"holds {', '.join(held)}" if held else "is not empty"
         raise BenchError(f"--out {args.out!r} {what}; use --force to overwrite or choose a new "
                          "folder")
-    load_results(args.compare)  # refuses different suites before anything is written
+    read_bench_folders(args.compare, stream=sys.stderr)  # refuses different suites, warns
+    load_results(args.compare)  # on different versions, before anything is written
     out.mkdir(parents=True, exist_ok=True)
     paths = write_leaderboard(args.compare, out)
     print(f"wrote {', '.join(str(p) for p in paths)}")
@@ -80,7 +98,7 @@ def bench_command(args: argparse.Namespace) -> int:
     out = run_bench(args.out, controllers=controllers, suite=args.suite, quick=args.quick,
                     tasks=tasks, workers=args.workers, dask=args.dask,
                     dask_workers=args.dask_workers, force=args.force,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, seed=args.seed)
     if out.n_failed:
         print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
               file=sys.stderr)
