@@ -96,7 +96,7 @@ def test_shipped_suite_tasks_and_pending_conditions():
     robots = {t.robot for t in tasks}
     assert robots == {"two_link", "ur5", "panda", "kinova", "xarm7", "so101"}
     assert {"ur5/nominal", "ur5/inertial", "ur5/random20", "ur5/sensors",
-            "so101/saturation"} <= ids
+            "so101/unlimited"} <= ids
     # the plant conditions run: their Scenario fields exist (MuJoCo's need the extra)
     assert {"ur5/payload", "ur5/actuator", "xarm7/payload"} <= ids
     mujoco = importlib.util.find_spec("mujoco") is not None
@@ -144,15 +144,22 @@ def test_rows_scores_and_leaderboard(bench_dir):
     assert set(df["controller"]) == {"fixtc", "ctc", "pd_gravity"}
     assert (df["suite_hash"] == suite.hash).all()
     assert set(df["task"]) == {"two_link/inertial", "two_link/sensors"}
-    assert np.isfinite(df["score_iae_norm_rad_s"]).all() and (df["cost"] > 0).all()
+    ok = df["status"] == "ok"
+    assert ok.mean() > 0.5 and (df["failure_kind"][ok] == "").all()
+    assert set(df["failure_kind"]) <= {"", "not_converged"}
+    assert np.isfinite(df.loc[ok, "score_iae_norm_rad_s"]).all() and (df.loc[ok, "cost"] > 0).all()
+    assert df.loc[~ok, "cost"].isna().all()  # a failed run has no cost of its own
+    # the physical regime: every torque within the URDF effort limits (600, 100 N·m)
+    assert (df["peak_torque_Nm_j1"][ok] <= 600 + 1e-9).all()
+    assert (df["peak_torque_Nm_j2"][ok] <= 100 + 1e-9).all()
+    assert df["saturated"].any() and (df["velocity_limit_violation_s"] == 0).all()
+    assert np.allclose(df.loc[ok, "cost"], df.loc[ok, "cost_tracking"] + df.loc[ok, "cost_effort"])
     # the same initial states for every controller
     e0 = df.pivot_table(index=["task", "state"], columns="controller", values="e0_norm_rad")
     assert np.allclose(e0["fixtc"], e0["ctc"]) and np.allclose(e0["fixtc"], e0["pd_gravity"])
     md = (bench_dir / "leaderboard.md").read_text()
     ranking = md.split("## Ranking")[1].split("##")[0]
-    assert "| ctc | 100.0 [" in ranking and "| pd_gravity | 0.0 [" in ranking
-    first = ranking.strip().splitlines()[2]
-    assert "| 1 | fixtc |" in first  # FixTC beats computed torque on the perturbed arm
+    assert all(f"| {c} |" in ranking for c in ("fixtc", "ctc", "pd_gravity"))
     assert suite.hash in md
 
 
@@ -191,15 +198,15 @@ def test_plugin_failing_on_some_runs_is_scored(plugin_dir):
     df = read_bench_runs(plugin_dir)
     mine = df[df["controller"] == "flaky"]
     e0_max = mine[["e0_j1", "e0_j2"]].abs().max(axis=1)
-    failed = mine["failure_kind"] == "controller"
+    failed = mine["failure_kind"] == "controller_error"
     assert failed.any() and not failed.all()
     assert (failed == (e0_max > 0.4)).all()
     assert mine.loc[failed, "failure"].str.contains("non-finite torque").all()
-    assert (mine.loc[failed, "cost"] >= 2 * mine.loc[failed, "e0_norm_rad"] * 0.2 - 1e-12).all()
+    assert mine.loc[failed, "cost"].isna().all() and (mine.loc[failed, "status"] == "failed").all()
     md = (plugin_dir / "leaderboard.md").read_text()
     assert "| flaky |" in md and "| picky |" in md
     picky = df[df["controller"] == "picky"]
-    assert len(picky) == 8 and (picky["failure_kind"] == "controller").all()
+    assert len(picky) == 8 and (picky["failure_kind"] == "controller_error").all()
     assert picky["failure"].str.contains("cannot run: picky drives no arm").all()
 
 

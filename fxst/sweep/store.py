@@ -14,8 +14,8 @@ Layout of ``--out DIR``:
 - ``trajectories/chunk-NNNNNN.npz`` (with ``trajectory_every > 0``): ``run_id`` ``(N,)``,
   ``t`` ``(K,)``, ``q, v, e, u`` ``(K, n, N)``, written before the chunk's part.
 
-Row columns: ``run_id``, ``chunk_id``, ``status`` (``ok`` / ``failed``), ``failure``,
-``t_fail_s``, the run's parameters (``robot``, ``controller``, ``gains`` as JSON, ``gain_<name>``
+Row columns: ``run_id``, ``chunk_id``, ``status`` (``ok`` / ``failed``), ``failure_kind``
+(``""`` or one of :data:`fxst.failures.FAILURE_KINDS`), ``failure``, ``t_fail_s``, the run's parameters (``robot``, ``controller``, ``gains`` as JSON, ``gain_<name>``
 for every gain the spec names, ``dt_s``, ``control_period_s``, ``duration_s``,
 ``perturbation_scale``, ``disturbance_scale``, the plant axes ``payload_kg``, ``friction``,
 ``actuator_delay_ticks``, ``actuator_bandwidth_hz`` (inf: none), ``plant``, ``x0_jI`` rad,
@@ -126,7 +126,8 @@ def _gain_types(plan: Plan) -> dict[str, pa.DataType]:
 def schema(plan: Plan) -> pa.Schema:
     """The columns of ``runs.parquet`` for this plan (the same for every part)."""
     f64, s = pa.float64(), pa.string()
-    fields = [("run_id", pa.int64()), ("chunk_id", pa.int64()), ("status", s), ("failure", s),
+    fields = [("run_id", pa.int64()), ("chunk_id", pa.int64()), ("status", s),
+              ("failure_kind", s), ("failure", s),
               ("t_fail_s", f64), ("robot", s), ("controller", s), ("gains", s),
               ("dt_s", f64), ("control_period_s", f64), ("duration_s", f64),
               ("perturbation_scale", f64), ("disturbance_scale", f64),
@@ -158,7 +159,8 @@ def chunk_table(plan: Plan, chunk: Chunk, result: BatchResult) -> pa.Table:
         m = result.metrics[j]
         row: dict[str, Any] = {
             "run_id": run_id, "chunk_id": chunk.chunk_id,
-            "status": "failed" if result.failure[j] else "ok", "failure": result.failure[j],
+            "status": "failed" if result.failure[j] else "ok",
+            "failure_kind": result.failure_kind[j], "failure": result.failure[j],
             "t_fail_s": float(result.t_fail_s[j]), "robot": s.robot,
             "controller": s.controller,
             "gains": json.dumps({k: list(v) if isinstance(v, tuple) else v
