@@ -167,7 +167,7 @@ class BenchDir:
         if (p / "bench.json").is_file():
             old = read_bench(p)
             diff = [k for k in IDENTITY if old.get(k) != meta.get(k)]
-            if diff == ["seed"] and not force:
+            if "seed" in diff and set(diff) <= {"seed", "suite_hash"} and not force:
                 raise BenchError(f"--out {str(path)!r} holds a bench of seed {old.get('seed')}, "
                                  f"not {meta.get('seed')}: resuming with another seed is "
                                  "refused; rerun with its seed, use --force to start it "
