@@ -84,8 +84,8 @@ def test_replay_cli_writes_run_and_html(tmp_path, bench_dir, capsys):
                  "--html", str(html)]) == 0
     out = capsys.readouterr().out
     assert "bit for bit" in out
-    assert sorted(p.name for p in run_dir.iterdir()) == ["config.json", "metrics.json",
-                                                         "trajectory.npz"]
+    assert sorted(p.name for p in run_dir.iterdir()) == ["config.json", "manifest.json",
+                                                         "metrics.json", "trajectory.npz"]
     assert html.stat().st_size > 10_000 and b"<html" in html.read_bytes()[:2000].lower()
     # nothing is overwritten without --force
     before = (run_dir / "config.json").read_bytes()

@@ -4,7 +4,8 @@ The run is simulated again with :func:`fxst.simulate` (every control tick record
 metrics are accumulated tick by tick as in the batch (:class:`fxst.running_metrics.RunningMetrics`)
 and a batch column and the same run alone are the same computation (:mod:`fxst.engine`; sensor
 noise is one draw per tick shared by a batch's columns), so they equal the row's bit for bit;
-for a bench row the scores and the cost are recomputed too.
+for a bench row the scores, the failure kind, the cost and the velocity-limit violation time
+are recomputed too.
 """
 
 from __future__ import annotations
@@ -12,19 +13,24 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fxst.bench.scores import failure_kind, run_cost, run_scores
+from fxst.bench.runner import record_every, row_failure_kind, velocity_violation_s
+from fxst.bench.scores import run_scores
 from fxst.bench.store import is_bench_dir, read_bench_runs
+from fxst.bench.suite import effort_limits, velocity_limits
 from fxst.catalog import load_robot
+from fxst.cost import run_cost
+from fxst.engine import run_batch
 from fxst.errors import UsageError
 from fxst.metrics import Metrics
-from fxst.scenario import Scenario
-from fxst.simulation import RunResult, simulate
+from fxst.scenario import Scenario, resolve
+from fxst.simulation import RunResult, Trajectory
 
 __all__ = ["Replay", "find_row", "replay", "same"]
 
@@ -81,7 +87,13 @@ def replay(path: str | Path, run_id: int) -> Replay:
     row, kind, df = find_row(path, run_id)
     scenario = Scenario.from_dict(json.loads(row["scenario"]))
     robot = load_robot(scenario.robot, scenario.package_dirs, scenario.joints)
-    res = simulate(scenario.replace(record_every=1), robot)
+    run = resolve(scenario.replace(record_every=1), robot, check_record=True)
+    t0 = time.perf_counter()
+    eng = run_batch(run, record_every=1)  # what fxst.simulate runs, with the failure kind
+    arrays = {k: v[:, :, 0] for k, v in eng.arrays.items()}
+    res = RunResult(run.scenario, Trajectory(t=eng.t, joint_names=run.robot.joint_names,
+                                             failure=eng.failure[0], **arrays),
+                    eng.metrics[0], time.perf_counter() - t0)
     metrics = res.metrics
     values: dict[str, Any] = {}
     for f in dataclasses.fields(Metrics):
@@ -97,12 +109,19 @@ def replay(path: str | Path, run_id: int) -> Replay:
     if kind == "bench":
         scores = run_scores(metrics)
         values.update({f"score_{k}": v for k, v in scores.items()})
-        kind_ = failure_kind(traj.failure, metrics, float(row["lost_band_rad"]))
+        kind_ = row_failure_kind(eng.failure_kind[0], metrics,
+                                 float(row["not_converged_band_rad"]))
         e0_norm = float(np.linalg.norm(traj.e[0])) if len(traj.t) else float(row["e0_norm_rad"])
         values["failure_kind"] = kind_
-        values["cost"] = run_cost(scores[str(row["primary"])], bool(kind_), e0_norm,
-                                  scenario.duration_s)
-        if row["failure_kind"] == "lost":  # the row's text for a lost run
+        cost = run_cost(metrics, failed=bool(kind_), e0_norm_rad=e0_norm,
+                        duration_s=scenario.duration_s, effort_scale_Nm=effort_limits(robot),
+                        effort_weight=float(row["effort_weight"]))
+        values.update(cost=cost.total, cost_tracking=cost.tracking, cost_effort=cost.effort)
+        k = record_every(run.scenario.control_period_s or run.scenario.dt_s)
+        t_end = np.array([traj.t[-1] if not traj.failure else float(eng.t_fail_s[0])])
+        values["velocity_limit_violation_s"] = float(velocity_violation_s(
+            traj.t[::k], traj.v[::k, :, None], velocity_limits(robot), t_end)[0])
+        if row["failure_kind"] == "not_converged":  # the row's text for such a run
             values["failure"] = row["failure"]
     compared = tuple((k, row[k], v) for k, v in values.items() if k in row.index)
     bad = tuple(k for k, a, b in compared if not same(a, b))

@@ -120,7 +120,14 @@ class FixTC(ControllerBase):
                    u: np.ndarray, x: np.ndarray, out: ControlOutput) -> np.ndarray:
         if self.params.observer:
             assert out.a_cmd is not None and out.eta_hat is not None  # law returns both
-            a_nom = out.a_cmd if u is out.u else self.nominal.aba(q, v, u)
+            if u is out.u:
+                a_nom = out.a_cmd
+            else:  # per column: one whose torque the actuator left as commanded keeps a_cmd,
+                # so that a column does not depend on whether another one was clipped
+                kept = (u == out.u).all(axis=0)
+                a_nom = self.nominal.aba(q, v, u)
+                if kept.any():
+                    a_nom = np.where(kept, out.a_cmd, a_nom)
             z_dot = self.observer.z_dot(a_nom, out.eta_hat)                     # (21)
         else:
             z_dot = np.zeros_like(v)
