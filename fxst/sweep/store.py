@@ -15,8 +15,9 @@ Layout of ``--out DIR``:
   ``t`` ``(K,)``, ``q, v, e, u`` ``(K, n, N)``, written before the chunk's part.
 
 Row columns: ``run_id``, ``chunk_id``, ``status`` (``ok`` / ``failed``), ``failure_kind``
-(``""`` or one of :data:`fxst.failures.FAILURE_KINDS`), ``failure``, ``t_fail_s``, the run's parameters (``robot``, ``controller``, ``gains`` as JSON, ``gain_<name>``
-for every gain the spec names, ``dt_s``, ``control_period_s``, ``duration_s``,
+(``""`` or one of :data:`fxst.failures.FAILURE_KINDS`), ``failure``, ``t_fail_s``, the run's
+parameters (``robot``, ``controller``, ``gains`` as JSON, ``gain_<name>`` for every gain the
+spec names, ``dt_s``, ``control_period_s``, ``duration_s``,
 ``perturbation_scale``, ``disturbance_scale``, the plant axes ``payload_kg``, ``friction``,
 ``actuator_delay_ticks``, ``actuator_bandwidth_hz`` (inf: none), ``plant``, ``x0_jI`` rad,
 ``v0_jI`` rad/s), the initial error
