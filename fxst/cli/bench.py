@@ -27,8 +27,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "suite's two reference controllers are always run")
     p.add_argument("--suite", metavar="SUITE", help="the shipped suite 'fxst-bench' (default) "
                    "or a suite .toml file")
-    p.add_argument("--quick", action="store_true", help="the suite's quick mode (fewer states, "
-                   "shorter runs)")
+    p.add_argument("--quick", action="store_true", help="the suite's quick mode: the first "
+                   "states of the full mode's, at the same step and durations")
     p.add_argument("--task", type=name_list, action="append", metavar="TASKS",
                    help="only these tasks: robot/condition, robot/* or */condition")
     p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
@@ -40,7 +40,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dask-workers", type=positive_int, default=2,
                    help="worker processes of --dask local (default 2)")
     p.add_argument("--force", action="store_true", help="start a folder holding another bench "
-                   "(or a leaderboard, with --compare) afresh")
+                   "(or a leaderboard, with --compare) afresh; resume one computed with other "
+                   "library versions")
     p.add_argument("--seed", type=_seed, metavar="N", help="the suite's draws: initial "
                    "states, random plants, sensor noise (default: the suite's seed); recorded "
                    "in bench.json and every row; a folder of another seed is not resumed")
