@@ -101,9 +101,9 @@ def test_floating_joint_is_an_error(tmp_path):
 
 
 def test_mimic_and_unlimited_joints_are_reported(tmp_path):
-    path = _broken(tmp_path, '<limit lower="-6.283185307" upper="6.283185307" effort="100000" '
+    path = _broken(tmp_path, '<limit lower="-6.283185307" upper="6.283185307" effort="100" '
                    'velocity="100"/>\n  </joint>\n\n  <link name="link2">',
-                   '<limit effort="100000" velocity="100"/>\n'
+                   '<limit effort="100" velocity="100"/>\n'
                    '    <mimic joint="joint1" multiplier="-1" offset="0.5"/>\n  </joint>\n\n'
                    '  <link name="link2">')
     report = check_urdf(path)
@@ -118,7 +118,7 @@ def test_mimic_and_unlimited_joints_are_reported(tmp_path):
 
 
 def test_revolute_joint_without_limit_element_is_refused(tmp_path):
-    path = _broken(tmp_path, '<limit lower="-6.283185307" upper="6.283185307" effort="100000" '
+    path = _broken(tmp_path, '<limit lower="-6.283185307" upper="6.283185307" effort="100" '
                    'velocity="100"/>\n  </joint>\n\n  <link name="link2">',
                    '</joint>\n\n  <link name="link2">')
     report = check_urdf(path)
