@@ -233,3 +233,23 @@ def test_run_folder_has_a_manifest(tmp_path):
     assert main(["run", "--duration", "0.01", "--out", str(out)]) == 0
     m = json.loads((out / "manifest.json").read_text())
     assert m["versions"]["pin"] and "cpu" in m and "commit" in m["git"]
+
+
+def test_saturated_fixtc_column_equals_the_same_run_alone():
+    """Under saturation a batch column does not depend on whether another column was clipped:
+    FixTC's observer takes its own column's torque (bit for bit, as replay needs)."""
+    from fxst import Scenario, simulate
+    from fxst.scenario import resolve
+    from fxst.sweep.batch import simulate_batch
+
+    robot = load_robot("two_link")
+    robot.model.effortLimit[:] = (600.0, 100.0)
+    s0 = resolve(Scenario(robot="two_link", controller="fixtc", duration_s=0.1, dt_s=2e-4,
+                          saturate=True), robot).scenario
+    offsets = ((0.45, -0.4), (0.3, 0.1), (0.05, 0.02), (-0.45, 0.45))
+    scen = [s0.replace(x0=(o[0], 1.0 + o[1]), v0=(3.0, 0.0)) for o in offsets]
+    batch = simulate_batch(scen, robot, threads=1)
+    for j in range(len(scen)):
+        alone = simulate(scen[j], robot).metrics
+        assert batch.metrics[j].energy_N2m2s == alone.energy_N2m2s, j
+        assert batch.metrics[j].iae_norm_rad_s == alone.iae_norm_rad_s, j

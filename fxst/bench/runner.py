@@ -99,7 +99,8 @@ def controller_label(spec: str) -> str:
 class BenchChunk:
     """One (controller, task, plant draw) batch: its id, run ids, the task's states it holds,
     resolved scenarios (unresolved when the controller could not be set up: ``setup_error``
-    says why) and the task."""
+    says why), the task, and the track (``"default"``: shipped gains; ``"tuned"``: the gains in
+    the scenarios come from a tuning study)."""
 
     chunk_id: int
     controller: str
@@ -109,6 +110,7 @@ class BenchChunk:
     setup_error: str = ""
     plant_draw: int = 0
     states: tuple[int, ...] = ()
+    track: str = "default"
 
 
 def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
@@ -260,7 +262,7 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
             "robot": task.robot, "condition": task.condition,
             "factor": task.factor, "scored": task.scored, "kind_of_task": task.kind_of_task,
             "ladder": task.ladder, "rung": task.rung, "rung_index": task.rung_index,
-            "controller": label, "controller_spec": chunk.controller, "track": "default",
+            "controller": label, "controller_spec": chunk.controller, "track": chunk.track,
             "state": chunk.states[j] if chunk.states else j, "plant_draw": chunk.plant_draw,
             "status": "failed" if kind else "ok", "failure_kind": kind, "failure": failure,
             "saturated": _saturated(m), "t_fail_s": t_fail, "e0_norm_rad": e0_norm,
