@@ -253,3 +253,22 @@ def test_saturated_fixtc_column_equals_the_same_run_alone():
         alone = simulate(scen[j], robot).metrics
         assert batch.metrics[j].energy_N2m2s == alone.energy_N2m2s, j
         assert batch.metrics[j].iae_norm_rad_s == alone.iae_norm_rad_s, j
+
+
+def test_quick_rows_are_the_full_rows_first_states(tmp_path):
+    """The quick mode's runs are the full mode's first ones, bit for bit (same draws, same step
+    and duration; a column does not depend on its batch's size)."""
+    suite = tmp_path / "s.toml"
+    suite.write_text(TINY.read_text().replace("[modes.full]\nstates = 4",
+                                              "[modes.full]\nstates = 8"))
+    rows = {}
+    for quick in (True, False):
+        out = tmp_path / ("q" if quick else "f")
+        run_bench(out, controllers=["fixtc"], suite=suite, quick=quick, workers=1,
+                  progress=False, leaderboard=False, tasks=["two_link/inertial"])
+        rows[quick] = read_bench_runs(out).set_index(["controller", "state"]).sort_index()
+    q, f = rows[True], rows[False]
+    assert len(f) == 2 * len(q) and set(q.index) <= set(f.index)
+    cols = [c for c in q.columns if c.startswith(("energy_", "iae_", "accuracy_", "cost",
+                                                  "score_", "e0_", "scenario"))]
+    pandas.testing.assert_frame_equal(q[cols], f.loc[q.index, cols])
