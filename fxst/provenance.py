@@ -56,8 +56,8 @@ def git_state(path: Path | None = None) -> dict[str, Any]:
     absent."""
     pkg = Path(path) if path is not None else Path(__file__).resolve().parent
     top = _git(pkg, "rev-parse", "--show-toplevel")
-    if not top or not (Path(top) / "pyproject.toml").is_file():
-        return {"commit": None, "dirty": None}
+    if not top or (path is None and Path(top).resolve() / "fxst" != pkg):
+        return {"commit": None, "dirty": None}  # not fxst's own checkout (e.g. a venv in one)
     commit = _git(Path(top), "rev-parse", "HEAD")
     status = _git(Path(top), "status", "--porcelain", "--untracked-files=no")
     return {"commit": commit, "dirty": None if status is None else bool(status)}

@@ -233,6 +233,8 @@ def test_run_folder_has_a_manifest(tmp_path):
     assert main(["run", "--duration", "0.01", "--out", str(out)]) == 0
     m = json.loads((out / "manifest.json").read_text())
     assert m["versions"]["pin"] and "cpu" in m and "commit" in m["git"]
+    commit = m["git"]["commit"]
+    assert commit is None or (len(commit) == 40 and isinstance(m["git"]["dirty"], bool))
 
 
 def test_saturated_fixtc_column_equals_the_same_run_alone():
