@@ -285,7 +285,8 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
 
 @dataclass(frozen=True)
 class BenchOutcome:
-    """What :func:`run_bench` did: runs in the bench, resumed, computed now, failed; skipped
+    """What :func:`run_bench` did: runs in the bench, resumed, computed now, failed (the
+    controller's failures: ``infrastructure`` rows are not counted); skipped
     tasks (id, reason); the folder; wall time (s) of this session; plant steps × runs
     simulated now and the simulation wall time summed over chunks (s)."""
 
@@ -386,8 +387,8 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         "computed_runs": computed, "resumed_runs": n_resumed, "wall_time_s": round(wall, 3),
         "run_steps": run_steps, "batch_wall_s": round(batch_wall, 3)})
     df = read_bench_runs(bdir.path)
-    n_failed = int((df["status"] != "ok").sum()) if len(df) else 0
     n_infra = int((df["failure_kind"] == INFRASTRUCTURE).sum()) if len(df) else 0
+    n_failed = int((df["status"] != "ok").sum()) - n_infra if len(df) else 0
     print(f"{len(df)} runs ({n_resumed} from before, {computed} now), {n_failed} failed, "
           f"in {bdir.path}/runs.parquet", file=stream)
     if n_infra:
