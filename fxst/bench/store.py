@@ -165,7 +165,13 @@ class BenchDir:
             raise BenchError(f"--out {str(path)!r} holds a sweep (sweep.json), not a bench; "
                              "choose another folder")
         if (p / "bench.json").is_file():
-            old = read_bench(p)
+            try:
+                old = read_bench(p)
+            except BenchError as exc:
+                if not force:  # another format (an older fxst): --force starts it afresh
+                    raise BenchError(f"{exc}; use --force to start it afresh, or choose "
+                                     "another folder") from None
+                old = {}
             diff = [k for k in IDENTITY if old.get(k) != meta.get(k)]
             if "seed" in diff and set(diff) <= {"seed", "suite_hash"} and not force:
                 raise BenchError(f"--out {str(path)!r} holds a bench of seed {old.get('seed')}, "
