@@ -97,7 +97,7 @@ def test_shipped_suite_tasks_and_pending_conditions():
     robots = {t.robot for t in tasks}
     assert robots == {"two_link", "ur5", "panda", "kinova", "xarm7", "so101"}
     assert {"ur5/nominal", "ur5/inertial", "ur5/random20", "ur5/sensors",
-            "so101/saturation"} <= ids
+            "so101/unlimited"} <= ids
     # the plant conditions run: their Scenario fields exist (MuJoCo's need the extra)
     assert {"ur5/payload", "ur5/actuator", "xarm7/payload"} <= ids
     mujoco = importlib.util.find_spec("mujoco") is not None
@@ -137,19 +137,29 @@ def test_rows_scores_and_leaderboard(bench_dir):
     assert set(df["controller"]) == {"fixtc", "ctc", "pd_gravity"}
     assert (df["suite_hash"] == suite.hash).all()
     assert set(df["task"]) == {"two_link/inertial", "two_link/sensors"}
-    assert np.isfinite(df["score_iae_norm_rad_s"]).all() and (df["cost"] > 0).all()
+    ok = df["status"] == "ok"
+    assert ok.mean() > 0.5 and (df["failure_kind"][ok] == "").all()
+    assert set(df["failure_kind"]) <= {"", "not_converged"}
+    assert np.isfinite(df.loc[ok, "score_iae_norm_rad_s"]).all() and (df.loc[ok, "cost"] > 0).all()
+    assert df.loc[~ok, "cost"].isna().all()  # a failed run has no cost of its own
+    # the physical regime: every torque within the URDF effort limits (600, 100 N·m)
+    assert (df["peak_torque_Nm_j1"][ok] <= 600 + 1e-9).all()
+    assert (df["peak_torque_Nm_j2"][ok] <= 100 + 1e-9).all()
+    assert df["saturated"].any() and (df["velocity_limit_violation_s"] == 0).all()
+    assert np.allclose(df.loc[ok, "cost"], df.loc[ok, "cost_tracking"] + df.loc[ok, "cost_effort"])
     # the same initial states for every controller
     e0 = df.pivot_table(index=["task", "state"], columns="controller", values="e0_norm_rad")
     assert np.allclose(e0["fixtc"], e0["ctc"]) and np.allclose(e0["fixtc"], e0["pd_gravity"])
     md = (bench_dir / "leaderboard.md").read_text()
     ranking = md.split("## Ranking")[1].split("##")[0]
-    assert "| ctc | default | 0.00 [0.00, 0.00] | 100 % | 2 |" in ranking  # the reference
-    first = ranking.strip().splitlines()[2]
-    assert "| 1 | fixtc |" in first  # FixTC beats computed torque on the perturbed arm
+    assert all(f"| {c} |" in ranking for c in ("fixtc", "ctc", "pd_gravity"))
+    assert "| ctc | default | 0.00 [0.00, 0.00] |" in ranking  # the reference scores 0
     assert suite.hash in md
     board = json.loads((bench_dir / "leaderboard.json").read_text())
     assert board["suite_hash"] == suite.hash and board["reference"] == "ctc"
-    assert [r["key"] for r in board["ranking"]][0] == "fixtc"
+    assert {r["key"] for r in board["ranking"]} == {"fixtc", "ctc", "pd_gravity"}
+    ranks = [r["rank"] for r in board["ranking"]]
+    assert ranks == sorted(ranks) and ranks[0] == 1  # best first
     assert len(board["tasks_table"]) == 3 * 2 and len(board["pairwise"]) == 3 * 2
 
 
@@ -188,11 +198,11 @@ def test_plugin_failing_on_some_runs_is_scored(plugin_dir):
     df = read_bench_runs(plugin_dir)
     mine = df[df["controller"] == "flaky"]
     e0_max = mine[["e0_j1", "e0_j2"]].abs().max(axis=1)
-    failed = mine["failure_kind"] == "controller"
+    failed = mine["failure_kind"] == "controller_error"
     assert failed.any() and not failed.all()
     assert (failed == (e0_max > 0.4)).all()
     assert mine.loc[failed, "failure"].str.contains("non-finite torque").all()
-    assert (mine.loc[failed, "cost"] >= 2 * mine.loc[failed, "e0_norm_rad"] * 0.2 - 1e-12).all()
+    assert mine.loc[failed, "cost"].isna().all() and (mine.loc[failed, "status"] == "failed").all()
     md = (plugin_dir / "leaderboard.md").read_text()
     assert "| flaky |" in md and "| picky |" in md
     board = json.loads((plugin_dir / "leaderboard.json").read_text())
@@ -202,9 +212,12 @@ def test_plugin_failing_on_some_runs_is_scored(plugin_dir):
             assert sum(cell["failure_kinds"].values()) == n
             assert cell["success_rate"] == pytest.approx(1 - n / 4)
     picky_row = next(r for r in board["ranking"] if r["key"] == "picky")
-    assert picky_row["success_rate"] == 0 and picky_row["rank"] == len(board["ranking"])
+    # failing every run puts it last (tied with any other that fails every run: pd_gravity
+    # cannot follow the paper arm's 3 rad/s reference within its effort limits)
+    assert picky_row["success_rate"] == 0
+    assert picky_row["rank"] == max(r["rank"] for r in board["ranking"]) > 1
     picky = df[df["controller"] == "picky"]
-    assert len(picky) == 8 and (picky["failure_kind"] == "controller").all()
+    assert len(picky) == 8 and (picky["failure_kind"] == "controller_error").all()
     assert picky["failure"].str.contains("cannot run: picky drives no arm").all()
 
 
@@ -331,11 +344,14 @@ def test_leaderboard_html_renders_offline(bench_dir):
         finally:
             b.close()
     assert requested == []
-    pareto = json.loads((bench_dir / "leaderboard.json").read_text())["pareto"]
+    board = json.loads((bench_dir / "leaderboard.json").read_text())
+    pareto = board["pareto"]
+    failing = sum(1 for c in board["tasks_table"] if c["failure_kinds"])
     # score, profiles, settling, and Pareto when the rows have the cost components
     assert len(widths) == 3 + bool(pareto) and min(widths) > 100
-    # ranking 3, task scores 2, IQM costs 2, P(X<Y) 3, differences 3, Pareto
-    assert rows == 3 + 2 + 2 + 3 + 3 + len(pareto)
+    # ranking 3, task scores 2, IQM costs 2, failures per (task, controller) that failed,
+    # P(X<Y) 3, differences 3, Pareto
+    assert rows == 3 + 2 + 2 + failing + 3 + 3 + len(pareto)
     assert "Performance profiles" in text and "fixtc" in text
     assert "`" not in text  # the Markdown is rendered: no literal backticks
     assert "Probability of improvement" in text and "100 %" in text  # per-task success

@@ -144,13 +144,18 @@ def test_shipped_ladders_per_robot_and_run_budget():
         main_runs = states * sum(1 for t in tasks if t.ladder is None and t.scored)
         assert 0 < sum(t.ladder.states for t in lad) <= main_runs
         assert all(not t.scored and t.condition == "nominal" for t in lad)
-        for robot in ("two_link", "ur5", "panda", "kinova", "xarm7", "so101"):
+        robots = ("two_link",) if quick else ("two_link", "ur5", "panda", "kinova", "xarm7",
+                                               "so101")
+        assert {t.robot for t in lad} == set(robots)  # quick: the paper's arm only
+        for robot in robots:
             names = {t.ladder.ladder for t in lad if t.robot == robot}
             assert len(names) >= 6, (robot, names)
             for name in names:  # rung indices 0..n-1, in the order given
                 idx = [t.ladder.rung_index for t in lad
                        if t.robot == robot and t.ladder.ladder == name]
                 assert idx == list(range(len(idx))) and len(idx) >= 2
+        if quick:
+            continue
         per_link = {t.ladder.ladder for t in lad if t.robot == "ur5"
                     and t.ladder.kind == "link_mass"}
         assert per_link == {f"mass_j{i}" for i in range(1, 7)}
@@ -166,20 +171,20 @@ def test_rung_scenarios_per_kind():
     from fxst.scenario import resolve
 
     suite = load_suite()
-    tasks, _ = plan_tasks(suite, quick=True)
+    tasks, _ = plan_tasks(suite, quick=False)
     by_id = {t.task_id: t for t in tasks}
     robots = {n: load_robot(n) for n in ("ur5", "panda")}
 
     def scen(tid: str):
         t = by_id[tid]
-        out = task_scenarios(suite, t, "ctc", robots[t.robot], quick=True)
+        out = task_scenarios(suite, t, "ctc", robots[t.robot], quick=False)
         resolve(out[0], robots[t.robot])  # every rung is a valid run
         return out
 
     s = scen("ur5/ladder:mass_j2@3")
     (lp,) = s[0].perturbation.links
     assert lp.joint == "shoulder_lift_joint" and lp.mass.offset == 3.0 == lp.inertia.offset
-    assert len(s) == 2  # quick_states
+    assert len(s) == 4  # the full mode's states per rung
     s = scen("ur5/ladder:mass_all@3")
     assert {lp.mass.offset for lp in s[0].perturbation.links} == {3.0}
     assert len(s[0].perturbation.links) == 6

@@ -28,8 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "suite's two reference controllers are always run")
     p.add_argument("--suite", metavar="SUITE", help="the shipped suite 'fxst-bench' (default) "
                    "or a suite .toml file")
-    p.add_argument("--quick", action="store_true", help="the suite's quick mode (fewer states, "
-                   "shorter runs)")
+    p.add_argument("--quick", action="store_true", help="the suite's quick mode: the first "
+                   "states of the full mode's, at the same step and durations")
     p.add_argument("--task", type=name_list, action="append", metavar="TASKS",
                    help="only these tasks: robot/condition, robot/* or */condition")
     p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
@@ -41,7 +41,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dask-workers", type=positive_int, default=2,
                    help="worker processes of --dask local (default 2)")
     p.add_argument("--force", action="store_true", help="start a folder holding another bench "
-                   "(or a leaderboard, with --compare) afresh")
+                   "(or a leaderboard, with --compare) afresh; resume one computed with other "
+                   "library versions")
+    p.add_argument("--seed", type=_seed, metavar="N", help="the suite's draws: initial "
+                   "states, random plants, sensor noise (default: the suite's seed); recorded "
+                   "in bench.json and every row; a folder of another seed is not resumed")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
                    help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
@@ -49,13 +53,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=bench_command)
 
 
+def _seed(text: str) -> int:
+    """A ``--seed`` value: an integer in ``[0, 2**63)``."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer (accepted: 0 ... "
+                                         "2**63 - 1)") from None
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"{text!r} is out of range (accepted: 0 ... "
+                                         "2**63 - 1)")
+    return value
+
+
 def _compare(args: argparse.Namespace) -> int:
     from fxst.bench.leaderboard import load_results, write_leaderboard
+    from fxst.bench.store import read_bench_folders
     from fxst.bench.suite import BenchError
 
-    if args.controller or args.task or args.quick or args.suite:
-        raise BenchError("--compare ranks existing folders: --controller, --task, --quick and "
-                         "--suite do not apply")
+    if args.controller or args.task or args.quick or args.suite or args.seed is not None:
+        raise BenchError("--compare ranks existing folders: --controller, --task, --quick, "
+                         "--suite and --seed do not apply")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise BenchError(f"--out {args.out!r} is a file, not a folder")
@@ -66,7 +84,8 @@ def _compare(args: argparse.Namespace) -> int:
         what = f"holds {', '.join(held)}" if held else "is not empty"
         raise BenchError(f"--out {args.out!r} {what}; use --force to overwrite or choose a new "
                          "folder")
-    load_results(args.compare)  # refuses different suites before anything is written
+    read_bench_folders(args.compare, stream=sys.stderr)  # refuses different suites, warns
+    load_results(args.compare)  # on different versions, before anything is written
     out.mkdir(parents=True, exist_ok=True)
     paths = write_leaderboard(args.compare, out)
     print(f"wrote {', '.join(str(p) for p in paths)}")
@@ -84,7 +103,8 @@ def bench_command(args: argparse.Namespace) -> int:
     out = run_bench(args.out, controllers=controllers, suite=args.suite, quick=args.quick,
                     tasks=tasks, workers=args.workers, dask=args.dask,
                     dask_workers=args.dask_workers, force=args.force,
-                    progress=not args.no_progress, run_timeout_s=args.run_timeout)
+                    progress=not args.no_progress, run_timeout_s=args.run_timeout,
+                    seed=args.seed)
     if out.n_failed:
         print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
               file=sys.stderr)
