@@ -81,6 +81,7 @@ class BenchChunk:
     run_ids: tuple[int, ...]
     scenarios: tuple[Scenario, ...]
     setup_error: str = ""
+    track: str = "default"
 
 
 def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
@@ -170,7 +171,8 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
             "mode": "quick" if quick else "full", "task": chunk.task.task_id,
             "robot": chunk.task.robot, "condition": chunk.task.condition,
             "factor": chunk.task.factor, "scored": chunk.task.scored,
-            "controller": label, "controller_spec": chunk.controller, "state": j,
+            "controller": label, "controller_spec": chunk.controller, "track": chunk.track,
+            "state": j,
             "status": "failed" if kind else "ok", "failure_kind": kind,
             "failure": failure or ("" if kind != "lost" else
                                    f"lost: final error above {suite.lost_band_rad:g} rad"),
@@ -211,7 +213,9 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
               tasks: Sequence[str] | None = None, workers: int | None = None,
               dask: str | None = None, dask_workers: int = 2, force: bool = False,
               progress: bool = True, leaderboard: bool = True,
-              stream: TextIO | None = None) -> BenchOutcome:
+              stream: TextIO | None = None, tuned: int | None = None,
+              gains_dir: str | Path | None = None,
+              ranges: dict[str, dict[str, Any]] | None = None) -> BenchOutcome:
     """Run (or resume) the bench into ``out`` and write its leaderboard.
 
     Args:
@@ -222,6 +226,10 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         workers: local worker processes (default one per core); ``dask``: ``"local"`` or a
             scheduler address.
         force: start a folder of another bench afresh.
+        tuned: the tuned track's budget, trials per (controller, robot) (None: no tuned
+            track; see :mod:`fxst.bench.tuned`); ``gains_dir`` where its gains are kept
+            (default ``out/gains``); ``ranges`` per controller label, gain ranges
+            (:class:`fxst.controllers.params.GainRange` by gain) over the declared ones.
 
     Bad input (BenchError, ControllerError, …) is raised before anything is written.
     """
@@ -239,15 +247,27 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         if t.robot not in robots:
             robots[t.robot] = load_robot(t.robot)
     chunks = plan_chunks(st, specs, todo_tasks, robots, quick=quick)
+    labels = {s: controller_label(s) for s in specs}
+    if tuned is not None:  # the tuned track (fxst.bench.tuned): checked before any write
+        from fxst.bench.tuned import plan_tuning, tuned_chunks
+
+        tuning = plan_tuning(st, chunks, robots, labels, quick=quick, budget=tuned,
+                             ranges=ranges)
     meta = {"format": FORMAT, "suite": st.name, "suite_version": st.version,
             "suite_hash": st.hash, "suite_source": st.source,
             "mode": "quick" if quick else "full", "controllers": list(specs),
-            "labels": {s: controller_label(s) for s in specs},
+            "labels": labels,
             "reference_best": canonical_spec(st.reference_best),
             "reference_worst": canonical_spec(st.reference_worst),
             "tasks": [t.task_id for t in todo_tasks],
             "skipped": [{"task": s.task_id, "reason": s.reason} for s in skipped]}
+    if tuned is not None:
+        meta["tuned"] = {"budget": tuned}  # type: ignore[dict-item]
     bdir = BenchDir.open(out, meta, force=force)
+    if tuned is not None:  # its studies (or stored gains), then its chunks
+        chunks += tuned_chunks(tuning, len(chunks), sum(len(c.run_ids) for c in chunks),
+                               Path(gains_dir or bdir.path / "gains"), workers=workers or 1,
+                               dask=dask, dask_workers=dask_workers)
     done = bdir.done_chunks({c.chunk_id: c.run_ids for c in chunks})
     n_resumed = sum(len(chunks[i].run_ids) for i in done)
     todo = [c for c in chunks if c.chunk_id not in done]

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fxst.cli.common import name_list, positive_int
+from fxst.cli.common import gain_pair, name_list, positive_int
 
 __all__ = ["add_parser", "bench_command"]
 
@@ -42,6 +42,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="start a folder holding another bench "
                    "(or a leaderboard, with --compare) afresh")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    # the tuned track (fxst.bench.tuned, docs/bench.md "Tuned track")
+    p.add_argument("--tuned", type=positive_int, metavar="TRIALS", help="add the tuned track: "
+                   "every controller but the two references tuned per robot with this many "
+                   "trials (bench cost, training states and plants disjoint from the bench's), "
+                   "then benched with its tuned gains (rows with track 'tuned')")
+    p.add_argument("--gains-dir", metavar="DIR", help="where tuned gains are kept and reused "
+                   "(DIR/<controller>/<robot>.json; default OUT/gains)")
+    p.add_argument("--range", action="append", type=gain_pair, metavar="CTRL.GAIN=LOW:HIGH",
+                   help="with --tuned: the search range of a controller's gain "
+                   "(LOW:HIGH[:log|lin], repeatable; over its declared ranges)")
     p.set_defaults(func=bench_command)
 
 
@@ -69,6 +79,27 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tuned_options(args: argparse.Namespace) -> dict:
+    """``run_bench``'s tuned-track keywords from ``--tuned``, ``--gains-dir``, ``--range``."""
+    from fxst.bench.suite import BenchError
+
+    if args.tuned is None:
+        if args.gains_dir or args.range:
+            raise BenchError("--gains-dir and --range belong to the tuned track; add --tuned "
+                             "TRIALS")
+        return {}
+    from fxst.cli.tune import parse_range
+
+    ranges: dict[str, dict] = {}
+    for name, text in args.range or ():
+        ctrl, dot, gain = name.rpartition(".")
+        if not dot or not ctrl or not gain:
+            raise BenchError(f"--range {name}={text}: name the controller and the gain, "
+                             "CTRL.GAIN=LOW:HIGH[:log|lin] (e.g. pid.kp=10:1e5)")
+        ranges.setdefault(ctrl, {})[gain] = parse_range(gain, text, None)
+    return {"tuned": args.tuned, "gains_dir": args.gains_dir, "ranges": ranges}
+
+
 def bench_command(args: argparse.Namespace) -> int:
     """``fxst bench``."""
     if args.compare:
@@ -80,7 +111,7 @@ def bench_command(args: argparse.Namespace) -> int:
     out = run_bench(args.out, controllers=controllers, suite=args.suite, quick=args.quick,
                     tasks=tasks, workers=args.workers, dask=args.dask,
                     dask_workers=args.dask_workers, force=args.force,
-                    progress=not args.no_progress)
+                    progress=not args.no_progress, **_tuned_options(args))
     if out.n_failed:
         print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
               file=sys.stderr)

@@ -23,7 +23,7 @@ from fxst.controllers.params import GainRange, default_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.errors import ControllerError, UsageError
 
-__all__ = ["add_parser", "tune_command", "config_from_args"]
+__all__ = ["add_parser", "tune_command", "config_from_args", "parse_range"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -81,15 +81,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=tune_command)
 
 
-def _parse_range(name: str, text: str, default: Any) -> GainRange:
+def parse_range(name: str, text: str, default: Any, *, option: str = "--range"
+                ) -> GainRange:
+    """``"10:5000:log"`` → the :class:`GainRange` of gain ``name`` (scale ``log`` unless
+    ``:lin``); UsageError naming ``option`` for anything else."""
     bits = text.split(":")
     scale = bits.pop() if len(bits) == 3 else "log"
     if len(bits) != 2 or scale not in ("log", "lin"):
-        raise UsageError(f"--range {name}={text!r} is not LOW:HIGH[:log|lin] (e.g. 10:5000:log)")
+        raise UsageError(f"{option} {name}={text!r} is not LOW:HIGH[:log|lin] (e.g. "
+                         "10:5000:log)")
     try:
         low, high = float(bits[0]), float(bits[1])
     except ValueError:
-        raise UsageError(f"--range {name}={text!r}: LOW and HIGH must be numbers") from None
+        raise UsageError(f"{option} {name}={text!r}: LOW and HIGH must be numbers") from None
     return GainRange(name, low, high, scale == "log", default)
 
 
@@ -107,7 +111,7 @@ def _search(cls: type, tune: tuple[str, ...] | None, ranges: list[tuple[str, str
         if isinstance(default, (bool, str)):
             raise ControllerError(f"--range {name}: {name}={default!r} is an option, not a "
                                   "numeric gain")
-        given[name] = _parse_range(name, text, default)
+        given[name] = parse_range(name, text, default)
     names = list(tune) if tune else list(dict.fromkeys([*declared, *given]))
     out = []
     for name in names:

@@ -24,7 +24,42 @@ import numpy as np
 from fxst.errors import UsageError
 from fxst.sweep.batch import BatchResult
 
-__all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs"]
+__all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "bench_objective", "iqm",
+           "FAILED_RUN_COST", "DEFAULT_EFFORT_WEIGHT"]
+
+#: what one failed run weighs in :func:`bench_objective` (unit-free, like the run cost; a
+#: successful run of the bench costs ~1 at most while its torques stay within the limits)
+FAILED_RUN_COST = 1e3
+#: ``w`` on the effort term of :func:`fxst.cost.run_cost` when the suite states none
+DEFAULT_EFFORT_WEIGHT = 0.1
+
+
+def iqm(values: np.ndarray) -> float:
+    """The interquartile mean of ``values`` ``(N,)``: the mean of the middle 50 % (the values
+    sorted, the lowest and highest ``floor(N/4)`` left out; N < 4: the plain mean)."""
+    v = np.sort(np.asarray(values, dtype=float))
+    k = v.size // 4
+    return float(np.mean(v[k:v.size - k]))
+
+
+def bench_objective(cost: np.ndarray, failed: np.ndarray) -> float:
+    """The bench's objective of one set of runs: ``f·P + (1 − f)·IQM(successful costs)``, with
+    ``f`` the failed fraction and ``P`` = :data:`FAILED_RUN_COST` (every run failed: ``P``).
+
+    ``cost`` ``(N,)`` is :func:`fxst.cost.run_cost`'s total per run (NaN where ``failed``).
+    Each failure adds ``P/N``, more than the whole IQM of the successes can differ between two
+    trials while the successes cost less than ``P``: fewer failures always win, and among equal
+    failure counts the lower IQM cost wins (a failure ranks worse than any success, as in the
+    bench's scores; a plain IQM would not see up to 25 % of failed runs).
+    """
+    c = np.asarray(cost, dtype=float)
+    bad = np.asarray(failed, dtype=bool) | ~np.isfinite(c)
+    if c.size == 0:
+        raise ValueError("no runs to score")
+    f = float(np.mean(bad))
+    if f == 1.0:
+        return FAILED_RUN_COST
+    return f * FAILED_RUN_COST + (1.0 - f) * iqm(c[~bad])
 
 #: objective name → what it is (``fxst tune --objective``)
 OBJECTIVES = {

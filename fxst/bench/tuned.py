@@ -1,0 +1,462 @@
+"""The bench's tuned track: every controller on the board (but the two references, the fixed
+yardsticks) tuned with the same budget per robot, on the bench's own cost, then benched with its
+tuned gains beside its shipped ones (rows with ``track = "tuned"``).
+
+Per (controller, robot) one Optuna study (:func:`tune_pair`, one task for a local worker or
+Dask; sequential and seeded, so its gains are the same wherever it runs):
+
+- **training set**: the robot's scored tasks of the bench, drawn with the *training seed*
+  (:func:`training_seed`, derived from the suite's seed): other initial states, other random
+  plant draws and other sensor noise than the bench's (:func:`check_disjoint` refuses any
+  repeat);
+- **trial**: TPE (multivariate, seeded) over the controller's declared gain ranges (or
+  ``--range``), each gain one value for every joint;
+- **objective**: :func:`fxst.tune.objective.bench_objective` of the runs' :func:`fxst.cost.
+  run_cost` totals (effort scales: the robot's effort limits; a run failed when it diverged,
+  its controller failed, or its final-window accuracy is above the suite's band);
+- **multi-fidelity**: each trial is evaluated at fidelity ``1/9`` (a third of the states, a
+  third of the horizon), ``1/3`` (every state, a third of the horizon) then ``1`` (the bench's
+  states and horizon); Optuna's ``SuccessiveHalvingPruner`` (reduction factor 3) stops the
+  worst at each rung; the best *complete* trial's gains are kept.
+
+Gains are stored as JSON per (controller, robot) in ``GAINS_DIR/<controller>/<robot>.json``
+and reused when the suite hash, mode, budget, ranges and training tasks are the same.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import re
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fxst.controllers.base import get_controller
+from fxst.controllers.params import GainRange, default_params, gain_ranges
+from fxst.cost import run_cost
+from fxst.errors import ControllerError
+from fxst.metrics import Metrics
+from fxst.robot import Robot
+from fxst.rundir import atomic_write_text
+from fxst.scenario import Scenario, resolve
+from fxst.sweep.batch import BatchResult, simulate_batch
+
+__all__ = ["FIDELITIES", "TunedGains", "TuningJob", "training_seed", "training_suite",
+           "search_ranges", "check_disjoint", "tune_pair", "gains_path", "load_gains",
+           "effort_scales", "run_failed", "tuned_gains", "tuned_scenarios", "TuningPlan",
+           "plan_tuning", "tuned_chunks", "batch_costs", "evaluate"]
+
+#: the fidelities a trial is evaluated at: (fraction of the states, fraction of the horizon,
+#: Optuna step = fidelity × 9)
+FIDELITIES = ((1 / 3, 1 / 3, 1), (1.0, 1 / 3, 3), (1.0, 1.0, 9))
+#: the version of the gains files (and of the study): a file of another one is not reused
+GAINS_FORMAT = 1
+
+
+def training_seed(suite_seed: int) -> int:
+    """The seed of the tuned track's training set, derived from the suite's: never the suite's
+    own (so no initial state, plant draw or sensor noise repeats the bench's)."""
+    seed = int(np.random.SeedSequence([int(suite_seed), zlib.crc32(b"fxst-tuned-train")])
+               .generate_state(1)[0])
+    return seed if seed != suite_seed else seed + 1
+
+
+def training_suite(suite: Any) -> Any:
+    """The suite with its seed replaced by :func:`training_seed` (its tasks, modes and hash
+    unchanged): :func:`fxst.bench.suite.task_scenarios` of it draws the training runs."""
+    return dataclasses.replace(suite, seed=training_seed(suite.seed))
+
+
+def search_ranges(spec: str, label: str, given: dict[str, GainRange] | None = None
+                  ) -> tuple[GainRange, ...]:
+    """The gains the tuned track searches for controller ``spec``: its declared ranges
+    (:func:`fxst.controllers.gain_ranges`), overridden or completed by ``given``.
+
+    Raises:
+        ControllerError: it has no range at all (the message names ``--range``).
+    """
+    cls = get_controller(spec)
+    ranges = dict(gain_ranges(cls))
+    fields = {f.name: f for f in dataclasses.fields(default_params(cls))}
+    for name, r in (given or {}).items():
+        if name not in fields:
+            raise ControllerError(f"--range {label}.{name}: {label!r} has no gain {name!r}; "
+                                  f"its gains: {', '.join(fields) or '(none)'}")
+        ranges[name] = dataclasses.replace(r, name=name,
+                                           default=getattr(default_params(cls), name))
+    if not ranges:
+        raise ControllerError(f"controller {label!r} declares no gain search range, so --tuned "
+                              "cannot tune it; declare them in its Params "
+                              "(fxst.controllers.tunable) or give "
+                              f"--range {label}.GAIN=LOW:HIGH[:log|lin]")
+    return tuple(ranges.values())
+
+
+def effort_scales(robot: Robot) -> np.ndarray:
+    """``τ_max,i`` (N·m) ``(nv,)``: the robot's effort limits (a joint without a finite,
+    positive limit is scaled by the largest limit of the others, else by 1 N·m)."""
+    lim = np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv].copy()
+    ok = np.isfinite(lim) & (lim > 0)
+    lim[~ok] = float(lim[ok].max()) if ok.any() else 1.0
+    return lim
+
+
+def run_failed(failure: str, metrics: Metrics, band_rad: float) -> bool:
+    """A run failed: it diverged or its controller failed (``failure`` set), or its accuracy
+    over the final window is above ``band_rad`` on some joint (not converged)."""
+    if failure:
+        return True
+    acc = np.asarray(metrics.accuracy_rad, dtype=float)
+    return bool(not np.isfinite(acc).all() or acc.max() > band_rad)
+
+
+def batch_costs(result: BatchResult, scenarios: Sequence[Scenario], robot: Robot,
+                band_rad: float, effort_weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per run of a batch: the :func:`fxst.cost.run_cost` total (NaN when failed) and whether
+    it failed, ``(N,)`` each."""
+    scale = effort_scales(robot)
+    cost, failed = [], []
+    for j, s in enumerate(scenarios):
+        m = result.metrics[j]
+        bad = run_failed(result.failure[j], m, band_rad)
+        rc = run_cost(m, failed=bad, e0_norm_rad=float(np.linalg.norm(result.e0[j])),
+                      duration_s=s.duration_s, effort_scale_Nm=scale,
+                      effort_weight=effort_weight)
+        cost.append(rc.total)
+        failed.append(rc.failed or not math.isfinite(rc.total))
+    return np.array(cost, dtype=float), np.array(failed, dtype=bool)
+
+
+@dataclass(frozen=True)
+class TuningJob:
+    """One (controller, robot) study: everything it needs, picklable (a Dask task).
+
+    Attributes:
+        controller: the spec; ``label`` its display name; ``robot`` the robot.
+        training: per training task, its runs (every field explicit, the controller's default
+            gains), ``(task id, scenarios)``.
+        search: the searched gains; ``budget`` the trials (complete + pruned).
+        band_rad: a run whose final accuracy is above it failed (the suite's band).
+        effort_weight: ``w`` of the run cost; ``seed`` the sampler's seed.
+    """
+
+    controller: str
+    label: str
+    robot: Robot
+    training: tuple[tuple[str, tuple[Scenario, ...]], ...]
+    search: tuple[GainRange, ...]
+    budget: int
+    band_rad: float
+    effort_weight: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class TunedGains:
+    """The result of one study (the JSON of ``GAINS_DIR/<controller>/<robot>.json``).
+
+    Attributes:
+        controller, label, robot: whose gains; ``gains`` the best complete trial's.
+        value: its training objective; ``best_trial`` its number; ``complete`` / ``pruned``
+            the trials that ran to the end / were stopped early.
+        key: what the gains were tuned for (suite hash, mode, budget, ranges, tasks, seed);
+            a stored file is reused only for the same key.
+    """
+
+    controller: str
+    label: str
+    robot: str
+    gains: dict[str, float]
+    value: float
+    best_trial: int
+    complete: int
+    pruned: int
+    key: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return dataclasses.asdict(self)
+
+
+def _fidelity_runs(job: TuningJob, gains: dict[str, float], level: int
+                   ) -> list[tuple[tuple[Scenario, ...]]]:
+    frac_states, frac_time, _ = FIDELITIES[level]
+    out = []
+    for _, scenarios in job.training:
+        n = max(2, math.ceil(frac_states * len(scenarios)))
+        s0 = scenarios[0]
+        ticks = max(1, round(s0.duration_s / s0.dt_s))
+        duration = s0.dt_s * max(1, round(frac_time * ticks))
+        out.append((tuple(s.replace(gains=dict(gains), duration_s=duration)
+                          for s in scenarios[:n]),))
+    return out
+
+
+def evaluate(job: TuningJob, gains: dict[str, float], level: int = len(FIDELITIES) - 1
+             ) -> float:
+    """The objective of ``gains`` on the training set at fidelity ``level`` (the last: the
+    bench's states and horizon)."""
+    costs, fails = [], []
+    for (scenarios,) in _fidelity_runs(job, gains, level):
+        try:
+            runs = tuple(resolve(s, job.robot).scenario for s in scenarios)
+        except ControllerError:  # gains the controller refuses: every run failed
+            fails.append(np.ones(len(scenarios), dtype=bool))
+            costs.append(np.full(len(scenarios), np.nan))
+            continue
+        res = simulate_batch(runs, job.robot, threads=1)
+        c, f = batch_costs(res, runs, job.robot, job.band_rad, job.effort_weight)
+        costs.append(c)
+        fails.append(f)
+    from fxst.tune.objective import bench_objective
+
+    return bench_objective(np.concatenate(costs), np.concatenate(fails))
+
+
+def tune_pair(job: TuningJob) -> TunedGains:
+    """Run the study of one (controller, robot) in this process (see the module docstring)."""
+    import warnings
+
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    sampler = optuna.samplers.TPESampler(seed=job.seed, n_startup_trials=min(8, job.budget),
+                                         multivariate=True)
+    pruner = optuna.pruners.SuccessiveHalvingPruner(min_resource=1, reduction_factor=3)
+    study = optuna.create_study(direction="minimize", sampler=sampler, pruner=pruner)
+    for _ in range(job.budget):
+        trial = study.ask()
+        gains = {r.name: trial.suggest_float(r.name, r.low, r.high, log=r.log)
+                 for r in job.search}
+        value, pruned = math.inf, False
+        for level, (_, _, step) in enumerate(FIDELITIES):
+            value = evaluate(job, gains, level)
+            trial.report(value, step)
+            if level < len(FIDELITIES) - 1 and trial.should_prune():
+                pruned = True
+                break
+        if pruned:
+            study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+        else:
+            study.tell(trial, value)
+    states = optuna.trial.TrialState
+    complete = study.get_trials(deepcopy=False, states=(states.COMPLETE,))
+    def value(t: Any) -> float:
+        return float(t.value) if t.value is not None else math.inf
+
+    best = min(complete, key=lambda t: (value(t), t.number))
+    n_pruned = len(study.get_trials(deepcopy=False, states=(states.PRUNED,)))
+    return TunedGains(job.controller, job.label, job.robot.name,
+                      {k: float(v) for k, v in best.params.items()}, value(best),
+                      best.number, len(complete), n_pruned, {})
+
+
+def gains_path(gains_dir: Path, label: str, robot: str) -> Path:
+    """``GAINS_DIR/<controller>/<robot>.json`` (names made file-safe)."""
+    def safe(x: str) -> str:
+        return re.sub(r"[^A-Za-z0-9_.-]+", "_", x) or "_"
+
+    return Path(gains_dir) / safe(label) / f"{safe(robot)}.json"
+
+
+def load_gains(path: Path, key: dict[str, Any]) -> TunedGains | None:
+    """The stored gains at ``path`` when tuned for ``key``, else None (absent, or another key:
+    the study is run again and the file replaced)."""
+    if not path.is_file():
+        return None
+    try:
+        d = json.loads(path.read_text())
+        if d.get("key") != json.loads(json.dumps(key)):
+            return None
+        return TunedGains(**d)
+    except (ValueError, TypeError):
+        return None
+
+
+def check_disjoint(bench: Sequence[tuple[str, Sequence[Scenario]]],
+                   training: Sequence[tuple[str, Sequence[Scenario]]]) -> None:
+    """Refuse a training set that repeats any of the bench's initial states or, on tasks whose
+    plant is a random draw, any of its plants (a bug: the seeds are derived apart).
+
+    Args:
+        bench, training: ``(task id, scenarios)`` per task.
+    Raises:
+        RuntimeError: a state ``(x0, v0)`` or a random plant draw is in both.
+    """
+    def states(sets: Sequence[tuple[str, Sequence[Scenario]]]) -> set[tuple]:
+        return {(s.x0, s.v0) for _, ss in sets for s in ss}
+
+    both = states(bench) & states(training)
+    if both:
+        raise RuntimeError(f"{len(both)} initial state(s) of the bench are in the tuned "
+                           "track's training set")
+    plants = {tid: {json.dumps(s.to_dict().get("perturbation"), sort_keys=True, default=str)
+                    for s in ss} for tid, ss in bench}
+    for tid, ss in training:
+        mine = {json.dumps(s.to_dict().get("perturbation"), sort_keys=True, default=str)
+                for s in ss}
+        if len(plants.get(tid, set())) and _random_plant(ss) and mine & plants[tid]:
+            raise RuntimeError(f"task {tid}: a random plant draw of the bench is in the tuned "
+                               "track's training set")
+
+
+def _random_plant(scenarios: Sequence[Scenario]) -> bool:
+    pert = scenarios[0].to_dict().get("perturbation")
+    return "random" in json.dumps(pert, default=str).lower()
+
+
+def tuned_gains(jobs: Sequence[TuningJob], keys: Sequence[dict[str, Any]], gains_dir: Path, *,
+                workers: int = 1, dask: str | None = None, dask_workers: int = 2
+                ) -> list[TunedGains]:
+    """The gains of every job: stored ones reused (same key), the others tuned — here, in
+    ``workers`` local processes, or on Dask (one task per study) — and stored."""
+    out: list[TunedGains | None] = []
+    todo: list[int] = []
+    for i, (job, key) in enumerate(zip(jobs, keys, strict=True)):
+        hit = load_gains(gains_path(gains_dir, job.label, job.robot.name), key)
+        out.append(hit)
+        if hit is None:
+            todo.append(i)
+    if todo:
+        results = _run_jobs([jobs[i] for i in todo], workers, dask, dask_workers)
+        for i, res in zip(todo, results, strict=True):
+            res = dataclasses.replace(res, key=json.loads(json.dumps(keys[i])))
+            path = gains_path(gains_dir, res.label, res.robot)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(path, json.dumps(res.to_dict(), indent=2) + "\n")
+            out[i] = res
+    return [g for g in out if g is not None]
+
+
+def _run_jobs(jobs: list[TuningJob], workers: int, dask: str | None, dask_workers: int
+              ) -> list[TunedGains]:
+    if dask is not None:
+        from fxst.sweep.execute import connect_dask
+
+        conn = connect_dask(dask, dask_workers)
+        try:
+            futures = [conn.client.submit(tune_pair, j, pure=False) for j in jobs]
+            return [f.result() for f in futures]
+        finally:
+            conn.close()
+    if workers <= 1 or len(jobs) == 1:
+        return [tune_pair(j) for j in jobs]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
+        return list(pool.map(tune_pair, jobs))
+
+
+def tuned_scenarios(scenarios: Sequence[Scenario], gains: dict[str, float]
+                    ) -> tuple[Scenario, ...]:
+    """A bench task's runs with the tuned gains (over the controller's defaults)."""
+    return tuple(s.replace(gains={**dict(s.gains or {}), **gains}) for s in scenarios)
+
+
+
+@dataclass(frozen=True)
+class TuningPlan:
+    """The tuned track of a bench, checked and ready to run: one study per (controller, robot)
+    with its key, and the default-track chunks each pair's tuned chunks copy.
+
+    Attributes:
+        jobs, keys: the studies and what each is tuned for (``keys[i]`` of ``jobs[i]``).
+        pairs: ``((controller spec, robot), default chunks)`` in the bench's order.
+    """
+
+    jobs: tuple[TuningJob, ...]
+    keys: tuple[dict[str, Any], ...]
+    pairs: tuple[tuple[tuple[str, str], tuple[Any, ...]], ...]
+
+
+def plan_tuning(suite: Any, chunks: Sequence[Any], robots: dict[str, Robot],
+                labels: dict[str, str], *, quick: bool, budget: int,
+                ranges: dict[str, dict[str, GainRange]] | None = None) -> TuningPlan:
+    """Plan the tuned track (nothing simulated or written): every controller of ``chunks``
+    but the suite's two references is tuned per robot, on that robot's scored tasks drawn with
+    :func:`training_seed` (checked disjoint from the bench's runs).
+
+    Args:
+        chunks: the default track's :class:`fxst.bench.runner.BenchChunk` list, in order.
+        labels: controller spec → display name.
+        budget: trials per (controller, robot).
+        ranges: per controller label, gain ranges given on the command line (``--range``).
+    Raises:
+        ControllerError: a controller to tune has no gain range (the message names --range).
+    """
+    from fxst.bench.suite import task_scenarios
+    from fxst.controllers.plugins import canonical_spec
+    from fxst.tune.objective import DEFAULT_EFFORT_WEIGHT
+
+    refs = {canonical_spec(suite.reference_best), canonical_spec(suite.reference_worst)}
+    train_suite = training_suite(suite)
+    pairs: dict[tuple[str, str], list[Any]] = {}
+    for c in chunks:
+        if c.controller not in refs:
+            pairs.setdefault((c.controller, c.task.robot), []).append(c)
+    unknown = sorted(set(ranges or {}) - {labels[spec] for spec, _ in pairs})
+    if unknown:
+        raise ControllerError(f"--range {unknown[0]}.GAIN: {unknown[0]!r} is not a tuned "
+                              "controller of this bench; tuned: "
+                              f"{', '.join(sorted({labels[s] for s, _ in pairs})) or '(none)'}")
+    searches: dict[str, tuple[GainRange, ...]] = {}
+    for spec, _ in pairs:
+        if spec not in searches:
+            searches[spec] = search_ranges(spec, labels[spec], (ranges or {}).get(labels[spec]))
+    weight = float(getattr(suite, "effort_weight", DEFAULT_EFFORT_WEIGHT))
+    jobs, keys = [], []
+    for (spec, robot_name), cs in pairs.items():
+        robot = robots[robot_name]
+        scored = [c for c in cs if c.task.scored and not c.setup_error]
+        training = tuple((c.task.task_id, task_scenarios(train_suite, c.task, spec, robot,
+                                                         quick=quick)) for c in scored)
+        check_disjoint([(c.task.task_id, c.scenarios) for c in cs], training)
+        seed = int(np.random.SeedSequence([train_suite.seed, zlib.crc32(
+            f"{labels[spec]}/{robot_name}".encode())]).generate_state(1)[0])
+        search = searches[spec]
+        jobs.append(TuningJob(spec, labels[spec], robot, training, search, budget,
+                              float(suite.lost_band_rad), weight, seed))
+        keys.append({"format": GAINS_FORMAT, "suite_hash": suite.hash, "mode":
+                     "quick" if quick else "full", "budget": budget, "controller": spec,
+                     "robot": robot_name, "tasks": [t for t, _ in training], "seed": seed,
+                     "effort_weight": weight, "search": [
+                         {"name": r.name, "low": r.low, "high": r.high, "log": r.log}
+                         for r in search]})
+    return TuningPlan(tuple(jobs), tuple(keys),
+                      tuple((k, tuple(v)) for k, v in pairs.items()))
+
+
+def tuned_chunks(plan: TuningPlan, n_chunks: int, n_runs: int, gains_dir: Path, *,
+                 workers: int = 1, dask: str | None = None, dask_workers: int = 2
+                 ) -> list[Any]:
+    """Run the plan's studies (or reuse stored gains) and return the tuned track's chunks: for
+    each default chunk of a tuned pair the same chunk (same task, states and plant draws) with
+    the tuned gains, ``track = "tuned"``, numbered from chunk ``n_chunks`` and run ``n_runs``
+    on (the default track's counts)."""
+    ok = [i for i, j in enumerate(plan.jobs) if j.training]
+    found = tuned_gains([plan.jobs[i] for i in ok], [plan.keys[i] for i in ok], gains_dir,
+                        workers=workers, dask=dask, dask_workers=dask_workers)
+    by_pair = {(g.controller, g.robot): g for g in found}
+    out: list[Any] = []
+    for pair, cs in plan.pairs:
+        g = by_pair.get(pair)
+        for c in cs:
+            cid = n_chunks + len(out)
+            ids = tuple(range(n_runs, n_runs + len(c.run_ids)))
+            n_runs += len(c.run_ids)
+            if g is None or c.setup_error:
+                out.append(dataclasses.replace(c, chunk_id=cid, run_ids=ids, track="tuned",
+                           setup_error=c.setup_error or "no training task to tune on"))
+            else:
+                out.append(dataclasses.replace(c, chunk_id=cid, run_ids=ids, track="tuned",
+                                               scenarios=tuned_scenarios(c.scenarios, g.gains)))
+    return out
