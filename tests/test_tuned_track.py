@@ -1,0 +1,260 @@
+"""The bench's tuned track (``fxst bench --tuned``): training draws disjoint from the bench's,
+tuned gains stored, reused and written into the rows (replayed bit for bit), plug-ins with and
+without ranges, the references left untuned, and Dask giving the rows of a local run."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fxst.bench import tuned as tuned_mod
+from fxst.bench.replay import replay
+from fxst.bench.runner import plan_chunks, run_bench
+from fxst.bench.store import read_bench_runs
+from fxst.bench.suite import load_suite, plan_tasks
+from fxst.catalog import load_robot
+from fxst.cli import main
+from fxst.errors import ControllerError
+
+#: a tiny suite: two_link, one random-plant task and one fixed-plant task, 4 states of 0.1 s
+SUITE = """
+[suite]
+name = "tiny-tuned"
+version = "t1"
+seed = 3
+dt_s = 2e-4
+band_rad = 0.3
+band_rad_s = 0.1
+convergence_tol_rad = 5e-3
+lost_band_rad = 0.1
+primary = "iae_norm_rad_s"
+reference_best = "ctc"
+reference_worst = "fxst.bench.pd_gravity:PDGravity"
+bootstrap_resamples = 200
+
+[modes.full]
+states = 4
+duration_s = 0.1
+
+[modes.quick]
+states = 4
+duration_s = 0.1
+
+[[robots]]
+name = "two_link"
+band_rad = 0.5
+
+[[conditions]]
+name = "random20"
+perturbation = "random:20%"
+
+[[conditions]]
+name = "inertial"
+perturbation = "default"
+"""
+
+#: a plug-in PD (on the nominal model) with a declared range, and one without
+PLUGIN = '''
+from dataclasses import dataclass
+
+import numpy as np
+
+from fxst.controllers import ControllerBase, ControlOutput, tunable
+
+
+@dataclass(frozen=True)
+class RangedGains:
+    k: float = tunable(50.0, 5.0, 2000.0)
+
+
+@dataclass(frozen=True)
+class BareGains:
+    k: float = 50.0
+
+
+class Ranged(ControllerBase):
+    name = "ranged"
+    Params = RangedGains
+
+    def reset(self, nominal, q, v, e, de):
+        self.nominal = nominal
+        return np.zeros((0, q.shape[1]))
+
+    def law(self, t, q, v, e, de, a_ref, x):
+        k = self.params.k
+        a = a_ref - 2 * np.sqrt(k) * de - k * e
+        return ControlOutput(u=self.nominal.rnea(q, v, a), a_cmd=a)
+
+    def derivative(self, t, q, v, e, de, u, x, out):
+        return x
+
+
+class Bare(Ranged):
+    name = "bare"
+    Params = BareGains
+'''
+
+
+@pytest.fixture(scope="module")
+def suite_file(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("tuned") / "suite.toml"
+    p.write_text(SUITE)
+    return p
+
+
+@pytest.fixture(scope="module")
+def plugin_file(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("plug") / "plug.py"
+    p.write_text(textwrap.dedent(PLUGIN))
+    return p
+
+
+@pytest.fixture(scope="module")
+def tuned_dir(tmp_path_factory, suite_file) -> Path:
+    out = tmp_path_factory.mktemp("tuned") / "bench"
+    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
+              leaderboard=False, tuned=4)
+    return out
+
+
+def _plan(suite_file: Path, controllers: tuple[str, ...] = ("pid",)):
+    st = load_suite(suite_file)
+    tasks, _ = plan_tasks(st, quick=False)
+    robots = {"two_link": load_robot("two_link")}
+    from fxst.bench.runner import controller_label, controller_specs
+
+    specs = controller_specs(controllers, st)
+    chunks = plan_chunks(st, specs, tasks, robots, quick=False)
+    labels = {s: controller_label(s) for s in specs}
+    return st, chunks, robots, labels
+
+
+def test_training_draws_are_disjoint_from_the_bench(suite_file):
+    st, chunks, robots, labels = _plan(suite_file)
+    plan = tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2)
+    assert tuned_mod.training_seed(st.seed) != st.seed
+    (job,) = plan.jobs  # pid on two_link; the references are not tuned
+    assert job.controller == "pid"
+    bench = [c for c in chunks if c.controller == "pid"]
+    bench_states = {(s.x0, s.v0) for c in bench for s in c.scenarios}
+    train_states = {(s.x0, s.v0) for _, ss in job.training for s in ss}
+    assert len(train_states) == 8 and not bench_states & train_states
+    # the random-plant task: another plant draw; the initial velocity errors are drawn too
+    (b_rand,) = [c for c in bench if c.task.condition == "random20"]
+    t_rand = dict(job.training)["two_link/random20"]
+    assert b_rand.scenarios[0].perturbation != t_rand[0].perturbation
+    assert any(s.v0 != (0.0, 0.0) for s in t_rand)
+    # the check refuses a training set that repeats the bench's states or plants
+    with pytest.raises(RuntimeError, match="initial state"):
+        tuned_mod.check_disjoint([(b_rand.task.task_id, b_rand.scenarios)],
+                                 [(b_rand.task.task_id, b_rand.scenarios[:1])])
+    moved = tuple(s.replace(x0=tuple(x + 1e-3 for x in s.x0)) for s in b_rand.scenarios)
+    with pytest.raises(RuntimeError, match="random plant draw"):
+        tuned_mod.check_disjoint([(b_rand.task.task_id, b_rand.scenarios)],
+                                 [(b_rand.task.task_id, moved)])
+
+
+def test_tuned_rows_carry_the_stored_gains_and_replay_bit_for_bit(tuned_dir):
+    df = read_bench_runs(tuned_dir)
+    assert set(df["track"]) == {"default", "tuned"}
+    tuned = df[df["track"] == "tuned"]
+    # only pid is tuned: the references ctc and pd_gravity are the fixed yardsticks
+    assert set(tuned["controller"]) == {"pid"}
+    assert len(tuned) == len(df[(df["track"] == "default") & (df["controller"] == "pid")])
+    stored = json.loads((tuned_dir / "gains" / "pid" / "two_link.json").read_text())
+    assert stored["key"]["budget"] == 4 and stored["complete"] + stored["pruned"] == 4
+    assert set(stored["gains"]) == {"kp", "kd", "ki"}
+    for _, row in tuned.iterrows():
+        gains = json.loads(row["scenario"])["gains"]
+        assert {k: gains[k] for k in stored["gains"]} == stored["gains"]
+    default = df[(df["track"] == "default") & (df["controller"] == "pid")]
+    assert not np.array_equal(default["iae_norm_rad_s"].to_numpy(),
+                              tuned["iae_norm_rad_s"].to_numpy())
+    # same (task, state): the same initial state for both tracks
+    for (task, state), grp in df[df["controller"] == "pid"].groupby(["task", "state"]):
+        x0 = {tuple(json.loads(s)["x0"]) for s in grp["scenario"]}
+        assert len(x0) == 1, (task, state)
+    for rid in (int(tuned["run_id"].iloc[0]), int(tuned["run_id"].iloc[-1])):
+        r = replay(tuned_dir, rid)
+        assert r.mismatches == (), r.mismatches
+
+
+def test_stored_gains_are_reused(tuned_dir, suite_file, tmp_path, monkeypatch):
+    def no_study(job):
+        raise AssertionError(f"tuned {job.label} again")
+
+    monkeypatch.setattr(tuned_mod, "tune_pair", no_study)
+    out = tmp_path / "again"
+    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
+              leaderboard=False, tuned=4, gains_dir=tuned_dir / "gains")
+    a = read_bench_runs(tuned_dir)
+    b = read_bench_runs(out)
+    cols = ["run_id", "track", "iae_norm_rad_s", "cost", "scenario"]
+    assert a[cols].equals(b[cols])
+    # another budget is another study
+    with pytest.raises(AssertionError, match="tuned pid again"):
+        run_bench(tmp_path / "other", controllers=["pid"], suite=suite_file, workers=1,
+                  progress=False, leaderboard=False, tuned=5, gains_dir=tuned_dir / "gains")
+
+
+def test_plugins_with_ranges_are_tuned_without_are_refused(suite_file, plugin_file, tmp_path,
+                                                            capsys):
+    out = tmp_path / "plug"
+    assert main(["bench", "--suite", str(suite_file), "--controller", f"{plugin_file}:Ranged",
+                 "--task", "two_link/inertial", "--tuned", "3", "--out", str(out),
+                 "--workers", "1", "--no-progress"]) == 0
+    df = read_bench_runs(out)
+    tuned = df[df["track"] == "tuned"]
+    assert set(tuned["controller"]) == {"ranged"}
+    k = json.loads((out / "gains" / "ranged" / "two_link.json").read_text())["gains"]["k"]
+    assert 5.0 <= k <= 2000.0 and k != 50.0
+    assert all(json.loads(s)["gains"]["k"] == k for s in tuned["scenario"])
+    capsys.readouterr()
+    bare = tmp_path / "bare"
+    assert main(["bench", "--suite", str(suite_file), "--controller", f"{plugin_file}:Bare",
+                 "--tuned", "3", "--out", str(bare), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--range bare.GAIN=LOW:HIGH" in err[0], err
+    assert not bare.exists()  # refused before anything is written
+    # with --range it is tuned
+    assert main(["bench", "--suite", str(suite_file), "--controller", f"{plugin_file}:Bare",
+                 "--task", "two_link/inertial", "--tuned", "2", "--range", "bare.k=5:500",
+                 "--out", str(bare), "--workers", "1", "--no-progress"]) == 0
+    k = json.loads((bare / "gains" / "bare" / "two_link.json").read_text())["gains"]["k"]
+    assert 5.0 <= k <= 500.0
+
+
+def test_bad_tuned_options(suite_file, tmp_path, capsys):
+    for extra, msg in ((["--range", "pid.kp=1:10"], "add --tuned"),
+                       (["--tuned", "2", "--range", "kp=1:10"], "CTRL.GAIN"),
+                       (["--tuned", "2", "--range", "pid.zz=1:10"], "no gain 'zz'"),
+                       (["--tuned", "2", "--range", "stsmc.k1=1:10"], "not a tuned controller"),
+                       (["--tuned", "2", "--range", "pid.kp=10:1"], "range")):
+        capsys.readouterr()
+        assert main(["bench", "--suite", str(suite_file), "--controller", "pid", "--out",
+                     str(tmp_path / "x"), "--no-progress", *extra]) == 2, extra
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and msg in err[0], (extra, err)
+        assert not (tmp_path / "x").exists()
+
+
+def test_search_ranges_refuses_a_controller_without_ranges():
+    with pytest.raises(ControllerError, match="--range"):
+        tuned_mod.search_ranges("fxst.bench.pd_gravity:PDGravity", "pd_gravity")
+
+
+def test_dask_rows_equal_local_rows(tuned_dir, suite_file, tmp_path):
+    pytest.importorskip("distributed")
+    out = tmp_path / "dask"
+    run_bench(out, controllers=["pid"], suite=suite_file, progress=False, leaderboard=False,
+              tuned=4, dask="local", dask_workers=1)
+    a = read_bench_runs(tuned_dir)
+    b = read_bench_runs(out)
+    cols = ["run_id", "track", "controller", "iae_norm_rad_s", "cost", "scenario"]
+    assert a[cols].equals(b[cols])
+    assert json.loads((out / "gains" / "pid" / "two_link.json").read_text())["gains"] == \
+        json.loads((tuned_dir / "gains" / "pid" / "two_link.json").read_text())["gains"]
