@@ -4,6 +4,7 @@ and bad input."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import signal
@@ -18,14 +19,16 @@ import pytest
 from fxst import Scenario, simulate
 from fxst.cli import main
 from fxst.controllers import gain_ranges, get_controller
+from fxst.cost import run_cost
+from fxst.errors import UsageError
 from fxst.tune import Condition, EvalSet, Objective, TuneConfig, tune
-from fxst.tune.objective import run_costs
+from fxst.tune.objective import FAILED_RUN_COST, bench_objective, effort_scales, iqm, run_costs
 from fxst.tune.sets import initial_errors
 from fxst.tune.study import base_run, evaluate, open_study
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--duration", "0.2", "--train-count", "8", "--heldout-count", "8",
-        "--train-conditions", "1:1", "--heldout-conditions", "1:1,2:2"]
+        "--train-conditions", "1:1", "--heldout-conditions", "2:2,random:0.2"]
 
 
 def run_cli(capsys, *argv):
@@ -38,8 +41,9 @@ def tiny_config(controller="stsmc", trials=3, **kw) -> TuneConfig:
     return TuneConfig(controller=controller, robot="two_link",
                       search=tuple(gain_ranges(get_controller(controller)).values()),
                       train=EvalSet("train", 0.3, 8, 0, (Condition(1.0, 1.0),)),
-                      heldout=EvalSet("held-out", 0.6, 8, 1000, (Condition(1.0, 1.0),
-                                                                Condition(2.0, 2.0))),
+                      heldout=EvalSet("held-out", 0.6, 8, 1000, (Condition(2.0, 2.0),
+                                                                Condition(1.0, 1.0, 0.2)),
+                                      0.0, 0.3),
                       duration_s=0.2, trials=trials, **kw)
 
 
@@ -78,12 +82,13 @@ def test_study_writes_gains_that_run(tmp_path, capsys):
 
 def test_heldout_states_are_not_the_training_states():
     """Other seed, wider band, and a condition not trained on: no held-out initial state is
-    a training one, and the held-out set reaches beyond the training band."""
+    a training one, and every held-out state lies outside the training box."""
     cfg = tiny_config()
     train = initial_errors(cfg.train, 2)
     held = initial_errors(cfg.heldout, 2)
     assert train.shape == (8, 2) and held.shape == (8, 2)
-    assert np.abs(train).max() <= 0.3 and np.abs(held).max() > 0.3
+    assert np.abs(train).max() <= 0.3 and np.abs(held).max(axis=1).min() > 0.3
+    assert np.abs(held).max() <= 0.6
     dist = np.linalg.norm(train[:, None, :] - held[None, :, :], axis=2)
     assert dist.min() > 1e-6
     base = base_run(cfg)
@@ -94,7 +99,76 @@ def test_heldout_states_are_not_the_training_states():
     # the e0 the engine saw are the sets' errors: none of the held-out ones is a training one
     np.testing.assert_allclose(s_train.e0, train, atol=1e-12)
     assert np.linalg.norm(s_train.e0[:, None] - s_held.e0[None], axis=2).min() > 1e-6
-    assert set(s_held.by_condition) == {"1:1", "2:2"} and set(s_train.by_condition) == {"1:1"}
+    assert set(s_held.by_condition) == {"2:2", "random:0.2"}
+    assert set(s_train.by_condition) == {"1:1"}
+
+
+def test_heldout_set_repeats_no_training_state_or_plant():
+    """The CLI's default sets: no (x0, v0) and no plant of the held-out set is a training one
+    (the held-out plants: 2:2 and two random draws of the held-out seed); the initial velocity
+    errors are drawn as the bench's (±0.1 rad/s); a held-out set that would repeat is refused."""
+    from fxst.cli.tune import add_parser, config_from_args
+    from fxst.tune.sets import batches
+
+    parser = argparse.ArgumentParser()
+    add_parser(parser.add_subparsers())
+    args = parser.parse_args(["tune", "--controller", "pid", "--out", "x", "--train-count", "6",
+                              "--heldout-count", "6", "--duration", "0.05"])
+    cfg = config_from_args(args)
+    base = base_run(cfg)
+    train = [s for _, ss in batches(base, cfg.train, {}) for s in ss]
+    held = [s for _, ss in batches(base, cfg.heldout, {}) for s in ss]
+    assert len(train) == 12 and len(held) == 18
+    assert not {(s.x0, s.v0) for s in train} & {(s.x0, s.v0) for s in held}
+
+    def plants(s):
+        return json.dumps([s.to_dict()[k] for k in ("perturbation", "disturbance")],
+                          sort_keys=True, default=str)
+
+    assert not {plants(s) for s in train} & {plants(s) for s in held}
+    assert len({plants(s) for s in held}) == 3
+    v_ref = np.array(base.scenario.reference(0.0)[1])
+    dv = np.array([s.v0 for s in train]) - v_ref
+    assert np.abs(dv).max() <= 0.1 and np.abs(dv).max() > 0.01
+    q_ref = np.array(base.scenario.reference(0.0)[0])
+    assert (np.abs(np.array([s.x0 for s in held]) - q_ref).max(axis=1) > 0.3 - 1e-12).all()
+    for argv, msg in ((["--heldout-conditions", "1:1,2:2"], "repeats the training plant"),
+                      (["--heldout-seed", "0"], "needs another seed"),
+                      (["--heldout-band", "0.2"], "wider than the training band")):
+        with pytest.raises(UsageError, match=msg):
+            config_from_args(parser.parse_args(["tune", "--controller", "pid", "--out", "x",
+                                                *argv]))
+
+
+def test_the_default_objective_is_the_bench_cost():
+    """fxst tune's default objective: per run fxst.cost.run_cost (effort over the robot's effort
+    limits, the bench's weight), failures (diverged or final accuracy above the band) NaN, and
+    the study's value f·1000 + (1 − f)·IQM(successes): any failure ranks worse."""
+    cfg = tiny_config(controller="pid")
+    assert cfg.objective.name == "bench"
+    base = base_run(cfg)
+    score = evaluate(cfg, base, cfg.default_gains(base), cfg.train)
+    from fxst.sweep.batch import simulate_batch
+    from fxst.tune.sets import batches
+
+    (_, scen), = batches(base, cfg.train, cfg.default_gains(base))
+    res = simulate_batch(scen, base.robot, threads=1)
+    scale = effort_scales(base.robot)
+    assert scale.shape == (2,) and (scale > 0).all()
+    want = []
+    for m, e0, f in zip(res.metrics, res.e0, res.failure, strict=True):
+        bad = bool(f) or max(m.accuracy_rad) > cfg.objective.band_rad
+        want.append(run_cost(m, failed=bad, e0_norm_rad=float(np.linalg.norm(e0)),
+                             duration_s=0.2, effort_scale_Nm=scale,
+                             effort_weight=cfg.objective.effort_weight).total)
+    np.testing.assert_array_equal(score.costs.cost, np.array(want))
+    assert score.value == bench_objective(np.array(want), ~np.isfinite(want))
+    ok = np.array([0.5, 0.2, 0.3, 0.9])
+    assert bench_objective(ok, np.zeros(4, bool)) == iqm(ok) == pytest.approx(0.4)
+    one_bad = bench_objective(np.array([0.01, 0.01, 0.01, np.nan]), np.array([0, 0, 0, 1], bool))
+    assert one_bad > bench_objective(ok * 100, np.zeros(4, bool))
+    assert one_bad == pytest.approx(0.25 * FAILED_RUN_COST + 0.75 * 0.01)
+    assert bench_objective(np.full(3, np.nan), np.ones(3, bool)) == FAILED_RUN_COST
 
 
 def test_objectives_and_failure_penalty():
@@ -106,7 +180,8 @@ def test_objectives_and_failure_penalty():
     cfg = TuneConfig(controller="pid", robot="ur5",
                      search=(gain_ranges(get_controller("pid"))["kd"],),
                      train=EvalSet("train", 0.1, 3, 0, (Condition(),)),
-                     heldout=EvalSet("held-out", 0.2, 3, 1, (Condition(),)), duration_s=0.02)
+                     heldout=EvalSet("held-out", 0.2, 3, 1, (Condition(2.0, 2.0),), 0.0, 0.1),
+                     duration_s=0.02, objective=Objective("iae"))
     base = base_run(cfg)
     score = evaluate(cfg, base, cfg.default_gains(base), cfg.train)
     assert score.costs.failed.all()
@@ -243,7 +318,7 @@ class Empty(ControllerBase):
     (["--controller", "fixtc", "--range", "ks1=100:100"], "empty or invalid range (100, 100)"),
     (["--controller", "fixtc", "--range", "ks1=0:10:log"], "a log range needs low > 0"),
     (["--controller", "fixtc", "--range", "ks1=ten"], "is not LOW:HIGH[:log|lin]"),
-    (["--controller", "stsmc", "--objective", "mse"], "unknown objective 'mse'; accepted: iae"),
+    (["--controller", "stsmc", "--objective", "mse"], "unknown objective 'mse'; accepted: bench, iae"),
     (["--controller", "stsmc", "--train-conditions", "x"], "--train-conditions 'x' is not P:D"),
     (["--controller", "stsmc", "--sampler", "grid"], "unknown sampler 'grid'"),
     (["--controller", "./empty.py:Empty"], "gain k has the empty or invalid range (5, 5)"),
@@ -263,7 +338,9 @@ def test_bad_input_one_line_exit_2_nothing_written(tmp_path, monkeypatch, capsys
 
 def test_help_lists_the_objectives(capsys):
     code, out, _ = run_cli(capsys, "tune", "--help")
-    assert code == 0 and "cvar: mean of the worst 10 % of runs" in out
+    text = " ".join(out.split())
+    assert code == 0 and "cvar: mean of the worst 10 % of runs" in text
+    assert "bench: the bench's cost" in text and "(default bench)" in text
 
 
 def test_another_study_in_dir_is_refused_and_kept(tmp_path, capsys):

@@ -46,10 +46,11 @@ from fxst.robot import Robot
 from fxst.rundir import atomic_write_text
 from fxst.scenario import Scenario, resolve
 from fxst.sweep.batch import BatchResult, simulate_batch
+from fxst.tune.objective import DEFAULT_EFFORT_WEIGHT, bench_objective, effort_scales
 
 __all__ = ["FIDELITIES", "TunedGains", "TuningJob", "training_seed", "training_suite",
            "search_ranges", "check_disjoint", "tune_pair", "gains_path", "load_gains",
-           "effort_scales", "run_failed", "tuned_gains", "tuned_scenarios", "TuningPlan",
+           "run_failed", "tuned_gains", "tuned_scenarios", "TuningPlan",
            "plan_tuning", "tuned_chunks", "batch_costs", "evaluate"]
 
 #: the fidelities a trial is evaluated at: (fraction of the states, fraction of the horizon,
@@ -96,15 +97,6 @@ def search_ranges(spec: str, label: str, given: dict[str, GainRange] | None = No
                               "(fxst.controllers.tunable) or give "
                               f"--range {label}.GAIN=LOW:HIGH[:log|lin]")
     return tuple(ranges.values())
-
-
-def effort_scales(robot: Robot) -> np.ndarray:
-    """``τ_max,i`` (N·m) ``(nv,)``: the robot's effort limits (a joint without a finite,
-    positive limit is scaled by the largest limit of the others, else by 1 N·m)."""
-    lim = np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv].copy()
-    ok = np.isfinite(lim) & (lim > 0)
-    lim[~ok] = float(lim[ok].max()) if ok.any() else 1.0
-    return lim
 
 
 def run_failed(failure: str, metrics: Metrics, band_rad: float) -> bool:
@@ -214,8 +206,6 @@ def evaluate(job: TuningJob, gains: dict[str, float], level: int = len(FIDELITIE
         c, f = batch_costs(res, runs, job.robot, job.band_rad, job.effort_weight)
         costs.append(c)
         fails.append(f)
-    from fxst.tune.objective import bench_objective
-
     return bench_objective(np.concatenate(costs), np.concatenate(fails))
 
 
@@ -248,13 +238,13 @@ def tune_pair(job: TuningJob) -> TunedGains:
             study.tell(trial, value)
     states = optuna.trial.TrialState
     complete = study.get_trials(deepcopy=False, states=(states.COMPLETE,))
-    def value(t: Any) -> float:
+    def final(t: Any) -> float:
         return float(t.value) if t.value is not None else math.inf
 
-    best = min(complete, key=lambda t: (value(t), t.number))
+    best = min(complete, key=lambda t: (final(t), t.number))
     n_pruned = len(study.get_trials(deepcopy=False, states=(states.PRUNED,)))
     return TunedGains(job.controller, job.label, job.robot.name,
-                      {k: float(v) for k, v in best.params.items()}, value(best),
+                      {k: float(v) for k, v in best.params.items()}, final(best),
                       best.number, len(complete), n_pruned, {})
 
 
@@ -395,8 +385,6 @@ def plan_tuning(suite: Any, chunks: Sequence[Any], robots: dict[str, Robot],
     """
     from fxst.bench.suite import task_scenarios
     from fxst.controllers.plugins import canonical_spec
-    from fxst.tune.objective import DEFAULT_EFFORT_WEIGHT
-
     refs = {canonical_spec(suite.reference_best), canonical_spec(suite.reference_worst)}
     train_suite = training_suite(suite)
     pairs: dict[tuple[str, str], list[Any]] = {}

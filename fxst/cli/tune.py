@@ -29,6 +29,7 @@ __all__ = ["add_parser", "tune_command", "config_from_args", "parse_range"]
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``fxst tune``."""
     from fxst.tune import OBJECTIVES
+    from fxst.tune.objective import DEFAULT_EFFORT_WEIGHT
 
     p = sub.add_parser("tune", help="tune a controller's gains (Optuna), judged on held-out "
                        "scenarios", description="Tune the gains of a controller with an Optuna "
@@ -45,12 +46,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="completed + pruned trials (default 100)")
     p.add_argument("--workers", type=positive_int, default=1,
                    help="worker processes sharing the study (default 1)")
-    p.add_argument("--objective", default="iae", metavar="|".join(OBJECTIVES),
-                   help="; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%"))
+    p.add_argument("--objective", default="bench", metavar="|".join(OBJECTIVES),
+                   help="; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%")
+                   + " (default bench)")
+    p.add_argument("--effort-weight", type=float, default=DEFAULT_EFFORT_WEIGHT,
+                   help="bench: w on the unit-free effort of the run cost (default "
+                   f"{DEFAULT_EFFORT_WEIGHT:g}, as the bench)")
+    p.add_argument("--band", type=positive_float, default=0.1, metavar="RAD",
+                   help="bench: a run whose final-window accuracy is above this on a joint "
+                   "failed (default 0.1 rad, the suite's)")
     p.add_argument("--energy-weight", type=float, default=1e-8,
-                   help="λ on Σ∫u²dt, rad/(N²·m²) (default 1e-8)")
+                   help="iae/cvar/itae: λ on Σ∫u²dt, rad/(N²·m²) (default 1e-8)")
     p.add_argument("--fail-penalty", type=positive_float, default=10.0,
-                   help="a failed run costs this × ‖e0‖ × T (default 10)")
+                   help="iae/cvar/itae: a failed run costs this × ‖e0‖ × T (default 10)")
     p.add_argument("--tune", type=name_list, metavar="G1,G2",
                    help="the gains to search (default: every gain with a declared range)")
     p.add_argument("--range", action="append", type=gain_pair, metavar="NAME=LOW:HIGH[:log|lin]",
@@ -66,18 +74,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="training initial states per condition (default 32)")
     p.add_argument("--train-band", type=positive_float, default=0.3,
                    help="training initial errors in ±band, rad (default 0.3)")
+    p.add_argument("--train-band-rad-s", type=float, default=0.1, metavar="RAD_S",
+                   help="initial velocity errors in ±this, rad/s, both sets (default 0.1, as "
+                   "the bench)")
     p.add_argument("--train-seed", type=int, default=0)
     p.add_argument("--train-conditions", default="1:1,0:0", metavar="P:D,...",
                    help="factors on the default perturbation:disturbance (default 1:1,0:0)")
     p.add_argument("--heldout-count", type=positive_int, default=64,
                    help="held-out initial states per condition (default 64)")
     p.add_argument("--heldout-band", type=positive_float,
-                   help="held-out band, rad (default 2 × the training band)")
+                   help="held-out band, rad (default 2 × the training band; its states lie "
+                   "outside the training box)")
     p.add_argument("--heldout-seed", type=int, help="default: training seed + 1000")
-    p.add_argument("--heldout-conditions", default="1:1,0:0,2:2", metavar="P:D,...",
-                   help="default 1:1,0:0,2:2 (2:2 is not trained on)")
+    p.add_argument("--heldout-conditions", default="2:2,random:0.2,random:0.2",
+                   metavar="P:D|random:F,...", help="plants not trained on (default "
+                   "2:2,random:0.2,random:0.2: twice the default perturbation and "
+                   "disturbance, two random plants drawn from the held-out seed)")
     p.add_argument("--seed", type=int, default=0, help="the sampler's seed")
     p.add_argument("--sampler", default="tpe", metavar="tpe|cmaes")
+    p.add_argument("--storage", metavar="URL", help="an Optuna RDB URL (e.g. "
+                   "postgresql+psycopg://user@/db?host=/run/postgresql) shared by workers on "
+                   "several machines (default: DIR/study.db, SQLite)")
     p.set_defaults(func=tune_command)
 
 
@@ -135,7 +152,8 @@ def config_from_args(args: argparse.Namespace) -> Any:
     """The :class:`fxst.tune.TuneConfig` of the options (checked, nothing written)."""
     from fxst.tune import EvalSet, Objective, TuneConfig, parse_conditions
 
-    objective = Objective(args.objective, args.energy_weight, args.fail_penalty)
+    objective = Objective(args.objective, args.energy_weight, args.fail_penalty,
+                          effort_weight=args.effort_weight, band_rad=args.band)
     cls = get_controller(args.controller)
     fixed = dict(args.gain or ())
     search = _search(cls, args.tune, list(args.range or ()), fixed)
@@ -143,17 +161,20 @@ def config_from_args(args: argparse.Namespace) -> Any:
     if find_entry(robot) is None and Path(robot).is_file():
         robot = str(Path(robot).resolve())
     train = EvalSet("train", args.train_band, args.train_count, args.train_seed,
-                    parse_conditions(args.train_conditions, option="--train-conditions"))
+                    parse_conditions(args.train_conditions, option="--train-conditions"),
+                    args.train_band_rad_s)
     heldout = EvalSet("held-out", args.heldout_band or 2 * args.train_band,
                       args.heldout_count,
                       args.heldout_seed if args.heldout_seed is not None
                       else args.train_seed + 1000,
-                      parse_conditions(args.heldout_conditions, option="--heldout-conditions"))
+                      parse_conditions(args.heldout_conditions, option="--heldout-conditions"),
+                      args.train_band_rad_s, args.train_band)
     return TuneConfig(controller=canonical_spec(args.controller), robot=robot, search=search,
                       train=train, heldout=heldout, objective=objective, joints=args.joints,
                       duration_s=args.duration, dt_s=args.dt,
                       control_period_s=args.control_period, fixed_gains=fixed,
-                      trials=args.trials, seed=args.seed, sampler=args.sampler)
+                      trials=args.trials, seed=args.seed, sampler=args.sampler,
+                      storage=args.storage)
 
 
 def tune_command(args: argparse.Namespace) -> int:

@@ -1,6 +1,14 @@
 """What a tuning study minimises: one number per set of runs, from each run's metrics.
 
-Per run ``j`` (with ``‖·‖`` the 2-norm over joints, ``T`` the horizon in s):
+``bench`` (the default) is the bench's own cost, shared with ``fxst bench`` and its tuned
+track: per run the :func:`fxst.cost.run_cost` total (tracking + ``w`` × effort, the effort
+scaled by the robot's effort limits; ``w`` = ``effort_weight``), a run failed when it diverged,
+its controller failed, or its accuracy over the final window is above ``band_rad`` on a joint;
+the objective is :func:`bench_objective` (failed fraction × :data:`FAILED_RUN_COST` + the rest
+× the IQM of the successful runs' costs).
+
+The older objectives, per run ``j`` (with ``‖·‖`` the 2-norm over joints, ``T`` the horizon in
+s):
 
 - ``iae``: cost ``c_j = ∫‖e‖ dt + λ Σ_i ∫u_i² dt`` (rad·s; ``λ`` in rad/(N²·m²), default
   1e-8); the objective is the mean of ``c_j``;
@@ -22,16 +30,27 @@ from dataclasses import dataclass
 import numpy as np
 
 from fxst.errors import UsageError
+from fxst.robot import Robot
 from fxst.sweep.batch import BatchResult
 
 __all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "bench_objective", "iqm",
-           "FAILED_RUN_COST", "DEFAULT_EFFORT_WEIGHT"]
+           "FAILED_RUN_COST", "DEFAULT_EFFORT_WEIGHT", "effort_scales"]
 
 #: what one failed run weighs in :func:`bench_objective` (unit-free, like the run cost; a
 #: successful run of the bench costs ~1 at most while its torques stay within the limits)
 FAILED_RUN_COST = 1e3
 #: ``w`` on the effort term of :func:`fxst.cost.run_cost` when the suite states none
 DEFAULT_EFFORT_WEIGHT = 0.1
+
+
+def effort_scales(robot: Robot) -> np.ndarray:
+    """``τ_max,i`` (N·m) ``(nv,)``, the run cost's effort scales: the robot's effort limits (a
+    joint without a finite, positive limit is scaled by the largest limit of the others, else
+    by 1 N·m)."""
+    lim = np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv].copy()
+    ok = np.isfinite(lim) & (lim > 0)
+    lim[~ok] = float(lim[ok].max()) if ok.any() else 1.0
+    return lim
 
 
 def iqm(values: np.ndarray) -> float:
@@ -63,13 +82,16 @@ def bench_objective(cost: np.ndarray, failed: np.ndarray) -> float:
 
 #: objective name → what it is (``fxst tune --objective``)
 OBJECTIVES = {
+    "bench": "the bench's cost (tracking + w·effort, unit-free): failed fraction × 1000 + "
+             "the rest × the IQM of the successful runs' costs",
     "iae": "mean over runs of ∫‖e‖dt + λ·Σ∫u²dt, failures penalised",
     "cvar": "mean of the worst 10 % of runs of ∫‖e‖dt + λ·Σ∫u²dt, failures penalised",
     "itae": "mean over runs of ∫t‖e‖dt + λ·Σ∫u²dt, failures penalised",
 }
 
 #: the engine's metric field each objective's error integral uses
-_FIELD = {"iae": "iae_norm_rad_s", "cvar": "iae_norm_rad_s", "itae": "itae_norm_rad_s2"}
+_FIELD = {"bench": "iae_norm_rad_s", "iae": "iae_norm_rad_s", "cvar": "iae_norm_rad_s",
+          "itae": "itae_norm_rad_s2"}
 
 
 @dataclass(frozen=True)
@@ -78,15 +100,19 @@ class Objective:
 
     Attributes:
         name: one of :data:`OBJECTIVES`.
-        energy_weight: ``λ`` (rad/(N²·m²)) on ``Σ_i ∫u_i² dt``, >= 0.
-        fail_penalty: factor on ``‖e0‖ T`` for a failed run, > 0.
+        energy_weight: ``λ`` (rad/(N²·m²)) on ``Σ_i ∫u_i² dt``, >= 0 (not ``bench``).
+        fail_penalty: factor on ``‖e0‖ T`` for a failed run, > 0 (not ``bench``).
         cvar_fraction: the worst fraction of runs ``cvar`` averages, in (0, 1].
+        effort_weight: ``bench``: ``w`` on the unit-free effort of the run cost, >= 0.
+        band_rad: ``bench``: a run whose final-window accuracy is above it failed (rad), > 0.
     """
 
-    name: str = "iae"
+    name: str = "bench"
     energy_weight: float = 1e-8
     fail_penalty: float = 10.0
     cvar_fraction: float = 0.1
+    effort_weight: float = DEFAULT_EFFORT_WEIGHT
+    band_rad: float = 0.1
 
     def __post_init__(self) -> None:
         if self.name not in OBJECTIVES:
@@ -98,10 +124,16 @@ class Objective:
             raise UsageError(f"fail penalty {self.fail_penalty!r} must be a number > 0")
         if not 0 < self.cvar_fraction <= 1:
             raise UsageError(f"cvar fraction {self.cvar_fraction!r} must be in (0, 1]")
+        if not (math.isfinite(self.effort_weight) and self.effort_weight >= 0):
+            raise UsageError(f"effort weight {self.effort_weight!r} must be a number >= 0")
+        if not (math.isfinite(self.band_rad) and self.band_rad > 0):
+            raise UsageError(f"band {self.band_rad!r} must be a number of rad > 0")
 
     def aggregate(self, costs: np.ndarray) -> float:
-        """The objective of per-run costs ``costs`` (``(N,)``)."""
+        """The objective of per-run costs ``costs`` (``(N,)``; ``bench``: NaN = failed)."""
         c = np.asarray(costs, dtype=float)
+        if self.name == "bench":
+            return bench_objective(c, ~np.isfinite(c))
         if self.name == "cvar":
             k = max(1, int(math.ceil(self.cvar_fraction * c.size)))
             return float(np.mean(np.sort(c)[-k:]))
@@ -110,7 +142,8 @@ class Objective:
     def to_dict(self) -> dict:
         """JSON-ready."""
         return {"name": self.name, "energy_weight": self.energy_weight,
-                "fail_penalty": self.fail_penalty, "cvar_fraction": self.cvar_fraction}
+                "fail_penalty": self.fail_penalty, "cvar_fraction": self.cvar_fraction,
+                "effort_weight": self.effort_weight, "band_rad": self.band_rad}
 
 
 @dataclass(frozen=True)
@@ -118,7 +151,7 @@ class RunCosts:
     """Per-run numbers of one batch, ``(N,)`` each.
 
     Attributes:
-        cost: the objective's per-run cost (failures penalised).
+        cost: the objective's per-run cost (failures penalised; ``bench``: NaN when failed).
         error_integral: ``∫‖e‖dt`` (rad·s) or ``∫t‖e‖dt`` (rad·s², ``itae``); NaN if failed.
         energy: ``Σ_i ∫u_i² dt`` (N²·m²·s); NaN if failed.
         failed: the run failed.
@@ -134,10 +167,25 @@ class RunCosts:
     chattering: np.ndarray
 
 
-def run_costs(objective: Objective, batch: BatchResult, duration_s: float) -> RunCosts:
-    """Per-run costs of a :class:`fxst.sweep.batch.BatchResult` (from its metrics)."""
+def run_costs(objective: Objective, batch: BatchResult, duration_s: float,
+              effort_scale_Nm: np.ndarray | None = None) -> RunCosts:
+    """Per-run costs of a :class:`fxst.sweep.batch.BatchResult` (from its metrics);
+    ``effort_scale_Nm`` ``(nv,)``: the effort limits ``bench`` scales the effort by."""
     metrics = batch.metrics
     failed = np.array([bool(f) for f in batch.failure], dtype=np.bool_)
+    if objective.name == "bench":
+        from fxst.cost import run_cost
+
+        if effort_scale_Nm is None:
+            raise ValueError("the bench objective needs the effort scales")
+        acc = [np.asarray(m.accuracy_rad, dtype=float) for m in metrics]
+        failed |= np.array([not np.isfinite(a).all() or a.max() > objective.band_rad
+                            for a in acc])
+        e0n = np.linalg.norm(np.asarray(batch.e0, dtype=np.float64), axis=1)
+        rc = [run_cost(m, failed=bool(f), e0_norm_rad=float(e), duration_s=duration_s,
+                       effort_scale_Nm=effort_scale_Nm, effort_weight=objective.effort_weight)
+              for m, f, e in zip(metrics, failed, e0n, strict=True)]
+        failed |= ~np.isfinite([r.total for r in rc])
     n = failed.size
     field = _FIELD[objective.name]
     integral = np.array([float(getattr(m, field)) for m in metrics], dtype=np.float64)
@@ -145,7 +193,10 @@ def run_costs(objective: Objective, batch: BatchResult, duration_s: float) -> Ru
     e0 = np.linalg.norm(np.asarray(batch.e0, dtype=np.float64), axis=1)
     bad = failed | ~np.isfinite(integral) | ~np.isfinite(energy)
     penalty = objective.fail_penalty * np.where(np.isfinite(e0), e0, 1.0) * duration_s
-    cost = np.where(bad, penalty, integral + objective.energy_weight * energy)
+    if objective.name == "bench":
+        cost = np.where(bad, np.nan, np.array([r.total for r in rc], dtype=float))
+    else:
+        cost = np.where(bad, penalty, integral + objective.energy_weight * energy)
     integral = np.where(bad, np.nan, integral)
     energy = np.where(bad, np.nan, energy)
     converged = np.array([not b and bool(np.all(np.isfinite(m.convergence_time_s)))

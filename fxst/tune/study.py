@@ -17,10 +17,13 @@ training set with one set of gains, resumable and shareable by several worker pr
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import math
 import os
+import re
 import socket
+import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -33,8 +36,8 @@ from fxst.controllers.params import GainRange, default_params, params_to_dict
 from fxst.errors import MissingExtraError, UsageError
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import simulate_batch
-from fxst.tune.objective import Objective, RunCosts, run_costs
-from fxst.tune.sets import Condition, EvalSet
+from fxst.tune.objective import Objective, RunCosts, effort_scales, run_costs
+from fxst.tune.sets import EvalSet, check_disjoint_sets, parse_conditions
 
 __all__ = ["TuneConfig", "SetScore", "STUDY_NAME", "base_run", "evaluate", "open_study",
            "open_storage",
@@ -59,6 +62,7 @@ class TuneConfig:
         objective: what is minimised.
         trials: completed + pruned trials wanted.
         seed: the sampler's seed; ``sampler`` ``"tpe"`` or ``"cmaes"``.
+        storage: an Optuna RDB URL the study lives in (None: ``DIR/study.db``, SQLite).
     """
 
     controller: str
@@ -75,15 +79,21 @@ class TuneConfig:
     trials: int = 100
     seed: int = 0
     sampler: str = "tpe"
+    storage: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
             raise UsageError(f"trials {self.trials!r} must be an integer >= 1")
+        if self.storage is not None and not re.match(r"^[a-z][a-z0-9+]*://", self.storage):
+            raise UsageError(f"--storage {self.storage!r} is not a database URL (e.g. "
+                             "postgresql+psycopg://user@/db?host=/run/postgresql or "
+                             "sqlite:///path/study.db)")
         if self.sampler not in SAMPLERS:
             raise UsageError(f"unknown sampler {self.sampler!r}; accepted: {', '.join(SAMPLERS)}")
         if not self.search:
             raise UsageError("no gain to tune: the controller declares no search range and "
                              "none was given (--range NAME=LOW:HIGH)")
+        check_disjoint_sets(self.train, self.heldout)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (``DIR/tune.json``)."""
@@ -99,16 +109,18 @@ class TuneConfig:
                         else r.default} for r in self.search],
             "train": self.train.to_dict(), "heldout": self.heldout.to_dict(),
             "objective": self.objective.to_dict(), "trials": self.trials, "seed": self.seed,
-            "sampler": self.sampler,
+            "sampler": self.sampler, "storage": self.storage,
         }
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TuneConfig:
         """Inverse of :meth:`to_dict`."""
         def evalset(x: dict) -> EvalSet:
-            conds = tuple(Condition(*(float(v) for v in c.split(":"))) for c in x["conditions"])
+            conds = parse_conditions(",".join(x["conditions"]))
+            out = x.get("outside_rad")
             return EvalSet(x["name"], float(x["band_rad"]), int(x["count"]), int(x["seed"]),
-                           conds)
+                           conds, float(x.get("band_rad_s", 0.0)),
+                           float(out) if out is not None else None)
         search = tuple(GainRange(r["name"], float(r["low"]), float(r["high"]), bool(r["log"]),
                                  tuple(r["default"]) if isinstance(r["default"], list)
                                  else r["default"]) for r in d["search"])
@@ -120,7 +132,18 @@ class TuneConfig:
                    control_period_s=d["control_period_s"],
                    fixed_gains={k: tuple(v) if isinstance(v, list) else v
                                 for k, v in d["fixed_gains"].items()},
-                   trials=d["trials"], seed=d["seed"], sampler=d["sampler"])
+                   trials=d["trials"], seed=d["seed"], sampler=d["sampler"],
+                   storage=d.get("storage"))
+
+    def study_name(self) -> str:
+        """The Optuna study's name: :data:`STUDY_NAME` in ``DIR/study.db``; in a shared
+        ``storage``, ``fxst-tune-`` and a digest of the options but ``trials`` (so studies of
+        other options never mix, and the same command on several machines shares one)."""
+        if self.storage is None:
+            return STUDY_NAME
+        d = {k: v for k, v in self.to_dict().items() if k not in ("trials", "storage")}
+        digest = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+        return f"{STUDY_NAME}-{digest}"
 
     def default_gains(self, base: ResolvedRun) -> dict[str, Any]:
         """The controller's defaults for the searched gains, with the fixed gains."""
@@ -154,9 +177,9 @@ def config_path(out_dir: Path) -> Path:
     return Path(out_dir) / "tune.json"
 
 
-def storage_url(out_dir: Path) -> str:
-    """The study's SQLite URL, ``DIR/study.db``."""
-    return f"sqlite:///{(Path(out_dir) / 'study.db').resolve()}"
+def storage_url(out_dir: Path, url: str | None = None) -> str:
+    """The study's database: ``url``, or the SQLite URL of ``DIR/study.db``."""
+    return url or f"sqlite:///{(Path(out_dir) / 'study.db').resolve()}"
 
 
 def base_run(config: TuneConfig) -> ResolvedRun:
@@ -190,10 +213,11 @@ def evaluate(config: TuneConfig, base: ResolvedRun, gains: dict[str, Any], evals
     by_cond: dict[str, float] = {}
     for i, (cond, scenarios) in enumerate(batches(base, evalset, gains)):
         res = simulate_batch(scenarios, base.robot, threads=threads)
-        costs = run_costs(config.objective, res, config.duration_s)
+        costs = run_costs(config.objective, res, config.duration_s, effort_scales(base.robot))
         parts.append(costs)
         e0s.append(res.e0)
-        by_cond[cond.label] = config.objective.aggregate(costs.cost)
+        by_cond[cond.label if cond.label not in by_cond else f"{cond.label}#{i}"] = \
+            config.objective.aggregate(costs.cost)
         so_far = config.objective.aggregate(_concat(parts).cost)
         if after_batch is not None and after_batch(i, costs, so_far):
             return SetScore(so_far, by_cond, _concat(parts), np.concatenate(e0s), True)
@@ -220,12 +244,30 @@ def _sampler(config: TuneConfig, offset: int) -> Any:
                                       multivariate=True)
 
 
-def open_storage(out_dir: Path) -> Any:
-    """The Optuna storage of ``DIR/study.db`` (SQLite, waiting up to 60 s for a lock)."""
+def open_storage(out_dir: Path, url: str | None = None) -> Any:
+    """The Optuna storage at ``url`` (an RDB URL, e.g. PostgreSQL through psycopg 3), or of
+    ``DIR/study.db`` (SQLite, waiting up to 60 s for a lock).
+
+    Raises:
+        MissingExtraError: the URL's database driver is not installed.
+        UsageError: the database cannot be reached.
+    """
     import optuna
 
-    return optuna.storages.RDBStorage(storage_url(out_dir),
-                                      engine_kwargs={"connect_args": {"timeout": 60}})
+    if url is None:
+        return optuna.storages.RDBStorage(storage_url(out_dir),
+                                          engine_kwargs={"connect_args": {"timeout": 60}})
+    try:
+        return optuna.storages.RDBStorage(url, engine_kwargs={"pool_pre_ping": True})
+    except ModuleNotFoundError as exc:
+        raise MissingExtraError(f"--storage {url.split('://')[0]}://...: its driver "
+                                f"{exc.name!r} is not installed (PostgreSQL: pip install "
+                                "'fxst[postgres]')") from None
+    except Exception as exc:  # sqlalchemy's OperationalError and the like: cannot connect
+        if type(exc).__module__.startswith(("sqlalchemy", "psycopg")):
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise UsageError(f"--storage: cannot open the database: {first}") from None
+        raise
 
 
 def open_study(out_dir: Path, config: TuneConfig, sampler_offset: int = 0, *,
@@ -234,9 +276,9 @@ def open_study(out_dir: Path, config: TuneConfig, sampler_offset: int = 0, *,
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    storage = storage if storage is not None else open_storage(out_dir)
+    storage = storage if storage is not None else open_storage(out_dir, config.storage)
     return optuna.create_study(
-        storage=storage, study_name=STUDY_NAME, direction="minimize", load_if_exists=True,
+        storage=storage, study_name=config.study_name(), direction="minimize", load_if_exists=True,
         sampler=_sampler(config, sampler_offset),
         pruner=optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=0))
 
@@ -291,6 +333,10 @@ def completed_trials(study: Any) -> list[Any]:
 
 
 def _ask(study: Any, storage: Any, out_dir: Path, trials: int) -> Any | None:
+    """The next trial, or None once the study has ``trials``. The lock serialises workers of
+    one ``DIR``; workers of other machines on a shared storage may ask together, so a trial
+    whose number ranks beyond ``trials`` among the counted ones is marked FAIL
+    (``surplus``) and not run: the database numbers trials atomically."""
     from optuna.trial import TrialState
 
     with _locked(out_dir):
@@ -301,6 +347,12 @@ def _ask(study: Any, storage: Any, out_dir: Path, trials: int) -> Any | None:
         trial = study.ask()
         trial.set_user_attr("host", socket.gethostname())
         trial.set_user_attr("pid", os.getpid())
+        before = [t for t in study.get_trials(deepcopy=False, states=states)
+                  if t.number < trial.number]
+        if len(before) >= trials:
+            trial.set_user_attr("surplus", True)
+            study.tell(trial, state=TrialState.FAIL)
+            return None
         return trial
 
 
@@ -316,10 +368,12 @@ def run_worker(out_dir: Path, worker: int = 0, *, threads: int | None = 1,
     out_dir = Path(out_dir)
     config = TuneConfig.from_dict(json.loads(config_path(out_dir).read_text()))
     base = base_run(config)
-    storage = open_storage(out_dir)
+    storage = open_storage(out_dir, config.storage)
     with _locked(out_dir):
         study = open_study(out_dir, config, storage=storage)
         offset = 7919 * worker + len(study.get_trials(deepcopy=False))
+    if config.storage is not None:  # processes of other machines: other draws
+        offset += zlib.crc32(f"{socket.gethostname()}:{os.getpid()}".encode())
     study.sampler = _sampler(config, offset)
     if ready is not None:
         ready.set()
