@@ -27,6 +27,7 @@ from fxst.tune.study import (
     completed_trials,
     config_path,
     evaluate,
+    open_storage,
     open_study,
     run_worker,
 )
@@ -105,6 +106,8 @@ def tune(config: TuneConfig, out_dir: str | Path, *, workers: int = 1, threads: 
             itself is written).
     """
     base = base_run(config)  # checks the scenario and the controller before anything is written
+    if config.storage is not None:
+        open_storage(Path(out_dir), config.storage)  # a database that cannot be opened, too
     out = prepare_study_dir(Path(out_dir), config)
     if workers > 1:
         ctx = multiprocessing.get_context("spawn")

@@ -23,6 +23,7 @@ import math
 import os
 import re
 import socket
+import time
 import zlib
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -258,7 +259,14 @@ def open_storage(out_dir: Path, url: str | None = None) -> Any:
         return optuna.storages.RDBStorage(storage_url(out_dir),
                                           engine_kwargs={"connect_args": {"timeout": 60}})
     try:
-        return optuna.storages.RDBStorage(url, engine_kwargs={"pool_pre_ping": True})
+        for attempt in range(5):  # workers starting together race to create the tables
+            try:
+                return optuna.storages.RDBStorage(url, engine_kwargs={"pool_pre_ping": True})
+            except Exception as exc:
+                if type(exc).__name__ != "IntegrityError" or attempt == 4:
+                    raise
+                time.sleep(0.2 * (attempt + 1))
+        raise AssertionError("unreachable")
     except ModuleNotFoundError as exc:
         raise MissingExtraError(f"--storage {url.split('://')[0]}://...: its driver "
                                 f"{exc.name!r} is not installed (PostgreSQL: pip install "
@@ -345,14 +353,14 @@ def _ask(study: Any, storage: Any, out_dir: Path, trials: int) -> Any | None:
         if len(study.get_trials(deepcopy=False, states=states)) >= trials:
             return None
         trial = study.ask()
-        trial.set_user_attr("host", socket.gethostname())
-        trial.set_user_attr("pid", os.getpid())
         before = [t for t in study.get_trials(deepcopy=False, states=states)
                   if t.number < trial.number]
         if len(before) >= trials:
             trial.set_user_attr("surplus", True)
             study.tell(trial, state=TrialState.FAIL)
             return None
+        trial.set_user_attr("host", socket.gethostname())
+        trial.set_user_attr("pid", os.getpid())
         return trial
 
 
