@@ -158,6 +158,17 @@ def test_training_draws_are_disjoint_from_the_bench(suite_file):
                                  [(b_rand.task.task_id, moved)])
 
 
+def test_tuned_gains_are_no_worse_than_the_shipped_ones_on_training(tuned_dir, suite_file):
+    """Trial 0 is the shipped gains, fully evaluated: the kept gains' training objective is at
+    most the shipped gains' (recomputed here from the plan, at full fidelity)."""
+    st, chunks, robots, labels = _plan(suite_file)
+    (job,) = tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=4).jobs
+    stored = json.loads((tuned_dir / "gains" / "pid" / "two_link.json").read_text())
+    shipped = tuned_mod.evaluate(job, {r.name: r.default for r in job.search})
+    assert stored["value"] <= shipped
+    assert stored["value"] == tuned_mod.evaluate(job, stored["gains"])
+
+
 def test_tuned_rows_carry_the_stored_gains_and_replay_bit_for_bit(tuned_dir):
     df = read_bench_runs(tuned_dir)
     assert set(df["track"]) == {"default", "tuned"}
@@ -210,8 +221,9 @@ def test_plugins_with_ranges_are_tuned_without_are_refused(suite_file, plugin_fi
     df = read_bench_runs(out)
     tuned = df[df["track"] == "tuned"]
     assert set(tuned["controller"]) == {"ranged"}
-    k = json.loads((out / "gains" / "ranged" / "two_link.json").read_text())["gains"]["k"]
-    assert 5.0 <= k <= 2000.0 and k != 50.0
+    stored = json.loads((out / "gains" / "ranged" / "two_link.json").read_text())
+    k = stored["gains"]["k"]
+    assert 5.0 <= k <= 2000.0 and stored["complete"] + stored["pruned"] == 3
     assert all(json.loads(s)["gains"]["k"] == k for s in tuned["scenario"])
     capsys.readouterr()
     bare = tmp_path / "bare"

@@ -16,8 +16,10 @@ Dask; sequential and seeded, so its gains are the same wherever it runs):
   its controller failed, or its final-window accuracy is above the suite's band);
 - **multi-fidelity**: each trial is evaluated at fidelity ``1/9`` (a third of the states, a
   third of the horizon), ``1/3`` (every state, a third of the horizon) then ``1`` (the bench's
-  states and horizon); Optuna's ``SuccessiveHalvingPruner`` (reduction factor 3) stops the
-  worst at each rung; the best *complete* trial's gains are kept.
+  states and horizon); Optuna's ``SuccessiveHalvingPruner`` (reduction factor 2) stops the
+  worst at each rung; the best *complete* trial's gains are kept. Trial 0 is the shipped gains
+  (those that are one value in range), so tuning never keeps gains worse on the training set
+  than the shipped ones.
 
 Gains are stored as JSON per (controller, robot) in ``GAINS_DIR/<controller>/<robot>.json``
 and reused when the suite hash, mode, budget, ranges and training tasks are the same.
@@ -219,8 +221,12 @@ def tune_pair(job: TuningJob) -> TunedGains:
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     sampler = optuna.samplers.TPESampler(seed=job.seed, n_startup_trials=min(8, job.budget),
                                          multivariate=True)
-    pruner = optuna.pruners.SuccessiveHalvingPruner(min_resource=1, reduction_factor=3)
+    pruner = optuna.pruners.SuccessiveHalvingPruner(min_resource=1, reduction_factor=2)
     study = optuna.create_study(direction="minimize", sampler=sampler, pruner=pruner)
+    shipped = {r.name: float(r.default) for r in job.search
+               if isinstance(r.default, int | float) and r.low <= r.default <= r.high}
+    if shipped:  # trial 0: the shipped gains (the scalar ones in range), fully evaluated
+        study.enqueue_trial(shipped)
     for _ in range(job.budget):
         trial = study.ask()
         gains = {r.name: trial.suggest_float(r.name, r.low, r.high, log=r.log)
