@@ -266,7 +266,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     bdir = BenchDir.open(out, meta, force=force)
     if tuned is not None:  # its studies (or stored gains), then its chunks
         chunks += tuned_chunks(tuning, len(chunks), sum(len(c.run_ids) for c in chunks),
-                               Path(gains_dir or bdir.path / "gains"), workers=workers or 1,
+                               Path(gains_dir or bdir.path / "gains"), workers=workers,
                                dask=dask, dask_workers=dask_workers)
     done = bdir.done_chunks({c.chunk_id: c.run_ids for c in chunks})
     n_resumed = sum(len(chunks[i].run_ids) for i in done)

@@ -309,10 +309,11 @@ def _random_plant(scenarios: Sequence[Scenario]) -> bool:
 
 
 def tuned_gains(jobs: Sequence[TuningJob], keys: Sequence[dict[str, Any]], gains_dir: Path, *,
-                workers: int = 1, dask: str | None = None, dask_workers: int = 2
+                workers: int | None = None, dask: str | None = None, dask_workers: int = 2
                 ) -> list[TunedGains]:
     """The gains of every job: stored ones reused (same key), the others tuned — here, in
-    ``workers`` local processes, or on Dask (one task per study) — and stored."""
+    ``workers`` local processes (None: one per core), or on Dask (one task per study) — and
+    stored."""
     out: list[TunedGains | None] = []
     todo: list[int] = []
     for i, (job, key) in enumerate(zip(jobs, keys, strict=True)):
@@ -331,7 +332,7 @@ def tuned_gains(jobs: Sequence[TuningJob], keys: Sequence[dict[str, Any]], gains
     return [g for g in out if g is not None]
 
 
-def _run_jobs(jobs: list[TuningJob], workers: int, dask: str | None, dask_workers: int
+def _run_jobs(jobs: list[TuningJob], workers: int | None, dask: str | None, dask_workers: int
               ) -> list[TunedGains]:
     if dask is not None:
         from fxst.sweep.execute import connect_dask
@@ -342,6 +343,9 @@ def _run_jobs(jobs: list[TuningJob], workers: int, dask: str | None, dask_worker
             return [f.result() for f in futures]
         finally:
             conn.close()
+    import os
+
+    workers = workers if workers is not None else (os.cpu_count() or 1)
     if workers <= 1 or len(jobs) == 1:
         return [tune_pair(j) for j in jobs]
     import multiprocessing
@@ -430,7 +434,7 @@ def plan_tuning(suite: Any, chunks: Sequence[Any], robots: dict[str, Robot],
 
 
 def tuned_chunks(plan: TuningPlan, n_chunks: int, n_runs: int, gains_dir: Path, *,
-                 workers: int = 1, dask: str | None = None, dask_workers: int = 2
+                 workers: int | None = None, dask: str | None = None, dask_workers: int = 2
                  ) -> list[Any]:
     """Run the plan's studies (or reuse stored gains) and return the tuned track's chunks: for
     each default chunk of a tuned pair the same chunk (same task, states and plant draws) with

@@ -157,14 +157,21 @@ def write_outputs(out_dir: Path, config: Any, result: TuneResult) -> None:
 def _markdown(config: Any, result: TuneResult) -> str:
     obj = config.objective
     tr, ho = config.train, config.heldout
+    if obj.name == "bench":
+        what = (f"the bench's run cost, tracking + {obj.effort_weight:g} × effort over the "
+                f"effort limits; a run failed when its final accuracy is above "
+                f"{obj.band_rad:g} rad; failed fraction × 1000 + the rest × the IQM")
+    else:
+        what = (f"λ = {obj.energy_weight:g} rad/(N²·m²) on Σ∫u²dt, a failed run costs "
+                f"{obj.fail_penalty:g}·‖e0‖·T")
     lines = [f"# fxst tune: {config.controller} on {config.robot}", "",
              f"{result.trials} trials (completed or pruned), best: trial {result.best_trial}. "
-             f"Objective `{obj.name}` (λ = {obj.energy_weight:g} rad/(N²·m²) on Σ∫u²dt, a "
-             f"failed run costs {obj.fail_penalty:g}·‖e0‖·T), {config.duration_s:g}-s runs, "
+             f"Objective `{obj.name}` ({what}), {config.duration_s:g}-s runs, "
              f"dt {config.dt_s:g} s, sampler {config.sampler} (seed {config.seed}).", "",
-             "Sets (initial errors a Latin hypercube in ±band around θ_ref(0), v0 = θ̇_ref(0); "
-             "conditions P:D are factors on the robot's default perturbation and "
-             "disturbance):", "",
+             "Sets (initial errors and velocity errors a Latin hypercube in ±band, "
+             f"±{tr.band_rad_s:g} rad/s around the reference at t = 0, the held-out errors "
+             "outside the training box; conditions P:D are factors on the robot's default "
+             "perturbation and disturbance, random:F a random plant of the set's seed):", "",
              "| set | band (rad) | states | seed | conditions | runs |",
              "|---|---|---|---|---|---|",
              f"| train | {tr.band_rad:g} | {tr.count} | {tr.seed} | "
