@@ -161,6 +161,7 @@ class TunedGains:
             the trials that ran to the end / were stopped early.
         key: what the gains were tuned for (suite hash, mode, budget, ranges, tasks, seed);
             a stored file is reused only for the same key.
+        cpu_s: the study's CPU time in its process (s; for estimates, not part of the result).
     """
 
     controller: str
@@ -172,6 +173,7 @@ class TunedGains:
     complete: int
     pruned: int
     key: dict[str, Any]
+    cpu_s: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
@@ -213,10 +215,12 @@ def evaluate(job: TuningJob, gains: dict[str, float], level: int = len(FIDELITIE
 
 def tune_pair(job: TuningJob) -> TunedGains:
     """Run the study of one (controller, robot) in this process (see the module docstring)."""
+    import time
     import warnings
 
     import optuna
 
+    cpu0 = time.process_time()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     sampler = optuna.samplers.TPESampler(seed=job.seed, n_startup_trials=min(8, job.budget),
@@ -251,7 +255,8 @@ def tune_pair(job: TuningJob) -> TunedGains:
     n_pruned = len(study.get_trials(deepcopy=False, states=(states.PRUNED,)))
     return TunedGains(job.controller, job.label, job.robot.name,
                       {k: float(v) for k, v in best.params.items()}, final(best),
-                      best.number, len(complete), n_pruned, {})
+                      best.number, len(complete), n_pruned, {},
+                      round(time.process_time() - cpu0, 3))
 
 
 def gains_path(gains_dir: Path, label: str, robot: str) -> Path:
