@@ -31,7 +31,8 @@ def main() -> None:
     config = TuneConfig(controller=args.controller, robot="two_link",
                         search=tuple(gain_ranges(cls).values()),
                         train=EvalSet("train", 0.3, 64, 0, (Condition(1.0, 1.0),)),
-                        heldout=EvalSet("held-out", 0.6, 64, 1000, (Condition(2.0, 2.0),)),
+                        heldout=EvalSet("held-out", 0.6, 64, 1000, (Condition(2.0, 2.0),),
+                                        outside_rad=0.3),
                         objective=Objective("iae"), duration_s=args.duration,
                         trials=args.trials)
     base = base_run(config)
