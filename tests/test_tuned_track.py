@@ -4,6 +4,7 @@ without ranges, the references left untuned, and Dask giving the rows of a local
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import textwrap
 from pathlib import Path
@@ -167,6 +168,40 @@ def test_tuned_gains_are_no_worse_than_the_shipped_ones_on_training(tuned_dir, s
     shipped = tuned_mod.evaluate(job, {r.name: r.default for r in job.search})
     assert stored["value"] <= shipped
     assert stored["value"] == tuned_mod.evaluate(job, stored["gains"])
+
+
+def test_multi_fidelity_prunes_on_a_share_of_the_tasks_and_never_reruns(suite_file,
+                                                                        monkeypatch):
+    """Each fidelity level adds training tasks: a pruned trial simulated fewer tasks, none is
+    simulated twice in a trial, and the study is the same when run again (seeded)."""
+    st, chunks, robots, labels = _plan(suite_file)
+    (job,) = tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=8).jobs
+    job = dataclasses.replace(job, training=(*job.training, ("again", job.training[0][1])))
+    assert [tuned_mod.level_tasks(2, lv) for lv in range(3)] == [[0], [1], []]
+    assert [tuned_mod.level_tasks(9, lv) for lv in range(3)] == [[0, 3, 6], [1, 4, 7],
+                                                                 [2, 5, 8]]
+    calls: list[tuple[tuple, int]] = []
+    real = tuned_mod.task_costs
+
+    def counted(job_, gains, index):
+        calls.append((tuple(sorted(gains.items())), index))
+        return real(job_, gains, index)
+
+    monkeypatch.setattr(tuned_mod, "task_costs", counted)
+    g = tuned_mod.tune_pair(job)
+    assert g.complete + g.pruned == 8 and g.pruned >= 1
+    per_trial: dict[tuple, list[int]] = {}
+    for gains, index in calls:
+        per_trial.setdefault(gains, []).append(index)
+    assert len(per_trial) == 8
+    assert all(sorted(ix) == sorted(set(ix)) for ix in per_trial.values())  # never twice
+    sizes = [len(ix) for ix in per_trial.values()]
+    assert sizes.count(3) == g.complete and sizes.count(1) + sizes.count(2) == g.pruned
+    # trial 0 is the shipped gains, evaluated on every task
+    shipped = {r.name: float(r.default) for r in job.search}
+    assert per_trial[tuple(sorted(shipped.items()))] == [0, 1, 2]
+    monkeypatch.setattr(tuned_mod, "task_costs", real)
+    assert tuned_mod.tune_pair(job).gains == g.gains
 
 
 def test_tuned_rows_carry_the_stored_gains_and_replay_bit_for_bit(tuned_dir):

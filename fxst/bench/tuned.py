@@ -14,10 +14,12 @@ Dask; sequential and seeded, so its gains are the same wherever it runs):
 - **objective**: :func:`fxst.tune.objective.bench_objective` of the runs' :func:`fxst.cost.
   run_cost` totals (effort scales: the robot's effort limits; a run failed when it diverged,
   its controller failed, or its final-window accuracy is above the suite's band);
-- **multi-fidelity**: each trial is evaluated at fidelity ``1/9`` (a third of the states, a
-  third of the horizon), ``1/3`` (every state, a third of the horizon) then ``1`` (the bench's
-  states and horizon); Optuna's ``SuccessiveHalvingPruner`` (reduction factor 2) stops the
-  worst at each rung; the best *complete* trial's gains are kept. Trial 0 is the shipped gains
+- **multi-fidelity**: each trial is evaluated on a third of the training tasks (every third
+  task, so each third spans the conditions), then two thirds, then all (fidelity = the share of
+  the training runs; each level adds runs, none is simulated twice, so a trial that reaches the
+  end costs one full evaluation); Optuna's ``SuccessiveHalvingPruner`` (reduction factor 2, a
+  rung at each of the first two levels) stops the worst; the best *complete* trial's gains are
+  kept. Trial 0 is the shipped gains
   (those that are one value in range), so tuning never keeps gains worse on the training set
   than the shipped ones.
 
@@ -53,11 +55,12 @@ from fxst.tune.objective import DEFAULT_EFFORT_WEIGHT, bench_objective, effort_s
 __all__ = ["FIDELITIES", "TunedGains", "TuningJob", "training_seed", "training_suite",
            "search_ranges", "check_disjoint", "tune_pair", "gains_path", "load_gains",
            "run_failed", "tuned_gains", "tuned_scenarios", "TuningPlan",
-           "plan_tuning", "tuned_chunks", "batch_costs", "evaluate"]
+           "plan_tuning", "tuned_chunks", "batch_costs", "evaluate", "level_tasks",
+           "task_costs"]
 
-#: the fidelities a trial is evaluated at: (fraction of the states, fraction of the horizon,
-#: Optuna step = fidelity × 9)
-FIDELITIES = ((1 / 3, 1 / 3, 1), (1.0, 1 / 3, 3), (1.0, 1.0, 9))
+#: the fidelities a trial is evaluated at: (fraction of the training tasks, Optuna step);
+#: each level adds the tasks :func:`level_tasks` gives it, every run at the bench's horizon
+FIDELITIES = ((1 / 3, 1), (2 / 3, 2), (1.0, 3))
 #: the version of the gains files (and of the study): a file of another one is not reused
 GAINS_FORMAT = 1
 
@@ -180,37 +183,34 @@ class TunedGains:
         return dataclasses.asdict(self)
 
 
-def _fidelity_runs(job: TuningJob, gains: dict[str, float], level: int
-                   ) -> list[tuple[tuple[Scenario, ...]]]:
-    frac_states, frac_time, _ = FIDELITIES[level]
-    out = []
-    for _, scenarios in job.training:
-        n = max(2, math.ceil(frac_states * len(scenarios)))
-        s0 = scenarios[0]
-        ticks = max(1, round(s0.duration_s / s0.dt_s))
-        duration = s0.dt_s * max(1, round(frac_time * ticks))
-        out.append((tuple(s.replace(gains=dict(gains), duration_s=duration)
-                          for s in scenarios[:n]),))
-    return out
+def level_tasks(n_tasks: int, level: int) -> list[int]:
+    """The training tasks (indices) fidelity ``level`` adds: every ``len(FIDELITIES)``-th task
+    from ``level`` on (round robin, so each level spans the conditions)."""
+    return list(range(level, n_tasks, len(FIDELITIES)))
+
+
+def task_costs(job: TuningJob, gains: dict[str, float], index: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Training task ``index`` simulated with ``gains`` (one batch, the bench's states and
+    horizon): per run the run cost (NaN when failed) and whether it failed, ``(N,)`` each."""
+    scenarios = job.training[index][1]
+    try:
+        runs = tuple(resolve(s.replace(gains=dict(gains)), job.robot).scenario
+                     for s in scenarios)
+    except ControllerError:  # gains the controller refuses: every run failed
+        return np.full(len(scenarios), np.nan), np.ones(len(scenarios), dtype=bool)
+    res = simulate_batch(runs, job.robot, threads=1)
+    return batch_costs(res, runs, job.robot, job.band_rad, job.effort_weight)
 
 
 def evaluate(job: TuningJob, gains: dict[str, float], level: int = len(FIDELITIES) - 1
              ) -> float:
-    """The objective of ``gains`` on the training set at fidelity ``level`` (the last: the
-    bench's states and horizon)."""
-    costs, fails = [], []
-    for (scenarios,) in _fidelity_runs(job, gains, level):
-        try:
-            runs = tuple(resolve(s, job.robot).scenario for s in scenarios)
-        except ControllerError:  # gains the controller refuses: every run failed
-            fails.append(np.ones(len(scenarios), dtype=bool))
-            costs.append(np.full(len(scenarios), np.nan))
-            continue
-        res = simulate_batch(runs, job.robot, threads=1)
-        c, f = batch_costs(res, runs, job.robot, job.band_rad, job.effort_weight)
-        costs.append(c)
-        fails.append(f)
-    return bench_objective(np.concatenate(costs), np.concatenate(fails))
+    """The objective of ``gains`` on the training tasks of fidelity ``level`` and below (the
+    last: every training task)."""
+    parts = [task_costs(job, gains, i) for lv in range(level + 1)
+             for i in level_tasks(len(job.training), lv)]
+    return bench_objective(np.concatenate([c for c, _ in parts]),
+                           np.concatenate([f for _, f in parts]))
 
 
 def tune_pair(job: TuningJob) -> TunedGains:
@@ -236,8 +236,14 @@ def tune_pair(job: TuningJob) -> TunedGains:
         gains = {r.name: trial.suggest_float(r.name, r.low, r.high, log=r.log)
                  for r in job.search}
         value, pruned = math.inf, False
-        for level, (_, _, step) in enumerate(FIDELITIES):
-            value = evaluate(job, gains, level)
+        costs: list[np.ndarray] = []
+        fails: list[np.ndarray] = []
+        for level, (_, step) in enumerate(FIDELITIES):  # each level adds tasks: no rerun
+            for i in level_tasks(len(job.training), level):
+                c, f = task_costs(job, gains, i)
+                costs.append(c)
+                fails.append(f)
+            value = bench_objective(np.concatenate(costs), np.concatenate(fails))
             trial.report(value, step)
             if level < len(FIDELITIES) - 1 and trial.should_prune():
                 pruned = True
