@@ -59,12 +59,12 @@ def _compare(args: argparse.Namespace) -> int:
     from fxst.bench.leaderboard import load_results, write_leaderboard
     from fxst.bench.suite import BenchError
 
-    if args.controller or args.task or args.quick or args.suite:
-        raise BenchError("--compare ranks existing folders: --controller, --task, --quick and "
-                         "--suite do not apply")
     if args.tuned is not None or args.gains_dir or args.range:
         raise BenchError("--compare ranks existing folders: --tuned, --gains-dir and --range "
                          "do not apply")
+    if args.controller or args.task or args.quick or args.suite:
+        raise BenchError("--compare ranks existing folders: --controller, --task, --quick and "
+                         "--suite do not apply")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise BenchError(f"--out {args.out!r} is a file, not a folder")
