@@ -281,7 +281,7 @@ def test_bad_tuned_options(suite_file, tmp_path, capsys):
                        (["--tuned", "2", "--range", "pid.zz=1:10"], "no gain 'zz'"),
                        (["--tuned", "2", "--range", "stsmc.k1=1:10"], "not a tuned controller"),
                        (["--tuned", "2", "--range", "pid.kp=10:1"], "range"),
-                       (["--tuned", "2", "--compare", "a", "b"], "--tuned, --gains-dir and --range do")):
+                       (["--tuned", "2", "--compare", "a", "b"], "--tuned, --gains-dir")):
         capsys.readouterr()
         assert main(["bench", "--suite", str(suite_file), "--controller", "pid", "--out",
                      str(tmp_path / "x"), "--no-progress", *extra]) == 2, extra
