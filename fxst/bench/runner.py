@@ -309,7 +309,9 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
               dask: str | None = None, dask_workers: int = 2, force: bool = False,
               progress: bool = True, leaderboard: bool = True,
               stream: TextIO | None = None, seed: int | None = None,
-              run_timeout_s: float | None = RUN_TIMEOUT_S) -> BenchOutcome:
+              run_timeout_s: float | None = RUN_TIMEOUT_S, tuned: int | None = None,
+              gains_dir: str | Path | None = None,
+              ranges: dict[str, dict[str, Any]] | None = None) -> BenchOutcome:
     """Run (or resume) the bench into ``out`` and write its leaderboard.
 
     Args:
@@ -325,6 +327,10 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
             ``seed``); a folder of another seed is not resumed.
         run_timeout_s: wall-time limit of a run, s (None: none; see
             :func:`fxst.sweep.execute.simulate_limited`).
+        tuned: the tuned track's budget, trials per (controller, robot) (None: no tuned
+            track; see :mod:`fxst.bench.tuned`); ``gains_dir`` where its gains are kept
+            (default ``out/gains``); ``ranges`` per controller label, gain ranges
+            (:class:`fxst.controllers.params.GainRange` by gain) over the declared ones.
 
     Bad input (BenchError, ControllerError, …) is raised before anything is written.
     """
@@ -344,18 +350,30 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     for name in sorted({t.robot for t in todo_tasks}):
         check_limits(robots[name])
     chunks = plan_chunks(st, specs, todo_tasks, robots, quick=quick)
+    labels = {s: controller_label(s) for s in specs}
+    if tuned is not None:  # the tuned track (fxst.bench.tuned): checked before any write
+        from fxst.bench.tuned import plan_tuning, tuned_chunks
+
+        tuning = plan_tuning(st, chunks, robots, labels, quick=quick, budget=tuned,
+                             ranges=ranges)
     meta = {"format": FORMAT, "suite": st.name, "suite_version": st.version,
             "suite_hash": st.hash, "suite_source": st.source, "seed": st.seed,
             "effort_weight": st.effort_weight,
             "not_converged_band_rad": st.not_converged_band_rad,
             "mode": "quick" if quick else "full", "controllers": list(specs),
-            "labels": {s: controller_label(s) for s in specs},
+            "labels": labels,
             "reference_best": canonical_spec(st.reference_best),
             "reference_worst": canonical_spec(st.reference_worst),
             "tasks": [t.task_id for t in todo_tasks],
             "skipped": [{"task": s.task_id, "reason": s.reason} for s in skipped],
             "manifest": manifest()}
+    if tuned is not None:
+        meta["tuned"] = {"budget": tuned}
     bdir = BenchDir.open(out, meta, force=force, deciding=DECIDING)
+    if tuned is not None:  # its studies (or stored gains), then its chunks
+        chunks += tuned_chunks(tuning, len(chunks), sum(len(c.run_ids) for c in chunks),
+                               Path(gains_dir or bdir.path / "gains"), workers=workers,
+                               dask=dask, dask_workers=dask_workers)
     done = bdir.done_chunks({c.chunk_id: c.run_ids for c in chunks})
     n_resumed = sum(len(chunks[i].run_ids) for i in done)
     todo = [c for c in chunks if c.chunk_id not in done]

@@ -41,7 +41,7 @@ __all__ = ["FORMAT", "BenchDir", "read_bench", "read_bench_runs", "is_bench_dir"
 
 FORMAT = "fxst-bench/2"
 #: the keys of bench.json that must match for a rerun to resume
-IDENTITY = ("format", "suite_hash", "seed", "mode", "controllers", "tasks")
+IDENTITY = ("format", "suite_hash", "seed", "mode", "controllers", "tasks", "tuned")
 #: per-joint columns are written for joints 1..MAX_JOINTS (null beyond a robot's own)
 MAX_JOINTS = 7
 #: the per-run scores written as ``score_<name>`` (those of fxst.bench.scores.RUN_SCORES)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fxst.cli.common import RUN_TIMEOUT_HELP, name_list, positive_int, run_timeout
+from fxst.cli.common import RUN_TIMEOUT_HELP, gain_pair, name_list, positive_int, run_timeout
 from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["add_parser", "bench_command"]
@@ -50,6 +50,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
                    help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
                                                 "on --dask"))
+    # the tuned track (fxst.bench.tuned, docs/bench.md "Tuned track")
+    p.add_argument("--tuned", type=positive_int, metavar="TRIALS", help="add the tuned track: "
+                   "every controller but the two references tuned per robot with this many "
+                   "trials (bench cost, training states and plants disjoint from the bench's), "
+                   "then benched with its tuned gains (rows with track 'tuned')")
+    p.add_argument("--gains-dir", metavar="DIR", help="where tuned gains are kept and reused "
+                   "(DIR/<controller>/<robot>.json; default OUT/gains)")
+    p.add_argument("--range", action="append", type=gain_pair, metavar="CTRL.GAIN=LOW:HIGH",
+                   help="with --tuned: the search range of a controller's gain "
+                   "(LOW:HIGH[:log|lin], repeatable; over its declared ranges)")
     p.set_defaults(func=bench_command)
 
 
@@ -71,6 +81,9 @@ def _compare(args: argparse.Namespace) -> int:
     from fxst.bench.store import read_bench_folders
     from fxst.bench.suite import BenchError
 
+    if args.tuned is not None or args.gains_dir or args.range:
+        raise BenchError("--compare ranks existing folders: --tuned, --gains-dir and --range "
+                         "do not apply")
     if args.controller or args.task or args.quick or args.suite or args.seed is not None:
         raise BenchError("--compare ranks existing folders: --controller, --task, --quick, "
                          "--suite and --seed do not apply")
@@ -92,6 +105,27 @@ def _compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tuned_options(args: argparse.Namespace) -> dict:
+    """``run_bench``'s tuned-track keywords from ``--tuned``, ``--gains-dir``, ``--range``."""
+    from fxst.bench.suite import BenchError
+
+    if args.tuned is None:
+        if args.gains_dir or args.range:
+            raise BenchError("--gains-dir and --range belong to the tuned track; add --tuned "
+                             "TRIALS")
+        return {}
+    from fxst.cli.tune import parse_range
+
+    ranges: dict[str, dict] = {}
+    for name, text in args.range or ():
+        ctrl, dot, gain = name.rpartition(".")
+        if not dot or not ctrl or not gain:
+            raise BenchError(f"--range {name}={text}: name the controller and the gain, "
+                             "CTRL.GAIN=LOW:HIGH[:log|lin] (e.g. pid.kp=10:1e5)")
+        ranges.setdefault(ctrl, {})[gain] = parse_range(gain, text, None)
+    return {"tuned": args.tuned, "gains_dir": args.gains_dir, "ranges": ranges}
+
+
 def bench_command(args: argparse.Namespace) -> int:
     """``fxst bench``."""
     if args.compare:
@@ -104,7 +138,7 @@ def bench_command(args: argparse.Namespace) -> int:
                     tasks=tasks, workers=args.workers, dask=args.dask,
                     dask_workers=args.dask_workers, force=args.force,
                     progress=not args.no_progress, run_timeout_s=args.run_timeout,
-                    seed=args.seed)
+                    seed=args.seed, **_tuned_options(args))
     if out.n_failed:
         print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
               file=sys.stderr)

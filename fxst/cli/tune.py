@@ -23,11 +23,14 @@ from fxst.controllers.params import GainRange, default_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.errors import ControllerError, UsageError
 
-__all__ = ["add_parser", "tune_command", "config_from_args", "describe_objectives"]
+__all__ = ["add_parser", "tune_command", "config_from_args", "describe_objectives",
+           "parse_range"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``fxst tune``."""
+    from fxst.tune.objective import DEFAULT_EFFORT_WEIGHT
+
     p = sub.add_parser("tune", help="tune a controller's gains (Optuna), judged on held-out "
                        "scenarios", description="Tune the gains of a controller with an Optuna "
                        "study (TPE) over their declared ranges, resumable in DIR/study.db; "
@@ -43,13 +46,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="completed + pruned trials (default 100)")
     p.add_argument("--workers", type=positive_int, default=1,
                    help="worker processes sharing the study (default 1)")
-    objective = p.add_argument("--objective", default="iae", metavar="NAME",
-                               help="the objective (default iae)")
+    objective = p.add_argument("--objective", default="bench", metavar="NAME",
+                               help="the objective (default bench)")
     p.defer_help(objective, describe_objectives)
+    p.add_argument("--effort-weight", type=float, default=DEFAULT_EFFORT_WEIGHT,
+                   help="bench: w on the unit-free effort of the run cost (default "
+                   f"{DEFAULT_EFFORT_WEIGHT:g}, as the bench)")
+    p.add_argument("--band", type=positive_float, default=0.1, metavar="RAD",
+                   help="bench: a run whose final-window accuracy is above this on a joint "
+                   "failed (default 0.1 rad, the suite's)")
     p.add_argument("--energy-weight", type=float, default=1e-8,
-                   help="λ on Σ∫u²dt, rad/(N²·m²) (default 1e-8)")
+                   help="iae/cvar/itae: λ on Σ∫u²dt, rad/(N²·m²) (default 1e-8)")
     p.add_argument("--fail-penalty", type=positive_float, default=10.0,
-                   help="a failed run costs this × ‖e0‖ × T (default 10)")
+                   help="iae/cvar/itae: a failed run costs this × ‖e0‖ × T (default 10)")
     p.add_argument("--tune", type=name_list, metavar="G1,G2",
                    help="the gains to search (default: every gain with a declared range)")
     p.add_argument("--range", action="append", type=gain_pair, metavar="NAME=LOW:HIGH[:log|lin]",
@@ -65,18 +74,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="training initial states per condition (default 32)")
     p.add_argument("--train-band", type=positive_float, default=0.3,
                    help="training initial errors in ±band, rad (default 0.3)")
+    p.add_argument("--train-band-rad-s", type=float, default=0.1, metavar="RAD_S",
+                   help="initial velocity errors in ±this, rad/s, both sets (default 0.1, as "
+                   "the bench)")
     p.add_argument("--train-seed", type=int, default=0)
     p.add_argument("--train-conditions", default="1:1,0:0", metavar="P:D,...",
                    help="factors on the default perturbation:disturbance (default 1:1,0:0)")
     p.add_argument("--heldout-count", type=positive_int, default=64,
                    help="held-out initial states per condition (default 64)")
     p.add_argument("--heldout-band", type=positive_float,
-                   help="held-out band, rad (default 2 × the training band)")
+                   help="held-out band, rad (default 2 × the training band; its states lie "
+                   "outside the training box)")
     p.add_argument("--heldout-seed", type=int, help="default: training seed + 1000")
-    p.add_argument("--heldout-conditions", default="1:1,0:0,2:2", metavar="P:D,...",
-                   help="default 1:1,0:0,2:2 (2:2 is not trained on)")
+    p.add_argument("--heldout-conditions", default="2:2,random:0.2,random:0.2",
+                   metavar="P:D|random:F,...", help="plants not trained on (default "
+                   "2:2,random:0.2,random:0.2: twice the default perturbation and "
+                   "disturbance, two random plants drawn from the held-out seed)")
     p.add_argument("--seed", type=int, default=0, help="the sampler's seed")
     p.add_argument("--sampler", default="tpe", metavar="tpe|cmaes")
+    p.add_argument("--storage", metavar="URL", help="an Optuna RDB URL (e.g. "
+                   "postgresql+psycopg://user@/db?host=/run/postgresql) shared by workers on "
+                   "several machines (default: DIR/study.db, SQLite)")
     p.set_defaults(func=tune_command)
 
 
@@ -86,18 +104,23 @@ def describe_objectives() -> tuple[str, str]:
     from fxst.tune import OBJECTIVES
 
     return ("|".join(OBJECTIVES),
-            "; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%"))
+            "; ".join(f"{k}: {v}" for k, v in OBJECTIVES.items()).replace("%", "%%")
+            + " (default bench)")
 
 
-def _parse_range(name: str, text: str, default: Any) -> GainRange:
+def parse_range(name: str, text: str, default: Any, *, option: str = "--range"
+                ) -> GainRange:
+    """``"10:5000:log"`` → the :class:`GainRange` of gain ``name`` (scale ``log`` unless
+    ``:lin``); UsageError naming ``option`` for anything else."""
     bits = text.split(":")
     scale = bits.pop() if len(bits) == 3 else "log"
     if len(bits) != 2 or scale not in ("log", "lin"):
-        raise UsageError(f"--range {name}={text!r} is not LOW:HIGH[:log|lin] (e.g. 10:5000:log)")
+        raise UsageError(f"{option} {name}={text!r} is not LOW:HIGH[:log|lin] (e.g. "
+                         "10:5000:log)")
     try:
         low, high = float(bits[0]), float(bits[1])
     except ValueError:
-        raise UsageError(f"--range {name}={text!r}: LOW and HIGH must be numbers") from None
+        raise UsageError(f"{option} {name}={text!r}: LOW and HIGH must be numbers") from None
     return GainRange(name, low, high, scale == "log", default)
 
 
@@ -115,7 +138,7 @@ def _search(cls: type, tune: tuple[str, ...] | None, ranges: list[tuple[str, str
         if isinstance(default, (bool, str)):
             raise ControllerError(f"--range {name}: {name}={default!r} is an option, not a "
                                   "numeric gain")
-        given[name] = _parse_range(name, text, default)
+        given[name] = parse_range(name, text, default)
     names = list(tune) if tune else list(dict.fromkeys([*declared, *given]))
     out = []
     for name in names:
@@ -139,7 +162,8 @@ def config_from_args(args: argparse.Namespace) -> Any:
     """The :class:`fxst.tune.TuneConfig` of the options (checked, nothing written)."""
     from fxst.tune import EvalSet, Objective, TuneConfig, parse_conditions
 
-    objective = Objective(args.objective, args.energy_weight, args.fail_penalty)
+    objective = Objective(args.objective, args.energy_weight, args.fail_penalty,
+                          effort_weight=args.effort_weight, band_rad=args.band)
     cls = get_controller(args.controller)
     fixed = dict(args.gain or ())
     search = _search(cls, args.tune, list(args.range or ()), fixed)
@@ -147,17 +171,20 @@ def config_from_args(args: argparse.Namespace) -> Any:
     if find_entry(robot) is None and Path(robot).is_file():
         robot = str(Path(robot).resolve())
     train = EvalSet("train", args.train_band, args.train_count, args.train_seed,
-                    parse_conditions(args.train_conditions, option="--train-conditions"))
+                    parse_conditions(args.train_conditions, option="--train-conditions"),
+                    args.train_band_rad_s)
     heldout = EvalSet("held-out", args.heldout_band or 2 * args.train_band,
                       args.heldout_count,
                       args.heldout_seed if args.heldout_seed is not None
                       else args.train_seed + 1000,
-                      parse_conditions(args.heldout_conditions, option="--heldout-conditions"))
+                      parse_conditions(args.heldout_conditions, option="--heldout-conditions"),
+                      args.train_band_rad_s, args.train_band)
     return TuneConfig(controller=canonical_spec(args.controller), robot=robot, search=search,
                       train=train, heldout=heldout, objective=objective, joints=args.joints,
                       duration_s=args.duration, dt_s=args.dt,
                       control_period_s=args.control_period, fixed_gains=fixed,
-                      trials=args.trials, seed=args.seed, sampler=args.sampler)
+                      trials=args.trials, seed=args.seed, sampler=args.sampler,
+                      storage=args.storage)
 
 
 def tune_command(args: argparse.Namespace) -> int:
