@@ -28,10 +28,13 @@ name = "tiny-tuned"
 version = "t1"
 seed = 3
 dt_s = 2e-4
+duration_s = 0.1
 band_rad = 0.3
 band_rad_s = 0.1
 convergence_tol_rad = 5e-3
-lost_band_rad = 0.1
+not_converged_band_rad = 0.1
+effort_weight = 0.1
+states_per_plant_draw = 2
 primary = "iae_norm_rad_s"
 reference_best = "ctc"
 reference_worst = "fxst.bench.pd_gravity:PDGravity"
@@ -39,11 +42,9 @@ bootstrap_resamples = 200
 
 [modes.full]
 states = 4
-duration_s = 0.1
 
 [modes.quick]
 states = 4
-duration_s = 0.1
 
 [[robots]]
 name = "two_link"
@@ -145,7 +146,7 @@ def test_training_draws_are_disjoint_from_the_bench(suite_file):
     train_states = {(s.x0, s.v0) for _, ss in job.training for s in ss}
     assert len(train_states) == 8 and not bench_states & train_states
     # the random-plant task: another plant draw; the initial velocity errors are drawn too
-    (b_rand,) = [c for c in bench if c.task.condition == "random20"]
+    b_rand = next(c for c in bench if c.task.condition == "random20" and c.plant_draw == 0)
     t_rand = dict(job.training)["two_link/random20"]
     assert b_rand.scenarios[0].perturbation != t_rand[0].perturbation
     assert any(s.v0 != (0.0, 0.0) for s in t_rand)
@@ -218,8 +219,14 @@ def test_tuned_rows_carry_the_stored_gains_and_replay_bit_for_bit(tuned_dir):
         gains = json.loads(row["scenario"])["gains"]
         assert {k: gains[k] for k in stored["gains"]} == stored["gains"]
     default = df[(df["track"] == "default") & (df["controller"] == "pid")]
-    assert not np.array_equal(default["iae_norm_rad_s"].to_numpy(),
-                              tuned["iae_norm_rad_s"].to_numpy())
+    from fxst.controllers import get_controller
+    from fxst.controllers.params import default_params
+
+    shipped = default_params(get_controller("pid"))
+    kept_shipped = all(getattr(shipped, k) == v for k, v in stored["gains"].items())
+    # the tuned track runs the kept gains: other numbers unless the study kept the shipped ones
+    assert np.array_equal(default["iae_norm_rad_s"].to_numpy(),
+                          tuned["iae_norm_rad_s"].to_numpy(), equal_nan=True) == kept_shipped
     # same (task, state): the same initial state for both tracks
     for (task, state), grp in df[df["controller"] == "pid"].groupby(["task", "state"]):
         x0 = {tuple(json.loads(s)["x0"]) for s in grp["scenario"]}
