@@ -70,8 +70,10 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
 
     Args:
         run: the resolved scenario (robot, controller, gains, plant, clock).
-        x0: initial tangent coordinates at neutral (rad), ``(nv, N)``; default the scenario's.
-        v0: initial velocities (rad/s), ``(nv, N)`` or ``(nv, 1)``; default the scenario's.
+        x0: initial tangent coordinates at neutral (rad), ``(nv, N)`` or ``(nv,)``; default the
+            scenario's. A square ``(nv, nv)`` array is ``(nv, N)``: one column per run.
+        v0: initial velocities (rad/s), ``(nv, N)``, ``(nv, 1)`` or ``(nv,)``; default the
+            scenario's.
         controller: a controller instance to use instead of the scenario's (tests, baselines).
         record_every: keep every k-th control tick of the trajectory (None: keep none).
         on_tick: called at every control tick as ``on_tick(k, t, e, u)`` (``(nv, N)`` each).
@@ -80,14 +82,15 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             work, at most one per 128 columns: :func:`fxst.threads.batch_threads`).
 
     Raises:
-        ScenarioError: a bad backend, initial state or a record that cannot fit in memory.
+        ScenarioError: a bad backend, an initial state of another shape (e.g. ``(N, nv)``), or a
+            record that cannot fit in memory.
     """
     s, robot = run.scenario, run.robot
     model, nv = robot.model, robot.nv
-    x0 = np.asarray(run.x0 if x0 is None else x0, dtype=float).reshape(nv, -1)
+    x0 = _columns("x0", run.x0 if x0 is None else x0, nv, None)
     n_runs = x0.shape[1]
-    v0 = np.array(np.broadcast_to(np.asarray(run.v0 if v0 is None else v0, dtype=float)
-                                  .reshape(nv, -1), (nv, n_runs)))
+    v0 = np.array(np.broadcast_to(_columns("v0", run.v0 if v0 is None else v0, nv, n_runs),
+                                  (nv, n_runs)))
     if backend not in BACKENDS:
         raise ScenarioError(f"backend {backend!r} is not one of {', '.join(BACKENDS)}")
     clock = Clock(s.dt_s, run.steps_per_period, run.n_ticks)
@@ -120,7 +123,8 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     out = run_loop(nominal=nominal, controller=controller or run.make_controller(),
                    plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
                    clock=clock, q0=q0, v0=v0, recorder=recorder, metrics=metrics,
-                   v_max=s.v_max_rad_s, on_tick=on_tick)
+                   v_max=s.v_max_rad_s, on_tick=on_tick,
+                   effort_limit_Nm=None if saturation is None else saturation.limit[:, 0])
     sat = actuator.saturated_s()
     per_run = []
     for j in range(n_runs):
@@ -131,6 +135,24 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             per_run.append(metrics.metrics(j, sat[:, j] if sat is not None else None))
     return EngineResult(tuple(per_run), out.failed, out.t_fail, out.e0.T.copy(), recorder.t,
                         recorder.arrays(), sat, out.kinds)
+
+
+def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,
+             n_runs: int | None) -> np.ndarray:
+    """``value`` as ``(nv, N)`` columns: given as ``(nv, N)``, or ``(nv,)`` for one column;
+    ``n_runs`` (the batch's ``N``, known for ``v0``) also allows ``(nv, 1)``. A square ``(nv,
+    nv)`` array is taken as ``(nv, N)``: columns are states. ScenarioError for another shape."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1 and a.shape[0] == nv:
+        return a.reshape(nv, 1)
+    if a.ndim == 2 and a.shape[0] == nv and a.shape[1] >= 1 and (
+            n_runs is None or a.shape[1] in (1, n_runs)):
+        return a
+    n = "N" if n_runs is None else str(n_runs)
+    hint = (f"; a ({a.shape[1]}, {nv}) array holds one state per row: pass its transpose"
+            if a.ndim == 2 and a.shape[1] == nv else "")
+    raise ScenarioError(f"{name} has shape {a.shape}; accepted: ({nv}, {n}) (one column per "
+                        f"run) or ({nv},){hint}")
 
 
 def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int,

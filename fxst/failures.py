@@ -2,7 +2,8 @@
 
 A column fails when its controller raises or returns a bad torque, or when its state diverges;
 it is then frozen at its last good state (so it cannot poison a batch call) and marked with the
-reason and time. The other columns go on.
+reason and the time of that state (the convention of :func:`fxst.loop.run_loop`: ``t_fail`` is
+the time of the state a failed column stays frozen at). The other columns go on.
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ class FailureTracker:
         reasons: per column, ``""`` or why it failed.
         kinds: per column, ``""`` or one of :data:`FAILURE_KINDS`.
         t_fail: ``(N,)`` time of the failure (s), NaN for a column that did not fail.
+        frozen: ``(q, v)`` (``(nq, N)``, ``(nv, N)``), the state each failed column is frozen
+            at (the columns still alive hold nothing meaningful); None until a column fails.
     """
 
     def __init__(self, n_runs: int) -> None:
@@ -50,15 +53,22 @@ class FailureTracker:
     def fail(self, cols: np.ndarray, reason: str, t: float, q_good: np.ndarray,
              v_good: np.ndarray, kind: str) -> None:
         """Mark the columns ``cols`` (``(N,)`` bool) that are still alive as failed at ``t`` (s)
-        with ``reason`` and ``kind`` (one of :data:`FAILURE_KINDS`), and remember the state
-        ``(q_good, v_good)`` they are frozen at."""
+        with ``reason`` and ``kind`` (one of :data:`FAILURE_KINDS`), frozen at their columns of
+        ``(q_good, v_good)`` (``(nq, N)``, ``(nv, N)``). A column that failed before keeps its
+        reason, time and frozen state."""
         assert kind in FAILURE_KINDS and kind, kind
-        for j in np.flatnonzero(cols & self.alive):
+        new = np.asarray(cols, dtype=bool) & self.alive
+        if not new.any():
+            return
+        for j in np.flatnonzero(new):
             self.reasons[j] = reason
             self.kinds[j] = kind
             self.t_fail[j] = t
-        self.alive[cols] = False
-        self.frozen = (q_good.copy(), v_good.copy())
+        self.alive[new] = False
+        if self.frozen is None:
+            self.frozen = (np.zeros_like(q_good), np.zeros_like(v_good))
+        self.frozen[0][:, new] = q_good[:, new]
+        self.frozen[1][:, new] = v_good[:, new]
 
     def restore(self, q: np.ndarray, v: np.ndarray) -> None:
         """Put the failed columns of ``q, v`` back to their frozen state (in place)."""

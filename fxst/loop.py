@@ -4,24 +4,38 @@ At each control tick ``k`` (time ``t_k = k T_c``, :class:`fxst.clock.Clock`):
 
 1. the reference gives ``(q_ref, v_ref, a_ref)(t_k)``; the true error is ``e = q ⊖ q_ref``;
 2. the sensor (:mod:`fxst.sensors`, optional) gives the measured state the controller sees;
-3. the controller (:mod:`fxst.controllers`) returns its command ``u`` (reset at ``k = 0``);
+3. the controller (:mod:`fxst.controllers`) returns its command ``u`` (reset at ``k = 0``,
+   after it was told its effort limits);
 4. the actuator (:mod:`fxst.actuator`) turns the command into the applied torque;
 5. the metrics (:mod:`fxst.running_metrics`) take ``(e, u)``, the recorder
    (:mod:`fxst.recorder`) keeps the tick if asked;
-6. the controller's state advances by explicit Euler, ``x ← x + T_c ẋ``, and the plant
-   (:mod:`fxst.plant`) by ``m`` RK4 steps under the held torque (:mod:`fxst.integrator`);
+6. the controller's state advances by explicit Euler, ``x ← x + T_c ẋ`` (``ẋ`` from its
+   ``derivative``, told its own command ``u`` clipped at its effort limits: never the torque
+   after delay or lag), and the plant (:mod:`fxst.plant`) by ``m`` RK4 steps under the held
+   applied torque (:mod:`fxst.integrator`);
 7. the failure tracker (:mod:`fxst.failures`) freezes a column whose controller failed or whose
    state diverged (non-finite, or ``|v| > v_max``); the others go on.
 
-Everything is column-batched: ``N`` runs advance in lock-step (``N = 1`` for one run). The
-recorded ``η = a_true(q, v, u) − aba_nominal(q, v, u)`` is the lumped uncertainty of (2).
-The entry that builds these parts from a scenario is :func:`fxst.engine.run_batch`.
+Everything is column-batched: ``N`` runs advance in lock-step (``N = 1`` for one run). When the
+controller's ``law`` or ``derivative`` raises (or returns a bad shape), the columns that raise
+are found by calling it again on halves of the columns (bisection; the calls are column-wise,
+see :mod:`fxst.controllers.protocol`): only those fail, the others go on with the values
+computed for them, and the controller is called on them alone from then on. Only the
+controller's own calls are guarded: an exception of fxst's own parts (sensor, plant, actuator,
+recorder, metrics) propagates with its traceback. A failed column is frozen at the state of the
+tick it failed at and stamped with that tick's time (a divergence over period ``k`` freezes it
+at tick ``k``).
+
+The recorded ``η = a_true(q, v, u) − aba_nominal(q, v, u)`` is the lumped uncertainty of (2),
+at the true state. The entry that builds these parts from a scenario is
+:func:`fxst.engine.run_batch`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -43,14 +57,17 @@ __all__ = ["LoopOutcome", "run_loop", "REFERENCE_BLOCK_TICKS"]
 #: Control ticks of the reference sampled at once.
 REFERENCE_BLOCK_TICKS = 2048
 
+R = TypeVar("R")
+
 
 @dataclass(frozen=True)
 class LoopOutcome:
     """What :func:`run_loop` leaves besides the recorder and the metrics it was given.
 
     ``failed[j]`` is why column ``j`` failed (``""``: it did not), ``kinds[j]`` the kind
-    (:data:`fxst.failures.FAILURE_KINDS`), ``t_fail[j]`` when (s, NaN if it did not); ``e0``
-    ``(nv, N)`` the initial true error (rad; NaN if the controller's reset failed).
+    (:data:`fxst.failures.FAILURE_KINDS`), ``t_fail[j]`` when (s, NaN if it did not: the time
+    of the state the column is frozen at); ``e0`` ``(nv, N)`` the initial true error (rad; NaN
+    if the controller's reset failed).
     """
 
     failed: tuple[str, ...]
@@ -85,8 +102,8 @@ class _ReferenceSamples:
 def run_loop(*, nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actuator,
              sensor: Sensor | None, reference: Reference, clock: Clock, q0: np.ndarray,
              v0: np.ndarray, recorder: Recorder, metrics: RunningMetrics, v_max: float,
-             on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None
-             ) -> LoopOutcome:
+             on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
+             effort_limit_Nm: np.ndarray | None = None) -> LoopOutcome:
     """Simulate ``N`` closed-loop runs in lock-step from ``(q0, v0)`` (``(nq, N)``, ``(nv, N)``).
 
     Args:
@@ -97,32 +114,164 @@ def run_loop(*, nominal: Dynamics, controller: Controller, plant: Plant, actuato
         v_max: a column with ``max |v|`` above this (rad/s) is marked diverged.
         on_tick: called at every tick ``k`` (time ``t`` s) as ``on_tick(k, t, e, u)``, with the
             true error ``e`` (rad) and the applied torque ``u`` (N·m), ``(nv, N)`` each.
+        effort_limit_Nm: ``(nv,)`` the torque limits the controller is told (N·m, ``inf`` for
+            a joint without one; None: the run does not saturate). Set as the controller's
+            ``effort_limit_Nm`` before ``reset``; its ``derivative`` gets its command clipped at
+            them. The actuator applies its own saturation to the plant's torque.
 
     Raises:
         FxstError: a setting the controller rejects in ``reset`` (bad input, not a failed run).
     """
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _run(nominal, controller, plant, actuator, sensor, reference, clock, q0, v0,
-                    recorder, metrics, v_max, on_tick)
+                    recorder, metrics, v_max, on_tick, effort_limit_Nm)
+
+
+def _columns_that_raise(call: Callable[[np.ndarray], object], cols: np.ndarray,
+                        exc: BaseException) -> list[tuple[int, BaseException]]:
+    """The columns of ``cols`` on which ``call`` raises alone, each with its exception, found by
+    bisection (``call(cols)`` raised ``exc``): at most ``2 f log2 N`` calls for ``f`` raising
+    columns among ``N``."""
+    if len(cols) == 1:
+        return [(int(cols[0]), exc)]
+    found: list[tuple[int, BaseException]] = []
+    mid = len(cols) // 2
+    for half in (cols[:mid], cols[mid:]):
+        try:
+            call(half)
+        except (Exception, SystemExit) as sub:  # user code may raise anything
+            found += _columns_that_raise(call, half, sub)
+    return found
+
+
+def _guarded(call: Callable[[np.ndarray | None], R], cols: np.ndarray | None, n_runs: int
+             ) -> tuple[R | None, np.ndarray | None, list[tuple[int, BaseException]]]:
+    """``call(cols)`` (a controller call on the columns ``cols``, an int index array; None: all
+    ``n_runs``) →
+    ``(result, cols_computed, raising)``: on an exception, the columns that raise alone
+    (:func:`_columns_that_raise`) and the result of ``call`` on the others (``raising`` lists
+    every column when the calls are not column-wise: the others then raise too)."""
+    try:
+        return call(cols), cols, []
+    except (Exception, SystemExit) as exc:  # user code may raise anything
+        first = exc
+    cand = np.arange(n_runs) if cols is None else cols
+    raising = _columns_that_raise(call, cand, first)
+    good = np.setdiff1d(cand, np.array([j for j, _ in raising], dtype=int))
+    if good.size:
+        try:
+            return call(good), good, raising
+        except (Exception, SystemExit) as exc:  # not column-wise: every column fails
+            raising += [(int(j), exc) for j in good]
+    return None, good[:0], raising
+
+
+class _ControllerCalls:
+    """The controller's ``law`` and ``derivative`` at one tick (set by :meth:`at`), on any
+    columns ``cols`` (an int index array; None: all ``n_runs``), their outputs checked."""
+
+    def __init__(self, controller: Controller, nv: int, n_runs: int,
+                 limit: np.ndarray | None) -> None:
+        self.controller, self.nv, self.n_runs, self.limit = controller, nv, n_runs, limit
+        self.out: ControlOutput | None = None   # the law's output on the columns `called`
+        self.called: np.ndarray | None = None
+        self.bad: np.ndarray | None = None      # (1, N): the columns whose torque was not finite
+
+    def at(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
+           a_ref: np.ndarray, x: np.ndarray) -> None:
+        """The tick's arguments (the measured state, ``(nq, N)`` / ``(nv, N)``)."""
+        self.t, self.q, self.v, self.e, self.de, self.a_ref, self.x = t, q, v, e, de, a_ref, x
+        self.out = self.called = self.bad = None
+
+    def law(self, cols: np.ndarray | None) -> ControlOutput:
+        """``law`` on the columns ``cols``; ValueError for a torque of another shape."""
+        out = self.controller.law(self.t, _take(self.q, cols), _take(self.v, cols),
+                                  _take(self.e, cols), _take(self.de, cols), self.a_ref,
+                                  _take(self.x, cols))
+        shape = (self.nv, self.n_runs if cols is None else len(cols))
+        if getattr(out.u, "shape", None) != shape:
+            raise ValueError(f"torque has shape {getattr(out.u, 'shape', None)}, expected "
+                             f"{shape}")
+        return out
+
+    def told(self, u: np.ndarray, cols: np.ndarray | None) -> np.ndarray:
+        """The command ``u`` of the columns ``cols`` as the controller may know it: zero where
+        it was not finite, clipped at the limits it was told (``u`` itself if neither)."""
+        if self.bad is not None:
+            u = np.where(_take(self.bad, cols), 0.0, u)
+        if self.limit is not None and (np.abs(u) > self.limit).any():
+            u = np.clip(u, -self.limit, self.limit)
+        return u
+
+    def derivative(self, cols: np.ndarray | None) -> np.ndarray:
+        """``derivative`` on the columns ``cols`` (the law is called again on another set of
+        columns than the tick's); ValueError for an ``ẋ`` of another shape than ``x``."""
+        o = self.out if cols is self.called and self.out is not None else self.law(cols)
+        x = _take(self.x, cols)
+        x_dot = self.controller.derivative(self.t, _take(self.q, cols), _take(self.v, cols),
+                                           _take(self.e, cols), _take(self.de, cols),
+                                           self.told(o.u, cols), x, o)
+        if getattr(x_dot, "shape", None) != x.shape:
+            raise ValueError(f"derivative has shape {getattr(x_dot, 'shape', None)}, "
+                             f"expected {x.shape}")
+        return x_dot
+
+
+def _take(a: np.ndarray, cols: np.ndarray | None) -> np.ndarray:
+    """The columns ``cols`` of ``a`` (all of them for None: ``a`` itself)."""
+    return a if cols is None else a[:, cols]
+
+
+def _put(full: np.ndarray, cols: np.ndarray | None, part: np.ndarray | None) -> np.ndarray:
+    """``full`` (not changed) with its columns ``cols`` replaced by ``part`` (None: zeros)."""
+    if cols is None:
+        return full if part is None else part
+    out = np.array(full)
+    out[:, cols] = 0.0 if part is None else part
+    return out
 
 
 def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actuator,
          sensor: Sensor | None, reference: Reference, clock: Clock, q: np.ndarray,
          v: np.ndarray, recorder: Recorder, metrics: RunningMetrics, v_max: float,
-         on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None) -> LoopOutcome:
+         on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None,
+         effort_limit_Nm: np.ndarray | None) -> LoopOutcome:
     nv, n_runs = v.shape
     m, n_ticks, period = clock.m, clock.n_ticks, clock.control_period
     ref = _ReferenceSamples(reference, clock, nominal)
     failures = FailureTracker(n_runs)
     name = getattr(controller, "name", type(controller).__name__)
     zeros = np.zeros((nv, n_runs))  # the torque of a failed law; the signal a law lacks
+    zeros.setflags(write=False)
     ideal = actuator.ideal
     actuator.reset(nv, n_runs, period)
+    limit = None
+    if effort_limit_Nm is not None:
+        told = np.array(effort_limit_Nm, dtype=float).reshape(nv)
+        told.setflags(write=False)
+        limit = told.reshape(nv, 1)
+    else:
+        told = None
+    try:  # what the controller is told before its reset
+        controller.effort_limit_Nm = told  # type: ignore[attr-defined]
+    except AttributeError:  # a plug-in object that takes no attribute (slots, frozen)
+        pass
     difference = nominal.difference
     e0 = np.full((nv, n_runs), np.nan)
-    q_good, v_good = q, v
     x = zeros
     half_dt, ref_at, record = clock.dt / 2.0, ref.at, recorder.record
+    calls = _ControllerCalls(controller, nv, n_runs, limit)
+
+    raised = np.zeros(n_runs, dtype=bool)  # the columns whose controller call raised
+
+    def fail_each(raising: list[tuple[int, BaseException]], t: float, q: np.ndarray,
+                  v: np.ndarray) -> None:
+        for j, exc in raising:
+            col = np.zeros(n_runs, dtype=bool)
+            col[j] = raised[j] = True
+            failures.fail(col, f"controller {name!r} raised {type(exc).__name__}: "
+                          f"{exc}", t, q, v, CONTROLLER_ERROR)
+
     for k in range(n_ticks + 1):
         h0 = 2 * k * m              # clock.tick_stage(k)
         t = h0 * half_dt            # clock.stage_time(h0)
@@ -144,50 +293,60 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                 reason = f"controller {name!r} raised {type(exc).__name__} in reset: {exc}"
                 return LoopOutcome((reason,) * n_runs, np.zeros(n_runs), e0,
                                    (CONTROLLER_ERROR,) * n_runs)
-        try:
-            out = controller.law(t, qm, vm, em, dem, ar, x)
-            u = out.u
-            if getattr(u, "shape", None) != (nv, n_runs):
-                raise ValueError(f"torque has shape {getattr(u, 'shape', None)}, expected "
-                                 f"{(nv, n_runs)}")
-        except (Exception, SystemExit) as exc:  # user code may raise anything: runs fail
-            failures.fail(failures.alive, f"controller {name!r} raised {type(exc).__name__}: "
-                          f"{exc}", t, q_good, v_good, CONTROLLER_ERROR)
-            out = ControlOutput(u=zeros)
-            u = zeros
+        # the columns the controller is called on (None: all of them): all but those whose
+        # call raised (a frozen column's law is computed, on its frozen state, and not used)
+        running = np.flatnonzero(~raised) if raised.any() else None
+
+        calls.at(t, qm, vm, em, dem, ar, x)
+        out, called, raising = _guarded(calls.law, running, n_runs)
+        calls.out, calls.called = out, called
+        if raising:
+            fail_each(raising, t, q, v)
+        u_law = zeros if out is None else _put(zeros, called, out.u)
         if not ideal:
-            bad = ~np.isfinite(u).all(axis=0)
+            bad = np.asarray(~np.isfinite(u_law).all(axis=0))
             if bad.any():  # an actuator would hide it: a non-finite torque fails its column
                 failures.fail(bad, f"controller {name!r} returned a non-finite torque", t,
-                              q_good, v_good, CONTROLLER_ERROR)
-                u = np.where(bad, 0.0, u)
-            u = actuator(k, u)
+                              q, v, CONTROLLER_ERROR)
+                u_law = np.where(bad, 0.0, u_law)
+                calls.bad = bad[None]
+            u = actuator(k, u_law)
+        else:
+            u = u_law
         a1 = plant.accel(h0, q, v, u)
         metrics.update(k, t, e, u)
         if on_tick is not None:
             on_tick(k, t, e, u)
         if recorder.wants(k):
-            a_nom = (out.a_cmd if out.a_cmd is not None and u is out.u
-                     else nominal.aba(q, v, u))
-            record(t, q, v, qr, vr, e, u, zeros if out.s is None else out.s,
-                            zeros if out.eta_hat is None else out.eta_hat, a1 - a_nom)
+            s_rec = eta_rec = zeros
+            a_nom = None
+            if out is not None:
+                s_rec = _put(zeros, called, out.s)
+                eta_rec = _put(zeros, called, out.eta_hat)
+                if sensor is None and called is None and u is out.u:
+                    a_nom = out.a_cmd  # u = rnea_nominal(q, v, a_cmd) at the true state
+            if a_nom is None:
+                a_nom = nominal.aba(q, v, u)
+            record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
         if k == n_ticks:
             break
-        q_good, v_good = q, v
-        try:
-            x = x + period * controller.derivative(t, qm, vm, em, dem, u, x, out)
-        except (Exception, SystemExit) as exc:
-            failures.fail(failures.alive, f"controller {name!r} raised {type(exc).__name__}: "
-                          f"{exc}", t, q_good, v_good, CONTROLLER_ERROR)
+        if out is not None:
+            x_dot, stepped, raising = _guarded(calls.derivative, called, n_runs)
+            if raising:
+                fail_each(raising, t, q, v)
+            if x_dot is not None:
+                x = x + period * x_dot if stepped is None else _put(
+                    x, stepped, _take(x, stepped) + period * x_dot)
+        q_prev, v_prev = q, v
         q, v = plant.advance(q, v, u, h0, m, a1)
         if not np.abs(v).max() < v_max and (
                 diverged := ~(np.abs(v).max(axis=0) < v_max) & failures.alive).any():
             bad_u = diverged & ~np.isfinite(u).all(axis=0)
             if bad_u.any():
                 failures.fail(bad_u, f"controller {name!r} returned a non-finite torque", t,
-                              q_good, v_good, CONTROLLER_ERROR)
+                              q_prev, v_prev, CONTROLLER_ERROR)
             failures.fail(diverged, f"state diverged (|v| > {v_max:g} rad/s or not finite)",
-                          clock.stage_time(h0 + 2 * m), q_good, v_good, DIVERGED)
+                          t, q_prev, v_prev, DIVERGED)
         if failures.any_failed:
             failures.restore(q, v)
             if not failures.alive.any():

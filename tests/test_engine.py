@@ -165,7 +165,8 @@ def test_diverging_runs_are_frozen_and_the_others_go_on(two_link):
     batch = simulate_batch(scenarios, two_link, threads=1, record_every=1)
     assert batch.failure[0] == batch.failure[2] == ""
     assert batch.failure[1].startswith("state diverged")
-    assert batch.t_fail_s[1] == pytest.approx(base[1].control_period_s)
+    # diverged over the first period: frozen at the state of t = 0 and stamped with its time
+    assert batch.t_fail_s[1] == 0.0
     assert np.isnan(batch.t_fail_s[[0, 2]]).all()
     assert all(np.isnan(x) for x in batch.metrics[1].accuracy_rad)
     q = batch.trajectory["q"][:, :, 1]

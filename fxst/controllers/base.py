@@ -39,6 +39,10 @@ class ControllerBase:
     Params: ClassVar[type] = NoParams
     #: the nominal model, set by the subclass's ``reset`` (before any ``law``)
     nominal: Dynamics
+    #: ``(nv,)`` the torque limits (N·m, ``inf`` for a joint without one) the loop gives the
+    #: controller before ``reset`` (its ``derivative`` gets its command clipped at them); None
+    #: when the run does not saturate (:mod:`fxst.controllers.protocol`)
+    effort_limit_Nm: np.ndarray | None = None
 
     def __init__(self, params: Any = None, **overrides: Any) -> None:
         base = params if params is not None else self.Params()

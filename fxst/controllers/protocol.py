@@ -3,14 +3,26 @@
 A controller sees only the *nominal* model (a :class:`fxst.dynamics.Dynamics`), the measured
 state and the reference. The loop calls, with every array column-batched (``(nv, N)``):
 
+0. before ``reset``, it sets the attribute ``effort_limit_Nm``: the torque limits the
+   controller is given, ``(nv,)`` in N·m (``inf`` for a joint without one), read-only, or None
+   when the run does not saturate (so an anti-windup law can use them);
 1. ``reset(nominal, q, v, e, de)`` once → the controller's own initial state ``x`` (``(m, N)``);
 2. each control period, ``law(t, q, v, e, de, a_ref, x)`` → a :class:`ControlOutput`;
-3. then ``derivative(t, q, v, e, de, u, x, out)`` → ``ẋ`` (``(m, N)``), with ``u`` the torque
-   actually applied (it differs from ``out.u`` only under saturation); the loop advances
-   ``x ← x + T_c ẋ`` on the control clock (zero-order hold).
+3. then ``derivative(t, q, v, e, de, u, x, out)`` → ``ẋ`` (``(m, N)``, the shape of ``x``),
+   with ``u`` the controller's own command ``out.u`` clipped at ``effort_limit_Nm`` (``out.u``
+   itself when nothing is clipped) — never the torque after the actuator's delay or lag, which
+   a controller cannot know; the loop advances ``x ← x + T_c ẋ`` on the control clock
+   (zero-order hold).
 
-Here ``e = q ⊖ q_ref`` (rad, via ``pin.difference``), ``de = v − v_ref`` (rad/s), ``a_ref`` is
-the reference acceleration (rad/s²), ``t`` in s and torques in N·m.
+What the controller sees is the *measured* state (:mod:`fxst.sensors`). Here
+``e = q ⊖ q_ref`` (rad, via ``pin.difference``), ``de = v − v_ref`` (rad/s), ``a_ref`` is the
+reference acceleration (rad/s², ``(nv, 1)``), ``t`` in s and torques in N·m.
+
+``law`` and ``derivative`` are *column-wise* and depend on their arguments only: column ``j`` of
+what they return depends on column ``j`` of ``q, v, e, de, x`` (and ``out``) alone, and any
+state lives in ``x``. When a call raises, the loop calls it again on subsets of the columns (a
+bisection) to fail only the columns that raise; the others go on, and later calls get only
+their columns (``N`` smaller than at ``reset``).
 """
 
 from __future__ import annotations
