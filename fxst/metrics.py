@@ -5,20 +5,22 @@ These functions are the *definitions*; a run's metrics are accumulated online, t
 by :class:`fxst.running_metrics.RunningMetrics` (whatever is recorded) and equal these functions
 applied to the trajectory sampled at every control tick (to rounding: sums are taken in
 another order). ``t`` is ``(K,)`` in s, ``e`` ``(K, n)`` in rad, ``u`` ``(K, n)`` in N·m (the
-applied torque); ``K`` control ticks, ``t[0] = 0``, ``t[-1]`` the horizon. The paper defines
-none of them; each is a [choice] of ``docs/metrics.md``:
+applied torque, ``u[k]`` held over ``[t[k], t[k+1])``); ``K`` control ticks, ``t[0] = 0``,
+``t[-1]`` the horizon. The error is measured at every tick; the torque metrics use the torques
+applied, ``u[0] … u[K−2]``: the last tick's torque is held over no period (the run ends) and is
+in none of them. The paper defines none of them; each is a [choice] of ``docs/metrics.md``:
 
 - convergence time (s): the last tick at which ``|e_i| > tol`` (``0`` if never; ``inf`` if the
   last tick still exceeds it);
 - accuracy (rad): ``max |e_i|`` over the final ``window`` fraction of the run;
-- energy (N²·m²·s): ``∫ u_i² dt`` (trapezoidal rule over the ticks);
-- peak torque (N·m): ``max |u_i|``;
-- chattering index (N·m): RMS of the second difference ``u_i[k+1] − 2 u_i[k] + u_i[k−1]`` over
-  the final window;
+- energy (N²·m²·s): ``∫ u_i² dt`` of the held torque, ``Σ_{k<K−1} u_i[k]² (t[k+1] − t[k])``;
+- peak torque (N·m): ``max |u_i|`` over the applied torques;
+- chattering index (N·m): RMS of the second difference ``u_i[k+1] − 2 u_i[k] + u_i[k−1]`` of the
+  applied torques in the final window;
 - IAE (rad·s) ``∫|e_i| dt``, ISE (rad²·s) ``∫e_i² dt``, ITAE (rad·s²) ``∫ t |e_i| dt``
   (trapezoidal rule over the ticks);
 - RMSE (rad): ``sqrt(mean_k e_i[k]²)`` over the ticks; max error (rad): ``max_k |e_i[k]|``;
-- total variation (N·m): ``Σ_k |u_i[k] − u_i[k−1]|``;
+- total variation (N·m): ``Σ_k |u_i[k] − u_i[k−1]|`` over the applied torques;
 - the same IAE, ISE, ITAE, RMSE and max error on the error norm ``‖e[k]‖₂`` (one number a run).
 """
 
@@ -64,18 +66,21 @@ def _trapezoid(t: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 def energy(t: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """``∫ u_i² dt`` (N²·m²·s), ``(n,)``, trapezoidal rule."""
-    return _trapezoid(t, u ** 2)
+    """``∫ u_i² dt`` (N²·m²·s), ``(n,)``, of the torque held over each period:
+    ``Σ_{k<K−1} u_i[k]² (t[k+1] − t[k])`` (the last tick's torque is never applied)."""
+    return ((u[:-1] ** 2) * np.diff(t)[:, None]).sum(axis=0)
 
 
 def peak(u: np.ndarray) -> np.ndarray:
-    """``max |u_i|`` (N·m), ``(n,)``."""
-    return np.abs(u).max(axis=0)
+    """``max |u_i|`` over the applied torques ``u[0] … u[K−2]`` (N·m), ``(n,)``; 0 for one
+    tick."""
+    return np.abs(u[:-1]).max(axis=0, initial=0.0)
 
 
 def chattering_index(t: np.ndarray, u: np.ndarray, window: float = 0.2) -> np.ndarray:
-    """RMS of ``Δ²u_i`` over the final window (N·m), ``(n,)``; NaN with fewer than 3 ticks."""
-    w = u[in_window(t, window)]
+    """RMS of ``Δ²u_i`` of the applied torques (``u[0] … u[K−2]``) in the final window (N·m),
+    ``(n,)``; NaN with fewer than 3 of them."""
+    w = u[:-1][in_window(t, window)[:-1]]
     if len(w) < 3:
         return np.full(u.shape[1], np.nan)
     d2 = w[2:] - 2.0 * w[1:-1] + w[:-2]
@@ -108,8 +113,8 @@ def max_abs_error(e: np.ndarray) -> np.ndarray:
 
 
 def total_variation(u: np.ndarray) -> np.ndarray:
-    """``Σ_k |u_i[k] − u_i[k−1]|`` (N·m), ``(n,)``."""
-    return np.abs(np.diff(u, axis=0)).sum(axis=0)
+    """``Σ_k |u_i[k] − u_i[k−1]|`` over the applied torques ``u[0] … u[K−2]`` (N·m), ``(n,)``."""
+    return np.abs(np.diff(u[:-1], axis=0)).sum(axis=0)
 
 
 #: Each metric field's definition (``metrics.json`` carries them; ``docs/metrics.md``).
@@ -117,23 +122,25 @@ DEFINITIONS = {
     "convergence_time_s": "last control tick with |e_i| > {tol:g} rad (0: never; \"inf\": "
                           "still above it at the end)",
     "accuracy_rad": "max |e_i| over the final {window:.0%} of the run",
-    "energy_N2m2s": "integral of u_i^2 dt over the run (trapezoidal over the control ticks)",
-    "peak_torque_Nm": "max |u_i| over the run",
-    "chattering_index_Nm": "RMS of the second difference of u_i (at the control period) over "
-                           "the final {window:.0%}",
+    "energy_N2m2s": "integral of u_i^2 dt over the run, u_i held over each control period "
+                    "(the torque of the last tick, applied over no period, not counted)",
+    "peak_torque_Nm": "max |u_i| over the torques applied (all ticks but the last)",
+    "chattering_index_Nm": "RMS of the second difference of the applied u_i (at the control "
+                           "period) over the final {window:.0%}",
     "iae_rad_s": "IAE: integral of |e_i| dt (trapezoidal over the control ticks)",
     "ise_rad2_s": "ISE: integral of e_i^2 dt (trapezoidal)",
     "itae_rad_s2": "ITAE: integral of t |e_i| dt (trapezoidal)",
     "rmse_rad": "RMSE: sqrt of the mean of e_i^2 over the control ticks",
     "max_abs_error_rad": "max |e_i| over the whole run",
-    "total_variation_Nm": "total variation of the torque: sum over ticks of |u_i[k] - u_i[k-1]|",
+    "total_variation_Nm": "total variation of the applied torque: sum over ticks of "
+                          "|u_i[k] - u_i[k-1]| (the last tick's torque not counted)",
     "iae_norm_rad_s": "IAE of the error norm ||e||_2",
     "ise_norm_rad2_s": "ISE of the error norm (the sum of the joints' ISE, to rounding)",
     "itae_norm_rad_s2": "ITAE of the error norm",
     "rmse_norm_rad": "RMS of ||e||_2 over the control ticks",
     "max_error_norm_rad": "max ||e||_2 over the run",
-    "saturated_time_s": "time the torque of joint i was clipped at its URDF effort limit "
-                        "(null: no saturation applied)",
+    "saturated_time_s": "time the applied torque of joint i was clipped at its URDF effort "
+                        "limit, periods held (null: no saturation applied)",
 }
 
 
@@ -210,7 +217,8 @@ def check_settings(tol: float, window: float) -> None:
 def compute_metrics(t: np.ndarray, e: np.ndarray, u: np.ndarray, tol: float = 1e-3,
                     window: float = 0.2, saturated_s: np.ndarray | None = None) -> Metrics:
     """Every metric of one run from its trajectory at every control tick: ``t`` ``(K,)``,
-    ``e`` and ``u`` ``(K, n)``; ``saturated_s`` ``(n,)`` the time each joint was saturated (s),
+    ``e`` and ``u`` ``(K, n)`` (``u[K−1]``, never applied, is in no torque metric);
+    ``saturated_s`` ``(n,)`` the time each joint was saturated (s),
     if saturation was applied. The reference definition of what the loop accumulates."""
     check_settings(tol, window)
 

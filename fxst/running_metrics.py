@@ -4,6 +4,8 @@ path of every run, whatever is recorded.
 The loop feeds :meth:`RunningMetrics.update` the true error ``e`` (rad) and the applied torque
 ``u`` (N·m) at every control tick; the ticks are buffered in blocks of :data:`BLOCK` ticks and
 each full block is reduced with numpy at once (a few array operations per block, not per tick).
+The torque of a tick counts once the next tick has come (it was held over that period): the
+torque of the last tick, applied over no period, is in no torque metric.
 The result equals :func:`fxst.metrics.compute_metrics` on the trajectory sampled at every tick,
 to rounding (the sums are pairwise within a block, sequential across blocks). The block length
 is fixed, so a column's numbers do not depend on how many columns run beside it. Memory is
@@ -44,7 +46,9 @@ class RunningMetrics:
         self._u = np.empty((BLOCK, nv, n_runs))
         self._t = np.empty(BLOCK)
         self._n = 0                                # ticks in the buffer
-        self._prev: tuple[float, np.ndarray, np.ndarray] | None = None  # last reduced tick
+        self._prev: tuple[float, np.ndarray] | None = None  # last reduced tick: t (s), e
+        self._held: tuple[float, np.ndarray] | None = None  # its t and u, not yet applied
+        self._last_applied: np.ndarray | None = None  # the latest applied torque, N·m
         self._last_over = np.zeros(shape)         # s
         self._over_now = np.zeros(shape, bool)    # |e| > tol at the latest tick
         self._acc = np.zeros(shape)               # rad
@@ -54,14 +58,15 @@ class RunningMetrics:
         self._norm = {k: np.zeros((1, n_runs)) for k in ("iae", "ise", "itae", "e2", "max")}
         self._d2_sq = np.zeros(shape)             # Σ (Δ²u)² over the window, N²m²
         self._n_d2 = 0
-        self._w_tail = np.zeros((0, nv, n_runs))  # the last (≤ 2) window torques
+        self._w_tail = np.zeros((0, nv, n_runs))  # the last (≤ 2) applied window torques
         self._final: tuple[np.ndarray, ...] | None = None       # set by finish()
         self._final_norm: tuple[np.ndarray, ...] | None = None
         self.ticks = 0
 
     def update(self, k: int, t: float, e: np.ndarray, u: np.ndarray) -> None:
-        """Take in control tick ``k`` at time ``t`` (s): error ``e`` (rad), applied torque ``u``
-        (N·m), both ``(nv, N)``. Ticks must come in order, once each."""
+        """Take in control tick ``k`` at time ``t`` (s): error ``e`` (rad), the torque ``u``
+        (N·m) held from this tick on, both ``(nv, N)``. Ticks must come in order, once each;
+        the last tick's ``u`` is never applied and counts in no torque metric."""
         i = self._n
         self._e[i] = e
         self._u[i] = u
@@ -77,13 +82,15 @@ class RunningMetrics:
         Trapezoids as weighted sums: over the block's ticks ``t_0 … t_{n−1}`` (and the interval
         from the previous block's last tick ``t_p``), ``∫f dt`` gains ``½ f_p (t_0 − t_p)`` plus
         ``Σ_k w_k f_k`` with ``w_k = ½ (t_{k+1} − t_{k−1})`` (one-sided at the block's ends).
+        The torques applied here are the previous block's last one and the block's but its last
+        (whose period ends in the next block, or never: the run's last tick); each held over
+        ``[t_k, t_{k+1})``.
         """
         n = self._n
         if n == 0:
             return
         # (nv, N, n) with time last and contiguous: each sum is a pairwise sum along a row
         e = np.ascontiguousarray(self._e[:n].transpose(1, 2, 0))
-        u = np.ascontiguousarray(self._u[:n].transpose(1, 2, 0))
         t = self._t[:n].copy()
         abs_e = np.abs(e)
         e2 = e * e
@@ -94,19 +101,11 @@ class RunningMetrics:
         last = n - 1 - over[:, :, ::-1].argmax(axis=2)
         np.copyto(self._last_over, t[last], where=any_over)
         self._over_now = over[:, :, -1]
-        np.maximum(self._peak, np.abs(u).max(axis=2), out=self._peak)
         np.maximum(self._max_e, abs_e.max(axis=2), out=self._max_e)
         np.maximum(self._norm["max"], norm.max(axis=2), out=self._norm["max"])
         win = t >= self.window_start
         if win.any():
             np.maximum(self._acc, abs_e[:, :, win].max(axis=2), out=self._acc)
-            w_u = np.concatenate((self._w_tail, self._u[:n][win]), axis=0)  # (c + nw, nv, N)
-            if len(w_u) >= 3:
-                d2 = np.ascontiguousarray((w_u[2:] - 2.0 * w_u[1:-1] + w_u[:-2])
-                                          .transpose(1, 2, 0))
-                self._d2_sq += (d2 * d2).sum(axis=2)
-                self._n_d2 += len(w_u) - 2
-            self._w_tail = w_u[-2:].copy()
         sums, nrm = self._sums, self._norm
         sums["e2"] += e2.sum(axis=2)
         nrm["e2"] += norm2.sum(axis=2)
@@ -116,36 +115,65 @@ class RunningMetrics:
             w[:-1] += 0.5 * dt
             w[1:] += 0.5 * dt
         tw = t * w
-        u2 = u * u
 
         def wsum(f: np.ndarray, weights: np.ndarray) -> np.ndarray:
             """``Σ_k f[..., k] w_k`` along the contiguous time axis (einsum's own loop, the
             same for every row: a column's sum does not depend on the others)."""
             return np.einsum("ijk,k->ij", f, weights)
 
-        sums["energy"] += wsum(u2, w)
         sums["iae"] += wsum(abs_e, w)
         sums["ise"] += wsum(e2, w)
         sums["itae"] += wsum(abs_e, tw)
         nrm["iae"] += wsum(norm, w)
         nrm["ise"] += wsum(norm2, w)
         nrm["itae"] += wsum(norm, tw)
-        sums["tv"] += np.abs(u[:, :, 1:] - u[:, :, :-1]).sum(axis=2)
         if self._prev is not None:  # the interval from the previous block's last tick
-            t_p, e_p, u_p = self._prev
+            t_p, e_p = self._prev
             h = 0.5 * (t[0] - t_p)
             ae_p, ae_0 = np.abs(e_p), abs_e[:, :, 0]
             n_p, n_0 = np.sqrt((e_p * e_p).sum(axis=0))[None], norm[:, :, 0]
-            sums["energy"] += h * (u_p * u_p + u2[:, :, 0])
             sums["iae"] += h * (ae_p + ae_0)
             sums["ise"] += h * (e_p * e_p + e2[:, :, 0])
             sums["itae"] += h * (t_p * ae_p + t[0] * ae_0)
             nrm["iae"] += h * (n_p + n_0)
             nrm["ise"] += h * (n_p * n_p + norm2[:, :, 0])
             nrm["itae"] += h * (t_p * n_p + t[0] * n_0)
-            sums["tv"] += np.abs(u[:, :, 0] - u_p)
-        self._prev = (float(t[-1]), e[:, :, -1].copy(), u[:, :, -1].copy())
+        self._prev = (float(t[-1]), e[:, :, -1].copy())
+        self._reduce_torque(t)
         self._n = 0
+
+    def _reduce_torque(self, t: np.ndarray) -> None:
+        """The torque metrics of the buffered ticks (times ``t`` s, ``(n,)``): the torques
+        applied are the one held from the previous block and the block's but its last, each
+        over ``[t_k, t_{k+1})`` (``∫u² dt`` of the zero-order hold is exact)."""
+        n = len(t)
+        u_blk = self._u[:n]                                   # (n, nv, N)
+        if self._held is not None:
+            t_h, u_h = self._held
+            u_all = np.concatenate((u_h[None], u_blk), axis=0)
+            t_all = np.concatenate(([t_h], t))
+        else:
+            u_all, t_all = u_blk, t
+        self._held = (float(t_all[-1]), u_all[-1].copy())
+        if len(u_all) < 2:
+            return
+        applied = u_all[:-1]                                  # (a, nv, N)
+        u = np.ascontiguousarray(applied.transpose(1, 2, 0))  # (nv, N, a)
+        self._sums["energy"] += np.einsum("ijk,k->ij", u * u, np.diff(t_all))
+        np.maximum(self._peak, np.abs(u).max(axis=2), out=self._peak)
+        self._sums["tv"] += np.abs(u[:, :, 1:] - u[:, :, :-1]).sum(axis=2)
+        if self._last_applied is not None:
+            self._sums["tv"] += np.abs(u[:, :, 0] - self._last_applied)
+        self._last_applied = u[:, :, -1].copy()
+        win = t_all[:-1] >= self.window_start
+        if win.any():
+            w_u = np.concatenate((self._w_tail, applied[win]), axis=0)  # (c + nw, nv, N)
+            if len(w_u) >= 3:
+                d2 = np.ascontiguousarray((w_u[2:] - 2.0 * w_u[1:-1] + w_u[:-2])
+                                          .transpose(1, 2, 0))
+                self._d2_sq += (d2 * d2).sum(axis=2)
+                self._n_d2 += len(w_u) - 2
+            self._w_tail = w_u[-2:].copy()
 
     def finish(self) -> None:
         """Fold in the ticks still buffered and compute the final per-column values (call
