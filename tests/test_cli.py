@@ -119,17 +119,18 @@ def test_sensor_options_limit_accuracy_and_rerun(tmp_path, capsys):
 
 # -- one error family; negative numbers; the control period; files; messages ----------------
 
-def test_a_bug_keeps_its_traceback(monkeypatch):
+def test_a_bug_keeps_its_traceback(monkeypatch, capsys):
     """Only FxstError (and OSError of a named file) is bad input: a ValueError from inside fxst
-    is a bug and propagates."""
+    is a bug: its traceback and exit status 3 (not 1, a failed run; not 2, bad input)."""
     import fxst.cli.run
 
     def broken(*args, **kwargs):
         raise ValueError("an internal bug")
 
     monkeypatch.setattr(fxst.cli.run, "simulate", broken)
-    with pytest.raises(ValueError, match="an internal bug"):
-        main(["run", *SHORT])
+    assert main(["run", *SHORT]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "ValueError: an internal bug" in err
 
 
 def test_negative_numbers_are_option_values(tmp_path, capsys):

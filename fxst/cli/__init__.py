@@ -3,7 +3,7 @@
 
 Bad input is one line on stderr (``fxst <command>: error: …``) and exit status 2, never a
 traceback: exactly :class:`fxst.errors.FxstError` and the ``OSError`` of a file the user named
-(``"<file>: <reason>"``). Any other exception is a bug and keeps its traceback.
+(``"<file>: <reason>"``). Any other exception is a bug: its traceback, exit status 3.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ import importlib
 import os
 import re
 import sys
+import traceback
 from collections.abc import Sequence
 
 from fxst.errors import FxstError, UsageError
@@ -86,12 +87,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except OSError as exc:
         if exc.filename is None:  # not a file the user named: a bug, keep its traceback
-            raise
+            traceback.print_exc()
+            return 3
         sys.stderr.write(f"{prog}: error: {one_line(exc)}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
         return 130
+    except Exception:  # a bug in fxst, not bad input: its traceback, exit status 3
+        traceback.print_exc()
+        return 3
 
 
 if __name__ == "__main__":
