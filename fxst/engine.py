@@ -149,7 +149,7 @@ def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,
             n_runs is None or a.shape[1] in (1, n_runs)):
         return a
     n = "N" if n_runs is None else str(n_runs)
-    hint = (f"; a ({a.shape[1]}, {nv}) array holds one state per row: pass its transpose"
+    hint = (f"; a ({a.shape[0]}, {nv}) array holds one state per row: pass its transpose"
             if a.ndim == 2 and a.shape[1] == nv else "")
     raise ScenarioError(f"{name} has shape {a.shape}; accepted: ({nv}, {n}) (one column per "
                         f"run) or ({nv},){hint}")
