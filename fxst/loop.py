@@ -146,11 +146,10 @@ def _columns_that_raise(call: Callable[[np.ndarray], object], cols: np.ndarray,
 
 def _guarded(call: Callable[[np.ndarray | None], R], cols: np.ndarray | None, n_runs: int
              ) -> tuple[R | None, np.ndarray | None, list[tuple[int, BaseException]]]:
-    """``call(cols)`` (a controller call on the columns ``cols``, an int index array; None: all
-    ``n_runs``) →
-    ``(result, cols_computed, raising)``: on an exception, the columns that raise alone
-    (:func:`_columns_that_raise`) and the result of ``call`` on the others (``raising`` lists
-    every column when the calls are not column-wise: the others then raise too)."""
+    """``call(cols)``, a controller call on the columns ``cols`` (an int index array; None: all
+    ``n_runs``), as ``(result, columns computed, raising)``. On an exception: the columns that
+    raise alone (:func:`_columns_that_raise`) with their exceptions, and the result of ``call``
+    on the others (none when the calls are not column-wise and the others raise too)."""
     try:
         return call(cols), cols, []
     except (Exception, SystemExit) as exc:  # user code may raise anything
@@ -263,6 +262,9 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
     calls = _ControllerCalls(controller, nv, n_runs, limit)
 
     raised = np.zeros(n_runs, dtype=bool)  # the columns whose controller call raised
+    # the columns the controller is called on (None: all of them): all but those whose call
+    # raised (a frozen column's law is computed, on its frozen state, and not used)
+    running: np.ndarray | None = None
 
     def fail_each(raising: list[tuple[int, BaseException]], t: float, q: np.ndarray,
                   v: np.ndarray) -> None:
@@ -293,15 +295,12 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                 reason = f"controller {name!r} raised {type(exc).__name__} in reset: {exc}"
                 return LoopOutcome((reason,) * n_runs, np.zeros(n_runs), e0,
                                    (CONTROLLER_ERROR,) * n_runs)
-        # the columns the controller is called on (None: all of them): all but those whose
-        # call raised (a frozen column's law is computed, on its frozen state, and not used)
-        running = np.flatnonzero(~raised) if raised.any() else None
-
         calls.at(t, qm, vm, em, dem, ar, x)
         out, called, raising = _guarded(calls.law, running, n_runs)
         calls.out, calls.called = out, called
         if raising:
             fail_each(raising, t, q, v)
+            running = np.flatnonzero(~raised)
         u_law = zeros if out is None else _put(zeros, called, out.u)
         if not ideal:
             bad = np.asarray(~np.isfinite(u_law).all(axis=0))
@@ -334,6 +333,7 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
             x_dot, stepped, raising = _guarded(calls.derivative, called, n_runs)
             if raising:
                 fail_each(raising, t, q, v)
+                running = np.flatnonzero(~raised)
             if x_dot is not None:
                 x = x + period * x_dot if stepped is None else _put(
                     x, stepped, _take(x, stepped) + period * x_dot)

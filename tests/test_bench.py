@@ -368,4 +368,7 @@ def test_run_scores_come_from_the_metric_path():
     assert scores["itae_norm_rad_s2"] == pytest.approx(1 - (1 + T) * math.exp(-T), rel=1e-6)
     assert scores["settling_time_s"] == pytest.approx(math.log(1e3), abs=1e-3)  # e^-t = tol
     assert scores["peak_torque_Nm"] == 4.0
-    assert scores["total_variation_Nm"] == pytest.approx(3.0 * (1 - math.exp(-T)), rel=1e-9)
+    # the torques applied, t_0 … t_{K−1}: the last tick's is held over no period
+    t_applied = t[-2]
+    assert scores["total_variation_Nm"] == pytest.approx(3.0 * (1 - math.exp(-t_applied)),
+                                                         rel=1e-9)
