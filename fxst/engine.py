@@ -148,11 +148,11 @@ def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,
     if a.ndim == 2 and a.shape[0] == nv and a.shape[1] >= 1 and (
             n_runs is None or a.shape[1] in (1, n_runs)):
         return a
-    n = "N" if n_runs is None else str(n_runs)
+    cols = f"({nv}, N)" if n_runs is None else f"({nv}, {n_runs}), ({nv}, 1)"
     hint = (f"; a ({a.shape[0]}, {nv}) array holds one state per row: pass its transpose"
             if a.ndim == 2 and a.shape[1] == nv else "")
-    raise ScenarioError(f"{name} has shape {a.shape}; accepted: ({nv}, {n}) (one column per "
-                        f"run) or ({nv},){hint}")
+    raise ScenarioError(f"{name} has shape {a.shape}; accepted: {cols} (one column per run) "
+                        f"or ({nv},){hint}")
 
 
 def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int,

@@ -131,7 +131,8 @@ def test_rows_hold_parameters_metrics_failures_and_trajectories(tmp_path, two_li
     failed = df[df["v0_j1"] == 2.0e4]
     assert (failed["status"] == "failed").all() and len(failed) == 8
     assert failed["failure"].str.startswith("state diverged").all()
-    assert np.allclose(failed["t_fail_s"], 1e-4) and failed["accuracy_rad_j1"].isna().all()
+    # diverged over the first period: stamped with the time of the state it is frozen at, 0
+    assert (failed["t_fail_s"] == 0.0).all() and failed["accuracy_rad_j1"].isna().all()
     ok = df[df["status"] == "ok"]
     assert len(ok) == 8 and outcome.n_failed == 8
     for _, row in ok.iloc[[0, 5]].iterrows():  # a row is what fxst.simulate gives that run
