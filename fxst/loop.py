@@ -153,7 +153,13 @@ def _guarded(call: Callable[[np.ndarray | None], R], cols: np.ndarray | None, n_
     try:
         return call(cols), cols, []
     except (Exception, SystemExit) as exc:  # user code may raise anything
-        first = exc
+        return _after_raise(call, cols, n_runs, exc)
+
+
+def _after_raise(call: Callable[[np.ndarray | None], R], cols: np.ndarray | None, n_runs: int,
+                 first: BaseException
+                 ) -> tuple[R | None, np.ndarray | None, list[tuple[int, BaseException]]]:
+    """What :func:`_guarded` gives once ``call(cols)`` has raised ``first``."""
     cand = np.arange(n_runs) if cols is None else cols
     raising = _columns_that_raise(call, cand, first)
     good = np.setdiff1d(cand, np.array([j for j, _ in raising], dtype=int))
@@ -177,30 +183,20 @@ class _ControllerCalls:
         self.bad: np.ndarray | None = None      # (1, N): the columns whose torque was not finite
 
     def at(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-           a_ref: np.ndarray, x: np.ndarray) -> None:
-        """The tick's arguments (the measured state, ``(nq, N)`` / ``(nv, N)``)."""
+           a_ref: np.ndarray, x: np.ndarray, out: ControlOutput | None = None,
+           called: np.ndarray | None = None, bad: np.ndarray | None = None) -> None:
+        """The tick's arguments (the measured state, ``(nq, N)`` / ``(nv, N)``), and once the
+        law has run its output on the columns ``called`` and the ``(1, N)`` mask ``bad``."""
         self.t, self.q, self.v, self.e, self.de, self.a_ref, self.x = t, q, v, e, de, a_ref, x
-        self.out = self.called = self.bad = None
+        self.out, self.called, self.bad = out, called, bad
 
     def law(self, cols: np.ndarray | None) -> ControlOutput:
         """``law`` on the columns ``cols``; ValueError for a torque of another shape."""
         out = self.controller.law(self.t, _take(self.q, cols), _take(self.v, cols),
                                   _take(self.e, cols), _take(self.de, cols), self.a_ref,
                                   _take(self.x, cols))
-        shape = (self.nv, self.n_runs if cols is None else len(cols))
-        if getattr(out.u, "shape", None) != shape:
-            raise ValueError(f"torque has shape {getattr(out.u, 'shape', None)}, expected "
-                             f"{shape}")
+        _check_torque(out, self.nv, self.n_runs if cols is None else len(cols))
         return out
-
-    def told(self, u: np.ndarray, cols: np.ndarray | None) -> np.ndarray:
-        """The command ``u`` of the columns ``cols`` as the controller may know it: zero where
-        it was not finite, clipped at the limits it was told (``u`` itself if neither)."""
-        if self.bad is not None:
-            u = np.where(_take(self.bad, cols), 0.0, u)
-        if self.limit is not None and (np.abs(u) > self.limit).any():
-            u = np.clip(u, -self.limit, self.limit)
-        return u
 
     def derivative(self, cols: np.ndarray | None) -> np.ndarray:
         """``derivative`` on the columns ``cols`` (the law is called again on another set of
@@ -209,11 +205,35 @@ class _ControllerCalls:
         x = _take(self.x, cols)
         x_dot = self.controller.derivative(self.t, _take(self.q, cols), _take(self.v, cols),
                                            _take(self.e, cols), _take(self.de, cols),
-                                           self.told(o.u, cols), x, o)
-        if getattr(x_dot, "shape", None) != x.shape:
-            raise ValueError(f"derivative has shape {getattr(x_dot, 'shape', None)}, "
-                             f"expected {x.shape}")
+                                           _told(o.u, cols, self.bad, self.limit), x, o)
+        _check_x_dot(x_dot, x)
         return x_dot
+
+
+def _check_torque(out: ControlOutput, nv: int, n: int) -> None:
+    """ValueError unless the law's torque is ``(nv, n)``."""
+    if getattr(out.u, "shape", None) != (nv, n):
+        raise ValueError(f"torque has shape {getattr(out.u, 'shape', None)}, expected "
+                         f"{(nv, n)}")
+
+
+def _check_x_dot(x_dot: np.ndarray, x: np.ndarray) -> None:
+    """ValueError unless ``ẋ`` has the shape of ``x``."""
+    if getattr(x_dot, "shape", None) != x.shape:
+        raise ValueError(f"derivative has shape {getattr(x_dot, 'shape', None)}, expected "
+                         f"{x.shape}")
+
+
+def _told(u: np.ndarray, cols: np.ndarray | None, bad: np.ndarray | None,
+          limit: np.ndarray | None) -> np.ndarray:
+    """The command ``u`` (N·m) of the columns ``cols`` as the controller may know it: zero in
+    the columns of the ``(1, N)`` mask ``bad`` (not finite), clipped at the ``(nv, 1)`` limits
+    it was told; ``u`` itself if neither changes it."""
+    if bad is not None:
+        u = np.where(_take(bad, cols), 0.0, u)
+    if limit is not None and (np.abs(u) > limit).any():
+        u = np.clip(u, -limit, limit)
+    return u
 
 
 def _take(a: np.ndarray, cols: np.ndarray | None) -> np.ndarray:
@@ -265,6 +285,11 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
     # the columns the controller is called on (None: all of them): all but those whose call
     # raised (a frozen column's law is computed, on its frozen state, and not used)
     running: np.ndarray | None = None
+    out: ControlOutput | None        # the law's output on the columns `called` (None: all)
+    x_dot: np.ndarray | None         # the derivative's on the columns `stepped` (None: all)
+    called: np.ndarray | None
+    stepped: np.ndarray | None
+    raising: list[tuple[int, BaseException]]
 
     def fail_each(raising: list[tuple[int, BaseException]], t: float, q: np.ndarray,
                   v: np.ndarray) -> None:
@@ -295,20 +320,30 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                 reason = f"controller {name!r} raised {type(exc).__name__} in reset: {exc}"
                 return LoopOutcome((reason,) * n_runs, np.zeros(n_runs), e0,
                                    (CONTROLLER_ERROR,) * n_runs)
-        calls.at(t, qm, vm, em, dem, ar, x)
-        out, called, raising = _guarded(calls.law, running, n_runs)
-        calls.out, calls.called = out, called
+        bad_cols = None  # (1, N): the columns whose torque was not finite
+        if running is None:  # every column: one call (the hot path)
+            try:
+                out = controller.law(t, qm, vm, em, dem, ar, x)
+                _check_torque(out, nv, n_runs)
+                called, raising = None, []
+            except (Exception, SystemExit) as exc:  # user code may raise anything
+                calls.at(t, qm, vm, em, dem, ar, x)
+                out, called, raising = _after_raise(calls.law, None, n_runs, exc)
+        else:
+            calls.at(t, qm, vm, em, dem, ar, x)
+            out, called, raising = _guarded(calls.law, running, n_runs)
         if raising:
             fail_each(raising, t, q, v)
             running = np.flatnonzero(~raised)
-        u_law = zeros if out is None else _put(zeros, called, out.u)
+        u_law = zeros if out is None else out.u if called is None else _put(zeros, called,
+                                                                           out.u)
         if not ideal:
             bad = np.asarray(~np.isfinite(u_law).all(axis=0))
             if bad.any():  # an actuator would hide it: a non-finite torque fails its column
                 failures.fail(bad, f"controller {name!r} returned a non-finite torque", t,
                               q, v, CONTROLLER_ERROR)
                 u_law = np.where(bad, 0.0, u_law)
-                calls.bad = bad[None]
+                bad_cols = bad[None]
             u = actuator(k, u_law)
         else:
             u = u_law
@@ -319,18 +354,33 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
         if recorder.wants(k):
             s_rec = eta_rec = zeros
             a_nom = None
-            if out is not None:
+            if out is not None and called is None:
+                s_rec = zeros if out.s is None else out.s
+                eta_rec = zeros if out.eta_hat is None else out.eta_hat
+                if sensor is None and u is out.u:
+                    a_nom = out.a_cmd  # u = rnea_nominal(q, v, a_cmd) at the true state
+            elif out is not None:
                 s_rec = _put(zeros, called, out.s)
                 eta_rec = _put(zeros, called, out.eta_hat)
-                if sensor is None and called is None and u is out.u:
-                    a_nom = out.a_cmd  # u = rnea_nominal(q, v, a_cmd) at the true state
             if a_nom is None:
                 a_nom = nominal.aba(q, v, u)
             record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
         if k == n_ticks:
             break
         if out is not None:
-            x_dot, stepped, raising = _guarded(calls.derivative, called, n_runs)
+            if called is None:  # every column: one call (the hot path)
+                try:
+                    x_dot = controller.derivative(
+                        t, qm, vm, em, dem, out.u if limit is None and bad_cols is None
+                        else _told(out.u, None, bad_cols, limit), x, out)
+                    _check_x_dot(x_dot, x)
+                    stepped, raising = None, []
+                except (Exception, SystemExit) as exc:  # user code may raise anything
+                    calls.at(t, qm, vm, em, dem, ar, x, out, None, bad_cols)
+                    x_dot, stepped, raising = _after_raise(calls.derivative, None, n_runs, exc)
+            else:
+                calls.at(t, qm, vm, em, dem, ar, x, out, called, bad_cols)
+                x_dot, stepped, raising = _guarded(calls.derivative, called, n_runs)
             if raising:
                 fail_each(raising, t, q, v)
                 running = np.flatnonzero(~raised)
