@@ -2,9 +2,12 @@
 
 :func:`time_limit` arms a ``SIGALRM`` timer (``signal.setitimer``) for the code in its
 ``with`` block. When it expires, :class:`RunTimeout` is raised in whatever Python code is
-running: inside a plug-in's ``law`` / ``derivative`` / ``reset`` (fxst's loop then fails the
-alive columns with kind ``timed_out``, :data:`fxst.failures.TIMED_OUT`), or in fxst's own code
-(the caller then counts every run of the batch as timed out). A ``time.sleep``, a busy Python
+running, a plug-in's ``law`` / ``derivative`` / ``reset`` or fxst's own code. It is a
+``BaseException``: neither a plug-in's ``except Exception`` nor the loop's guards of the user's
+calls stop it, so it leaves the batch, and the caller
+(:func:`fxst.sweep.execute.simulate_limited`) reruns the batch's runs one by one within the
+limit, failing those that pass it again with kind ``timed_out``
+(:data:`fxst.failures.TIMED_OUT`). A ``time.sleep``, a busy Python
 loop and a wait on a lock or socket are all interrupted; a C call that never returns to Python
 (a deadlock inside an extension) is not.
 
