@@ -95,7 +95,7 @@ def test_a_hanging_plugin_times_out_its_runs_and_the_others_keep_their_numbers(p
     ok = df.drop(hung.index)
     assert len(hung) == 2 and len(ok) == 2
     assert (hung["status"] == "failed").all() and (ok["status"] == "ok").all()
-    assert hung["failure"].str.contains("did not return: the run time limit of 1 s passed").all()
+    assert hung["failure"].str.contains("did not finish: the run time limit of 1 s passed").all()
     assert hung[list(METRICS)].isna().all().all()
     # the chunk (1 s), then each run alone: the two hanging ones 1 s each; not an hour
     assert wall < 60, wall
