@@ -1,5 +1,8 @@
 """The engine's numbers against ``tests/golden/golden.json``, frozen before the engine was
 reshaped (``tests/golden/make_golden.py`` wrote it with the code of commit "golden numbers").
+Its energies and chattering indices were written again when the torque metrics came to count
+the applied torques only (ticks ``0 … K−1``, energy the exact ``Σ u_k² T_c`` of the held
+torque); every other number of it is the first freeze's, unchanged.
 
 The frozen numbers were made on one machine; this test must pass on any. So each quantity is
 compared by the rule of its kind in :mod:`fxst.tolerance` (failures exactly, convergence times
