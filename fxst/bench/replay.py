@@ -140,13 +140,13 @@ def replay(path: str | Path, run_id: int) -> Replay:
     bad = tuple(k for k, a, b in compared if not same(a, b))
     period = scenario.dt_s if scenario.control_period_s is None else scenario.control_period_s
     totals: dict[str, float] = {}  # per-joint quantities are scaled by the run's joint total
-    for k, a, _ in compared:
-        base, joint = re.subn(r"_j\d+$", "", k)
+    for col, a, _ in compared:
+        base, joint = re.subn(r"_j\d+$", "", str(col))
         if joint and isinstance(a, float | np.floating) and math.isfinite(a):
             totals[base] = totals.get(base, 0.0) + abs(float(a))
-    verdicts = {k: compare(k, b, a, control_period_s=period,
-                           scale=totals.get(re.sub(r"_j\d+$", "", k)))
-                for k, a, b in compared}
+    verdicts = {col: compare(col, b, a, control_period_s=period,
+                             scale=totals.get(re.sub(r"_j\d+$", "", col)))
+                for col, a, b in compared}
     return Replay(run_id, kind, method, res, metrics, compared, bad,
                   different=tuple(k for k, v in verdicts.items() if v == "different"),
                   verdict=worst(list(verdicts.values())),
