@@ -23,10 +23,13 @@ import numpy as np
 
 from fxst.metrics import Metrics
 
-__all__ = ["RunCost", "run_cost", "E0_FLOOR_RAD"]
+__all__ = ["RunCost", "run_cost", "E0_FLOOR_RAD", "DEFAULT_EFFORT_WEIGHT"]
 
 #: the smallest initial error norm a tracking cost is normalised by (rad)
 E0_FLOOR_RAD = 1e-2
+#: ``w``: the effort term weighs as much as the tracking term (the bench suite's
+#: ``effort_weight`` and ``fxst tune``'s ``--effort-weight`` default)
+DEFAULT_EFFORT_WEIGHT = 1.0
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,6 @@ and bad input."""
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import signal
@@ -107,11 +106,12 @@ def test_heldout_set_repeats_no_training_state_or_plant():
     """The CLI's default sets: no (x0, v0) and no plant of the held-out set is a training one
     (the held-out plants: 2:2 and two random draws of the held-out seed); the initial velocity
     errors are drawn as the bench's (±0.1 rad/s); a held-out set that would repeat is refused."""
+    from fxst.cli import ArgumentParser
     from fxst.cli.tune import add_parser, config_from_args
     from fxst.tune.sets import batches
 
-    parser = argparse.ArgumentParser()
-    add_parser(parser.add_subparsers())
+    parser = ArgumentParser()
+    add_parser(parser.add_subparsers(parser_class=ArgumentParser))
     args = parser.parse_args(["tune", "--controller", "pid", "--out", "x", "--train-count", "6",
                               "--heldout-count", "6", "--duration", "0.05"])
     cfg = config_from_args(args)

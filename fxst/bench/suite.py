@@ -46,6 +46,7 @@ import numpy as np
 from fxst import disturbance as dist_mod
 from fxst import perturbation as pert_mod
 from fxst.bench.ladders import Ladders, Rung, apply_rung, ladder_tasks, parse_ladders
+from fxst.cost import DEFAULT_EFFORT_WEIGHT
 from fxst.errors import FxstError
 from fxst.joint_limits import tangent_limits
 from fxst.robot import Robot
@@ -362,7 +363,7 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         not_converged_band_rad=_positive(_get(s, "not_converged_band_rad", float, "[suite]"),
                                          "not_converged_band_rad"),
         accuracy_window_fraction=_get(s, "accuracy_window_fraction", float, "[suite]", 0.2),
-        effort_weight=_get(s, "effort_weight", float, "[suite]", 1.0),
+        effort_weight=_get(s, "effort_weight", float, "[suite]", DEFAULT_EFFORT_WEIGHT),
         states_per_plant_draw=per_draw,
         primary=_get(s, "primary", str, "[suite]", "iae_norm_rad_s"),
         reference_best=_get(s, "reference_best", str, "[suite]"),

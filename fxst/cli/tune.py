@@ -29,7 +29,7 @@ __all__ = ["add_parser", "tune_command", "config_from_args", "describe_objective
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``fxst tune``."""
-    from fxst.tune.objective import DEFAULT_EFFORT_WEIGHT
+    from fxst.cost import DEFAULT_EFFORT_WEIGHT
 
     p = sub.add_parser("tune", help="tune a controller's gains (Optuna), judged on held-out "
                        "scenarios", description="Tune the gains of a controller with an Optuna "

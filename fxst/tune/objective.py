@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxst.cost import DEFAULT_EFFORT_WEIGHT
 from fxst.errors import UsageError
 from fxst.robot import Robot
 from fxst.sweep.batch import BatchResult
@@ -39,8 +40,6 @@ __all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "bench_objective"
 #: what one failed run weighs in :func:`bench_objective` (unit-free, like the run cost; a
 #: successful run of the bench costs ~1 at most while its torques stay within the limits)
 FAILED_RUN_COST = 1e3
-#: ``w`` on the effort term of :func:`fxst.cost.run_cost` when the suite states none
-DEFAULT_EFFORT_WEIGHT = 0.1
 
 
 def effort_scales(robot: Robot) -> np.ndarray:
