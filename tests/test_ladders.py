@@ -142,11 +142,13 @@ def test_shipped_ladders_per_robot_and_run_budget():
         lad = [t for t in tasks if t.ladder is not None]
         states = suite.modes["quick" if quick else "full"].states
         main_runs = states * sum(1 for t in tasks if t.ladder is None and t.scored)
+        if quick:  # the shipped suite runs its ladders in the full mode only
+            assert lad == [] and suite.ladders.quick_states == 0
+            continue
         assert 0 < sum(t.ladder.states for t in lad) <= main_runs
         assert all(not t.scored and t.condition == "nominal" for t in lad)
-        robots = ("two_link",) if quick else ("two_link", "ur5", "panda", "kinova", "xarm7",
-                                               "so101")
-        assert {t.robot for t in lad} == set(robots)  # quick: the paper's arm only
+        robots = ("two_link", "ur5", "panda", "kinova", "xarm7", "so101")
+        assert {t.robot for t in lad} == set(robots)
         for robot in robots:
             names = {t.ladder.ladder for t in lad if t.robot == robot}
             assert len(names) >= 6, (robot, names)
@@ -225,7 +227,7 @@ def test_rung_scenarios_per_kind():
     (("rungs = [0.5, 5.0]", "rungs = [0.5, 0.5]"), "twice"),
     (('base = "nominal"', 'base = "moon"'), "base = 'moon'"),
     (("pass_rate = 0.75", "pass_rate = 1.5"), "pass_rate"),
-    (("quick_states = 2", "quick_states = 0"), "quick_states"),
+    (("quick_states = 2", "quick_states = -1"), "quick_states"),
     (("quick_states = 2", "quick_states = 2\nrobots = [\"ur5\"]"), "'ur5'"),
     (('name = "payload"', 'name = "pay load"'), "letters, digits"),
     (('name = "payload"', 'name = "torque_noise"'), "given twice"),

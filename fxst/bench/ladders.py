@@ -198,9 +198,10 @@ def parse_ladders(table: Any, source: str, robots: tuple[str, ...],
                           f"{', '.join(conditions)}")
     states = _get(table, "states", int, "[ladders]", 4)
     quick_states = _get(table, "quick_states", int, "[ladders]", 2)
-    for key, n in (("states", states), ("quick_states", quick_states)):
-        if n < 1:
-            raise LadderError(f"suite [ladders]: {key} = {n} must be >= 1")
+    for key, n, least in (("states", states, 1), ("quick_states", quick_states, 0)):
+        if n < least:
+            raise LadderError(f"suite [ladders]: {key} = {n} must be >= {least}"
+                              + (" (0: no ladders in the quick mode)" if least == 0 else ""))
     pass_rate = _get(table, "pass_rate", float, "[ladders]", DEFAULT_PASS_RATE)
     if not 0 < pass_rate <= 1:
         raise LadderError(f"suite [ladders]: pass_rate = {pass_rate!r} must be in (0, 1]")
@@ -272,8 +273,8 @@ def ladder_tasks(ladders: Ladders | None, robots: tuple[str, ...], *, quick: boo
                  ) -> tuple[tuple[Rung, ...], tuple[tuple[str, str], ...]]:
     """The rungs to run (robot-major, then ladder, then rung) and those skipped (task id,
     reason). ``robots``: the suite's robot names (the ladders' robots default to them)."""
-    if ladders is None:
-        return (), ()
+    if ladders is None or (quick and ladders.quick_states == 0):
+        return (), ()  # quick_states = 0: the ladders run in the full mode only
     chosen = (ladders.quick_robots or ladders.robots) if quick else ladders.robots
     out: list[Rung] = []
     skipped: list[tuple[str, str]] = []
