@@ -274,3 +274,17 @@ def test_quick_rows_are_the_full_rows_first_states(tmp_path):
     cols = [c for c in q.columns if c.startswith(("energy_", "iae_", "accuracy_", "cost",
                                                   "score_", "e0_", "scenario"))]
     pandas.testing.assert_frame_equal(q[cols], f.loc[q.index, cols])
+
+
+def test_a_full_only_condition_is_left_out_of_the_quick_mode():
+    """``quick = false`` (the shipped ``mujoco`` condition): the quick tasks are a subset of the
+    full ones, without that condition's."""
+    from fxst.bench.suite import load_suite, plan_tasks
+
+    suite = load_suite()
+    quick, _ = plan_tasks(suite, quick=True)
+    full, _ = plan_tasks(suite, quick=False)
+    assert {t.task_id for t in quick} < {t.task_id for t in full}
+    assert not suite.condition("mujoco").quick and suite.condition("nominal").quick
+    assert not any(t.condition == "mujoco" for t in quick)
+    assert any(t.condition == "mujoco" and t.scored for t in full)

@@ -69,7 +69,7 @@ DEFAULT_SUITE = "fxst-bench"
 UNLIMITED = "unlimited"
 _STREAM_STATE, _STREAM_PLANT, _STREAM_SENSOR = 0, 1, 2
 _CONDITION_KEYS = {"name", "about", "perturbation", "disturbance", "sensors", "saturate",
-                   "requires", "scenario"}
+                   "requires", "scenario", "quick"}
 
 
 class BenchError(FxstError):
@@ -86,7 +86,8 @@ class Condition:
     fields (its seed is the plant draw's); ``saturate``: clip at the URDF effort limits (the
     default; ``False`` only for an ``unlimited`` condition); ``requires``: the Scenario
     fields the condition needs (skipped while one is absent); ``scenario``: Scenario fields to
-    set, as JSON (their ``config.json`` form).
+    set, as JSON (their ``config.json`` form); ``quick``: its tasks are in the quick mode too
+    (False: the full mode only — the quick board is then a subset of the full one's tasks).
     """
 
     name: str
@@ -97,6 +98,7 @@ class Condition:
     saturate: bool = True
     requires: tuple[str, ...] = ()
     scenario: str = "{}"
+    quick: bool = True
 
 
 @dataclass(frozen=True)
@@ -326,7 +328,8 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         conditions.append(Condition(
             name, about, _get(c, "perturbation", str, where, "default"), dist,
             tuple(sorted(sensors.items())) if sensors is not None else None,
-            saturate, tuple(str(x) for x in req), json.dumps(fields, sort_keys=True)))
+            saturate, tuple(str(x) for x in req), json.dumps(fields, sort_keys=True),
+            _get(c, "quick", bool, where, True)))
     if not robots or not conditions:
         raise BenchError(f"suite {source!r} needs at least one [[robots]] and one "
                          "[[conditions]]")
@@ -518,6 +521,8 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
     skipped: list[SkippedTask] = []
     for r in suite.robots:
         for c in suite.conditions:
+            if quick and not c.quick:
+                continue  # a condition of the full mode only
             tid = f"{r.name}/{c.name}"
             why = _requires_missing(c)
             if why:
