@@ -92,7 +92,7 @@ def plugin_dir(tmp_path_factory):
 
 def test_shipped_suite_tasks_and_pending_conditions():
     suite = load_suite()
-    tasks, skipped = plan_tasks(suite, quick=True)
+    tasks, skipped = plan_tasks(suite, quick=False)
     ids = {t.task_id for t in tasks}
     robots = {t.robot for t in tasks}
     assert robots == {"two_link", "ur5", "panda", "kinova", "xarm7", "so101"}

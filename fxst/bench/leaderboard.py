@@ -21,7 +21,7 @@ import io
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -50,7 +50,7 @@ from fxst.bench.pairwise import (
     tied_ranks,
 )
 from fxst.bench.scores import CLIP_L, FAIL_SCORE, SCORING_VERSION, margin, run_log_scores
-from fxst.bench.store import read_bench, read_bench_runs
+from fxst.bench.store import read_bench_folders
 from fxst.bench.suite import BenchError
 from fxst.failures import INFRASTRUCTURE
 from fxst.rundir import atomic_write_text
@@ -65,24 +65,19 @@ __all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "Pareto
 SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.robustness:leaderboard_section",)
 
 
-def load_results(dirs: Sequence[str | Path]):  # -> tuple[pandas.DataFrame, dict]
+def load_results(dirs: Sequence[str | Path], *, stream: TextIO | None = None
+                 ):  # -> tuple[pandas.DataFrame, dict]
     """The rows of every folder, concatenated with a ``source`` column (the folder), and the
     first folder's ``bench.json``. A controller present in several folders is taken from the
     first, except the suite's reference controllers: every folder keeps its own (its entries
-    are scored against them). Folders of another suite hash or mode are refused (BenchError
-    naming both)."""
+    are scored against them). Folders of another suite hash or mode are refused, and other
+    library versions warned about on ``stream`` (:func:`fxst.bench.store.read_bench_folders`);
+    folders of other task sets are refused too (BenchError naming both)."""
     import pandas as pd
 
-    metas = [(str(d), read_bench(d)) for d in dirs]
-    first_dir, first = metas[0]
-    for d, m in metas[1:]:
-        for key, what in (("suite_hash", "suite version"), ("mode", "mode")):
-            if m.get(key) != first.get(key):
-                raise BenchError(
-                    f"{d!r} and {first_dir!r} ran different {what}s ({key} "
-                    f"{m.get(key)} (suite {m.get('suite')} v{m.get('suite_version')}) vs "
-                    f"{first.get(key)} (suite {first.get('suite')} v"
-                    f"{first.get('suite_version')})); their scores cannot be ranked together")
+    rows, metas = read_bench_folders(dirs, stream=stream)
+    first_dir, first = str(dirs[0]), metas[0]
+    for d, m in zip(map(str, dirs[1:]), metas[1:], strict=True):
         if m.get("tasks") != first.get("tasks"):
             only = sorted(set(m.get("tasks", [])) ^ set(first.get("tasks", [])))
             raise BenchError(f"{d!r} and {first_dir!r} ran different tasks of the same suite "
@@ -92,8 +87,8 @@ def load_results(dirs: Sequence[str | Path]):  # -> tuple[pandas.DataFrame, dict
     refs = {first.get("reference_best"), first.get("reference_worst")}
     frames: list = []
     seen: set[tuple[str, str]] = set()
-    for d, _ in metas:
-        df = read_bench_runs(d)
+    for d in map(str, dirs):
+        df = rows[rows["source"] == d]
         if not len(df):
             continue
         df = board_rows(df)

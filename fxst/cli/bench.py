@@ -78,7 +78,6 @@ def _seed(text: str) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     from fxst.bench.leaderboard import load_results, write_leaderboard
-    from fxst.bench.store import read_bench_folders
     from fxst.bench.suite import BenchError
 
     if args.tuned is not None or args.gains_dir or args.range:
@@ -97,8 +96,8 @@ def _compare(args: argparse.Namespace) -> int:
         what = f"holds {', '.join(held)}" if held else "is not empty"
         raise BenchError(f"--out {args.out!r} {what}; use --force to overwrite or choose a new "
                          "folder")
-    read_bench_folders(args.compare, stream=sys.stderr)  # refuses different suites, warns
-    load_results(args.compare)  # on different versions, before anything is written
+    load_results(args.compare, stream=sys.stderr)  # refuses different suites, warns on
+    # different versions, before anything is written
     out.mkdir(parents=True, exist_ok=True)
     paths = write_leaderboard(args.compare, out)
     print(f"wrote {', '.join(str(p) for p in paths)}")
