@@ -13,10 +13,29 @@ batched engine on scenarios), :mod:`~fxst.sweep.store` (the output folder, its l
 to end), :mod:`~fxst.sweep.report` (summary and plot).
 """
 
-from fxst.sweep.batch import BatchResult, simulate_batch
-from fxst.sweep.runner import SweepOutcome, run_sweep
-from fxst.sweep.spec import MAX_RUNS, SweepError, SweepSpec, count_runs, load_spec, plan
-from fxst.sweep.store import read_runs
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from fxst.sweep.batch import BatchResult, simulate_batch
+    from fxst.sweep.runner import SweepOutcome, run_sweep
+    from fxst.sweep.spec import MAX_RUNS, SweepError, SweepSpec, count_runs, load_spec, plan
+    from fxst.sweep.store import read_runs
 
 __all__ = ["SweepSpec", "SweepError", "load_spec", "plan", "count_runs", "MAX_RUNS",
            "run_sweep", "SweepOutcome", "simulate_batch", "BatchResult", "read_runs"]
+
+#: where each name of :data:`__all__` lives: imported on first use, so that importing one
+#: module of the package (``fxst.sweep.batch``) does not import the others' pyarrow and tqdm
+_HOMES = {"BatchResult": "batch", "simulate_batch": "batch", "SweepOutcome": "runner",
+          "run_sweep": "runner", "MAX_RUNS": "spec", "SweepError": "spec", "SweepSpec": "spec",
+          "count_runs": "spec", "load_spec": "spec", "plan": "spec", "read_runs": "store"}
+
+
+def __getattr__(name: str) -> Any:
+    """The names of :data:`__all__`, from their modules (PEP 562)."""
+    if name in _HOMES:
+        return getattr(importlib.import_module(f"fxst.sweep.{_HOMES[name]}"), name)
+    raise AttributeError(f"module 'fxst.sweep' has no attribute {name!r}")
