@@ -167,8 +167,9 @@ def test_changed_mujoco_inertials_equal_a_model_compiled_with_them(two_link):
     # the same inertials compiled by MuJoCo: the spec's bodies edited before compile
     spec = mujoco.MjSpec.from_string(urdf_for_mujoco(two_link))
     m = changed.model
+    find = getattr(spec, "body", None) or spec.find_body  # mujoco >= 3.3 / the oldest, 3.2.4
     for b in range(1, m.nbody):
-        body = spec.body(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b))
+        body = find(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b))
         body.explicitinertial = True
         body.fullinertia = np.full(6, np.nan)  # unset: the diagonal below
         body.mass = float(m.body_mass[b])
