@@ -23,13 +23,21 @@ import numpy as np
 
 from fxst.metrics import Metrics
 
-__all__ = ["RunCost", "run_cost", "E0_FLOOR_RAD", "DEFAULT_EFFORT_WEIGHT"]
+__all__ = ["RunCost", "run_cost", "converged", "E0_FLOOR_RAD", "DEFAULT_EFFORT_WEIGHT"]
 
 #: the smallest initial error norm a tracking cost is normalised by (rad)
 E0_FLOOR_RAD = 1e-2
 #: ``w``: the effort term weighs as much as the tracking term (the bench suite's
 #: ``effort_weight`` and ``fxst tune``'s ``--effort-weight`` default)
 DEFAULT_EFFORT_WEIGHT = 1.0
+
+
+def converged(metrics: Metrics, band_rad: float) -> bool:
+    """The run ended within ``band_rad`` (rad) of the reference: ``max_i accuracy_rad_i`` over
+    the final window finite and ``≤ band_rad``. A run that did not is a failure
+    (``not_converged``) for the bench and for ``fxst tune``'s bench objective."""
+    acc = np.asarray(metrics.accuracy_rad, dtype=float)
+    return bool(np.isfinite(acc).all() and acc.max() <= band_rad)
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,7 @@ from fxst.bench.suite import (
 from fxst.catalog import load_robot
 from fxst.controllers.base import controller_names, get_controller
 from fxst.controllers.plugins import canonical_spec, is_spec
-from fxst.cost import run_cost
+from fxst.cost import converged, run_cost
 from fxst.dynamics import Dynamics
 from fxst.errors import FxstError
 from fxst.failures import CONTROLLER_ERROR, FAILURE_KINDS, INFRASTRUCTURE
@@ -202,10 +202,7 @@ def row_failure_kind(engine_kind: str, metrics: Metrics, band_rad: float) -> str
     over the final window is above ``band_rad`` (rad) or not finite, else ``""``."""
     if engine_kind:
         return engine_kind
-    acc = np.asarray(metrics.accuracy_rad, dtype=float)
-    if not np.isfinite(acc).all() or acc.max() > band_rad:
-        return NOT_CONVERGED
-    return ""
+    return "" if converged(metrics, band_rad) else NOT_CONVERGED
 
 
 def _saturated(m: Metrics) -> bool:

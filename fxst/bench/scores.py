@@ -31,7 +31,7 @@ import numpy as np
 from fxst.metrics import Metrics
 
 __all__ = ["RUN_SCORES", "PRIMARY_COSTS", "SCORING_VERSION", "CLIP_L", "FAIL_SCORE",
-           "NO_PROGRESS_COST", "COST_FLOOR", "run_scores", "failure_kind", "run_cost", "iqm",
+           "NO_PROGRESS_COST", "COST_FLOOR", "run_scores", "iqm",
            "cvar", "geometric_mean", "reference_cost", "run_log_scores", "task_score",
            "margin"]
 
@@ -70,29 +70,6 @@ def run_scores(metrics: Metrics) -> dict[str, float]:
     out["energy_N2m2s"] = float(np.sum(metrics.energy_N2m2s))
     out["total_variation_Nm"] = float(np.sum(metrics.total_variation_Nm))
     return out
-
-
-def failure_kind(failure: str, metrics: Metrics, lost_band_rad: float) -> str:
-    """The runner's per-run failure kind: ``"diverged"`` (the state left ``v_max`` or became
-    non-finite), ``"controller"`` (it raised, or returned a bad torque), ``"lost"`` (saturated
-    and ``max_i accuracy_rad_i`` over the final window above ``lost_band_rad``) or ""."""
-    if failure:
-        return "controller" if failure.startswith("controller") else "diverged"
-    if metrics.saturated_time_s is None:
-        return ""  # without saturation a large final error is a cost, not a failure
-    acc = np.asarray(metrics.accuracy_rad, dtype=float)
-    if not np.isfinite(acc).all() or acc.max() > lost_band_rad:
-        return "lost"
-    return ""
-
-
-def run_cost(value: float, failed: bool, e0_norm_rad: float, duration_s: float) -> float:
-    """The runner's per-run cost column: ``value``, or for a failed run ``max(value, 2 ‖e0‖ T)``
-    (the scores ignore a failed run's cost: it ranks below every successful run)."""
-    if not failed:
-        return float(value)
-    v = float(value) if np.isfinite(value) else 0.0
-    return max(v, 2.0 * float(e0_norm_rad) * float(duration_s))
 
 
 def iqm(x: np.ndarray, axis: int = -1) -> np.ndarray:

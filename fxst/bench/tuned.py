@@ -43,7 +43,7 @@ import numpy as np
 
 from fxst.controllers.base import get_controller
 from fxst.controllers.params import GainRange, default_params, gain_ranges
-from fxst.cost import run_cost
+from fxst.cost import converged, run_cost
 from fxst.errors import ControllerError
 from fxst.metrics import Metrics
 from fxst.robot import Robot
@@ -107,10 +107,7 @@ def search_ranges(spec: str, label: str, given: dict[str, GainRange] | None = No
 def run_failed(failure: str, metrics: Metrics, band_rad: float) -> bool:
     """A run failed: it diverged or its controller failed (``failure`` set), or its accuracy
     over the final window is above ``band_rad`` on some joint (not converged)."""
-    if failure:
-        return True
-    acc = np.asarray(metrics.accuracy_rad, dtype=float)
-    return bool(not np.isfinite(acc).all() or acc.max() > band_rad)
+    return bool(failure) or not converged(metrics, band_rad)
 
 
 def batch_costs(result: BatchResult, scenarios: Sequence[Scenario], robot: Robot,

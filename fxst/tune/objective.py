@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fxst.cost import DEFAULT_EFFORT_WEIGHT
+from fxst.cost import converged as within_band
 from fxst.errors import UsageError
 from fxst.robot import Robot
 from fxst.sweep.batch import BatchResult
@@ -177,9 +178,7 @@ def run_costs(objective: Objective, batch: BatchResult, duration_s: float,
 
         if effort_scale_Nm is None:
             raise ValueError("the bench objective needs the effort scales")
-        acc = [np.asarray(m.accuracy_rad, dtype=float) for m in metrics]
-        failed |= np.array([not np.isfinite(a).all() or a.max() > objective.band_rad
-                            for a in acc])
+        failed |= np.array([not within_band(m, objective.band_rad) for m in metrics])
         e0n = np.linalg.norm(np.asarray(batch.e0, dtype=np.float64), axis=1)
         rc = [run_cost(m, failed=bool(f), e0_norm_rad=float(e), duration_s=duration_s,
                        effort_scale_Nm=effort_scale_Nm, effort_weight=objective.effort_weight)
