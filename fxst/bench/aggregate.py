@@ -2,14 +2,15 @@
 (in the manner of rliable's ``metrics.py``/``library.py``), vectorised over entries (the
 controllers of the board) and bootstrap resamples.
 
-- suite score: the interquartile mean over tasks of the task scores
-  (:func:`fxst.bench.scores.task_score`), :func:`suite_scores`;
+- suite score: the plain mean over tasks of the task scores
+  (:func:`fxst.bench.scores.task_score`), :func:`suite_scores`: no task is trimmed, so a
+  wholly failed task always costs its share (robustness to one extreme task comes from the
+  bounded run score); :func:`board_score` is the same aggregate of one entry's costs (what the
+  tuned track optimises on its training tasks);
 - intervals: a two-level stratified, paired bootstrap (:func:`resample_indices`,
   :func:`bootstrap_scores`): within each task (the stratum) the plant draws are resampled, and
   within each the initial states; the SAME resampled (plant draw, state) indices are applied to
-  every entry of the board, the reference included, whose ``G_ref`` is recomputed in every
-  resample (so the reference's own uncertainty is in every interval, and differences between
-  entries are paired: common random numbers);
+  every entry of the board (differences between entries are paired: common random numbers);
 - percentile 95 % intervals (:func:`percentile_interval`: ``low ≤ high`` always);
 - each task's influence: :func:`leave_one_task_out`.
 
@@ -19,14 +20,15 @@ that is missing (not run, or an infrastructure failure: never scored).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.bench.scores import NO_PROGRESS_COST, iqm, reference_cost, task_score
+from fxst.bench.scores import NO_PROGRESS_COST, iqm, task_score
 
-__all__ = ["CONFIDENCE", "BootstrapScores", "resample_indices", "suite_scores",
+__all__ = ["CONFIDENCE", "BootstrapScores", "resample_indices", "suite_scores", "board_score",
            "percentile_interval", "leave_one_task_out", "bootstrap_scores"]
 
 #: the confidence level of every interval on the board
@@ -62,9 +64,28 @@ def resample_indices(groups: np.ndarray, resamples: int, rng: np.random.Generato
 
 
 def suite_scores(task_scores: np.ndarray) -> np.ndarray:
-    """Suite scores: the IQM over the last axis (tasks) of ``task_scores`` ``(..., T)``, NaN
-    (missing) tasks left out."""
-    return iqm(task_scores, axis=-1)
+    """Suite scores: the mean over the last axis (tasks) of ``task_scores`` ``(..., T)``, NaN
+    (missing) tasks left out; NaN where no task is."""
+    ts = np.asarray(task_scores, dtype=float)
+    n = np.sum(~np.isnan(ts), axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, np.nansum(ts, axis=-1) / np.maximum(n, 1), np.nan)
+
+
+def board_score(costs: Sequence[np.ndarray]) -> float:
+    """One entry's suite score from its runs: :func:`suite_scores` of the task scores.
+
+    Args:
+        costs: per task, ``(m_t,)`` unit-free run costs (``+inf`` failed, NaN missing).
+
+    Returns:
+        The mean over tasks of :func:`fxst.bench.scores.task_score` (higher is better; NaN
+        when no task has a run).
+    """
+    if not costs:
+        return math.nan
+    return float(suite_scores(np.array([float(task_score(np.asarray(c, dtype=float)))
+                                        for c in costs])))
 
 
 def percentile_interval(samples: np.ndarray, confidence: float = CONFIDENCE
@@ -158,14 +179,11 @@ def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray],
     task, iqm_ok, success, n_runs, g_ref = (np.full(shape, np.nan) for _ in range(5))
     task_s = np.full(shape + (resamples,), np.nan)
     iqm_s = np.full(shape + (resamples,), np.nan)
-    has_ref = ref_of >= 0
     for t, (c, grp) in enumerate(zip(costs, groups, strict=True)):
         c = np.asarray(c, dtype=float)
         idx = resample_indices(grp, resamples, rng)  # (B, m)
-        ref = np.where(has_ref[:, None], c[np.maximum(ref_of, 0)], np.nan)  # (E, m)
-        g = reference_cost(ref)  # (E,)
-        task[:, t] = task_score(c, g[:, None])
-        g_ref[:, t] = g
+        task[:, t] = task_score(c)
+        g_ref[:, t] = NO_PROGRESS_COST
         iqm_ok[:, t] = iqm(_ok(c))
         valid = ~np.isnan(c)
         n_runs[:, t] = valid.sum(axis=1)
@@ -175,10 +193,7 @@ def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray],
         if c.shape[1] == 0:
             continue
         cb = c[:, idx]  # (E, B, m)
-        gb = np.full((n_e, resamples), NO_PROGRESS_COST)
-        for r in np.unique(ref_of[has_ref]):  # each reference's G_ref once per resample
-            gb[ref_of == r] = reference_cost(cb[r])
-        task_s[:, t] = task_score(cb, gb[..., None])
+        task_s[:, t] = task_score(cb)
         iqm_s[:, t] = iqm(_ok(cb))
     suite = suite_scores(task)
     suite_s = suite_scores(np.moveaxis(task_s, 2, 1))  # (E, B)

@@ -282,7 +282,7 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
                     float(d[e, b]), float(d_lo[e, b]), float(d_hi[e, b]))
     run_sc: dict[str, np.ndarray] = {}
     for e, en in enumerate(entries):
-        parts = [run_log_scores(c[sel_e[e]], bs.g_ref[e, j]) for j, c in enumerate(costs)]
+        parts = [run_log_scores(c[sel_e[e]]) for c in costs]
         allr = np.concatenate(parts) if parts else np.zeros(0)
         run_sc[en.key] = allr[~np.isnan(allr)]
     infra_list = tuple(

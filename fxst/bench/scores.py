@@ -12,14 +12,16 @@ Per run (all on the error norm ``‖e(t)‖₂`` over ``[0, T]``, ``T`` the run'
 - ``total_variation_Nm``: ``Σ_i total_variation_Nm_i`` (``Σ|Δu|`` at the control period).
 
 Task score (version :data:`SCORING_VERSION`; docs/bench.md states the reasons): with ``c_k``
-the unit-free cost of run ``k`` (:func:`fxst.cost.run_cost`, ``+inf`` for a failed run) and
-``G_ref`` the geometric mean of the reference controller's successful costs on the same task
-(:func:`reference_cost`),
+the unit-free cost of run ``k`` (:func:`fxst.cost.run_cost`, ``+inf`` for a failed run) and the
+fixed, reference-free cost scale ``C = NO_PROGRESS_COST = 1`` (the unit-free cost of holding
+the initial error for the whole run, with no effort),
 
-    r_k = clip(ln(G_ref / c_k), −L, L)   (successful run),   r_k = FAIL_SCORE = −2L (failed),
+    r_k = clip(ln(C / c_k), −L, L)   (successful run),   r_k = FAIL_SCORE = −2L (failed),
 
 and the task score is the mean of ``r_k`` over the task's runs (:func:`task_score`), failures
-included: never trimmed. ``L`` = :data:`CLIP_L` = ln 100.
+included: never trimmed. ``L`` = :data:`CLIP_L` = ln 100. A run's score depends on that run's
+cost alone: no entry's score depends on another entry's runs (version 2 divided by the
+reference controller's successful costs, a yardstick that moved with the reference's failures).
 """
 
 from __future__ import annotations
@@ -32,20 +34,20 @@ from fxst.metrics import Metrics
 
 __all__ = ["RUN_SCORES", "PRIMARY_COSTS", "SCORING_VERSION", "CLIP_L", "FAIL_SCORE",
            "NO_PROGRESS_COST", "COST_FLOOR", "run_scores", "iqm",
-           "cvar", "geometric_mean", "reference_cost", "run_log_scores", "task_score",
+           "cvar", "geometric_mean", "run_log_scores", "task_score",
            "margin"]
 
 #: the version of the score definitions below and in :mod:`fxst.bench.aggregate` /
 #: :mod:`fxst.bench.pairwise` (part of what a suite hash covers: results scored by other
 #: definitions are not ranked together)
-SCORING_VERSION = "2"
+SCORING_VERSION = "3"
 #: a successful run's log-ratio score is clipped to [−CLIP_L, CLIP_L]: 100× the reference's
 #: cost either way is as good, or as bad, as a run can score
 CLIP_L = math.log(100.0)
 #: the score of a failed run: below anything a successful run can score
 FAIL_SCORE = -2.0 * CLIP_L
-#: the reference cost of a task on which the reference succeeded on no run: the unit-free
-#: cost of holding the initial error for the whole run (no progress, no effort)
+#: the fixed cost scale of every run score: the unit-free cost of holding the initial error
+#: for the whole run (no progress, no effort); a run at this cost scores 0
 NO_PROGRESS_COST = 1.0
 #: costs are floored here before taking logarithms (unit-free)
 COST_FLOOR = 1e-9
@@ -113,29 +115,21 @@ def geometric_mean(costs: np.ndarray, axis: int = -1) -> np.ndarray:
         return np.where(n > 0, np.exp(logs.sum(axis=axis) / np.maximum(n, 1)), np.nan)
 
 
-def reference_cost(ref_costs: np.ndarray, axis: int = -1) -> np.ndarray:
-    """``G_ref``: the geometric mean of the reference's successful costs along ``axis``, or
-    :data:`NO_PROGRESS_COST` where the reference succeeded on no run."""
-    g = geometric_mean(ref_costs, axis=axis)
-    return np.where(np.isnan(g), NO_PROGRESS_COST, g)
-
-
-def run_log_scores(costs: np.ndarray, g_ref: np.ndarray | float) -> np.ndarray:
-    """Per-run scores ``r_k`` (module docstring): ``costs`` any shape (``+inf`` failed, NaN
-    missing: stays NaN), ``g_ref`` broadcast against it (unit-free, > 0)."""
+def run_log_scores(costs: np.ndarray) -> np.ndarray:
+    """Per-run scores ``r_k`` (module docstring): ``costs`` any shape, unit-free (``+inf``
+    failed, NaN missing: stays NaN); the same shape."""
     c = np.asarray(costs, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.clip(np.log(np.asarray(g_ref, dtype=float) / np.maximum(c, COST_FLOOR)),
-                    -CLIP_L, CLIP_L)
+        r = np.clip(np.log(NO_PROGRESS_COST / np.maximum(c, COST_FLOOR)), -CLIP_L, CLIP_L)
     r = np.where(np.isposinf(c), FAIL_SCORE, r)
     return np.where(np.isnan(c), np.nan, r)
 
 
-def task_score(costs: np.ndarray, g_ref: np.ndarray | float, axis: int = -1) -> np.ndarray:
+def task_score(costs: np.ndarray, axis: int = -1) -> np.ndarray:
     """The task score: the mean of :func:`run_log_scores` along ``axis`` (the runs), NaN
     (missing) runs left out; NaN where no run is. Bounded in [FAIL_SCORE, CLIP_L], and
     non-decreasing as any run's cost falls."""
-    r = run_log_scores(costs, g_ref)
+    r = run_log_scores(costs)
     n = np.sum(~np.isnan(r), axis=axis)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(n > 0, np.nansum(r, axis=axis) / np.maximum(n, 1), np.nan)
