@@ -20,6 +20,7 @@ from fxst.bench.suite import (
     check_limits,
     plan_tasks,
     plant_draws,
+    state_ids,
     task_scenarios,
 )
 from fxst.cli import main
@@ -55,14 +56,18 @@ def test_saturate_false_only_in_an_unlimited_condition(tmp_path):
         load_suite(bad)
 
 
-def test_quick_states_are_a_prefix_of_the_full_ones_and_plants_vary_per_draw():
+def test_quick_states_are_full_ones_of_two_plant_draws_and_plants_vary_per_draw():
     suite = load_suite()
     robot = load_robot("ur5")
     task = next(t for t in plan_tasks(suite, quick=False)[0] if t.task_id == "ur5/random20")
     full = task_scenarios(suite, task, "ctc", robot, quick=False)
     quick = task_scenarios(suite, task, "ctc", robot, quick=True)
     assert len(quick) < len(full)
-    assert [s.to_dict() for s in quick] == [s.to_dict() for s in full[:len(quick)]]
+    ids = state_ids(suite, task, quick=True)
+    assert ids == (0, 1, 4, 5) and state_ids(suite, task, quick=False) == tuple(range(16))
+    # each quick run is the full mode's run of the same state id, plant draw included
+    assert [s.to_dict() for s in quick] == [full[j].to_dict() for j in ids]
+    assert len(set(plant_draws(suite, task, quick=True))) >= 2  # quick intervals see plants
     draws = plant_draws(suite, task, quick=False)
     assert draws == tuple(j // suite.states_per_plant_draw for j in range(len(full)))
     perts = {d: json.dumps(full[draws.index(d)].perturbation.to_dict()) for d in set(draws)}

@@ -40,6 +40,7 @@ from fxst.bench.suite import (
     load_suite,
     plan_tasks,
     plant_draws,
+    state_ids,
     task_scenarios,
     velocity_limits,
 )
@@ -137,12 +138,14 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
             if err:
                 err = f"controller {controller_label(ctrl)!r} cannot run: {err}"
             draws = plant_draws(suite, task, quick=quick)
+            sids = state_ids(suite, task, quick=quick)
             for draw in dict.fromkeys(draws):
                 idx = tuple(j for j, d in enumerate(draws) if d == draw)
                 ids = tuple(range(next_id, next_id + len(idx)))
                 next_id += len(idx)
                 chunks.append(BenchChunk(len(chunks), ctrl, task, ids,
-                                         tuple(scen[j] for j in idx), err, draw, idx))
+                                         tuple(scen[j] for j in idx), err, draw,
+                                         tuple(sids[j] for j in idx)))
     return chunks
 
 

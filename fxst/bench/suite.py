@@ -14,9 +14,11 @@ Draws (the same for every controller: common random numbers). State ``j`` of a t
 ``i`` starts at ``θ_ref,i(0) + e0_i``, ``e0_i ~ U(−b_i, b_i)``, ``b_i = min(band_rad, ½ room
 to the nearer position limit from θ_ref,i(0))`` rad, and ``v0_i = θ̇_ref,i(0) + U(−band_rad_s,
 band_rad_s)``, drawn from ``SeedSequence([seed, crc32(task), 0, j])``: a state does not depend
-on how many there are, so the quick mode's states are a prefix of the full mode's. A task
-whose condition is random (a ``random:`` perturbation) draws its plant per *plant draw*
-``d = j // states_per_plant_draw`` from ``SeedSequence([seed, crc32(task), 1, d])``; other
+on how many there are. A task whose condition is random (a ``random:`` perturbation) draws
+its plant per *plant draw* ``d = j // states_per_plant_draw`` from
+``SeedSequence([seed, crc32(task), 1, d])``; the quick mode runs the first ``states_per_draw``
+states of each of its first ``states / states_per_draw`` plant draws (:func:`state_ids`: a
+subset of the full mode's states, so that its intervals hold plant variance too); other
 tasks have one plant (draw 0). Sensor noise is seeded per plant draw
 (``SeedSequence([seed, crc32(task), 2, d])``). A margin task shares its condition's draws.
 
@@ -113,11 +115,14 @@ class RobotEntry:
 
 @dataclass(frozen=True)
 class Mode:
-    """``full`` or ``quick``: initial states per task (a multiple of the suite's
-    ``states_per_plant_draw``). Both modes share the step, the durations and the draws: the
-    quick mode's states are the first ``states`` of the full mode's."""
+    """``full`` or ``quick``: initial states per task (a multiple of ``states_per_draw``, the
+    states it runs of each plant draw, at most the suite's ``states_per_plant_draw``). Both
+    modes share the step, the durations and the draws: a mode's states are the first
+    ``states_per_draw`` of each of the first ``states / states_per_draw`` plant draws
+    (:func:`state_ids`), so the quick mode's are a subset of the full mode's."""
 
     states: int
+    states_per_draw: int
 
 
 @dataclass(frozen=True)
@@ -241,7 +246,7 @@ _KEYS = {
                 "convergence_tol_rad", "not_converged_band_rad", "accuracy_window_fraction",
                 "effort_weight", "states_per_plant_draw", "primary", "reference_best",
                 "reference_worst", "bootstrap_resamples"},
-    "[modes.*]": {"states"},
+    "[modes.*]": {"states", "states_per_plant_draw"},
     "[[robots]]": {"name", "band_rad", "duration_s"},
     "[margin]": {"condition", "factors", "converged_fraction", "robots", "quick_robots",
                  "quick_factors"},
@@ -281,13 +286,18 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         if not isinstance(m, dict):
             raise BenchError(f"suite {source!r} has no [modes.{mode}] table")
         states = _get(m, "states", int, f"[modes.{mode}]")
-        if states < 4 or states % per_draw:
+        k = _get(m, "states_per_plant_draw", int, f"[modes.{mode}]", per_draw)
+        if not 1 <= k <= per_draw:
+            raise BenchError(f"suite [modes.{mode}]: states_per_plant_draw = {k} must be in "
+                             f"[1, {per_draw}] (the suite's states_per_plant_draw)")
+        if states < 4 or states % k:
             raise BenchError(f"suite [modes.{mode}]: states = {states} must be >= 4 and a "
-                             f"multiple of states_per_plant_draw = {per_draw}")
-        modes[mode] = Mode(states)
-    if modes["quick"].states > modes["full"].states:
-        raise BenchError(f"suite [modes.quick]: states = {modes['quick'].states} must be <= "
-                         f"the full mode's {modes['full'].states} (its states are a prefix)")
+                             f"multiple of its states_per_plant_draw = {k}")
+        modes[mode] = Mode(states, k)
+    q, f = modes["quick"], modes["full"]
+    if not set(mode_state_ids(q, per_draw)) <= set(mode_state_ids(f, per_draw)):
+        raise BenchError(f"suite [modes.quick]: its states {mode_state_ids(q, per_draw)} must "
+                         f"be among the full mode's {mode_state_ids(f, per_draw)}")
     robots = []
     for r in data.get("robots", []):
         name = _get(r, "name", str, "[[robots]]")
@@ -589,14 +599,29 @@ def is_random(cond: Condition) -> bool:
     return cond.perturbation.split(":")[0].strip().lower() == "random"
 
 
+def mode_state_ids(mode: Mode, states_per_plant_draw: int) -> tuple[int, ...]:
+    """The state ids ``j`` a mode runs: the first ``mode.states_per_draw`` states of each of
+    its first ``mode.states / mode.states_per_draw`` plant draws, in order."""
+    k = mode.states_per_draw
+    return tuple(d * states_per_plant_draw + i for d in range(mode.states // k)
+                 for i in range(k))
+
+
+def state_ids(suite: Suite, task: Task, *, quick: bool) -> tuple[int, ...]:
+    """The state ids ``j`` of the task's runs, in order (a rung of a ladder: its own first
+    states; else the mode's, :func:`mode_state_ids`)."""
+    if task.ladder is not None:  # a rung has its own states
+        return tuple(range(task.ladder.states))
+    return mode_state_ids(suite.modes["quick" if quick else "full"], suite.states_per_plant_draw)
+
+
 def plant_draws(suite: Suite, task: Task, *, quick: bool) -> tuple[int, ...]:
-    """The plant draw of each of the task's states, ``(states,)``: ``j // states_per_plant_draw``
-    for a random condition, else 0."""
-    states = (task.ladder.states if task.ladder is not None  # a rung has its own states
-              else suite.modes["quick" if quick else "full"].states)
+    """The plant draw of each of the task's states (:func:`state_ids`), ``(states,)``:
+    ``j // states_per_plant_draw`` for a random condition, else 0."""
+    ids = state_ids(suite, task, quick=quick)
     if not is_random(suite.condition(task.condition)):
-        return (0,) * states
-    return tuple(j // suite.states_per_plant_draw for j in range(states))
+        return (0,) * len(ids)
+    return tuple(j // suite.states_per_plant_draw for j in ids)
 
 
 def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, quick: bool
@@ -656,8 +681,8 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
                                  f"accepted: {exc}") from None
         bases[draw] = apply_rung(base, task.ladder, robot, noise_seed)  # a ladder's rung
     out = []
-    for j in range(len(draws)):
-        rng = np.random.default_rng(_stream(suite, task.task_id, _STREAM_STATE, j))
+    for j, state in enumerate(state_ids(suite, task, quick=quick)):
+        rng = np.random.default_rng(_stream(suite, task.task_id, _STREAM_STATE, state))
         e0 = rng.uniform(-1.0, 1.0, robot.nv) * band
         dv0 = rng.uniform(-1.0, 1.0, robot.nv) * suite.band_rad_s
         out.append(bases[draws[j]].replace(x0=tuple(float(x) for x in th0 + e0),
