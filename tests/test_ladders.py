@@ -132,6 +132,62 @@ def test_robustness_json_and_section_shapes():
     assert robustness_section(df[df["kind_of_task"] != "ladder"]) is None
 
 
+def test_section_cells_are_looked_up_by_rung_index_not_position():
+    """Rows of the 2nd and 3rd rungs only (rung_index 1, 2: e.g. a --task selection): each
+    rung's cells are its own, none shifted onto its neighbour or lost."""
+    df = _rows({"a": [OK4, ["", "diverged", "diverged", "diverged"]]}, rungs=(2.0, 4.0))
+    lad = df["kind_of_task"] == "ladder"
+    df.loc[lad, "rung_index"] = df.loc[lad, "rung_index"] + 1
+    sec = robustness_section(df, pass_rate=0.75, resamples=50)
+    assert sec is not None
+    assert "| payload | 2 | 4/4 [0.51, 1.00] |" in sec.markdown, sec.markdown
+    assert "| payload | 4 | 1/4 [0.05, 0.70] |" in sec.markdown, sec.markdown
+    per_rung = sec.data["robots"]["ur5"]["payload"]["controllers"]["a"]["per_rung"]
+    assert [(p["rung"], p["rung_index"], p["n_ok"]) for p in per_rung] == [(2.0, 1, 4),
+                                                                           (4.0, 2, 1)]
+
+
+def test_pass_rate_comes_from_the_suite_whatever_the_seed(tmp_path):
+    """A suite with pass_rate 0.5, its rows drawn with --seed 7 (another hash than the file's
+    own seed): the section uses 0.5, not the 0.75 default; a board of another suite (hash)
+    falls back to the default."""
+    from types import SimpleNamespace
+
+    from fxst.bench.robustness import leaderboard_section, suite_pass_rate
+
+    path = tmp_path / "s.toml"
+    path.write_text(LADDERS.read_text().replace("pass_rate = 0.75", "pass_rate = 0.5"))
+    assert load_suite(path, seed=7).hash != load_suite(path).hash
+    half = ["", "", "diverged", "diverged"]  # 50 %: passed at 0.5, not at 0.75
+    df = _rows({"a": [half, OK4]}, rungs=(0.5, 5.0), robot="two_link").assign(seed=7)
+    board = SimpleNamespace(suite_source=str(path), suite_hash=load_suite(path, seed=7).hash)
+    assert suite_pass_rate(board, df) == 0.5  # type: ignore[arg-type]
+    sec = leaderboard_section(board, df)  # type: ignore[arg-type]
+    assert sec is not None and sec.data["pass_rate"] == 0.5
+    assert sec.data["robots"]["two_link"]["payload"]["controllers"]["a"][
+        "fraction_passed"] == 1.0
+    assert suite_pass_rate(board, df.assign(seed=8)) == 0.75  # type: ignore[arg-type]
+    own = SimpleNamespace(suite_source=str(path), suite_hash=load_suite(path).hash)
+    assert suite_pass_rate(own, df.assign(seed=0)) == 0.5  # type: ignore[arg-type]
+
+
+def test_robot_glob_selects_the_robots_ladder_rungs():
+    suite = load_suite(LADDERS)
+    everything, _ = plan_tasks(suite, quick=True)
+    ids = [t.task_id for t in plan_tasks(suite, quick=True, only=("two_link/*",))[0]]
+    assert ids == [t.task_id for t in everything]
+    assert "two_link/ladder:payload@5" in ids and "two_link/nominal" in ids
+    assert [t.task_id for t in plan_tasks(suite, quick=True, only=("*/nominal",))[0]] == [
+        "two_link/nominal"]
+    ids = [t.task_id for t in plan_tasks(suite, quick=True,
+                                         only=("two_link/ladder:payload@*",))[0]]
+    assert ids == ["two_link/ladder:payload@0.5", "two_link/ladder:payload@5"]
+    from fxst.bench.suite import BenchError
+
+    with pytest.raises(BenchError, match="unknown task 'ur5/\\*'"):
+        plan_tasks(suite, quick=True, only=("ur5/*",))
+
+
 # --- the suite's ladders ----------------------------------------------------------------------
 
 def test_shipped_ladders_per_robot_and_run_budget():
@@ -225,6 +281,8 @@ def test_rung_scenarios_per_kind():
     (("rungs = [0.05, 0.5]", "rungs = [-0.05, 0.5]"), "rung -0.05"),
     (("rungs = [0.5, 5.0]", "rungs = []"), "non-empty list"),
     (("rungs = [0.5, 5.0]", "rungs = [0.5, 0.5]"), "twice"),
+    (("rungs = [0.5, 5.0]", "rungs = [5.0, 0.5]"), "not in order: 5 before 0.5"),
+    (("rungs = [0.05, 0.5]", "rungs = [0.05, 0.5, 0.2]"), "0.5 before 0.2"),
     (('base = "nominal"', 'base = "moon"'), "base = 'moon'"),
     (("pass_rate = 0.75", "pass_rate = 1.5"), "pass_rate"),
     (("quick_states = 2", "quick_states = -1"), "quick_states"),
@@ -246,6 +304,9 @@ def test_bad_ladder_tables_are_refused_in_one_line(tmp_path, edit, needle):
 def test_ladder_kinds_with_bad_rungs(tmp_path):
     text = LADDERS.read_text()
     for kind, rungs, needle in (("lag", "[100.0, 0.0]", "> 0 Hz"),
+                                ("lag", "[10.0, 100.0]", "10 before 100; lag rungs are "
+                                 "given decreasing"),
+                                ("delay", "[8, 2]", "increasing"),
                                 ("delay", "[1, 2.5]", "whole ticks"),
                                 ("mass_all", "[0.5, -1.0]", "> -1")):
         path = tmp_path / "s.toml"

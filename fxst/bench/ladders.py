@@ -8,10 +8,12 @@ for every rung of a ladder and every controller, drawn with the ladder's seed), 
 rate a rung needs to count as passed (``pass_rate``), the robots (``robots`` / ``quick_robots``,
 default all) and one ``[[ladders.ladder]]`` table per perturbation type:
 
-- ``name``, ``kind`` (one of :data:`LADDER_KINDS`), ``rungs`` (``quick_rungs``: the quick
-  mode's, default the same), ``about``; ``scenario``: Scenario fields set on every rung (their
-  ``config.json`` form); ``requires``: Scenario fields needed (the ladder is skipped with a note
-  where this fxst lacks one, or where it needs MuJoCo and the extra is absent).
+- ``name``, ``kind`` (one of :data:`LADDER_KINDS`), ``rungs`` (the mildest first: strictly
+  increasing values, strictly decreasing for ``lag``; a ladder out of order is refused;
+  ``quick_rungs``: the quick mode's, default the same), ``about``; ``scenario``: Scenario
+  fields set on every rung (their ``config.json`` form); ``requires``: Scenario fields
+  needed (the ladder is skipped with a note where this fxst lacks one, or where it needs
+  MuJoCo and the extra is absent).
 - kinds and the rung's unit (what one rung value ``r`` sets, on top of the base condition):
 
   ============== ======================= ===================================================
@@ -170,6 +172,15 @@ def _rungs(values: list, kind: str, where: str) -> tuple[float, ...]:
             kind, "> -1 (a mass > 0)" if low < 0 else ">= 0")
         raise LadderError(f"suite {where}: rung {bad[0]:g} is not accepted; {kind} rungs are "
                           f"{what}")
+    # the mildest first: a lag's bandwidth decreases along the ladder, every other value grows
+    milder = (lambda a, b: a > b) if kind == "lag" else (lambda a, b: a < b)
+    wrong = next((i for i in range(1, len(r)) if not milder(r[i - 1], r[i])), None)
+    if wrong is not None:
+        order = "decreasing (Hz, the mildest first)" if kind == "lag" else \
+            "increasing (the mildest first)"
+        raise LadderError(f"suite {where}: rungs = {values!r} are not in order: "
+                          f"{r[wrong - 1]:g} before {r[wrong]:g}; {kind} rungs are given "
+                          f"{order}")
     return r
 
 

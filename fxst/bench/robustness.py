@@ -38,7 +38,7 @@ from fxst.bench.scores import iqm
 
 __all__ = ["RungStats", "LadderScore", "ladder_rows", "wilson_interval",
            "rung_stats", "ladder_scores", "robustness_json", "robustness_figure",
-           "robustness_section", "leaderboard_section"]
+           "robustness_section", "leaderboard_section", "suite_pass_rate"]
 
 #: the z of a two-sided 95 % interval
 Z95 = 1.959963984540054
@@ -306,12 +306,14 @@ def robustness_section(df: Any, *, pass_rate: float = DEFAULT_PASS_RATE,
         rung_head = ["ladder", "rung"] + whos
         rung_rows = []
         for name, lad in lads.items():
-            for i, r in enumerate(lad["rungs"]):
+            index_of = {p["rung"]: p["rung_index"] for c in lad["controllers"].values()
+                        for p in c["per_rung"]}  # a rung's cells by its rung_index
+            for r in lad["rungs"]:
                 cells = []
                 for w in whos:
                     c = lad["controllers"].get(w)
-                    p = next((p for p in c["per_rung"] if p["rung_index"] == i), None) \
-                        if c else None
+                    p = next((p for p in c["per_rung"] if p["rung_index"] == index_of[r]),
+                             None) if c else None
                     cells.append("—" if p is None else
                                  f"{p['n_ok']}/{p['n']} [{_fmt(p['success_ci'][0])}, "
                                  f"{_fmt(p['success_ci'][1])}]")
@@ -328,18 +330,30 @@ def robustness_section(df: Any, *, pass_rate: float = DEFAULT_PASS_RATE,
 
 def leaderboard_section(board: Board, rows: Any) -> BoardSection | None:
     """The section provider of :data:`fxst.bench.leaderboard.SECTION_PROVIDERS`: the ladders
-    of ``rows`` at the pass rate of the board's suite (its default when the suite file is not
-    at hand)."""
-    from fxst.bench.suite import BenchError, load_suite
+    of ``rows`` at the pass rate of the board's suite, read with the seed the rows were drawn
+    with (``--seed``: the hash covers it); the default pass rate only when the suite file is not
+    at hand or no longer the one the rows come from."""
+    return robustness_section(rows, pass_rate=suite_pass_rate(board, rows))
 
-    pass_rate = DEFAULT_PASS_RATE
-    try:
-        st = load_suite(board.suite_source or None)
-        if st.hash == board.suite_hash and st.ladders is not None:
-            pass_rate = st.ladders.pass_rate
-    except BenchError:
-        pass
-    return robustness_section(rows, pass_rate=pass_rate)
+
+def suite_pass_rate(board: Board, rows: Any) -> float:
+    """The ``pass_rate`` of the suite ``board`` was computed on (its file and hash), whatever
+    seed its rows were drawn with (their ``seed`` column); :data:`DEFAULT_PASS_RATE` when that
+    suite cannot be read again."""
+    from fxst.bench.suite import load_suite
+    from fxst.errors import FxstError
+
+    seeds: list[int | None] = [None]
+    if len(rows) and "seed" in rows.columns:
+        seeds += sorted({int(s) for s in rows["seed"].dropna()})
+    for seed in seeds:
+        try:
+            st = load_suite(board.suite_source or None, seed=seed)
+        except FxstError:  # BenchError, LadderError: the suite file moved or changed
+            return DEFAULT_PASS_RATE
+        if st.hash == board.suite_hash:
+            return st.ladders.pass_rate if st.ladders is not None else DEFAULT_PASS_RATE
+    return DEFAULT_PASS_RATE
 
 
 def _md_table(head: list[str], rows: list[list[str]]) -> str:

@@ -31,6 +31,7 @@ A condition may set any :class:`fxst.scenario.Scenario` field through its ``scen
 from __future__ import annotations
 
 import dataclasses
+import fnmatch
 import functools
 import hashlib
 import importlib.util
@@ -524,8 +525,9 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
                ) -> tuple[tuple[Task, ...], tuple[SkippedTask, ...]]:
     """The tasks to run and those skipped (with the reason), in a fixed order.
 
-    ``only``: task ids, ``robot/*`` or ``*/condition`` patterns to keep (BenchError for one
-    that matches nothing).
+    ``only``: task ids or globs on them to keep (BenchError for one that matches nothing):
+    ``robot/*`` every task of the robot (scored, margin and ladder rungs), ``*/condition`` the
+    condition's scored tasks, ``robot/ladder:NAME@*`` a ladder's rungs.
     """
     tasks: list[Task] = []
     skipped: list[SkippedTask] = []
@@ -565,15 +567,13 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
     skipped += [SkippedTask(t, r) for t, r in not_run]
     if only:
         keep: list[Task] = []
-        for pat in only:
-            robot, _, cond = pat.partition("/")
-            hits = [t for t in tasks if t.task_id == pat or (
-                cond and (robot in ("*", t.robot)) and (cond in ("*", t.condition))
-                and t.scored)]
+        for pat in only:  # a glob on the task id: robot/* is every task of the robot (scored,
+            # margin, ladder rungs), */condition that condition's scored tasks
+            hits = [t for t in tasks if fnmatch.fnmatchcase(t.task_id, pat)]
             if not hits:
                 known = ", ".join(t.task_id for t in tasks if t.scored)
                 raise BenchError(f"unknown task {pat!r}; accepted: robot/condition (or * for "
-                                 f"either) among {known}")
+                                 f"either), robot/ladder:NAME@VALUE, among {known}")
             keep += [t for t in hits if t not in keep]
         tasks = [t for t in tasks if t in keep]
     return tuple(tasks), tuple(skipped)

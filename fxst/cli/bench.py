@@ -31,7 +31,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quick", action="store_true", help="the suite's quick mode: the first "
                    "states of the full mode's, at the same step and durations")
     p.add_argument("--task", type=name_list, action="append", metavar="TASKS",
-                   help="only these tasks: robot/condition, robot/* or */condition")
+                   help="only these tasks: robot/condition, robot/* (every task of the "
+                   "robot: scored, margin, ladder rungs), */condition, robot/ladder:NAME@*")
     p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
                    "together (same suite version) into --out; nothing is simulated")
     p.add_argument("--workers", type=positive_int, help="local worker processes (default: one "
