@@ -393,8 +393,21 @@ def _cases() -> list:
         (["--out", "{ws}/s1", "--threads", "-1"], "'-1'"),
         (["--out", "{ws}/s1", "--x0-grid", "-1:1", "--count", "0"], "count"),
         (["--out", "{run}"], "{run}"),
+        # a shipped spec by its checkout path, outside a checkout: the name is the hint
+        (["benchmarks/fixed_time_sweep.toml", "--out", "s1"], "fxst sweep fixed_time_sweep"),
+        (["fixed_time", "--out", "s1"], "fixed_time_sweep"),
     ]:
         add(["sweep", *argv], needle)
+
+    # fxst check: a name that is neither a file nor a robot; a checkout path elsewhere
+    add(["check", "nonesuch"], "'nonesuch'")
+    add(["check", "robots/two_link/two_link.urdf"], "fxst check two_link")
+
+    # fxst bench --gains-dir: refused before bench.json or runs.parquet are written
+    for gains, needle in (("{ws}/a_file.txt", "--gains-dir '{ws}/a_file.txt' is a file"),
+                          ("{ws}/a_file.txt/sub", "--gains-dir '{ws}/a_file.txt/sub'"),
+                          ("", "--gains-dir ''")):
+        add(["bench", "--out", "b1", "--tuned", "1", "--gains-dir", gains], needle)
     return cases
 
 

@@ -391,3 +391,103 @@ def test_tune_help_lists_the_objectives(capsys):
     out = capsys.readouterr().out
     assert "|".join(OBJECTIVES) in out
     assert all(name in out for name in OBJECTIVES)
+
+
+# --- sweeps: format on resume, shipped specs, the size warning; fxst check by name ------------
+
+TINY_SWEEP = ["--duration", "0.02", "--dt", "2e-4", "--controller", "fixtc", "--x0-uniform",
+              "-1:1,-1:1", "--count", "2", "--no-progress", "--no-plot"]
+
+
+def test_sweep_of_another_format_is_refused_then_forced(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert main(["sweep", *TINY_SWEEP, "--out", str(out), "--workers", "1"]) == 0
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["format"] == 1
+    (out / "sweep.json").write_text(json.dumps({**meta, "format": 0}))
+    (out / "notes.txt").write_text("mine\n")
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "runs.parquet").iterdir()}
+    capsys.readouterr()
+    assert main(["sweep", *TINY_SWEEP, "--out", str(out), "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "format 0, not format 1" in err and "--force" in err, err
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "runs.parquet").iterdir()} == before
+    # --force with bad input: still refused, nothing removed
+    assert main(["sweep", *TINY_SWEEP, "--out", str(out), "--force", "--controller",
+                 "nope"]) == 2
+    assert json.loads((out / "sweep.json").read_text())["format"] == 0
+    capsys.readouterr()
+    # a file that is not the sweep's: --force removes nothing and says why
+    assert main(["sweep", *TINY_SWEEP, "--out", str(out), "--workers", "1", "--force"]) == 2
+    assert "notes.txt" in capsys.readouterr().err
+    assert json.loads((out / "sweep.json").read_text())["format"] == 0
+    (out / "notes.txt").unlink()
+    assert main(["sweep", *TINY_SWEEP, "--out", str(out), "--workers", "1", "--force"]) == 0
+    cap = capsys.readouterr()
+    assert "removed the sweep of another format" in cap.err
+    assert "2 runs (0 from before, 2 now)" in cap.out  # computed afresh
+    assert json.loads((out / "sweep.json").read_text())["format"] == 1
+    # a sweep.json without a format (before formats): refused the same way
+    meta = json.loads((out / "sweep.json").read_text())
+    del meta["format"]
+    (out / "sweep.json").write_text(json.dumps(meta))
+    assert main(["sweep", *TINY_SWEEP, "--out", str(out), "--workers", "1"]) == 2
+    assert "format ?, not format 1" in capsys.readouterr().err
+    # --force leaves a sweep of this format alone: it is resumed (nothing recomputed)
+    meta["format"] = 1
+    (out / "sweep.json").write_text(json.dumps(meta))
+    assert main(["sweep", *TINY_SWEEP, "--out", str(out), "--workers", "1", "--force"]) == 0
+    assert "2 runs (2 from before, 0 now)" in capsys.readouterr().out
+
+
+def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monkeypatch):
+    """`fxst sweep fixed_time_sweep` from a folder that is not a checkout reads the shipped
+    spec (the checkout's benchmarks/ file, or the wheel's copy), and announces its 2000 runs
+    with an estimate before starting (the engine replaced: nothing is simulated here)."""
+    from pathlib import Path
+
+    import tomllib
+
+    import fxst.sweep.runner
+    from fxst.sweep.spec import SHIPPED_SPECS, load_spec, spec_path
+
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.chdir(tmp_path)
+    assert spec_path("fixed_time_sweep").read_text() == \
+        (root / "benchmarks" / "fixed_time_sweep.toml").read_text()
+    assert load_spec("fixed_time_sweep.toml") == load_spec("fixed_time_sweep")
+    # the wheel ships every named spec where specs_dir() looks for it
+    include = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["hatch"]["build"][
+        "targets"]["wheel"]["force-include"]
+    for name in SHIPPED_SPECS:
+        assert include[f"benchmarks/{name}.toml"] == f"fxst/_specs/{name}.toml"
+    seen = {}
+
+    def fake_run_sweep(spec, out, **kw):
+        seen["spec"] = spec
+
+        class Outcome:
+            ok = True
+        return Outcome()
+
+    monkeypatch.setattr(fxst.sweep.runner, "run_sweep", fake_run_sweep)
+    assert main(["sweep", "fixed_time_sweep", "--out", "ft", "--workers", "2"]) == 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("warning: this sweep is 2000 runs x "
+                                                          "5 s (1e+08 plant steps)"), err
+    assert "roughly 2 min on 2 core(s)" in err  # 1e8 steps x 2 us / 2 cores = 100 s
+    assert seen["spec"] == load_spec(root / "benchmarks" / "fixed_time_sweep.toml")
+    assert main(["sweep", "fixed_time_sweep", "--out", "ft", "--duration", "0.01"]) == 0
+    assert capsys.readouterr().err == ""  # a short sweep: no warning
+    assert not (tmp_path / "ft").exists()  # nothing written before the engine
+
+
+def test_check_takes_a_robot_name(capsys, monkeypatch, tmp_path):
+    from fxst.robot import robots_dir
+
+    monkeypatch.chdir(tmp_path)  # not a checkout: robots/ is not here
+    assert main(["check", "two_link"]) == 0
+    out = capsys.readouterr().out
+    assert f"{robots_dir() / 'two_link' / 'two_link.urdf'}: 0 error(s)" in out
+    assert "fxst can drive it" in out

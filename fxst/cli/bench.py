@@ -9,7 +9,7 @@ from pathlib import Path
 from fxst.cli.common import RUN_TIMEOUT_HELP, gain_pair, name_list, positive_int, run_timeout
 from fxst.timeout import RUN_TIMEOUT_S
 
-__all__ = ["add_parser", "bench_command"]
+__all__ = ["add_parser", "bench_command", "check_gains_dir"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -123,7 +123,37 @@ def _tuned_options(args: argparse.Namespace) -> dict:
             raise BenchError(f"--range {name}={text}: name the controller and the gain, "
                              "CTRL.GAIN=LOW:HIGH[:log|lin] (e.g. pid.kp=10:1e5)")
         ranges.setdefault(ctrl, {})[gain] = parse_range(gain, text, None)
+    if args.gains_dir is not None:
+        check_gains_dir(args.gains_dir)
     return {"tuned": args.tuned, "gains_dir": args.gains_dir, "ranges": ranges}
+
+
+def check_gains_dir(path: str) -> None:
+    """Refuse (BenchError naming ``--gains-dir``) a gains folder that is a file, lies under a
+    file, or cannot be created; nothing is written."""
+    import os
+
+    from fxst.bench.suite import BenchError
+
+    p = Path(path)
+    if not path:
+        raise BenchError("--gains-dir '' is empty; give a folder (DIR/<controller>/<robot>.json)"
+                         " or leave it out (default OUT/gains)")
+    if p.exists() and not p.is_dir():
+        raise BenchError(f"--gains-dir {path!r} is a file, not a folder; give a folder for the "
+                         "tuned gains (DIR/<controller>/<robot>.json) or leave it out (default "
+                         "OUT/gains)")
+    if p.is_dir():
+        return
+    above = p.absolute().parent
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        raise BenchError(f"--gains-dir {path!r} cannot be created: {str(above)!r} is a file, "
+                         "not a folder")
+    if not os.access(above, os.W_OK | os.X_OK):
+        raise BenchError(f"--gains-dir {path!r} cannot be created: {str(above)!r} is not "
+                         "writable")
 
 
 def bench_command(args: argparse.Namespace) -> int:

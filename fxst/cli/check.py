@@ -1,4 +1,5 @@
-"""``fxst check URDF``: check a URDF file before simulating it (see :mod:`fxst.urdf_check`).
+"""``fxst check URDF``: check a URDF file before simulating it (see :mod:`fxst.urdf_check`);
+``fxst check NAME`` checks the URDF of a robot of the catalogue (``fxst check two_link``).
 
 One line per finding, ``error`` / ``warning`` / ``info``, then a summary. Exit status 0 when fxst
 can drive the arm, 1 when it cannot, 2 for a file that is not there or is not a URDF.
@@ -7,8 +8,9 @@ can drive the arm, 1 when it cannot, 2 for a file that is not there or is not a 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
-__all__ = ["add_parser", "check_command"]
+__all__ = ["add_parser", "check_command", "urdf_of"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -19,18 +21,57 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "Pinocchio: missing meshes, joints without limits, links with a bad mass "
                        "or inertia, mimic and floating joints. Exit status 0: fxst can drive it; "
                        "1: it cannot; 2: not a file or not a URDF.")
-    p.add_argument("urdf", metavar="URDF", help="the URDF file")
+    p.add_argument("urdf", metavar="URDF", help="the URDF file, or the name of a robot of "
+                   "the catalogue (fxst robots: two_link, ur5, ...) to check its URDF")
     p.add_argument("--package-dir", action="append", default=None, metavar="DIR",
                    help="folder for package:// meshes (repeatable; the URDF's folder is "
                    "searched after them)")
     p.set_defaults(func=check_command)
 
 
+def urdf_of(name_or_path: str) -> tuple[Path, tuple[str, ...]]:
+    """The URDF file ``fxst check`` reads and the package folders it adds: an existing path as
+    it is (no folder added); a catalogue name (:func:`fxst.catalog.find_entry`) as the file
+    fxst loads for it (fxst's ``robots/``, shipped in the wheel, or example-robot-data's, with
+    its share folder); anything else as given (check_urdf says it is not there).
+
+    Raises:
+        RobotError: an example-robot-data name without example-robot-data installed; a path
+            that is not there and names a robot of the catalogue (the name is the hint), or a
+            bare word that is neither a file nor a name.
+    """
+    from fxst.catalog import ERD, erd_share, find_entry
+    from fxst.errors import RobotError
+    from fxst.robot import robots_dir
+
+    p = Path(name_or_path)
+    entry = None if p.exists() else find_entry(name_or_path)
+    if entry is None:
+        if not p.exists() and find_entry(p.stem) is not None:  # robots/two_link/two_link.urdf
+            raise RobotError(f"URDF file not found: {name_or_path!r}; fxst ships it: fxst "
+                             f"check {p.stem}")
+        if not p.exists() and len(p.parts) == 1 and p.suffix.lower() != ".urdf":
+            from fxst.catalog import catalogue
+
+            raise RobotError(f"no URDF file or robot named {name_or_path!r}; give a .urdf "
+                             "file or a robot of the catalogue: "
+                             f"{', '.join(e.name for e in catalogue())}")
+        return p, ()
+    if entry.source == "fxst":
+        return robots_dir() / entry.urdf, ()
+    share = erd_share()
+    if share is None:
+        raise RobotError(f"robot {name_or_path!r} comes from {ERD}, which is not installed "
+                         f"(pip install '{ERD}>=6'); or give the path of a URDF file")
+    return share / ERD / "robots" / entry.urdf, (str(share),)
+
+
 def check_command(args: argparse.Namespace) -> int:
     """Print the findings of :func:`fxst.urdf_check.check_urdf`; 0 if loadable, else 1."""
     from fxst.urdf_check import check_urdf  # Pinocchio and yourdfpy: only when checking
 
-    report = check_urdf(args.urdf, package_dirs=tuple(args.package_dir or ()))
+    urdf, dirs = urdf_of(args.urdf)
+    report = check_urdf(urdf, package_dirs=tuple(args.package_dir or ()) + dirs)
     for f in report.findings:
         print(f"{f.severity}: {f.message}")
     verdict = "fxst can drive it" if report.loadable else "fxst cannot drive it"

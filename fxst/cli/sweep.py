@@ -1,6 +1,7 @@
 """``fxst sweep``: many runs from a TOML spec or flags, into a resumable Parquet dataset.
 
     fxst sweep sweep.toml --out results/ic-sweep
+    fxst sweep fixed_time_sweep --out results/fixed-time      # a spec shipped with fxst
     fxst sweep --controller fixtc,finitetc --x0-uniform -2:2,-2.5:2.5 --count 1000 --seed 0 \\
         --out results/ic-sweep
 
@@ -31,7 +32,7 @@ from fxst.cli.common import (
 from fxst.errors import UsageError
 from fxst.timeout import RUN_TIMEOUT_S
 
-__all__ = ["add_parser", "spec_from_args"]
+__all__ = ["add_parser", "spec_from_args", "size_note", "RUN_STEP_S", "LONG_SWEEP_S"]
 
 
 def _ranges(text: str) -> tuple[list[float], list[float]]:
@@ -86,7 +87,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "0 every run ok, 1 some runs failed, 2 bad input.")
     # values such as -2:2,-2.5:2.5 start with "-digit": arguments, not options (as in 3.13)
     p._negative_number_matcher = re.compile(r"^-\.?\d")
-    p.add_argument("spec", nargs="?", metavar="SPEC.toml", help="sweep spec (TOML)")
+    p.add_argument("spec", nargs="?", metavar="SPEC.toml", help="sweep spec: a TOML file, or "
+                   "the name of a spec shipped with fxst (fixed_time_sweep)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder")
     g = p.add_argument_group("axes (comma-separated lists are axes)")
     g.add_argument("--duration", type=positive_float, help="simulated time, s (default 5)")
@@ -140,6 +142,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                                 "on --dask"))
     e.add_argument("--no-progress", action="store_true", help="no progress bar")
     e.add_argument("--no-plot", action="store_true", help="do not write convergence.png")
+    e.add_argument("--force", action="store_true", help="start afresh a folder holding a "
+                   "sweep of another format (an older fxst): its rows are removed")
     p.set_defaults(func=sweep_command)
 
 
@@ -217,14 +221,54 @@ def spec_from_args(args: argparse.Namespace):  # -> SweepSpec
     return SweepSpec.from_dict(d)
 
 
+#: the estimate's cost of one plant step of one run on one core, s: the 2-link arm's in a
+#: batch (docs/sweeps.md "Speed"); larger arms cost more
+RUN_STEP_S = 2e-6
+#: a sweep estimated longer than this (s) is announced before it starts
+LONG_SWEEP_S = 60.0
+
+
+def size_note(spec: Any, cores: int) -> tuple[int, float, str]:
+    """The runs of ``spec`` (a :class:`fxst.sweep.spec.SweepSpec`), a rough estimate of its
+    wall time (s) on ``cores`` cores at :data:`RUN_STEP_S` per run-step, and one line saying
+    both (and the plant steps, simulated time per run)."""
+    from fxst.sweep.spec import count_runs
+
+    n_runs, _ = count_runs(spec)
+    steps = sum(spec.duration_s / dt for dt in spec.dt_s) / len(spec.dt_s)  # per run
+    wall = n_runs * steps * RUN_STEP_S / max(1, cores)
+    when = f"{wall / 3600:.1f} h" if wall >= 5400 else f"{wall / 60:.0f} min" \
+        if wall >= 90 else f"{wall:.0f} s"
+    line = (f"this sweep is {n_runs} runs x {spec.duration_s:g} s ({n_runs * steps:.3g} plant "
+            f"steps): roughly {when} on {cores} core(s) (~{RUN_STEP_S * 1e6:g} us per step of "
+            "the 2-link arm; larger arms take longer); Ctrl-C stops it, the same command "
+            "resumes it")
+    return n_runs, wall, line
+
+
 def sweep_command(args: argparse.Namespace) -> int:
     """``fxst sweep``: 0 when every run is ok, 1 when some failed (bad input raises)."""
+    import sys
+
     from fxst.sweep.runner import run_sweep
+    from fxst.sweep.spec import plan
+    from fxst.sweep.store import SweepDir, start_afresh
+    from fxst.threads import available_cores
 
     spec = spec_from_args(args)
     for name in ("workers", "threads", "dask_workers"):
         if getattr(args, name) is not None and getattr(args, name) < 1:
             raise UsageError(f"--{name.replace('_', '-')} {getattr(args, name)} must be >= 1")
+
+    runs = plan(spec)  # bad input is refused before anything is removed or announced
+    if args.force and start_afresh(args.out):
+        print(f"--force: removed the sweep of another format in {args.out}", file=sys.stderr)
+    SweepDir.check(args.out, runs)  # a folder that cannot be resumed: refused before the note
+    del runs  # run_sweep plans it again: one plan in memory at a time
+    cores = 1 if args.dask else min(available_cores(), args.workers or available_cores())
+    _, wall, line = size_note(spec, cores)
+    if wall >= LONG_SWEEP_S:  # on Dask: the time on one core, over the cluster's cores
+        print(f"warning: {line}", file=sys.stderr)
     outcome = run_sweep(spec, args.out, workers=args.workers, threads=args.threads,
                         dask=args.dask, dask_workers=args.dask_workers,
                         progress=not args.no_progress, plot=not args.no_plot,

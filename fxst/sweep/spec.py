@@ -77,7 +77,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["SweepError", "SweepSpec", "RunPoint", "Chunk", "Plan", "load_spec", "plan",
-           "count_runs", "MAX_RUNS"]
+           "count_runs", "MAX_RUNS", "SHIPPED_SPECS", "specs_dir", "spec_path"]
 
 #: The most runs a sweep may have (see the module docstring).
 MAX_RUNS = 10 ** 6
@@ -311,9 +311,49 @@ class SweepSpec:
         return json.dumps(self.to_dict(), sort_keys=True)
 
 
+#: the sweep specs shipped with fxst, by name (``fxst sweep fixed_time_sweep``): the files
+#: ``benchmarks/NAME.toml`` of the repository, in a wheel ``fxst/_specs/NAME.toml``
+SHIPPED_SPECS = ("fixed_time_sweep",)
+
+
+def specs_dir() -> Path:
+    """The folder of the shipped specs (:data:`SHIPPED_SPECS`): ``fxst/_specs`` in an installed
+    wheel, the repository's ``benchmarks/`` in a checkout or an editable install."""
+    from importlib import resources
+
+    shipped = Path(str(resources.files("fxst"))) / "_specs"
+    if shipped.is_dir():
+        return shipped
+    source = Path(__file__).resolve().parents[2] / "benchmarks"
+    if source.is_dir():
+        return source
+    raise SweepError(f"cannot find the shipped sweep specs (looked in {shipped} and {source})")
+
+
+def spec_path(name_or_path: str | Path) -> Path:
+    """The spec file ``name_or_path`` names: an existing path as it is, a shipped spec's name
+    (:data:`SHIPPED_SPECS`, with or without ``.toml``) as its file in :func:`specs_dir`.
+
+    Raises:
+        SweepError: neither a file nor a shipped name (the names listed).
+    """
+    p = Path(name_or_path)
+    if p.exists():
+        return p
+    stem = p.name.removesuffix(".toml")
+    if stem in SHIPPED_SPECS:
+        if len(p.parts) == 1:
+            return specs_dir() / f"{stem}.toml"
+        raise SweepError(f"sweep spec not found: {str(name_or_path)!r}; the shipped spec is "
+                         f"run by its name, from anywhere: fxst sweep {stem}")
+    raise SweepError(f"sweep spec not found: {str(name_or_path)!r}; give a TOML file or a "
+                     f"shipped spec: {', '.join(SHIPPED_SPECS)}")
+
+
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read a TOML spec file; a missing file or one that is not TOML is a :class:`SweepError`."""
-    p = Path(path)
+    """Read a TOML spec file, or a shipped spec by name (:func:`spec_path`); a missing file or
+    one that is not TOML is a :class:`SweepError`."""
+    p = spec_path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:

@@ -5,8 +5,10 @@ Layout of ``--out DIR``:
 - ``.lock``: an OS file lock (``fcntl.flock``) held for the whole sweep, its text the holder
   (pid, host, start time); a second sweep into the same folder is refused at once, naming the
   holder. The lock goes with its process (``kill -9`` included); the file stays;
-- ``sweep.json``: the canonical spec, the number of runs and chunks, the library versions;
-  written first, and compared on every rerun (a different spec is refused);
+- ``sweep.json``: its ``format`` (:data:`FORMAT`), the canonical spec, the number of runs and
+  chunks, the library versions; written first, and compared on every rerun (a different spec,
+  or another format, is refused; ``fxst sweep --force`` starts a folder of another format
+  afresh, :func:`start_afresh`);
 - ``runs.parquet/``: a Parquet dataset, one part ``chunk-NNNNNN.parquet`` per finished chunk,
   one row per run (read it whole with ``pandas.read_parquet(DIR / "runs.parquet")`` or
   :func:`read_runs`). A part is written to a hidden temporary name and renamed into place, so a
@@ -63,7 +65,8 @@ from fxst.sweep.batch import BatchResult
 from fxst.sweep.spec import Chunk, Plan
 
 __all__ = ["SweepDir", "SweepLock", "METRIC_COLUMNS", "METRIC_SCALARS", "metric_fields",
-           "schema", "chunk_table", "read_runs", "sweep_versions", "LOCK_NAME"]
+           "schema", "chunk_table", "read_runs", "sweep_versions", "LOCK_NAME", "FORMAT",
+           "other_format", "start_afresh"]
 
 FORMAT = 1
 TRAJECTORY_ARRAYS = ("q", "v", "e", "u")
@@ -323,6 +326,10 @@ class SweepDir:
             except (OSError, ValueError, KeyError, TypeError):
                 raise OutDirError(f"--out {str(path)!r} has a sweep.json that cannot be read; "
                                   "choose another folder") from None
+            if (was := other_format(old)) is not None:
+                raise OutDirError(f"--out {str(path)!r} holds a sweep of format {was}, not "
+                                  f"format {FORMAT} (this fxst's): its rows cannot be resumed; "
+                                  "use --force to start it afresh, or choose another folder")
             new_spec = json.loads(plan.spec.canonical_json())
             if old_spec != new_spec:
                 keys = sorted(k for k in set(old_spec) | set(new_spec)
@@ -468,6 +475,57 @@ class SweepDir:
         sink = pa.BufferOutputStream()
         pq.write_table(chunk_table(self.plan, chunk, result), sink, compression="zstd")
         self._write(self.part_path(chunk.chunk_id), sink.getvalue().to_pybytes())
+
+
+def other_format(meta: dict[str, Any]) -> str | None:
+    """None when the ``sweep.json`` content ``meta`` is of this fxst's :data:`FORMAT`, else
+    its format as printed (``"?"`` where it has none)."""
+    was = meta.get("format")
+    return None if was == FORMAT and not isinstance(was, bool) else \
+        ("?" if was is None else repr(was))
+
+
+def start_afresh(path: str | Path) -> bool:
+    """Remove the sweep of another :data:`FORMAT` held in the folder ``path`` (``--force``):
+    its ``sweep.json``, ``runs.parquet/``, ``trajectories/`` and ``convergence.png``, under its
+    lock; anything else in the folder is kept. False (nothing removed) when the folder holds no
+    sweep, or a sweep of this format (resumed as it is).
+
+    Raises:
+        OutDirError: another sweep holds the folder, or a file cannot be removed.
+    """
+    import shutil
+
+    p = Path(path)
+    meta = p / "sweep.json"
+    if not meta.is_file():
+        return False
+    try:
+        old = json.loads(meta.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False  # check() refuses it, naming the file
+    if not isinstance(old, dict) or other_format(old) is None:
+        return False
+    own = {"sweep.json", "runs.parquet", "trajectories", "convergence.png"}
+    others = sorted(c.name for c in p.iterdir()
+                    if c.name not in own and not _own_hidden(c.name))
+    if others:  # a sweep folder holds nothing else: refused before anything is removed
+        raise OutDirError(f"--out {str(path)!r} holds a sweep of another format and files that "
+                          f"are not a sweep's ({', '.join(others[:3])}); --force removes only "
+                          "a sweep: choose another folder, or move them out")
+    lock = SweepLock.acquire(p)
+    try:
+        for name in ("runs.parquet", "trajectories"):
+            if (p / name).is_dir():
+                shutil.rmtree(p / name)
+        for name in ("convergence.png", "sweep.json"):
+            (p / name).unlink(missing_ok=True)
+    except OSError as exc:
+        raise OutDirError(f"--force: cannot remove the old sweep in {str(path)!r}: "
+                          f"{exc.strerror or exc}") from None
+    finally:
+        lock.release()
+    return True
 
 
 def _remove_empty(folder: Path) -> None:
