@@ -491,3 +491,94 @@ def test_check_takes_a_robot_name(capsys, monkeypatch, tmp_path):
     out = capsys.readouterr().out
     assert f"{robots_dir() / 'two_link' / 'two_link.urdf'}: 0 error(s)" in out
     assert "fxst can drive it" in out
+
+
+# --- fxst run: the plant in the header; the URDF's torque limits by default -------------------
+
+def test_run_clips_at_urdf_limits_by_default_and_says_so(tmp_path, capsys):
+    """ur5 (URDF limits 150/28 N·m): clipped by default, its peaks at the limits; --no-saturate
+    gives the unlimited run (peaks of 1e4 N·m); a rerun of its config.json keeps the choice."""
+    limits = [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
+    code, out, _ = run_cli(capsys, "run", "--robot", "ur5", "--duration", "0.05", "--out",
+                           str(tmp_path / "ur5"))
+    assert code == 0
+    assert "torque: clipped at the URDF effort limits (150, 150, 150, 28, 28, 28 N·m; the " \
+        "default" in out, out
+    cfg = json.loads((tmp_path / "ur5" / "config.json").read_text())["scenario"]
+    assert cfg["saturate"] is True
+    peak = json.loads((tmp_path / "ur5" / "metrics.json").read_text())["peak_torque_Nm"]
+    assert all(p <= lim for p, lim in zip(peak, limits, strict=True)), peak
+    code, out, _ = run_cli(capsys, "run", "--robot", "ur5", "--duration", "0.05", "--json",
+                           "--no-saturate")
+    assert code == 0 and max(json.loads(out)["peak_torque_Nm"]) > 1e3
+    code, out, _ = run_cli(capsys, "run", "--config", str(tmp_path / "ur5"), "--duration",
+                           "0.05")
+    assert code == 0 and "torque: clipped" in out
+    code, out, _ = run_cli(capsys, "run", "--config", str(tmp_path / "ur5"), "--duration",
+                           "0.05", "--no-saturate", "--out", str(tmp_path / "free"))
+    assert "torque: not limited (--no-saturate" in out
+    assert json.loads((tmp_path / "free" / "config.json").read_text())["scenario"][
+        "saturate"] is False
+    # a config of the unlimited run reruns unlimited (the file decides, not the default)
+    code, out, _ = run_cli(capsys, "run", "--config", str(tmp_path / "free"), "--json")
+    assert code == 0 and max(json.loads(out)["peak_torque_Nm"]) > 1e3
+
+
+def test_paper_arm_keeps_the_unlimited_regime_and_python_defaults_do_not_move(capsys):
+    from fxst import Scenario
+    from fxst.catalog import load_robot
+    from fxst.cli.run import saturates_by_default
+    from fxst.robot import robots_dir
+
+    code, out, _ = run_cli(capsys, "run", "--duration", "0.01")
+    assert code == 0
+    assert "torque: not limited (the paper's unlimited regime; --saturate clips at the URDF's " \
+        "600, 100 N·m)" in out, out
+    code, out, _ = run_cli(capsys, "run", "--duration", "0.01", "--saturate")
+    assert "torque: clipped at the URDF effort limits (600, 100 N·m; --saturate)" in out
+    path = str(robots_dir() / "two_link" / "two_link.urdf")
+    code, out, _ = run_cli(capsys, "run", "--duration", "0.01", "--robot", path)
+    assert code == 0 and "the paper's unlimited regime" in out
+    assert not saturates_by_default(load_robot("two_link"))
+    assert saturates_by_default(load_robot("panda"))
+    assert not saturates_by_default(load_robot("double_pendulum"))  # no limits in its URDF
+    assert Scenario().saturate is False and Scenario(robot="ur5").saturate is False
+
+
+def test_run_header_names_the_plant(capsys):
+    code, out, _ = run_cli(capsys, "run", "--robot", "ur5", "--duration", "0.01", "--friction",
+                           "1,1", "--payload", "2", "--delay", "2", "--actuator-bandwidth",
+                           "200", "--q-noise", "1e-4", "--no-disturbance")
+    assert code == 0
+    plant = next(ln for ln in out.splitlines() if ln.startswith("plant: "))
+    for part in ("Pinocchio ABA, RK4", "perturbation sinusoidal", "no disturbance",
+                 "friction 1,1", "payload 2 kg at the end-effector", "actuator delay 2 tick(s)",
+                 "actuator lag 200 Hz", "sensors: q noise 0.0001 rad (seed 0)"):
+        assert part in plant, (part, plant)
+    code, out, _ = run_cli(capsys, "run", "--duration", "0.01", "--no-perturbation")
+    plant = next(ln for ln in out.splitlines() if ln.startswith("plant: "))
+    assert "no perturbation (the nominal model)" in plant and "disturbance table1" in plant
+    assert "no friction, armature, payload, actuator delay or lag" in plant
+    assert "sensors: the true state" in plant
+
+
+def test_run_with_a_mujoco_plant_says_so(capsys):
+    pytest.importorskip("mujoco")
+    code, out, _ = run_cli(capsys, "run", "--duration", "0.01", "--plant", "mujoco-native",
+                           "--friction", "1,1")
+    assert code == 0 and "plant: MuJoCo's own integrator" in out, out
+
+
+def test_default_saturation_loads_the_robot_once(monkeypatch, capsys):
+    import fxst.catalog
+
+    calls = {"load": 0}
+    load = fxst.catalog.load
+
+    def counted_load(*a, **k):
+        calls["load"] += 1
+        return load(*a, **k)
+
+    monkeypatch.setattr(fxst.catalog, "load", counted_load)
+    assert main(["run", "--robot", "ur5", "--duration", "0.01"]) == 0
+    assert calls["load"] == 1 and "torque: clipped" in capsys.readouterr().out

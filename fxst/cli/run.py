@@ -29,12 +29,13 @@ from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
 from fxst.robot import Robot
 from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
-from fxst.scenario import PLANTS, Scenario, resolve, robot_defaults
+from fxst.scenario import PLANTS, ResolvedRun, Scenario, resolve, robot_defaults
 from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
 from fxst.timeout import RunTimeout, time_limit
 
-__all__ = ["add_parser", "scenario_from_args", "print_metrics"]
+__all__ = ["add_parser", "scenario_from_args", "print_metrics", "plant_lines",
+           "saturates_by_default", "effort_limits_Nm", "PAPER_ARM"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -92,8 +93,13 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ref-frequency", type=float_list, metavar="W",
                    help="reference sinusoid frequency(ies), rad/s: one value or one per joint")
     p.add_argument("--no-disturbance", action="store_true", help="d(t) = 0")
-    p.add_argument("--saturate", action="store_true", default=None,
-                   help="clip the torque at the URDF effort limits (time saturated is reported)")
+    sat = p.add_mutually_exclusive_group()
+    sat.add_argument("--saturate", action="store_true", default=None,
+                     help="clip the torque at the URDF effort limits (time saturated is "
+                     "reported); the default for an arm whose URDF has them, except the "
+                     "paper's two_link (the paper's unlimited regime)")
+    sat.add_argument("--no-saturate", dest="saturate", action="store_false", default=None,
+                     help="no torque limit, whatever the URDF says")
     p.add_argument("--encoder-counts", type=int, metavar="COUNTS",
                    help="the controller sees q quantised to 2π/COUNTS rad (e.g. 65536)")
     p.add_argument("--q-noise", type=positive_float, metavar="RAD",
@@ -136,16 +142,19 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
     needed it loaded (else ``None``: :func:`fxst.scenario.resolve` loads it)."""
     s = read_config(args.config) if args.config is not None else Scenario()
     changes: dict = {}
+    new_robot = args.config is None  # the saturation default applies to a robot not from --config
     if args.robot is not None:
         robot_arg = args.robot
         if find_entry(robot_arg) is None and Path(robot_arg).is_file():
             robot_arg = str(Path(robot_arg).resolve())  # config.json reruns from anywhere
         changes["robot"] = robot_arg
+        new_robot = new_robot or robot_arg != s.robot
         if args.config is None or robot_arg != s.robot:
             changes.update(x0=None, v0=None, reference=None, perturbation=None,
                            disturbance=None, joints=None)
     if args.joints is not None:
         changes["joints"] = args.joints
+        new_robot = new_robot or args.joints != s.joints
         if args.config is not None and args.joints != s.joints:
             changes.update(x0=None, v0=None, reference=None, perturbation=None,
                            disturbance=None)
@@ -182,8 +191,8 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
     if args.dt is not None and args.control_period is None and args.config is not None \
             and s.control_period_s in (None, s.dt_s):
         changes["control_period_s"] = None  # the file's period was its step: follow --dt
-    if args.saturate:
-        changes["saturate"] = True
+    if args.saturate is not None:
+        changes["saturate"] = args.saturate
     for opt, field in (("friction", "friction"), ("friction_smoothing", "friction_v_smooth_rad_s"),
                        ("armature", "armature"), ("delay", "actuator_delay_ticks"),
                        ("actuator_bandwidth", "actuator_bandwidth_hz"), ("plant", "plant"),
@@ -220,11 +229,100 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
                 sys.stderr.write(f"fxst run: warning: {msg}\n")
     if robot is not None and args.no_disturbance:
         s = s.replace(disturbance=zero_disturbance(robot.nv))
+    if args.saturate is None and new_robot and not _paper_arm_name(s.robot):
+        robot = robot or load_robot(s.robot, s.package_dirs, s.joints)
+        s = s.replace(saturate=saturates_by_default(robot))
     return s, robot
 
 
-def print_metrics(result: RunResult, file=None) -> None:
-    """A short table of the metrics, one row per joint (to ``file``, default stdout)."""
+#: the paper's arm: no torque limit unless asked (its URDF's limits are fxst's, not the paper's)
+PAPER_ARM = "two_link"
+
+
+def _paper_arm_name(robot: str) -> bool:
+    """``robot`` (a Scenario's) names the paper's arm, by name or by its URDF's path."""
+    if robot == PAPER_ARM:
+        return True
+    from fxst.robot import robots_dir
+
+    paper = robots_dir() / PAPER_ARM / f"{PAPER_ARM}.urdf"
+    return Path(robot).suffix == ".urdf" and Path(robot).resolve() == paper.resolve()
+
+
+def effort_limits_Nm(robot: Robot) -> np.ndarray:
+    """The URDF effort limits of ``robot``'s driven joints, N·m, ``(nv,)``: inf where the URDF
+    sets none (a limit ≤ 0 or not finite, as :class:`fxst.actuator.Saturation` reads it)."""
+    lim = np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv]
+    return np.where(np.isfinite(lim) & (lim > 0), lim, np.inf)
+
+
+def saturates_by_default(robot: Robot) -> bool:
+    """``fxst run``'s default for ``--saturate``: clip where the URDF has effort limits (on any
+    driven joint), as ``fxst bench`` does; never for the paper's arm (its unlimited regime)."""
+    if robot.name == PAPER_ARM or _paper_arm_name(str(robot.urdf_path)):
+        return False
+    return bool(np.isfinite(effort_limits_Nm(robot)).any())
+
+
+def plant_lines(run: ResolvedRun, *, saturate_given: bool | None) -> list[str]:
+    """What the run's plant and actuator are, for the header of ``fxst run``: the dynamics, the
+    perturbation and disturbance, the plant's own parts (friction, armature, payload, actuator
+    delay and lag, torque noise), the sensors, and the torque limit (with where it came from:
+    ``saturate_given`` the flag, None the default)."""
+    s, robot = run.scenario, run.robot
+    dyn = {"pinocchio": "Pinocchio ABA, RK4", "mujoco": "MuJoCo forward dynamics, RK4",
+           "mujoco-native": "MuJoCo's own integrator"}.get(s.plant, s.plant)
+    parts = [f"plant: {dyn}",
+             "no perturbation (the nominal model)" if run.perturbation.is_zero else
+             f"perturbation {run.perturbation.name}",
+             "no disturbance" if run.disturbance.is_zero else
+             f"disturbance {run.disturbance.name}"]
+    extra = []
+    if s.friction != "none":
+        extra.append(f"friction {s.friction}" + (" (known to the controller)"
+                                                 if s.nominal_friction else ""))
+    if s.armature != "none":
+        extra.append(f"armature {s.armature} kg·m²")
+    if s.payload is not None:
+        where = s.payload.frame or "the end-effector"
+        extra.append(f"payload {s.payload.mass_kg:g} kg at {where}")
+    if s.actuator_delay_ticks:
+        extra.append(f"actuator delay {s.actuator_delay_ticks} tick(s)")
+    if s.actuator_bandwidth_hz is not None and np.isfinite(s.actuator_bandwidth_hz):
+        extra.append(f"actuator lag {s.actuator_bandwidth_hz:g} Hz")
+    if s.torque_noise is not None:
+        extra.append(f"torque noise σ_m {s.torque_noise.multiplicative:g}, "
+                     f"{s.torque_noise.additive_Nm:g} N·m")
+    parts += extra or ["no friction, armature, payload, actuator delay or lag"]
+    sen = s.sensors
+    if sen is None or (not sen.encoder_counts_per_rev and not sen.q_noise_rad
+                       and not sen.v_noise_rad_s):
+        parts.append("sensors: the true state")
+    else:
+        bits = [f"{sen.encoder_counts_per_rev} counts/rev"] if sen.encoder_counts_per_rev else []
+        bits += [f"q noise {sen.q_noise_rad:g} rad"] if sen.q_noise_rad else []
+        bits += [f"v noise {sen.v_noise_rad_s:g} rad/s"] if sen.v_noise_rad_s else []
+        parts.append(f"sensors: {', '.join(bits)} (seed {sen.seed})")
+    lim = effort_limits_Nm(robot)
+    text = ", ".join(f"{x:g}" for x in lim)
+    why = "--saturate" if saturate_given else "the default where the URDF has them; " \
+        "--no-saturate for none"
+    if s.saturate:
+        torque = f"torque: clipped at the URDF effort limits ({text} N·m; {why})"
+    elif not np.isfinite(lim).any():
+        torque = "torque: not limited (the URDF sets no effort limit)"
+    elif saturate_given is False:
+        torque = f"torque: not limited (--no-saturate; the URDF's limits: {text} N·m)"
+    else:
+        paper = robot.name == PAPER_ARM or _paper_arm_name(str(robot.urdf_path))
+        why = "the paper's unlimited regime" if paper else "as the --config file says"
+        torque = f"torque: not limited ({why}; --saturate clips at the URDF's {text} N·m)"
+    return [" · ".join(parts), torque]
+
+
+def print_metrics(result: RunResult, file=None, plant: list[str] | None = None) -> None:
+    """A short table of the metrics, one row per joint (to ``file``, default stdout), after a
+    header: the run, then the ``plant`` lines (:func:`plant_lines`) when given."""
     from tabulate import tabulate  # only when printing a table (~20 ms)
 
     file = file if file is not None else sys.stdout  # looked up now: stdout may be replaced
@@ -238,6 +336,8 @@ def print_metrics(result: RunResult, file=None) -> None:
                  "", "", "", ""])
     print(f"{s.robot} · {s.controller} · {s.duration_s:g} s · dt {s.dt_s:g} s · control "
           f"period {s.control_period_s:g} s · wall {result.wall_time_s:.2f} s", file=file)
+    for line in plant or ():
+        print(line, file=file)
     print(tabulate(rows, headers=["joint", f"conv. time (s, tol {m.convergence_tol_rad:g} rad)",
                                   f"accuracy (rad, last {m.accuracy_window_fraction:.0%})",
                                   "IAE ∫|e|dt (rad·s)", "RMSE (rad)", "max |e| (rad)",
@@ -313,7 +413,7 @@ def run_command(args: argparse.Namespace) -> int:
         if robot.locked_joints:
             print(f"{robot.name}: {robot.nv} driven joints; locked at home: "
                   f"{', '.join(robot.locked_joints)}")
-        print_metrics(result)
+        print_metrics(result, plant=plant_lines(run, saturate_given=args.saturate))
     if out is not None:
         print(f"wrote {out}/trajectory.npz, metrics.json, config.json")
     if args.view:
