@@ -31,7 +31,9 @@ sums: Σ|u|'s 9.5e-3 is the tightest, 2e-2 bounds it). The same machine stays bi
 is tested elsewhere (single = batch column, rerun, resume, Dask, replay).
 
 ``test_golden_on_another_simd_path`` reruns the cases in a subprocess with numpy held to its
-baseline SIMD kernels — another machine's arithmetic, on this one — and checks they hold too.
+baseline SIMD kernels — another machine's arithmetic where this CPU has wider kernels — and
+checks they hold too. It reads no CPU feature and passes whether or not that changes any bit
+(on a CPU with no wider kernel it is the same run again).
 """
 
 from __future__ import annotations
@@ -52,8 +54,19 @@ import make_golden  # noqa: E402
 
 #: the golden cases' control period (s): the scenarios' default dt, control period = dt
 CONTROL_PERIOD_S = 1e-4
-#: numpy's SIMD dispatch limited to the x86-64 baseline (no AVX2/AVX-512 kernels)
-BASELINE_SIMD = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL"}
+
+
+def baseline_simd() -> dict[str, str]:
+    """The environment that holds numpy to its baseline SIMD kernels: every target this numpy
+    build dispatches to (``__cpu_dispatch__``, a property of the build, not of the CPU) named
+    in ``NPY_DISABLE_CPU_FEATURES``. Never a baseline feature (numpy refuses to import then);
+    empty where the build dispatches nothing. On a CPU without those targets it changes no
+    bit — the test using it must pass either way."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__
+    except ImportError:  # numpy < 2
+        from numpy.core._multiarray_umath import __cpu_dispatch__
+    return {"NPY_DISABLE_CPU_FEATURES": " ".join(__cpu_dispatch__)} if __cpu_dispatch__ else {}
 
 
 def as_list(x):
@@ -103,7 +116,7 @@ def test_batch_matches_golden(golden):
 def test_golden_on_another_simd_path(golden):
     proc = subprocess.run([sys.executable, str(GOLDEN / "make_golden.py"), "--print"],
                           capture_output=True, text=True, timeout=600,
-                          env={**os.environ, **BASELINE_SIMD})
+                          env={**os.environ, **baseline_simd()})
     assert proc.returncode == 0, proc.stderr
     got = json.loads(proc.stdout)
     check_all(got, golden)

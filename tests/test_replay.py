@@ -99,37 +99,65 @@ def test_replay_reports_one_ulp_as_within_tolerance(tmp_path, sweep_dir, capsys)
     assert 0 < r.max_relative_difference < 1e-15
 
 
-#: numpy's SIMD paths beyond SSE4 (group names of numpy >= 2.4, single names of older ones)
-WIDE_SIMD = ("X86_V3", "X86_V4", "AVX512F", "AVX512CD", "AVX512_SKX", "AVX512_CLX", "AVX512_CNL",
-             "AVX512_ICL", "AVX2", "FMA3")
+def _moved(tmp_path, sweep_dir, rid, changes):
+    """A copy of ``sweep_dir`` whose row ``rid`` has ``changes[column](value, row)`` in place
+    of each named column (``row``: that row's stored values, a dict) — the numbers another
+    machine would have written, moved by a known amount."""
+    import shutil
+
+    d = tmp_path / "moved"
+    shutil.copytree(sweep_dir, d)
+    for part in sorted((d / "runs.parquet").glob("chunk-*.parquet")):
+        table = pq.read_table(part)
+        ids = table.column("run_id").to_pylist()
+        if rid not in ids:
+            continue
+        i = ids.index(rid)
+        row = {name: table.column(name)[i].as_py() for name in table.column_names}
+        for col, change in changes.items():
+            values = table.column(col).to_numpy().copy()
+            values[i] = change(values[i], row)
+            k = table.schema.get_field_index(col)
+            table = table.set_column(k, table.schema.field(k), pa.array(values))
+        pq.write_table(table, part)
+    return d
 
 
-def _wide_simd() -> str:
-    """The features of :data:`WIDE_SIMD` this numpy has found on this CPU (space-separated)."""
-    try:
-        from numpy._core._multiarray_umath import __cpu_features__
-    except ImportError:  # numpy < 2
-        from numpy.core._multiarray_umath import __cpu_features__
-    return " ".join(f for f in WIDE_SIMD if __cpu_features__.get(f))
+def _total(row, base):
+    return sum(abs(v) for k, v in row.items() if k.startswith(f"{base}_j") and v is not None)
 
 
-@pytest.mark.skipif(not _wide_simd(), reason="needs an x86-64 CPU with AVX2 to fake another one")
-def test_replay_of_a_folder_from_another_machine_is_within_tolerance(sweep_dir):
-    """"Another machine" faked here: numpy without its AVX2/AVX-512 paths sums and multiplies
-    otherwise, the FixTC run's energies move by ~4e-11 relative. The replay says so and passes
-    (exit 0), where a bit-for-bit check would fail for no physical reason."""
-    import os
-    import subprocess
-    import sys
-
+def test_replay_of_a_folder_from_another_machine_is_within_tolerance(tmp_path, sweep_dir,
+                                                                     capsys):
+    """"Another machine" faked by moving the stored numbers of a FixTC row by known amounts:
+    each within its rule (fxst.tolerance: a torque integral by 1 % of the run's total, half
+    the 2 % bound; an accuracy by 5e-9 rad, half the 1e-8 floor; a peak torque by 5e-7
+    relative, half the 1e-6 bound) is "within tolerance" (exit 0); one torque integral moved
+    by 3x its bound is "different" (exit 1). Whatever this CPU computes, the replay of the
+    untouched row is exact: the verdicts come from the moves alone."""
     df = read_runs(sweep_dir)
     rid = int(df[df["controller"] == "fixtc"]["run_id"].iloc[1])
-    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": _wide_simd()}
-    out = subprocess.run([sys.executable, "-m", "fxst", "replay", str(sweep_dir), "--run",
-                          str(rid)], env=env, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stdout + out.stderr
-    assert "within tolerance:" in out.stdout, out.stdout
-    assert "largest relative difference" in out.stdout
+    assert replay(sweep_dir, rid).verdict == "exact"
+    within = {
+        "energy_N2m2s_j1": lambda x, row: x + 0.01 * _total(row, "energy_N2m2s"),
+        "accuracy_rad_j2": lambda x, row: x + 5e-9,
+        "peak_torque_Nm_j1": lambda x, row: x + 5e-7 * _total(row, "peak_torque_Nm"),
+    }
+    d = _moved(tmp_path / "a", sweep_dir, rid, within)
+    assert main(["replay", str(d), "--run", str(rid)]) == 0
+    out = capsys.readouterr().out
+    assert "within tolerance: 3 of" in out, out
+    assert all(col in out for col in within), out
+    r = replay(d, rid)
+    assert r.verdict == "close" and set(r.mismatches) == set(within) and r.different == ()
+    past = {**within,
+            "energy_N2m2s_j2": lambda x, row: x + 3 * 2e-2 * _total(row, "energy_N2m2s")}
+    d = _moved(tmp_path / "b", sweep_dir, rid, past)
+    assert main(["replay", str(d), "--run", str(rid)]) == 1
+    out = capsys.readouterr().out
+    assert "different: 1 of" in out and "energy_N2m2s_j2" in out, out
+    r = replay(d, rid)
+    assert r.verdict == "different" and r.different == ("energy_N2m2s_j2",)
 
 
 def test_replay_cli_writes_run_and_html(tmp_path, bench_dir, capsys):
