@@ -488,11 +488,12 @@ def other_format(meta: dict[str, Any]) -> str | None:
 def start_afresh(path: str | Path) -> bool:
     """Remove the sweep of another :data:`FORMAT` held in the folder ``path`` (``--force``):
     its ``sweep.json``, ``runs.parquet/``, ``trajectories/`` and ``convergence.png``, under its
-    lock; anything else in the folder is kept. False (nothing removed) when the folder holds no
-    sweep, or a sweep of this format (resumed as it is).
+    lock. False (nothing removed) when the folder holds no sweep, or a sweep of this format
+    (resumed as it is).
 
     Raises:
-        OutDirError: another sweep holds the folder, or a file cannot be removed.
+        OutDirError: the folder holds other files too (nothing removed: a sweep folder holds
+            nothing else), another sweep holds it, or a file cannot be removed.
     """
     import shutil
 
