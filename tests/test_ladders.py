@@ -374,3 +374,18 @@ def test_tiny_bench_writes_ladder_rows_and_the_section(tmp_path):
     text = (out / "leaderboard.md").read_text()
     assert "## Robustness ladders" in text and "ladder:payload" not in text.split(
         "## Robustness ladders")[0]
+
+
+def test_bench_with_another_seed_keeps_the_suites_pass_rate(tmp_path):
+    """End to end: a bench of a suite with pass_rate 0.5 run with --seed 3 (its hash is not the
+    file's own): leaderboard.json's ladders use 0.5, not the 0.75 default."""
+    from fxst.bench.runner import run_bench
+
+    path = tmp_path / "s.toml"
+    path.write_text(LADDERS.read_text().replace("pass_rate = 0.75", "pass_rate = 0.5"))
+    out = tmp_path / "b"
+    run_bench(out, controllers=["ctc"], suite=path, quick=True, workers=1, progress=False,
+              seed=3, tasks=["two_link/ladder:payload@*"])
+    board = json.loads((out / "leaderboard.json").read_text())
+    assert board["sections"]["robustness"]["pass_rate"] == 0.5
+    assert "≥ 50 % of its runs succeed" in (out / "leaderboard.md").read_text()
