@@ -223,6 +223,7 @@ SCHEMA: dict[str, Check] = {
     "torque_noise": _nullable(_TORQUE_NOISE, "an object {multiplicative, additive_Nm, seed}"),
     "plant": _string(),
     "nominal_friction": _boolean,
+    "plant_urdf": _nullable(_string(), "a path to a .urdf file or a shipped plant's name"),
 }
 """The check of each key of ``scenario`` (every field of :class:`Scenario`)."""
 

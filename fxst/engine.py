@@ -165,11 +165,12 @@ def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int
     assert s.perturbation is not None and s.disturbance is not None
     armature = run.armature_kgm2
     if s.plant == "pinocchio":
-        return PinocchioPlant(run.robot.model, s.perturbation, s.disturbance, clock,
+        return PinocchioPlant(run.plant_base_model, s.perturbation, s.disturbance, clock,
                               n_runs=n_runs, pool=pool, threads=threads, friction=friction,
                               armature_kgm2=armature, payload=s.payload, q0=q0)
     from fxst.mujoco_plant import MujocoPlant
 
     return MujocoPlant(run.robot, s.perturbation, s.disturbance, clock, n_runs=n_runs,
                        native=s.plant == "mujoco-native", friction=friction,
-                       armature_kgm2=armature, payload=s.payload, q0=q0)
+                       armature_kgm2=armature, payload=s.payload, q0=q0,
+                       model=run.plant_base_model)

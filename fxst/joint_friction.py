@@ -6,14 +6,19 @@
 
 with ``b`` the viscous coefficients (N·m·s/rad; N·s/m for a prismatic joint), ``f_c`` the
 Coulomb levels (N·m) and ``v_s`` (rad/s) the velocity over which the Coulomb term rises from 0
-to ``±f_c`` (``tanh(1) = 76 %`` of it at ``v = v_s``). It is a function of ``v`` alone, so the
-plant stays an ODE that the loop's RK4 integrates. What the smoothing changes against exact
-stick–slip (set-valued Coulomb friction, ``|τ_f| ≤ f_c`` at ``v = 0``): a joint held by a torque
-below ``f_c`` does not stick, it creeps at ``|v| ≈ v_s · artanh(|τ| / f_c)``; there is no
-breakaway; and near ``v = 0`` the friction is a viscous damper of ``f_c / v_s`` (stiff for a
-small ``v_s`` on a light joint: the RK4 step must keep ``dt · f_c / (v_s I) ≲ 2.8``). MuJoCo's own
-integrator with ``frictionloss`` (``fxst.mujoco_plant``, ``--plant mujoco-native``) gives the
-exact, set-valued model.
+to ``±f_c`` (``tanh(1) = 76 %`` of it at ``v = v_s``). Optionally a sigmoid term, the friction
+model identified on a real Panda by Gaz et al. (2019, :mod:`fxst.identified`; spec ``gaz2019``):
+
+    τ_f(v) −= φ1 ⊙ (σ(φ2 ⊙ (v + φ3)) − σ(φ2 ⊙ φ3)),   σ(x) = 1 / (1 + e^(−x)) = (1 + tanh(x/2)) / 2
+
+(φ1 N·m, φ2 s/rad, φ3 rad/s; zero at rest, its slope at most ``φ1 φ2 / 4``). It is a
+function of ``v`` alone, so the plant stays an ODE that the loop's RK4 integrates. What the
+smoothing changes against exact stick–slip (set-valued Coulomb friction, ``|τ_f| ≤ f_c`` at
+``v = 0``): a joint held by a torque below ``f_c`` does not stick, it creeps at
+``|v| ≈ v_s · artanh(|τ| / f_c)``; there is no breakaway; and near ``v = 0`` the friction is a
+viscous damper of ``f_c / v_s`` (stiff for a small ``v_s`` on a light joint: the RK4 step must
+keep ``dt · f_c / (v_s I) ≲ 2.8``). MuJoCo's own integrator with ``frictionloss``
+(``fxst.mujoco_plant``, ``--plant mujoco-native``) gives the exact, set-valued model.
 
 Pinocchio reads a URDF's ``<dynamics damping="b" friction="f_c"/>`` into ``model.damping`` and
 ``model.friction`` (``(nv,)``), but ``pin.aba`` and ``pin.rnea`` ignore both: this module is what
@@ -43,6 +48,7 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import ScenarioError
+from fxst.identified import GAZ2019_PHI1_NM, GAZ2019_PHI2_S_RAD, GAZ2019_PHI3_RAD_S
 
 __all__ = ["JointFriction", "DEFAULT_V_SMOOTH_RAD_S", "FRICTION_SPECS", "friction_from_spec",
            "with_armature", "armature_from_spec", "friction_rate_s_inv", "check_rk4_step",
@@ -60,6 +66,8 @@ FRICTION_SPECS = {
     "urdf": "the URDF's <dynamics damping friction> (Pinocchio's model.damping, model.friction)",
     "urdf*K": "the URDF's values times K >= 0 (also urdf×K, urdfxK): an uncertainty",
     "B,F": "viscous B (N·m·s/rad) and Coulomb F (N·m), one value or one per joint joined by /",
+    "gaz2019": "the sigmoid friction identified on a real Panda (Gaz et al. 2019), 7 joints; "
+               "gaz2019*K scales it",
 }
 
 
@@ -84,11 +92,16 @@ class JointFriction:
         viscous_Nms_rad: ``b``, ``(nv,)`` N·m·s/rad (N·s/m prismatic), ≥ 0.
         coulomb_Nm: ``f_c``, ``(nv,)`` N·m (N prismatic), ≥ 0.
         v_smooth_rad_s: ``v_s`` > 0 (rad/s), the Coulomb term's smoothing velocity.
+        sigmoid_phi1_Nm, sigmoid_phi2_s_rad, sigmoid_phi3_rad_s: the sigmoid term's ``φ1`` (≥ 0),
+            ``φ2`` (≥ 0), ``φ3``, ``(nv,)`` each, or all three empty (no sigmoid term).
     """
 
     viscous_Nms_rad: tuple[float, ...]
     coulomb_Nm: tuple[float, ...]
     v_smooth_rad_s: float = DEFAULT_V_SMOOTH_RAD_S
+    sigmoid_phi1_Nm: tuple[float, ...] = ()
+    sigmoid_phi2_s_rad: tuple[float, ...] = ()
+    sigmoid_phi3_rad_s: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         b = _vector(self.viscous_Nms_rad, len(self.viscous_Nms_rad), "viscous friction")
@@ -102,6 +115,22 @@ class JointFriction:
         object.__setattr__(self, "v_smooth_rad_s", vs)
         object.__setattr__(self, "_minus_b", -b[:, None])
         object.__setattr__(self, "_f", f[:, None])
+        sig = (self.sigmoid_phi1_Nm, self.sigmoid_phi2_s_rad, self.sigmoid_phi3_rad_s)
+        if not any(len(x) for x in sig):
+            object.__setattr__(self, "_sigmoid", None)
+            return
+        p1 = _vector(sig[0], len(b), "sigmoid friction phi1")
+        p2 = _vector(sig[1], len(b), "sigmoid friction phi2")
+        p3 = np.asarray(sig[2], dtype=float).reshape(-1)
+        if p3.size != len(b) or not np.all(np.isfinite(p3)):
+            raise ScenarioError(f"sigmoid friction phi3 {p3.tolist()} must be {len(b)} finite "
+                                "numbers (rad/s)")
+        for name, arr in (("sigmoid_phi1_Nm", p1), ("sigmoid_phi2_s_rad", p2),
+                          ("sigmoid_phi3_rad_s", p3)):
+            object.__setattr__(self, name, tuple(map(float, arr)))
+        half_p1, half_p2 = 0.5 * p1[:, None], 0.5 * p2[:, None]
+        object.__setattr__(self, "_sigmoid", (half_p1, half_p2, p3[:, None],
+                                              np.tanh(half_p2 * p3[:, None])))
 
     @classmethod
     def of(cls, viscous_Nms_rad: np.ndarray | float | tuple | list,
@@ -131,7 +160,22 @@ class JointFriction:
     @property
     def is_zero(self) -> bool:
         """True when every coefficient is 0 (no friction at all)."""
-        return not (any(self.viscous_Nms_rad) or any(self.coulomb_Nm))
+        return not (any(self.viscous_Nms_rad) or any(self.coulomb_Nm)
+                    or (any(self.sigmoid_phi1_Nm) and any(self.sigmoid_phi2_s_rad)))
+
+    @property
+    def has_sigmoid(self) -> bool:
+        """True when the sigmoid term is set (MuJoCo's native integrator cannot apply it)."""
+        return bool(self.sigmoid_phi1_Nm)
+
+    def max_slope_Nms_rad(self) -> np.ndarray:
+        """The largest ``−∂τ_f/∂v`` of each joint over ``v``, ``(nv,)`` (N·m·s/rad):
+        ``b + f_c / v_s + φ1 φ2 / 4`` (the RK4 stiffness check's damping)."""
+        slope = np.asarray(self.viscous_Nms_rad) + np.asarray(self.coulomb_Nm) / self.v_smooth_rad_s
+        if self.has_sigmoid:
+            slope = slope + 0.25 * np.asarray(self.sigmoid_phi1_Nm) * np.asarray(
+                self.sigmoid_phi2_s_rad)
+        return slope
 
     def scaled(self, factor: float) -> JointFriction:
         """Every coefficient times ``factor`` ≥ 0."""
@@ -139,7 +183,9 @@ class JointFriction:
         if not (math.isfinite(k) and k >= 0):
             raise ScenarioError(f"friction scale {factor!r} must be a finite number >= 0")
         return JointFriction(tuple(k * b for b in self.viscous_Nms_rad),
-                             tuple(k * f for f in self.coulomb_Nm), self.v_smooth_rad_s)
+                             tuple(k * f for f in self.coulomb_Nm), self.v_smooth_rad_s,
+                             tuple(k * p for p in self.sigmoid_phi1_Nm), self.sigmoid_phi2_s_rad,
+                             self.sigmoid_phi3_rad_s)
 
     def torque(self, v: np.ndarray) -> np.ndarray:
         """The friction torque (N·m) at joint velocities ``v`` (rad/s), ``(nv, N)`` → ``(nv, N)``.
@@ -148,18 +194,31 @@ class JointFriction:
         same bits alone or in a batch (numpy's ``tanh`` is not ``math.tanh`` to the last bit).
         """
         minus_b, f = self._minus_b, self._f  # type: ignore[attr-defined]
-        return minus_b * v - f * np.tanh(v / self.v_smooth_rad_s)
+        sigmoid = self._sigmoid  # type: ignore[attr-defined]
+        if sigmoid is None:
+            return minus_b * v - f * np.tanh(v / self.v_smooth_rad_s)
+        half_p1, half_p2, p3, at_rest = sigmoid
+        return (minus_b * v - f * np.tanh(v / self.v_smooth_rad_s)
+                - half_p1 * (np.tanh(half_p2 * (v + p3)) - at_rest))
 
     def to_dict(self) -> dict:
         """As a JSON-ready dict."""
-        return {"viscous_Nms_rad": list(self.viscous_Nms_rad),
-                "coulomb_Nm": list(self.coulomb_Nm), "v_smooth_rad_s": self.v_smooth_rad_s}
+        d: dict[str, Any] = {"viscous_Nms_rad": list(self.viscous_Nms_rad),
+                             "coulomb_Nm": list(self.coulomb_Nm),
+                             "v_smooth_rad_s": self.v_smooth_rad_s}
+        if self.has_sigmoid:
+            d.update(sigmoid_phi1_Nm=list(self.sigmoid_phi1_Nm),
+                     sigmoid_phi2_s_rad=list(self.sigmoid_phi2_s_rad),
+                     sigmoid_phi3_rad_s=list(self.sigmoid_phi3_rad_s))
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> JointFriction:
         """Inverse of :meth:`to_dict`."""
         return cls(tuple(d["viscous_Nms_rad"]), tuple(d["coulomb_Nm"]),
-                   float(d.get("v_smooth_rad_s", DEFAULT_V_SMOOTH_RAD_S)))
+                   float(d.get("v_smooth_rad_s", DEFAULT_V_SMOOTH_RAD_S)),
+                   tuple(d.get("sigmoid_phi1_Nm", ())), tuple(d.get("sigmoid_phi2_s_rad", ())),
+                   tuple(d.get("sigmoid_phi3_rad_s", ())))
 
 
 _SCALE = re.compile(r"^(?P<base>.*?)\s*[*×xX]\s*(?P<k>[^*×xX]+)$")
@@ -192,6 +251,7 @@ def friction_from_spec(spec: str, model: pin.Model, *,
     """The friction of ``fxst run --friction SPEC`` for ``model`` (None for ``none``).
 
     Accepted (:data:`FRICTION_SPECS`): ``none``; ``urdf``; ``urdf*K`` (also ``×K``, ``xK``);
+    ``gaz2019`` (``*K``: the Panda's identified sigmoid friction, :mod:`fxst.identified`);
     ``B,F`` with ``B`` and ``F`` a number or one per joint joined by ``/``
     (``10/10/5/5/5/2/2,1``); ``B,F*K`` scales them. ScenarioError names a bad value.
     """
@@ -201,6 +261,13 @@ def friction_from_spec(spec: str, model: pin.Model, *,
     base, k = _split_scale(text)
     if base.lower() == "urdf":
         return JointFriction.from_model(model, scale=k, v_smooth_rad_s=v_smooth_rad_s)
+    if base.lower() == "gaz2019":
+        if model.nv != len(GAZ2019_PHI1_NM):
+            raise ScenarioError(f"friction {spec!r} is the Panda's, identified on its "
+                                f"{len(GAZ2019_PHI1_NM)} joints; this robot has {model.nv}")
+        zero = (0.0,) * model.nv
+        return JointFriction(zero, zero, v_smooth_rad_s, GAZ2019_PHI1_NM, GAZ2019_PHI2_S_RAD,
+                             GAZ2019_PHI3_RAD_S).scaled(k)
     parts = base.split(",")
     if len(parts) != 2:
         raise ScenarioError(f"unknown friction {spec!r}; accepted: "
@@ -238,10 +305,10 @@ def armature_from_spec(spec: str, nv: int) -> np.ndarray | None:
 def friction_rate_s_inv(model: pin.Model, q: np.ndarray, friction: JointFriction) -> float:
     """The fastest decay rate (1/s) friction gives the plant near ``v = 0`` at configuration
     ``q`` ``(nq,)``, or the fastest over the columns of ``q`` ``(nq, N)``: the largest
-    eigenvalue of ``M(q)⁻¹ (diag(b) + diag(f_c) / v_s)`` (``M`` with the model's armature)."""
+    eigenvalue of ``M(q)⁻¹ diag(b + f_c / v_s + φ1 φ2 / 4)`` (``M`` with the model's armature;
+    :meth:`JointFriction.max_slope_Nms_rad`)."""
     data = model.createData()
-    damping = np.diag(np.asarray(friction.viscous_Nms_rad)
-                      + np.asarray(friction.coulomb_Nm) / friction.v_smooth_rad_s)
+    damping = np.diag(friction.max_slope_Nms_rad())
     qs = np.asarray(q, dtype=float).reshape(model.nq, -1)
     rate = -math.inf
     for j in range(qs.shape[1]):

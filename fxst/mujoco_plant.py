@@ -383,6 +383,8 @@ class MujocoPlant:
         native: MuJoCo's own integrator (see above).
         friction, armature_kgm2, payload, q0: as :class:`fxst.plant.PinocchioPlant` (the RK4
             stiffness check only without ``native``).
+        model: the Pinocchio model the plant's inertials start from, of ``robot``'s kinematic
+            tree (``--plant-urdf``; None: ``robot.model``).
 
     Attributes:
         stage_accel: the :data:`fxst.integrator.Accel` that :meth:`accel` calls and the RK4 of
@@ -392,8 +394,9 @@ class MujocoPlant:
     def __init__(self, robot: Robot, perturbation: Perturbation, disturbance: Disturbance,
                  clock: Clock, *, n_runs: int, native: bool = False,
                  friction: JointFriction | None = None, armature_kgm2: np.ndarray | None = None,
-                 payload: Payload | None = None, q0: np.ndarray | None = None) -> None:
-        model = robot.model
+                 payload: Payload | None = None, q0: np.ndarray | None = None,
+                 model: pin.Model | None = None) -> None:
+        model = robot.model if model is None else model
         self.nq, self.nv, self.clock, self.native = model.nq, model.nv, clock, native
         self.friction = friction if friction is not None and not friction.is_zero else None
         # the armature goes to MuJoCo's dof_armature; on the Pinocchio copy for the check only

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 import numpy as np
+import pinocchio as pin
 
 from fxst import disturbance as dist_mod
 from fxst import joint_limits
@@ -34,9 +35,10 @@ from fxst.joint_friction import (
 )
 from fxst.payload import Payload
 from fxst.perturbation import Perturbation
+from fxst.plant_urdf import load_plant_model, plant_urdf_path
 from fxst.recorder import check_memory
 from fxst.reference import Reference, section51
-from fxst.robot import Robot
+from fxst.robot import Robot, robots_dir
 from fxst.sensors import SensorModel
 
 __all__ = ["Scenario", "ScenarioError", "ResolvedRun", "resolve", "robot_defaults", "PLANTS"]
@@ -66,7 +68,10 @@ class Scenario:
     (:class:`fxst.payload.Payload`); the actuator's ``actuator_delay_ticks`` (whole control
     ticks) and ``actuator_bandwidth_hz`` (a first-order lag, ``None``: none); ``torque_noise``
     (:class:`fxst.actuator.TorqueNoise`: multiplicative and additive white noise on the applied
-    torque, ``None``: none); ``plant``, one of :data:`PLANTS`.
+    torque, ``None``: none); ``plant``, one of :data:`PLANTS`; ``plant_urdf``: the plant's
+    inertials (and ``<dynamics>``) from a second URDF of the same kinematic tree, a path or a
+    plant shipped in ``robots/`` (``panda_identified``; :mod:`fxst.plant_urdf`), ``None``: the
+    robot's URDF.
     """
 
     robot: str = "two_link"
@@ -97,6 +102,7 @@ class Scenario:
     torque_noise: TorqueNoise | None = None
     plant: str = "pinocchio"
     nominal_friction: bool = False
+    plant_urdf: str | None = None
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with ``changes`` applied."""
@@ -190,6 +196,7 @@ class ResolvedRun:
         n_ticks: control periods in the horizon (``duration = n_ticks T_c``).
         x0, v0, reference, perturbation, disturbance, control_period_s: the scenario's
             fields, filled in (typed without ``None``).
+        plant_model: the plant's model from ``scenario.plant_urdf`` (None: the robot's).
     """
 
     scenario: Scenario
@@ -204,6 +211,13 @@ class ResolvedRun:
     perturbation: Perturbation
     disturbance: Disturbance
     control_period_s: float
+    plant_model: pin.Model | None = None
+
+    @property
+    def plant_base_model(self) -> pin.Model:
+        """The model the plant starts from (before perturbation, payload, armature): the
+        ``plant_urdf``'s, else the robot's nominal model."""
+        return self.plant_model if self.plant_model is not None else self.robot.model
 
     def make_controller(self) -> Any:
         """A fresh controller instance with the resolved gains."""
@@ -217,7 +231,7 @@ class ResolvedRun:
     @property
     def joint_friction(self) -> JointFriction | None:
         """The plant's joint friction (None: none), from ``scenario.friction``."""
-        return friction_from_spec(self.scenario.friction, self.robot.model,
+        return friction_from_spec(self.scenario.friction, self.plant_base_model,
                                   v_smooth_rad_s=self.scenario.friction_v_smooth_rad_s)
 
     @property
@@ -276,15 +290,24 @@ def resolve(scenario: Scenario, robot: Robot | None = None, *, check_record: boo
     if isinstance(s.record_every, bool) or not isinstance(s.record_every, int) \
             or s.record_every < 1:
         raise ScenarioError(f"record_every={s.record_every!r} must be an integer >= 1")
-    _check_plant_parts(s, robot)
+    plant_model = None
+    if s.plant_urdf is not None:
+        if not isinstance(s.plant_urdf, str) or not s.plant_urdf.strip():
+            raise ScenarioError(f"plant_urdf={s.plant_urdf!r} must be a path to a .urdf file or "
+                                "a shipped plant's name")
+        plant_model = load_plant_model(robot, s.plant_urdf)
+        path = plant_urdf_path(s.plant_urdf)
+        if path.parent.parent.parent != robots_dir():  # a path: absolute, for --config reruns
+            s = s.replace(plant_urdf=str(path))
+    _check_plant_parts(s, robot, plant_model if plant_model is not None else robot.model)
     if check_record:
         check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, period,
                      option="record_every (fxst run --record-every)")
     return ResolvedRun(s, robot, cls, params, m, n_ticks, x0, v0, _given(s.reference),
-                       _given(s.perturbation), _given(s.disturbance), float(period))
+                       _given(s.perturbation), _given(s.disturbance), float(period), plant_model)
 
 
-def _check_plant_parts(s: Scenario, robot: Robot) -> None:
+def _check_plant_parts(s: Scenario, robot: Robot, plant_model: pin.Model) -> None:
     """ScenarioError (MissingExtraError for MuJoCo) on a plant part that cannot be used."""
     from fxst.actuator import FirstOrderLag, TransportDelay
 
@@ -295,14 +318,17 @@ def _check_plant_parts(s: Scenario, robot: Robot) -> None:
 
         import_mujoco()
         check_compiles(robot)
-    friction = friction_from_spec(s.friction, robot.model,
+    friction = friction_from_spec(s.friction, plant_model,
                                   v_smooth_rad_s=s.friction_v_smooth_rad_s)
     armature = armature_from_spec(s.armature, robot.nv)
     if s.nominal_friction and friction is None:
         raise ScenarioError("nominal_friction (--nominal-friction) needs a friction "
                             "(--friction); the scenario has none")
+    if friction is not None and friction.has_sigmoid and s.plant == "mujoco-native":
+        raise ScenarioError(f"friction {s.friction!r} (a sigmoid law) cannot be MuJoCo's "
+                            "native damping and friction loss; use plant pinocchio or mujoco")
     if friction is not None and s.plant != "mujoco-native":
-        model = with_armature(robot.model, armature) if armature is not None else robot.model
+        model = with_armature(plant_model, armature) if armature is not None else plant_model
         check_rk4_step(model, robot.home, friction, s.dt_s, f"robot {robot.name!r}")
     if s.payload is not None:
         s.payload.frame_name(robot.model)  # an unknown frame, no end-effector: ScenarioError

@@ -71,7 +71,7 @@ DEFAULT_SUITE = "fxst-bench"
 UNLIMITED = "unlimited"
 _STREAM_STATE, _STREAM_PLANT, _STREAM_SENSOR = 0, 1, 2
 _CONDITION_KEYS = {"name", "about", "perturbation", "disturbance", "sensors", "saturate",
-                   "requires", "scenario", "quick"}
+                   "requires", "scenario", "quick", "robots"}
 
 
 class BenchError(FxstError):
@@ -89,7 +89,8 @@ class Condition:
     default; ``False`` only for an ``unlimited`` condition); ``requires``: the Scenario
     fields the condition needs (skipped while one is absent); ``scenario``: Scenario fields to
     set, as JSON (their ``config.json`` form); ``quick``: its tasks are in the quick mode too
-    (False: the full mode only — the quick board is then a subset of the full one's tasks).
+    (False: the full mode only — the quick board is then a subset of the full one's tasks);
+    ``robots``: the suite robots it applies to (empty: every one; ``identified`` is panda's).
     """
 
     name: str
@@ -101,6 +102,7 @@ class Condition:
     requires: tuple[str, ...] = ()
     scenario: str = "{}"
     quick: bool = True
+    robots: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -339,7 +341,8 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
             name, about, _get(c, "perturbation", str, where, "default"), dist,
             tuple(sorted(sensors.items())) if sensors is not None else None,
             saturate, tuple(str(x) for x in req), json.dumps(fields, sort_keys=True),
-            _get(c, "quick", bool, where, True)))
+            _get(c, "quick", bool, where, True),
+            tuple(str(x) for x in _get(c, "robots", list, where, []))))
     if not robots or not conditions:
         raise BenchError(f"suite {source!r} needs at least one [[robots]] and one "
                          "[[conditions]]")
@@ -348,6 +351,13 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise BenchError(f"suite {source!r}: {what} {', '.join(dup)} given twice")
+    robot_names = [r.name for r in robots]
+    for cond in conditions:
+        strays = [n for n in cond.robots if n not in robot_names]
+        if strays:
+            raise BenchError(f"suite [[conditions]] {cond.name}: robots = {list(cond.robots)} "
+                             f"names {strays[0]!r}, not a suite robot; accepted: "
+                             f"{', '.join(robot_names)}")
     margin = None
     if "margin" in data:
         m = data["margin"]
@@ -467,7 +477,8 @@ def suite_hash(suite: Suite, data: dict[str, Any]) -> str:
     """SHA-256 (16 hex digits) over everything that defines a score: the suite file's
     content ``data`` (with the seed used), the default gains of the two reference controllers,
     :data:`fxst.bench.version.SCORING_VERSION`, and each robot's fingerprint (joints, effort and
-    velocity limits, position limits, default reference, perturbation and disturbance)."""
+    velocity limits, position limits, default reference, perturbation and disturbance), and
+    the content of any condition's ``plant_urdf`` file."""
     from fxst.bench.version import SCORING_VERSION
     from fxst.controllers.base import get_controller
     from fxst.controllers.params import default_params, params_to_dict
@@ -482,7 +493,27 @@ def suite_hash(suite: Suite, data: dict[str, Any]) -> str:
     robots = {r.name: _robot_fingerprint(r.name) for r in suite.robots}
     doc = {"suite": data, "references": refs, "scoring_version": SCORING_VERSION,
            "robots": robots}
+    plant_urdfs = _plant_urdf_digests(suite)
+    if plant_urdfs:  # only where a condition has one: the other suites' hashes stay
+        doc["plant_urdfs"] = plant_urdfs
     return hashlib.sha256(_canonical(doc).encode()).hexdigest()[:16]
+
+
+def _plant_urdf_digests(suite: Suite) -> dict[str, str]:
+    """SHA-256 of each condition's ``plant_urdf`` file (by condition name): an edited plant
+    file is another suite."""
+    from fxst.plant_urdf import plant_urdf_path
+
+    out = {}
+    for cond in suite.conditions:
+        spec = json.loads(cond.scenario).get("plant_urdf")
+        if spec:
+            try:
+                path = plant_urdf_path(spec)
+            except FxstError as exc:
+                raise BenchError(f"suite condition {cond.name!r}: {exc}") from None
+            out[cond.name] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
 
 
 def effort_limits(robot: Robot) -> np.ndarray:
@@ -533,6 +564,8 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
         for c in suite.conditions:
             if quick and not c.quick:
                 continue  # a condition of the full mode only
+            if c.robots and r.name not in c.robots:
+                continue  # a condition of some robots only
             tid = f"{r.name}/{c.name}"
             why = _requires_missing(c)
             if why:

@@ -110,8 +110,9 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                              "docs/plants.md)")
     g.add_argument("--friction", metavar="SPEC",
                    help="joint friction -b v - F tanh(v/vs): none (default), urdf (the URDF's "
-                        "<dynamics>), urdf*K, or B,F (N·m·s/rad, N·m; one value or one per "
-                        "joint joined by /)")
+                        "<dynamics>), urdf*K, B,F (N·m·s/rad, N·m; one value or one per "
+                        "joint joined by /), or gaz2019 (the Panda's friction identified by "
+                        "Gaz et al. 2019)")
     g.add_argument("--friction-smoothing", type=positive_float, metavar="RAD_S",
                    help="velocity vs of the Coulomb term's tanh, rad/s (default 0.05)")
     g.add_argument("--nominal-friction", action="store_true", default=None,
@@ -129,6 +130,10 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="pinocchio (default), mujoco (MuJoCo's forward dynamics, the loop's "
                         "RK4) or mujoco-native (MuJoCo's integrator, exact Coulomb friction); "
                         "MuJoCo needs the extra fxst[mujoco]")
+    g.add_argument("--plant-urdf", metavar="PATH",
+                   help="the plant's inertials from this URDF of the same kinematic tree (a "
+                        ".urdf path, or panda_identified: the Panda identified by Gaz et al. "
+                        "2019); the controller keeps --robot's; default: --robot's")
 
 
 def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None]:
@@ -187,7 +192,7 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
     for opt, field in (("friction", "friction"), ("friction_smoothing", "friction_v_smooth_rad_s"),
                        ("armature", "armature"), ("delay", "actuator_delay_ticks"),
                        ("actuator_bandwidth", "actuator_bandwidth_hz"), ("plant", "plant"),
-                       ("nominal_friction", "nominal_friction")):
+                       ("nominal_friction", "nominal_friction"), ("plant_urdf", "plant_urdf")):
         if getattr(args, opt) is not None:
             changes[field] = getattr(args, opt)
     if args.payload is not None:
