@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import subprocess
+import tempfile
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -50,8 +51,6 @@ def _hand_torque(robot, q, v, a) -> np.ndarray:
             inertial.find("mass").set("value", "0")
             for key in inertial.find("inertia").attrib:
                 inertial.find("inertia").set(key, "0")
-    import tempfile
-
     with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
         f.write(ET.tostring(root, encoding="unicode"))
     no_hand = load_plant_model(robot, f.name)
@@ -59,11 +58,11 @@ def _hand_torque(robot, q, v, a) -> np.ndarray:
 
 
 def _their_model(exe: str, q, v, a) -> np.ndarray:
-    text = "\n".join(" ".join(repr(float(x)) for x in np.r_[qk, vk]) for qk, vk in zip(q, v))
+    text = "\n".join(" ".join(repr(float(x)) for x in np.r_[qk, vk]) for qk, vk in zip(q, v, strict=True))
     out = subprocess.run([exe], input=text, capture_output=True, text=True, check=True)
     rows = [np.array(line.split(), dtype=float) for line in out.stdout.strip().splitlines()]
     tau = []
-    for x, ak in zip(rows, a):
+    for x, ak in zip(rows, a, strict=True):
         mass, c, g, f = x[:49].reshape(7, 7), x[49:56], x[56:63], x[63:70]
         tau.append(mass @ ak + c + g + f)
     return np.array(tau)

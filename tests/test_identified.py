@@ -278,3 +278,35 @@ def test_the_identified_condition_is_panda_only_and_full_mode_only(tmp_path):
     other = tmp_path / "other.toml"
     other.write_text(text.replace('robots = ["panda"]', 'robots = ["panda", "ur5"]'))
     assert load_suite(other).hash != suite.hash
+
+
+def test_the_suite_hash_covers_the_plant_urdf_file(tmp_path):
+    """The same suite file naming the same plant path hashes differently once the plant file
+    is edited (link 7 heavier), and the same again once it is restored."""
+    text = (Path(__file__).parents[1] / "fxst" / "bench" / "suite.toml").read_text()
+    shipped = plant_urdf_path("panda_identified").read_text()
+    plant = tmp_path / "plant.urdf"
+    suite = tmp_path / "suite.toml"
+    suite.write_text(text.replace('plant_urdf = "panda_identified"', f'plant_urdf = "{plant}"'))
+    plant.write_text(shipped)
+    before = load_suite(suite).hash
+    edited = shipped.replace('<mass value="0.735522" />', '<mass value="0.8" />')
+    assert edited != shipped
+    plant.write_text(edited)
+    assert load_suite(suite).hash != before
+    plant.write_text(shipped)
+    assert load_suite(suite).hash == before
+
+
+def test_mujoco_takes_the_second_urdfs_inertials(panda):
+    """--plant mujoco with --plant-urdf the robot's own file is the plain MuJoCo run bit for
+    bit; with panda_identified and its friction it is another run."""
+    pytest.importorskip("mujoco")
+    base = Scenario(robot="panda", duration_s=0.02, dt_s=4e-4, saturate=True, plant="mujoco")
+    plain = simulate(base, panda).trajectory
+    own = simulate(base.replace(plant_urdf=str(panda.urdf_path)), panda).trajectory
+    for k in plain.ARRAYS:
+        assert np.array_equal(getattr(plain, k), getattr(own, k)), k
+    ident = simulate(base.replace(plant_urdf="panda_identified", friction="gaz2019"),
+                     panda).trajectory
+    assert np.abs(ident.q - plain.q).max() > 1e-6
