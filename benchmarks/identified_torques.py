@@ -58,7 +58,8 @@ def _hand_torque(robot, q, v, a) -> np.ndarray:
 
 
 def _their_model(exe: str, q, v, a) -> np.ndarray:
-    text = "\n".join(" ".join(repr(float(x)) for x in np.r_[qk, vk]) for qk, vk in zip(q, v, strict=True))
+    text = "\n".join(" ".join(repr(float(x)) for x in np.r_[qk, vk])
+                     for qk, vk in zip(q, v, strict=True))
     out = subprocess.run([exe], input=text, capture_output=True, text=True, check=True)
     rows = [np.array(line.split(), dtype=float) for line in out.stdout.strip().splitlines()]
     tau = []
