@@ -40,7 +40,7 @@ from fxst.robot import (
 )
 
 __all__ = ["ORIGIN_TOL_M", "ROTATION_TOL", "AXIS_TOL", "shipped_plants", "plant_urdf_path",
-           "check_same_tree", "load_plant_model"]
+           "canonical_plant_urdf", "check_same_tree", "load_plant_model"]
 
 #: largest difference of a joint origin's translation between the two URDFs (m)
 ORIGIN_TOL_M = 1e-6
@@ -64,7 +64,7 @@ def plant_urdf_path(spec: str) -> Path:
         ScenarioError: neither a shipped plant nor an existing file.
     """
     text = str(spec).strip()
-    if text and "/" not in text and "\\" not in text and not text.lower().endswith(".urdf"):
+    if _is_name(text):
         path = robots_dir() / text / "urdf" / f"{text}.urdf"
         if path.is_file():
             return path
@@ -76,6 +76,18 @@ def plant_urdf_path(spec: str) -> Path:
         raise ScenarioError(f"plant_urdf {spec!r}: no such file (give a path to a .urdf file or "
                             f"a shipped plant: {', '.join(shipped_plants()) or 'none'})")
     return path.resolve()
+
+
+def _is_name(text: str) -> bool:
+    return bool(text) and "/" not in text and "\\" not in text \
+        and not text.lower().endswith(".urdf")
+
+
+def canonical_plant_urdf(spec: str) -> str:
+    """``spec`` as a scenario keeps it: a shipped plant's name as given, a path made absolute
+    (so a ``config.json`` reruns from any folder). ScenarioError as :func:`plant_urdf_path`."""
+    path = plant_urdf_path(spec)
+    return str(spec).strip() if _is_name(str(spec).strip()) else str(path)
 
 
 def _numbers(el: ET.Element | None, attr: str, default: str, where: str) -> np.ndarray:

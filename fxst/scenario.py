@@ -35,10 +35,10 @@ from fxst.joint_friction import (
 )
 from fxst.payload import Payload
 from fxst.perturbation import Perturbation
-from fxst.plant_urdf import load_plant_model, plant_urdf_path
+from fxst.plant_urdf import canonical_plant_urdf, load_plant_model
 from fxst.recorder import check_memory
 from fxst.reference import Reference, section51
-from fxst.robot import Robot, robots_dir
+from fxst.robot import Robot
 from fxst.sensors import SensorModel
 
 __all__ = ["Scenario", "ScenarioError", "ResolvedRun", "resolve", "robot_defaults", "PLANTS"]
@@ -296,9 +296,7 @@ def resolve(scenario: Scenario, robot: Robot | None = None, *, check_record: boo
             raise ScenarioError(f"plant_urdf={s.plant_urdf!r} must be a path to a .urdf file or "
                                 "a shipped plant's name")
         plant_model = load_plant_model(robot, s.plant_urdf)
-        path = plant_urdf_path(s.plant_urdf)
-        if path.parent.parent.parent != robots_dir():  # a path: absolute, for --config reruns
-            s = s.replace(plant_urdf=str(path))
+        s = s.replace(plant_urdf=canonical_plant_urdf(s.plant_urdf))
     _check_plant_parts(s, robot, plant_model if plant_model is not None else robot.model)
     if check_record:
         check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, period,

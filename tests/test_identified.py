@@ -247,7 +247,7 @@ def test_plant_urdf_equal_to_the_robots_is_the_nominal_run_bit_for_bit(panda, tm
     assert config["scenario"]["plant_urdf"] == str(panda.urdf_path)
 
 
-def test_the_identified_plant_is_another_plant(panda):
+def test_the_identified_plant_is_another_plant(panda, monkeypatch):
     """With the identified friction the run differs from the nominal one; the plant's model
     comes from the second file."""
     base = Scenario(robot="panda", duration_s=0.02, dt_s=4e-4, saturate=True,
@@ -259,6 +259,10 @@ def test_the_identified_plant_is_another_plant(panda):
     run = resolve(base.replace(plant_urdf="panda_identified"), panda)
     assert run.plant_model is not None and run.plant_base_model is run.plant_model
     assert run.scenario.plant_urdf == "panda_identified"  # a shipped name stays a name
+    shipped = plant_urdf_path("panda_identified")
+    monkeypatch.chdir(shipped.parent)
+    run = resolve(base.replace(plant_urdf=f"./{shipped.name}"), panda)
+    assert run.scenario.plant_urdf == str(shipped)  # a path made absolute: config.json reruns
 
 
 def test_the_identified_condition_is_panda_only_and_full_mode_only(tmp_path):
