@@ -62,7 +62,8 @@ class Scenario:
 
     The plant's own parts (``docs/plants.md``; the controller's nominal model knows none of them,
     except the friction with ``nominal_friction``): ``friction`` a spec of
-    :func:`fxst.joint_friction.friction_from_spec` (``none``, ``urdf``, ``urdf*K``, ``B,F``) with
+    :func:`fxst.joint_friction.friction_from_spec` (``none``, ``urdf``, ``urdf*K``, ``B,F``,
+    ``gaz2019``) with
     the Coulomb smoothing velocity ``friction_v_smooth_rad_s``; ``armature`` (``none``, or
     kg·m² for every joint or one per joint joined by ``/``); ``payload``
     (:class:`fxst.payload.Payload`); the actuator's ``actuator_delay_ticks`` (whole control
