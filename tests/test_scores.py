@@ -1,7 +1,8 @@
-"""The bench's scoring on synthetic boards (rows made here) whose right answers are known by
-hand: the task score against one reference, failures never trimmed, the IQM over tasks and each
-task's influence, the paired two-level bootstrap, pairwise verdicts and tied ranks, failure
-kinds, infrastructure rows, folders with their own references, tracks, the JSON board."""
+"""The bench's scoring (version 3) on synthetic boards (rows made here) whose right answers
+are known by hand: the task score on the fixed cost scale, failures never trimmed, the plain
+mean over tasks and each task's influence, the paired bootstrap's units, pairwise verdicts and
+Holm ranks, failure kinds, infrastructure rows, folders, tracks, the JSON board. The coverage
+of the intervals and the boards of issue 22 are in tests/test_scoring_boards.py."""
 
 from __future__ import annotations
 
@@ -18,12 +19,13 @@ from fxst.bench.aggregate import (
     bootstrap_scores,
     leave_one_task_out,
     percentile_interval,
-    resample_indices,
+    resampling_units,
+    unit_indices,
 )
 from fxst.bench.board_json import board_dict, board_json
 from fxst.bench.leaderboard import build_board, html_page, markdown
 from fxst.bench.markup import inline_html, markdown_html
-from fxst.bench.pairwise import probability_of_improvement, rank_labels, tied_ranks
+from fxst.bench.pairwise import holm_ranks, probability_of_improvement, rank_labels
 from fxst.bench.scores import CLIP_L, FAIL_SCORE, iqm, run_log_scores, task_score
 
 META = {"suite": "syn", "suite_version": "1", "suite_hash": "h", "mode": "quick",
@@ -81,14 +83,18 @@ def test_iqm_is_scipys_and_ranks_failures_last():
 
 def test_inverted_references_the_best_scores_best():
     """PD better than CTC (kinova/payload on main: FixTC 0.0265, ctc 0.246, PD 0.125 scored
-    −81.2): against the one reference every score is ln(J_ctc / J), the best is the best."""
+    −81.2 under version 1): on the fixed scale every score is ln(1 / J), the best is the best,
+    and "Δ vs ctc" is the paired difference ln(J_ctc / J)."""
     df = rows({"ctc": {"k/payload": [0.246] * 8}, "pd_gravity": {"k/payload": [0.125] * 8},
                "fixtc": {"k/payload": [0.0265] * 8}})
     b = board(df)
-    assert score(b, "fixtc") == pytest.approx(math.log(0.246 / 0.0265))
-    assert score(b, "pd_gravity") == pytest.approx(math.log(0.246 / 0.125))
-    assert score(b, "ctc") == pytest.approx(0.0, abs=1e-12)
+    assert score(b, "fixtc") == pytest.approx(-math.log(0.0265))
+    assert score(b, "pd_gravity") == pytest.approx(-math.log(0.125))
+    assert score(b, "ctc") == pytest.approx(-math.log(0.246))
     assert [r.entry.key for r in b.ranking] == ["fixtc", "pd_gravity", "ctc"]
+    vs = {r.entry.key: r.vs_reference for r in b.ranking}
+    assert vs["fixtc"].point == pytest.approx(math.log(0.246 / 0.0265))
+    assert vs["ctc"].point == vs["ctc"].low == vs["ctc"].high == 0.0
     for r in b.ranking:
         assert r.suite.low <= r.suite.high and np.isfinite(r.suite.point)
 
@@ -115,14 +121,13 @@ def test_task_score_bounded_and_monotone_in_every_run():
     for _ in range(200):
         c = rng.lognormal(0, 3, size=8)
         c[rng.random(8) < 0.2] = np.inf
-        g = float(rng.lognormal(0, 3))
-        s = float(task_score(c, g))
+        s = float(task_score(c))
         assert FAIL_SCORE <= s <= CLIP_L
         k = rng.integers(8)
         lower = c.copy()
         lower[k] = (lower[k] if np.isfinite(lower[k]) else rng.lognormal(0, 3)) \
             * rng.uniform(0.0, 1.0)
-        assert float(task_score(lower, g)) >= s  # a cheaper run never lowers the score
+        assert float(task_score(lower)) >= s  # a cheaper run never lowers the score
     # on the board: every cost of fixtc falling, its score never falls
     base = np.array([0.3, 0.5, 0.2, 0.9, 0.4, 0.6, 0.7, 0.35])
     ref = {"ctc": {"a/x": list(base * 1.3)}}
@@ -138,7 +143,7 @@ def test_task_score_bounded_and_monotone_in_every_run():
 def test_failures_are_never_trimmed():
     """2 of 8 runs failed scores strictly worse — by at least 2/8 · L — than the same
     controller with those 2 runs succeeding at its worst successful cost; the IQM of the
-    successful runs and the success rate are reported beside."""
+    successful runs' costs and the success rate are reported beside."""
     ok = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]
     ref = {"ctc": {"a/x": [0.3] * 8}}
     fails = board(rows({**ref, "mine": {"a/x": ok + [F, F]}}))
@@ -149,12 +154,12 @@ def test_failures_are_never_trimmed():
     assert iqm(np.array(ok + [np.inf, np.inf])) == iqm(np.array(ok + [0.6, 0.6]))
     cell = fails.cells["mine", "a/x"]
     assert cell.success_rate == 0.75 and cell.n_runs == 8
-    assert cell.iqm_cost.point == pytest.approx(float(stats.trim_mean(ok, 0.25)))
+    assert cell.gm_cost.point == pytest.approx(float(stats.gmean(ok)))
     assert cell.failure_kinds == {"diverged": 2}
     assert fails.ranking[[r.entry.key for r in fails.ranking].index("mine")].success_rate \
         == 0.75
     # a failure scores below any success, however costly
-    assert run_log_scores(np.array([np.inf]), 1.0)[0] < run_log_scores(np.array([1e30]), 1.0)[0]
+    assert run_log_scores(np.array([np.inf]))[0] < run_log_scores(np.array([1e30]))[0]
 
 
 # --- the suite score, its influence, its interval --------------------------------------------
@@ -170,90 +175,59 @@ def _noisy_board(extreme: float | None, seed: int = 0, n_tasks: int = 9) -> pd.D
     return rows(table)
 
 
-def test_one_extreme_task_moves_the_suite_score_less_than_its_interval():
-    """xarm7/friction decided the suite score on main (a plain mean moved it outside its own
-    interval): the IQM over tasks moves by less than the CI half-width when any task is left
-    out, and leaderboard.json shows that change."""
+def test_one_extreme_task_is_bounded_by_the_run_score_and_its_influence_shown():
+    """xarm7/friction decided the suite score on main (unbounded task scores): one task at
+    cost 1e-6 is clipped to L, so it moves the plain mean over 9 tasks by at most
+    (L − its usual score) / 9, and leaderboard.json shows that leave-one-task-out change."""
     b = board(_noisy_board(extreme=1e-6), resamples=500)
     mine = next(r for r in b.ranking if r.entry.key == "mine")
-    assert mine.loto_max_change < mine.suite.half_width
     ts = np.array([b.cells["mine", t].score.point for t in b.tasks])
     assert ts[0] == pytest.approx(CLIP_L)  # the extreme task, clipped
-    mean_change = abs(ts.mean() - ts[1:].mean())
-    assert mean_change > mine.suite.half_width  # what a plain mean would have done
+    assert mine.suite.point == pytest.approx(ts.mean())  # the plain mean, nothing trimmed
+    assert mine.loto_max_change == pytest.approx(abs(ts.mean() - ts[1:].mean()))
+    assert mine.loto_task == b.tasks[0]
+    assert mine.loto_max_change <= (CLIP_L - ts[1:].min()) / 8 + 1e-12
     row = next(r for r in board_dict(b)["ranking"] if r["key"] == "mine")
     assert row["loto_max_change"] == pytest.approx(mine.loto_max_change)
-    assert row["loto_within_ci"] is True and row["loto_task"] in b.tasks
+    assert row["loto_within_ci"] == (mine.loto_max_change <= mine.suite.half_width)
     ch, which = leave_one_task_out(np.array([[1.0, 2.0, 3.0, 4.0, 100.0]]))
-    assert ch[0] == pytest.approx(abs(iqm(np.array([1.0, 2, 3, 4, 100])) - 2.5))
+    assert ch[0] == pytest.approx(22.0 - 2.5) and which[0] == 4  # the mean 22, without: 2.5
 
 
-def test_intervals_cover_the_references_own_uncertainty():
-    """A controller with the same cost on every run still has a wide interval when the
-    reference's runs vary: the reference is resampled with it (paired)."""
-    rng = np.random.default_rng(3)
-    df = rows({"ctc": {"a/x": list(rng.lognormal(0, 0.5, 16))}, "flat": {"a/x": [0.5] * 16}})
-    b = board(df, resamples=1000)
-    flat = next(r for r in b.ranking if r.entry.key == "flat")
-    ctc = next(r for r in b.ranking if r.entry.key == "ctc")
-    assert flat.suite.high - flat.suite.low > 0.2
-    assert ctc.suite.high - ctc.suite.low < 1e-9  # the reference against itself: always 0
-    # seeded, deterministic; every interval ordered
-    assert board(df, resamples=1000) == b
-    assert board(df, resamples=1000, seed=1).ranking != b.ranking
-
-
-def test_two_level_resampling_and_ordered_intervals():
-    groups = np.array([0, 0, 0, 1, 1, 1, 2, 2, 2])
-    idx = resample_indices(groups, 400, np.random.default_rng(0))
-    assert idx.shape == (400, 9) and idx.min() >= 0 and idx.max() <= 8
-    for block in (slice(0, 3), slice(3, 6), slice(6, 9)):
-        drawn = groups[idx[:, block]]
-        assert (drawn == drawn[:, :1]).all()  # a block takes the states of ONE plant draw
-    assert len(np.unique(groups[idx[:, 0]])) == 3  # every draw gets drawn
-    assert np.array_equal(idx, resample_indices(groups, 400, np.random.default_rng(0)))
+def test_resampling_units_are_plant_draws_else_runs():
+    """A task with ≥ 2 plant draws resamples its draws (a drawn plant brings every state of
+    it), one with a single plant its runs; the SAME units for every entry."""
+    assert resampling_units(np.array([0, 0, 1, 1])).tolist() == [0, 0, 1, 1]
+    assert resampling_units(np.array([3, 3, 1, 1, 1])).tolist() == [0, 0, 1, 1, 1]
+    assert resampling_units(np.zeros(4, np.int64)).tolist() == [0, 1, 2, 3]
+    idx = unit_indices(3, 400, np.random.default_rng(0))
+    assert idx.shape == (400, 3) and set(np.unique(idx)) == {0, 1, 2}
+    assert np.array_equal(idx, unit_indices(3, 400, np.random.default_rng(0)))
+    # one plant per draw, 2 draws: a resample's task score is the mean of whole draws
+    c = np.array([[1.0, 1.0, np.exp(-1.0), np.exp(-1.0)]])  # scores 0, 0, 1, 1
+    bs = bootstrap_scores([c, c], [np.array([0, 0, 1, 1])] * 2, resamples=200, seed=0)
+    assert bs.n_units.tolist() == [2, 2]
+    # draws (0,0), (0,1), (1,1) give 0, 0.5, 1; rescaled by √2 about 0.5
+    allowed = 0.5 + math.sqrt(2) * np.array([-0.5, 0.0, 0.5])
+    assert np.isin(np.round(bs.task_samples[0, 0], 12), np.round(allowed, 12)).all()
     rng = np.random.default_rng(5)
     lo, hi = percentile_interval(rng.normal(size=(50, 7)))
     assert (lo <= hi).all()
 
 
-def test_plant_draws_resampled_with_the_states():
-    """4 plant draws × 4 states, the cost set by the draw: the two-level bootstrap (draws, then
-    states) gives a wider interval than resampling the 16 runs as if independent (about ×2 =
-    √4 for perfectly correlated draws)."""
+def test_plant_draws_resampled_with_their_states():
+    """4 plant draws × 4 states, the cost set by the draw: resampling the draws gives a wider
+    interval than resampling the 16 runs as if independent (about ×2 = √4 for perfectly
+    correlated states of a draw)."""
     rng = np.random.default_rng(7)
-    groups = np.repeat(np.arange(4), 4)
     c = 0.5 * np.repeat(rng.lognormal(0, 1.0, 4), 4) * rng.lognormal(0, 0.01, 16)
-    costs = [np.stack([np.ones(16), c])]  # the reference: 1 on every run
-    two = bootstrap_scores(costs, [groups], np.array([0, 0]), resamples=4000, seed=0)
-    one = bootstrap_scores(costs, [np.zeros(16, np.int64)], np.array([0, 0]),
-                           resamples=4000, seed=0)
-    lo2, hi2 = percentile_interval(two.suite_samples[1])
-    lo1, hi1 = percentile_interval(one.suite_samples[1])
-    assert two.suite[1] == one.suite[1]
+    costs = [c[None, :]]
+    two = bootstrap_scores(costs, [np.repeat(np.arange(4), 4)], resamples=4000, seed=0)
+    one = bootstrap_scores(costs, [np.zeros(16, np.int64)], resamples=4000, seed=0)
+    lo2, hi2 = percentile_interval(two.suite_samples[0])
+    lo1, hi1 = percentile_interval(one.suite_samples[0])
+    assert two.suite[0] == one.suite[0]
     assert hi2 - lo2 > 1.4 * (hi1 - lo1) > 0
-
-
-def test_intervals_cover_the_true_score():
-    """Coverage: 200 boards drawn afresh (new states and plants for the reference AND the
-    controller, as another suite seed would), true task score ln 2 on every task: the 95 %
-    suite-score interval holds it in most boards, and the intervals of two boards (two
-    seeds) nearly always overlap."""
-    rng = np.random.default_rng(11)
-    hits, lows, highs = 0, [], []
-    for _ in range(200):
-        costs = [np.stack([rng.lognormal(0, 0.4, 16), 0.5 * rng.lognormal(0, 0.4, 16)])
-                 for _ in range(4)]
-        bs = bootstrap_scores(costs, [np.repeat(np.arange(4), 4)] * 4, np.array([0, 0]),
-                              resamples=300, seed=0)
-        lo, hi = percentile_interval(bs.suite_samples[1])
-        hits += int(lo <= math.log(2) <= hi)
-        lows.append(lo)
-        highs.append(hi)
-    assert hits / 200 >= 0.85
-    lo_a, hi_a = np.array(lows), np.array(highs)
-    overlap = (lo_a[:-1] <= hi_a[1:]) & (lo_a[1:] <= hi_a[:-1])  # board i and i + 1
-    assert overlap.mean() >= 0.97
 
 
 # --- pairwise ---------------------------------------------------------------------------------
@@ -266,7 +240,10 @@ def test_probability_of_improvement_by_hand():
     assert p[1, 0] == pytest.approx(1 - p[0, 1]) and p[0, 0] == 0.5
 
 
-def test_ranks_tie_when_the_difference_interval_contains_zero():
+def test_ranks_tie_unless_holm_significant():
+    """Two identical controllers share rank 1; ctc (twice their cost) is significantly worse
+    than both and ranks 3; a controller failing every run ranks 4; the pairwise table gives
+    each pair's Holm decision."""
     rng = np.random.default_rng(2)
     ref = list(rng.lognormal(0, 0.3, 16))
     same = list(0.5 * rng.lognormal(0, 0.3, 16))
@@ -275,11 +252,12 @@ def test_ranks_tie_when_the_difference_interval_contains_zero():
     b = board(df)
     labels = {r.entry.key: r.rank_label for r in b.ranking}
     assert labels["a"] == labels["b"] == "1=" and labels["ctc"] == "3" and labels["c"] == "4"
-    assert b.pairs["a", "b"].tie and not b.pairs["a", "ctc"].tie
+    assert b.pairs["a", "b"].tie and b.pairs["a", "b"].p_value == 1.0
+    assert b.pairs["a", "ctc"].verdict == "better" and b.pairs["ctc", "a"].verdict == "worse"
     assert b.pairs["a", "c"].prob_improvement == 1.0
     d = b.pairs["a", "ctc"].difference
     assert d.low <= d.high and d.low > 0
-    order, rank = tied_ranks(np.array([1.0, 1.0, np.nan]), np.full((3, 3), -1.0))
+    order, rank = holm_ranks(np.array([1.0, 1.0, np.nan]), np.zeros((3, 3), bool))
     assert list(order) == [0, 1, 2] and rank_labels(rank) == ["1=", "1=", "3"]
 
 
@@ -300,13 +278,17 @@ def test_failure_kinds_counted_and_infrastructure_left_out():
     assert "| a/x | mine | 1 | 1 | 7 |" in markdown(b)
 
 
-def test_each_folder_scored_against_its_own_references():
+def test_folders_scored_on_one_scale_whatever_their_references():
+    """Two folders whose ctc differ (cost 1 and 2): every entry is scored on the fixed scale,
+    so neither folder's ctc changes the other entries; a controller in both is taken from the
+    first folder (B's ctc is not ranked again)."""
     a = rows({"ctc": {"a/x": [1.0] * 8}, "fixtc": {"a/x": [0.5] * 8}}, source="A")
-    b_ = rows({"ctc": {"a/x": [2.0] * 8}, "mine": {"a/x": [0.5] * 8}}, source="B", start=100)
+    b_ = rows({"ctc": {"a/x": [2.0] * 8}, "mine": {"a/x": [0.25] * 8}}, source="B", start=100)
     b = board(pd.concat([a, b_], ignore_index=True), sources=("A", "B"))
     assert score(b, "fixtc") == pytest.approx(math.log(2))
     assert score(b, "mine") == pytest.approx(math.log(4))
-    assert [r.entry.key for r in b.ranking] == ["mine", "fixtc", "ctc"]  # B's ctc: unranked
+    assert score(b, "ctc") == pytest.approx(0.0, abs=1e-12)  # A's
+    assert [r.entry.key for r in b.ranking] == ["mine", "fixtc", "ctc"]
 
 
 def test_tracks_side_by_side_and_ladder_rows_not_scored():
@@ -334,10 +316,14 @@ def test_json_board_has_every_field():
     r = js["ranking"][0]
     assert {"suite_score", "ci_half_width", "success_rate", "loto_max_change",
             "rank_label"} <= set(r)
+    assert {"vs_reference", "rank"} <= set(r)
     cell = js["tasks_table"][0]
-    assert {"task_score", "iqm_cost", "success_rate", "failure_kinds", "g_ref"} <= set(cell)
-    assert len(js["pairwise"]) == 2 and {"prob_improvement", "difference", "tie"} <= set(
-        js["pairwise"][0])
+    assert {"task_score", "gm_cost", "success_rate", "failure_kinds"} <= set(cell)
+    assert "g_ref" not in cell and "iqm_cost" not in cell
+    assert len(js["pairwise"]) == 2 and {"prob_improvement", "difference", "p_value",
+                                         "verdict", "tie"} <= set(js["pairwise"][0])
+    assert "Holm" in js["definitions"]["rank"] and js["alpha"] == 0.05
+    assert "g_ref" not in js["definitions"]
     p = js["pareto"][0]
     assert p["tracking"] == pytest.approx(4 * p["effort"])  # 0.8 c vs 0.2 c in the rows
 

@@ -7,10 +7,14 @@ controllers of the board) and bootstrap resamples.
   wholly failed task always costs its share (robustness to one extreme task comes from the
   bounded run score); :func:`board_score` is the same aggregate of one entry's costs (what the
   tuned track optimises on its training tasks);
-- intervals: a two-level stratified, paired bootstrap (:func:`resample_indices`,
-  :func:`bootstrap_scores`): within each task (the stratum) the plant draws are resampled, and
-  within each the initial states; the SAME resampled (plant draw, state) indices are applied to
-  every entry of the board (differences between entries are paired: common random numbers);
+- intervals: a paired, stratified, rescaled bootstrap (:func:`resampling_units`,
+  :func:`bootstrap_scores`). Within each task (the stratum) the independent units are
+  resampled with replacement: the plant draws where the task has ≥ 2 of them (every state of a
+  drawn plant comes with it), else the runs (initial states). The SAME resampled units are
+  applied to every entry of the board (differences between entries are paired: common random
+  numbers). Each task's bootstrap deviation ``T*_t − T_t`` is multiplied by
+  ``sqrt(n_t / (n_t − 1))`` (``n_t`` units; 0 with one unit), the bootstrap's small-sample bias
+  of the variance undone, before the suite sample ``S* = S + mean_t(deviation)`` is formed;
 - percentile 95 % intervals (:func:`percentile_interval`: ``low ≤ high`` always);
 - each task's influence: :func:`leave_one_task_out`.
 
@@ -26,41 +30,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.bench.scores import NO_PROGRESS_COST, iqm, task_score
+from fxst.bench.scores import COST_FLOOR, run_log_scores, task_score
 
-__all__ = ["CONFIDENCE", "BootstrapScores", "resample_indices", "suite_scores", "board_score",
-           "percentile_interval", "leave_one_task_out", "bootstrap_scores"]
+__all__ = ["CONFIDENCE", "BootstrapScores", "resampling_units", "unit_indices",
+           "suite_scores", "board_score", "percentile_interval", "leave_one_task_out",
+           "bootstrap_scores"]
 
 #: the confidence level of every interval on the board
 CONFIDENCE = 0.95
 
 
-def resample_indices(groups: np.ndarray, resamples: int, rng: np.random.Generator
-                     ) -> np.ndarray:
-    """Two-level bootstrap indices of one task's ``m`` runs.
+def resampling_units(groups: np.ndarray) -> np.ndarray:
+    """The independent unit of each of one task's ``m`` run slots.
 
     Args:
-        groups: ``(m,)`` the plant draw of each run slot, equal ids contiguous (the slots
-            sorted by (plant draw, state)).
-        resamples: ``B``.
-        rng: the generator (drawn from in a fixed order: deterministic).
+        groups: ``(m,)`` the plant draw of each run slot.
 
     Returns:
-        ``(B, m)`` int indices into the slots: slot ``j`` of the ``g``-th plant draw's block
-        takes a uniformly drawn state of a uniformly drawn plant draw (with replacement at both
-        levels; the block sizes are those of the sample, exact when the draws are balanced).
+        ``(m,)`` int unit ids ``0..n−1``: the plant draw (in order of first appearance) when
+        the slots span ≥ 2 plant draws, else the slot itself (each run its own unit).
     """
     g = np.asarray(groups)
-    m = len(g)
-    if m == 0:
+    _, first, inv = np.unique(g, return_index=True, return_inverse=True)
+    if len(first) >= 2:
+        rank = np.argsort(np.argsort(first))  # ids in order of first appearance
+        return rank[inv.reshape(-1)].astype(np.int64)
+    return np.arange(len(g), dtype=np.int64)
+
+
+def unit_indices(n_units: int, resamples: int, rng: np.random.Generator) -> np.ndarray:
+    """``(B, n)`` units drawn uniformly with replacement (``B`` = ``resamples``), from
+    ``rng`` (drawn from in a fixed order: deterministic)."""
+    if n_units == 0:
         return np.zeros((resamples, 0), dtype=np.int64)
-    starts = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
-    sizes = np.diff(np.r_[starts, m])
-    block = np.repeat(np.arange(len(starts)), sizes)  # (m,) which block each slot is in
-    draws = rng.integers(0, len(starts), size=(resamples, len(starts)))  # (B, P)
-    chosen = draws[:, block]  # (B, m): the plant draw slot j resamples from
-    u = rng.random((resamples, m))
-    return (starts[chosen] + np.floor(u * sizes[chosen]).astype(np.int64)).astype(np.int64)
+    return rng.integers(0, n_units, size=(resamples, n_units)).astype(np.int64)
 
 
 def suite_scores(task_scores: np.ndarray) -> np.ndarray:
@@ -134,68 +137,103 @@ class BootstrapScores:
 
     Attributes:
         task: ``(E, T)`` task scores (NaN: the entry has no run of the task).
-        task_samples: ``(E, T, B)``.
+        task_samples: ``(E, T, B)`` (each task's deviation rescaled, module docstring).
         suite: ``(E,)`` suite scores; ``suite_samples`` ``(E, B)``.
-        iqm_ok: ``(E, T)`` IQM of the successful runs' costs (unit-free; NaN: none);
-            ``iqm_ok_samples`` ``(E, T, B)``.
+        gm_cost: ``(E, T)`` geometric mean of the successful runs' costs (unit-free; NaN:
+            none succeeded); ``gm_cost_samples`` ``(E, T, B)``.
         success: ``(E, T)`` fraction of the scored runs that succeeded.
         n_runs: ``(E, T)`` runs scored (missing ones excluded).
-        g_ref: ``(E, T)`` the reference cost each entry was scored against.
+        n_units: ``(T,)`` the independent units resampled per task (plant draws or runs).
     """
 
     task: np.ndarray
     task_samples: np.ndarray
     suite: np.ndarray
     suite_samples: np.ndarray
-    iqm_ok: np.ndarray
-    iqm_ok_samples: np.ndarray
+    gm_cost: np.ndarray
+    gm_cost_samples: np.ndarray
     success: np.ndarray
     n_runs: np.ndarray
-    g_ref: np.ndarray
+    n_units: np.ndarray
 
 
-def _ok(c: np.ndarray) -> np.ndarray:
-    return np.where(np.isfinite(c), c, np.nan)
+def _unit_sums(values: np.ndarray, units: np.ndarray, n_units: int) -> tuple[np.ndarray,
+                                                                              np.ndarray]:
+    """Per entry and unit: the sum of the non-NaN ``values`` ``(E, m)`` and their count."""
+    ok = ~np.isnan(values)
+    onehot = (units[:, None] == np.arange(n_units)[None, :]).astype(float)  # (m, n)
+    return np.where(ok, values, 0.0) @ onehot, ok.astype(float) @ onehot
 
 
-def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray],
-                     ref_of: np.ndarray, *, resamples: int, seed: int) -> BootstrapScores:
-    """Task and suite scores of every entry with their paired, stratified bootstrap samples.
+def _multiplicities(idx: np.ndarray, n_units: int) -> np.ndarray:
+    """``(B, n)``: how many times each unit is drawn in each resample ``idx`` ``(B, n)``."""
+    w = np.zeros((idx.shape[0], n_units))
+    np.add.at(w, (np.arange(idx.shape[0])[:, None], idx), 1.0)
+    return w
+
+
+def _resampled_mean(sums: np.ndarray, counts: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``(E, B)``: the mean over the runs of the resampled units (``weights`` ``(B, n)``, the
+    multiplicity of each unit in each resample)."""
+    s = sums @ weights.T
+    k = counts @ weights.T
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(k > 0, s / np.maximum(k, 1), np.nan)
+
+
+def _rescaled(point: np.ndarray, samples: np.ndarray, n_units: int) -> np.ndarray:
+    """``point + sqrt(n/(n−1)) · (samples − point)`` (``point`` where a resample is NaN; the
+    point alone with one unit)."""
+    if n_units < 2:
+        return np.repeat(point[:, None], samples.shape[1], axis=1)
+    dev = np.nan_to_num(samples - point[:, None], nan=0.0)
+    return point[:, None] + math.sqrt(n_units / (n_units - 1)) * dev
+
+
+def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray], *,
+                     resamples: int, seed: int) -> BootstrapScores:
+    """Task and suite scores of every entry with their paired, stratified bootstrap samples
+    (the design of the module docstring).
 
     Args:
         costs: per task ``t``, ``(E, m_t)`` unit-free costs of every entry on the task's run
             slots (``+inf`` failed, NaN missing), the slots the same (plant draw, state) for
             every entry.
-        groups: per task, ``(m_t,)`` the plant draw of each slot (contiguous, see
-            :func:`resample_indices`).
-        ref_of: ``(E,)`` the row (entry) of each entry's reference, −1 for none (then
-            ``G_ref`` is :data:`fxst.bench.scores.NO_PROGRESS_COST`).
+        groups: per task, ``(m_t,)`` the plant draw of each slot.
         resamples: ``B`` ≥ 1; seed: the bootstrap's seed (tasks drawn in order).
     """
-    ref_of = np.asarray(ref_of, dtype=np.int64)
-    n_e, n_t = len(ref_of), len(costs)
+    n_t = len(costs)
+    n_e = np.asarray(costs[0]).shape[0] if n_t else 0
     rng = np.random.default_rng(seed)
     shape = (n_e, n_t)
-    task, iqm_ok, success, n_runs, g_ref = (np.full(shape, np.nan) for _ in range(5))
+    task, gm, success, n_runs = (np.full(shape, np.nan) for _ in range(4))
     task_s = np.full(shape + (resamples,), np.nan)
-    iqm_s = np.full(shape + (resamples,), np.nan)
+    gm_s = np.full(shape + (resamples,), np.nan)
+    n_units = np.zeros(n_t, dtype=np.int64)
     for t, (c, grp) in enumerate(zip(costs, groups, strict=True)):
         c = np.asarray(c, dtype=float)
-        idx = resample_indices(grp, resamples, rng)  # (B, m)
+        units = resampling_units(grp)
+        n = int(units.max()) + 1 if len(units) else 0
+        n_units[t] = n
+        w = _multiplicities(unit_indices(n, resamples, rng), n)  # (B, n)
         task[:, t] = task_score(c)
-        g_ref[:, t] = NO_PROGRESS_COST
-        iqm_ok[:, t] = iqm(_ok(c))
+        ok = np.isfinite(c)
+        logs = np.where(ok, np.log(np.maximum(np.where(ok, c, 1.0), COST_FLOOR)), np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            log_gm = np.where(ok.any(axis=1), np.nansum(logs, axis=1)
+                              / np.maximum(ok.sum(axis=1), 1), np.nan)
+        gm[:, t] = np.exp(log_gm)
         valid = ~np.isnan(c)
         n_runs[:, t] = valid.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
-            success[:, t] = np.where(valid.any(axis=1), np.isfinite(c).sum(axis=1)
+            success[:, t] = np.where(valid.any(axis=1), ok.sum(axis=1)
                                      / np.maximum(valid.sum(axis=1), 1), np.nan)
-        if c.shape[1] == 0:
+        if n == 0:
             continue
-        cb = c[:, idx]  # (E, B, m)
-        task_s[:, t] = task_score(cb)
-        iqm_s[:, t] = iqm(_ok(cb))
+        sums, counts = _unit_sums(run_log_scores(c), units, n)
+        task_s[:, t] = _rescaled(task[:, t], _resampled_mean(sums, counts, w), n)
+        lsums, lcounts = _unit_sums(logs, units, n)
+        gm_s[:, t] = np.exp(_rescaled(log_gm, _resampled_mean(lsums, lcounts, w), n))
     suite = suite_scores(task)
     suite_s = suite_scores(np.moveaxis(task_s, 2, 1))  # (E, B)
-    return BootstrapScores(task, task_s, suite, suite_s, iqm_ok, iqm_s, success, n_runs,
-                           g_ref)
+    return BootstrapScores(task, task_s, suite, suite_s, gm, gm_s, success, n_runs, n_units)

@@ -44,7 +44,9 @@ class EntryScore:
     """An entry's line of the ranking: its suite score, rank (``rank_label``: ``"2="`` when
     tied), success rate over its scored runs, tasks scored, the largest change of its suite
     score when one task is left out (and that task), and margins per robot (the largest
-    factor on the margin condition with enough runs converged)."""
+    factor on the margin condition with enough runs converged), and its paired difference
+    ``S_entry − S_reference`` with its interval (the headline "Δ vs" the board's reference
+    entry; NaN when the board has none)."""
 
     entry: Entry
     suite: Interval
@@ -55,30 +57,38 @@ class EntryScore:
     loto_max_change: float
     loto_task: str
     margins: dict[str, float]
+    vs_reference: Interval = Interval(float("nan"), float("nan"), float("nan"))
 
 
 @dataclass(frozen=True)
 class TaskCell:
-    """One entry on one task: the task score and its interval, the IQM of the successful runs'
-    costs (unit-free) and its interval, the success rate, the runs scored, the reference cost
-    ``G_ref`` it was scored against, and the count of each failure kind."""
+    """One entry on one task: the task score and its interval, the geometric mean of the
+    successful runs' costs (unit-free; the statistic the task score is made of) and its
+    interval, the success rate, the runs scored, and the count of each failure kind."""
 
     score: Interval
-    iqm_cost: Interval
+    gm_cost: Interval
     success_rate: float
     n_runs: int
-    g_ref: float
     failure_kinds: dict[str, int]
 
 
 @dataclass(frozen=True)
 class PairVerdict:
     """Entry X against entry Y: ``P(X < Y)`` (a run of X costs less), ``S_X − S_Y`` with its
-    paired interval, and whether they tie (the interval contains 0)."""
+    paired interval, the bootstrap p-value of ``S_X = S_Y`` and the Holm-corrected decision
+    (``verdict`` ``"better"``: X significantly better than Y, ``"worse"``, or ``"tie"``;
+    :func:`fxst.bench.pairwise.significantly_better`)."""
 
     prob_improvement: float
     difference: Interval
-    tie: bool
+    p_value: float
+    verdict: str
+
+    @property
+    def tie(self) -> bool:
+        """Neither entry is significantly better (Holm)."""
+        return self.verdict == "tie"
 
 
 @dataclass(frozen=True)
@@ -107,7 +117,8 @@ class BoardSection:
 
 @dataclass(frozen=True)
 class Board:
-    """Everything the leaderboard shows: the suite, the scoring version, the reference, the
+    """Everything the leaderboard shows: the suite, the scoring version, the reference entry
+    (the headline paired difference is shown against it; no score depends on it), the
     bootstrap's resamples and seed; the ranking (best first); per (entry key, task) the cells;
     per ordered pair of keys the verdicts; per controller its tracks' suite scores (when both
     tracks are present); the Pareto points; the infrastructure runs left out; skipped tasks;

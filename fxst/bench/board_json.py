@@ -2,12 +2,14 @@
 
 Top level: ``format`` (this file's layout, :data:`JSON_FORMAT`), ``scoring_version``, the
 suite (name, version, hash, mode), ``reference``, ``resamples``, ``seed``, ``confidence``,
-``definitions`` (one line per quantity), ``sources``, ``tasks``; ``ranking`` (per entry: key,
-label, spec, track, source, rank and its label, suite score and interval, CI half-width,
-success rate, tasks, the largest leave-one-task-out change and its task, margins);
-``tasks_table`` (per task and entry: task score and interval, IQM cost of the successful runs
-and interval, success rate, runs, ``g_ref``, counts per failure kind); ``pairwise`` (per
-ordered pair: probability of improvement, paired difference and interval, tie); ``tracks``;
+``alpha``, ``definitions`` (one line per quantity, the ranking rule under ``rank``),
+``sources``, ``tasks``; ``ranking`` (per entry: key, label, spec, track, source, rank and its
+label, suite score and interval, CI half-width, ``vs_reference`` (the paired difference
+against the reference entry), success rate, tasks, the largest leave-one-task-out change and
+its task, margins); ``tasks_table`` (per task and entry: task score and interval,
+``gm_cost`` (geometric mean cost of the successful runs) and interval, success rate, runs,
+counts per failure kind); ``pairwise`` (per ordered pair: probability of improvement, paired
+difference and interval, ``p_value``, the Holm ``verdict`` and ``tie``); ``tracks``;
 ``pareto``; ``infrastructure`` (the runs left out); ``skipped``; ``notes``; ``sections`` (those
 added by other parts of fxst). Non-finite numbers are ``null``.
 """
@@ -21,29 +23,41 @@ from typing import Any
 
 from fxst.bench.aggregate import CONFIDENCE
 from fxst.bench.board import Board, BoardSection, Interval
+from fxst.bench.pairwise import ALPHA, rank_rule
 
 __all__ = ["JSON_FORMAT", "DEFINITIONS", "board_dict", "board_json"]
 
 #: the layout of leaderboard.json
 JSON_FORMAT = 1
-#: what each quantity is (docs/bench.md has the reasons)
+#: what each quantity is (docs/bench.md has the reasons); ``rank`` is filled in per board
+#: (:func:`fxst.bench.pairwise.rank_rule`, the number of pairs)
 DEFINITIONS = {
     "cost": "unit-free run cost fxst.cost.run_cost(...).total (tracking + effort_weight · "
-            "effort); lower is better",
-    "run_score": "clip(ln(g_ref / cost), -L, L) for a successful run, -2L for a failed one "
-                 "(any kind but infrastructure), L = ln 100",
-    "g_ref": "geometric mean of the reference controller's successful costs on the task, in "
-             "the same folder (1, the no-progress cost, if it succeeded on none)",
+            "effort); lower is better; 1 = holding the initial error for the whole run with "
+            "no effort",
+    "run_score": "clip(ln(1 / cost), -L, L) for a successful run, -2L for a failed one "
+                 "(any kind but infrastructure), L = ln 100: a fixed cost scale, no entry's "
+                 "score depends on another entry's runs",
     "task_score": "mean of the run scores over the task's runs (failures included)",
-    "suite_score": "interquartile mean over the scored tasks of the task scores",
-    "interval": "95 % percentile interval over a two-level (plant draw, then state) "
-                "bootstrap stratified by task, the same resamples for every entry and the "
-                "reference (g_ref recomputed in each)",
+    "suite_score": "plain mean over the scored tasks of the task scores (no task trimmed)",
+    "interval": "95 % percentile interval over a bootstrap stratified by task: per task its "
+                "plant draws (where it has >= 2; every state of a drawn plant with it) else "
+                "its runs resampled with replacement, the same resamples for every entry "
+                "(paired); each task's deviation from its point scaled by sqrt(n/(n-1)), n "
+                "its units, before the mean over tasks",
     "prob_improvement": "P(row < column): per task the probability that a run of X costs "
                         "less than a run of Y (failures +inf, ties 1/2), averaged over tasks",
-    "tie": "the interval of the paired difference of suite scores contains 0",
+    "p_value": "min(1, 2·min(frac(d* <= 0), frac(d* >= 0))) over the paired bootstrap "
+               "resamples d* of the difference of suite scores",
+    "verdict": "Holm's step-down decision over all pairs at alpha = 0.05 on p_value, with "
+               "the difference's 95 % interval excluding 0: better (x significantly above y), "
+               "worse, or tie",
+    "tie": "verdict is tie",
+    "vs_reference": "the paired difference of suite scores S_entry - S_reference (reference: "
+                    "the suite's reference_best; shown for reference, no score depends on it)",
     "loto_max_change": "largest |suite score − suite score without one task| over tasks",
-    "iqm_cost": "interquartile mean of the successful runs' costs",
+    "gm_cost": "geometric mean of the successful runs' costs (the statistic the task score "
+               "is made of), beside the success rate",
 }
 
 
@@ -66,12 +80,14 @@ def board_dict(board: Board, sections: Sequence[BoardSection] = ()) -> dict[str,
         "suite": board.suite, "suite_version": board.suite_version,
         "suite_hash": board.suite_hash, "mode": board.mode, "reference": board.reference,
         "resamples": board.resamples, "seed": board.seed, "confidence": CONFIDENCE,
-        "definitions": DEFINITIONS, "sources": list(board.sources), "tasks": list(board.tasks),
+        "definitions": {**DEFINITIONS, "rank": rank_rule(len(board.ranking))},
+        "alpha": ALPHA, "sources": list(board.sources), "tasks": list(board.tasks),
         "ranking": [{
             "key": r.entry.key, "label": r.entry.label, "spec": r.entry.spec,
             "track": r.entry.track, "source": r.entry.source, "rank": r.rank,
             "rank_label": r.rank_label, "suite_score": _iv(r.suite),
             "ci_half_width": _num(r.suite.half_width), "success_rate": _num(r.success_rate),
+            "vs_reference": _iv(r.vs_reference),
             "n_tasks": r.n_tasks, "loto_max_change": _num(r.loto_max_change),
             "loto_task": r.loto_task,
             "loto_within_ci": bool(r.loto_max_change <= r.suite.half_width)
@@ -79,13 +95,14 @@ def board_dict(board: Board, sections: Sequence[BoardSection] = ()) -> dict[str,
             "margins": {k: _num(v) for k, v in r.margins.items()}}
             for r in board.ranking],
         "tasks_table": [{
-            "task": t, "key": k, "task_score": _iv(c.score), "iqm_cost": _iv(c.iqm_cost),
-            "success_rate": _num(c.success_rate), "n_runs": c.n_runs, "g_ref": _num(c.g_ref),
+            "task": t, "key": k, "task_score": _iv(c.score), "gm_cost": _iv(c.gm_cost),
+            "success_rate": _num(c.success_rate), "n_runs": c.n_runs,
             "failure_kinds": dict(c.failure_kinds)}
             for (k, t), c in sorted(board.cells.items(), key=lambda kv: (kv[0][1], kv[0][0]))],
         "pairwise": [{
             "x": x, "y": y, "prob_improvement": _num(v.prob_improvement),
-            "difference": _iv(v.difference), "tie": v.tie}
+            "difference": _iv(v.difference), "p_value": _num(v.p_value),
+            "verdict": v.verdict, "tie": v.tie}
             for (x, y), v in board.pairs.items()],
         "tracks": {name: {tr: _iv(iv) for tr, iv in v.items()}
                    for name, v in board.tracks.items()},

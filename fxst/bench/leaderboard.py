@@ -4,10 +4,11 @@ and requests nothing) and the machine-readable ``leaderboard.json``
 (:mod:`fxst.bench.board_json`).
 
 Entries are (folder, track, controller): the same controller with tuned gains (track
-``"tuned"``) is its own entry, shown beside its default-gains one. Every entry is scored against
-the reference rows of its own folder (the ``source`` column). The definitions are those of
+``"tuned"``) is its own entry, shown beside its default-gains one. No entry's score depends on
+another entry's runs (a fixed cost scale); the suite's ``reference_best`` is only the entry the
+headline paired difference "Δ vs" is shown against. The definitions are those of
 :mod:`fxst.bench.scores` (task score), :mod:`fxst.bench.aggregate` (suite score, intervals,
-leave-one-task-out) and :mod:`fxst.bench.pairwise` (verdicts, tied ranks); docs/bench.md states
+leave-one-task-out) and :mod:`fxst.bench.pairwise` (verdicts, Holm ranks); docs/bench.md states
 them. Other parts of fxst add sections through :data:`SECTION_PROVIDERS`.
 """
 
@@ -44,10 +45,13 @@ from fxst.bench.board import (
 )
 from fxst.bench.markup import markdown_html
 from fxst.bench.pairwise import (
+    ALPHA,
+    holm_ranks,
     paired_differences,
     probability_of_improvement,
     rank_labels,
-    tied_ranks,
+    rank_rule,
+    significantly_better,
 )
 from fxst.bench.scores import CLIP_L, FAIL_SCORE, SCORING_VERSION, margin, run_log_scores
 from fxst.bench.store import read_bench_folders
@@ -68,9 +72,8 @@ SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.robustness:leaderboard_section
 def load_results(dirs: Sequence[str | Path], *, stream: TextIO | None = None
                  ):  # -> tuple[pandas.DataFrame, dict]
     """The rows of every folder, concatenated with a ``source`` column (the folder), and the
-    first folder's ``bench.json``. A controller present in several folders is taken from the
-    first, except the suite's reference controllers: every folder keeps its own (its entries
-    are scored against them). Folders of another suite hash or mode are refused, and other
+    first folder's ``bench.json``. A controller (and track) present in several folders is
+    taken from the first. Folders of another suite hash or mode are refused, and other
     library versions warned about on ``stream`` (:func:`fxst.bench.store.read_bench_folders`);
     folders of other task sets are refused too (BenchError naming both)."""
     import pandas as pd
@@ -84,7 +87,6 @@ def load_results(dirs: Sequence[str | Path], *, stream: TextIO | None = None
                              f"({', '.join(only[:4])}{' ...' if len(only) > 4 else ''} in one "
                              "only: --task, or a condition this fxst skipped); their suite "
                              "scores cannot be ranked together")
-    refs = {first.get("reference_best"), first.get("reference_worst")}
     frames: list = []
     seen: set[tuple[str, str]] = set()
     for d in map(str, dirs):
@@ -93,7 +95,7 @@ def load_results(dirs: Sequence[str | Path], *, stream: TextIO | None = None
             continue
         df = board_rows(df)
         pairs = list(zip(df["controller_spec"], df["track"], strict=True))
-        dup = np.array([k in seen and k[0] not in refs for k in pairs], dtype=bool)
+        dup = np.array([k in seen for k in pairs], dtype=bool)
         df = df[~dup].copy()
         seen |= set(pairs)
         df["source"] = d
@@ -168,11 +170,6 @@ def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: 
     all_keys, entries = _entries(rows)
     full_index = {k: i for i, k in enumerate(all_keys)}
     n_all = len(all_keys)
-    ref_of = np.array([full_index.get((k[0], "default", reference), -1) for k in all_keys])
-    for src in dict.fromkeys(k[0] for k in all_keys):
-        if (src, "default", reference) not in full_index:
-            notes.append(f"{src or 'the rows'}: no run of the reference {reference}: its "
-                         "entries are scored against the no-progress cost 1")
     scored = rows[rows["kind_of_task"] == "scored"]
     tasks = tuple(sorted(dict.fromkeys(scored["task"])))
     costs, groups = [], []
@@ -195,16 +192,10 @@ def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: 
         if (np.isnan(scored["cost"].to_numpy(float)[sel])
                 & (scored["status"].to_numpy()[sel] == "ok")).any():
             notes.append(f"{t}: successful runs without a cost are left out")
-    bs = bootstrap_scores(costs, groups, ref_of, resamples=resamples, seed=seed)
-    for j, t in enumerate(tasks):
-        for src in dict.fromkeys(k[0] for k in all_keys):
-            ri = full_index.get((src, "default", reference))
-            if ri is not None and not np.isfinite(costs[j][ri]).any():
-                notes.append(f"{t}: the reference {reference} succeeded on no run"
-                             f"{' of ' + src if len(sources) > 1 else ''}: scored against "
-                             "the no-progress cost 1")
+    bs = bootstrap_scores(costs, groups, resamples=resamples, seed=seed)
     sel_e = np.array([full_index[e.source, e.track, e.spec] for e in entries], dtype=np.int64)
-    bs = BootstrapScores(*(getattr(bs, f.name)[sel_e] for f in dataclasses.fields(bs)))
+    bs = BootstrapScores(*(getattr(bs, f.name)[sel_e] if f.name != "n_units" else bs.n_units
+                           for f in dataclasses.fields(bs)))
     return _assemble(meta, sources, rows, scored, infra, entries, tasks, costs, bs,
                      sel_e, resamples, seed, primary, converged_needed, reference, notes)
 
@@ -217,11 +208,14 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
     task_s, suite_pt, suite_samples = bs.task, bs.suite, bs.suite_samples
     s_lo, s_hi = percentile_interval(suite_samples)
     t_lo, t_hi = percentile_interval(bs.task_samples)
-    i_lo, i_hi = percentile_interval(bs.iqm_ok_samples)
+    g_lo, g_hi = percentile_interval(bs.gm_cost_samples)
     d, d_lo, d_hi = paired_differences(suite_pt, suite_samples)
     p_imp = probability_of_improvement([c[sel_e] for c in costs]) if costs else \
         np.full((len(sel_e), len(sel_e)), np.nan)
-    order, rank = tied_ranks(suite_pt, d_lo)
+    better, p_val = significantly_better(suite_samples)
+    order, rank = holm_ranks(suite_pt, better)
+    ref_e = next((e for e, en in enumerate(entries)
+                  if en.spec == reference and en.track == "default"), None)
     labels = rank_labels(rank)
     loto, loto_which = leave_one_task_out(task_s) if tasks else (
         np.zeros(len(sel_e)), np.full(len(sel_e), -1))
@@ -233,8 +227,8 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
                 continue
             cells[en.key, t] = TaskCell(
                 Interval(float(task_s[e, j]), float(t_lo[e, j]), float(t_hi[e, j])),
-                Interval(float(bs.iqm_ok[e, j]), float(i_lo[e, j]), float(i_hi[e, j])),
-                float(bs.success[e, j]), int(bs.n_runs[e, j]), float(bs.g_ref[e, j]),
+                Interval(float(bs.gm_cost[e, j]), float(g_lo[e, j]), float(g_hi[e, j])),
+                float(bs.success[e, j]), int(bs.n_runs[e, j]),
                 kinds_by.get((en.source, en.track, en.spec, t), {}))
         missing = [t for j, t in enumerate(tasks) if bs.n_runs[e, j] == 0]
         if missing:
@@ -251,7 +245,9 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
             en, Interval(float(suite_pt[e]), float(s_lo[e]), float(s_hi[e])), int(rank[e]),
             labels[e], succ, int(np.sum(bs.n_runs[e] > 0)), float(loto[e]),
             tasks[loto_which[e]] if loto_which[e] >= 0 else "",
-            _margins(rows, en, converged_needed)))
+            _margins(rows, en, converged_needed),
+            Interval(float(d[e, ref_e]), float(d_lo[e, ref_e]), float(d_hi[e, ref_e]))
+            if ref_e is not None else Interval(math.nan, math.nan, math.nan)))
     for line in ranking:
         if line.loto_max_change > line.suite.half_width:
             notes.append(f"{line.entry.key}: leaving out {line.loto_task} moves its suite "
@@ -262,8 +258,9 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
         for y, ey in enumerate(entries):
             if x != y:
                 iv = Interval(float(d[x, y]), float(d_lo[x, y]), float(d_hi[x, y]))
-                tie = not (iv.low > 0 or iv.high < 0)
-                pairs[ex.key, ey.key] = PairVerdict(float(p_imp[x, y]), iv, tie)
+                verdict = "better" if better[x, y] else "worse" if better[y, x] else "tie"
+                pairs[ex.key, ey.key] = PairVerdict(float(p_imp[x, y]), iv,
+                                                    float(p_val[x, y]), verdict)
     tracks: dict[str, dict[str, Interval]] = {}
     if {"default", "tuned"} <= {en.track for en in entries}:
         for e, en in enumerate(entries):
@@ -381,18 +378,21 @@ def _margin_text(m: dict[str, float]) -> str:
 def _definitions(board: Board) -> str:
     pct = f"{100 * CONFIDENCE:g} %"
     return (
-        f"Scoring version {board.scoring_version}. Per run: `r = clip(ln(G_ref / c), −L, L)` "
-        f"with `c` the run's unit-free cost (tracking + effort), `G_ref` the geometric mean of "
-        f"the successful costs of the reference **{board.reference}** on the same task and "
-        f"folder, `L = ln 100`; a failed run scores `{FAIL_SCORE:.2f}` (−2L), below any "
-        "success. **Task score**: the mean of `r` over the task's runs (failures never "
-        "trimmed; 0 = the reference's typical cost, +1 ≈ 2.7× cheaper). **Suite score**: the "
-        f"interquartile mean over the scored tasks. {pct} intervals: percentile, from "
-        f"{board.resamples} two-level bootstrap resamples (plant draws, then initial states, "
-        "within each task), the same resampled runs for every controller and the reference "
-        "(paired), seed "
-        f"{board.seed}. Ranks tie (`2=`) when the {pct} interval of the paired difference of "
-        "suite scores contains 0. Infrastructure failures are left out of every statistic.")
+        f"Scoring version {board.scoring_version}. Per run: `r = clip(ln(1 / c), −L, L)` "
+        "with `c` the run's unit-free cost (tracking + effort; 1 = holding the initial error "
+        "for the whole run with no effort: a fixed scale, so no controller's score depends on "
+        f"another's runs), `L = ln 100`; a failed run scores `{FAIL_SCORE:.2f}` (−2L), below "
+        "any success. **Task score**: the mean of `r` over the task's runs (failures never "
+        "trimmed; 0 = the no-progress cost, +1 ≈ 2.7× cheaper); the cost shown beside it is "
+        "the geometric mean of the successful runs' costs. **Suite score**: the plain mean "
+        f"over the scored tasks (no task trimmed). {pct} intervals: percentile, from "
+        f"{board.resamples} bootstrap resamples, within each task of its plant draws (where it "
+        "has ≥ 2; every state of a drawn plant with it) else of its runs, the same resampled "
+        "runs for every controller (paired), each task's deviation scaled by √(n/(n−1)) for "
+        f"its n units, seed {board.seed}. **Ranks**: {rank_rule(len(board.ranking))}. "
+        f"**Δ vs {board.reference}**: the paired difference of suite scores against "
+        f"{board.reference} (shown for reference; no score depends on it). Infrastructure "
+        "failures are left out of every statistic.")
 
 
 def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[str, str]]:
@@ -400,10 +400,11 @@ def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[s
     the HTML puts its figures."""
     keys = [r.entry.key for r in board.ranking]
     head = ["rank", "controller", "track", f"suite score [{100 * CONFIDENCE:g} % CI]",
-            "success rate", "tasks", "max leave-one-task-out change (task)",
-            "margin (min; per robot)"]
-    rows = [[r.rank_label, r.entry.key, r.entry.track, _iv(r.suite), _pct(r.success_rate),
-             str(r.n_tasks), f"{_fmt(r.loto_max_change, 3)} ({r.loto_task or '—'})",
+            f"Δ vs {board.reference} [{100 * CONFIDENCE:g} % CI]", "success rate", "tasks",
+            "max leave-one-task-out change (task)", "margin (min; per robot)"]
+    rows = [[r.rank_label, r.entry.key, r.entry.track, _iv(r.suite), _iv(r.vs_reference),
+             _pct(r.success_rate), str(r.n_tasks),
+             f"{_fmt(r.loto_max_change, 3)} ({r.loto_task or '—'})",
              _margin_text(r.margins)] for r in board.ranking]
     out = [("Ranking", _table(head, rows))]
     if board.tracks:
@@ -416,10 +417,10 @@ def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[s
     trows = [[t] + [f"{_iv(board.cells[k, t].score)} · {_pct(board.cells[k, t].success_rate)}"
                     if (k, t) in board.cells else "—" for k in keys] for t in board.tasks]
     out.append(("Task scores [95 % CI] · success rate", _table(["task"] + keys, trows)))
-    crows = [[t] + [f"{_iv(board.cells[k, t].iqm_cost, 3)} · "
+    crows = [[t] + [f"{_iv(board.cells[k, t].gm_cost, 3)} · "
                     f"{_pct(board.cells[k, t].success_rate)}"
                     if (k, t) in board.cells else "—" for k in keys] for t in board.tasks]
-    out.append(("IQM cost of the successful runs [95 % CI] · success rate",
+    out.append(("Geometric mean cost of the successful runs [95 % CI] · success rate",
                 _table(["task"] + keys, crows)))
     kinds = sorted({k for c in board.cells.values() for k in c.failure_kinds})
     frows = [[t, k] + [str(board.cells[k, t].failure_kinds.get(kind, 0)) for kind in kinds]
@@ -432,9 +433,11 @@ def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[s
     prow = [[x] + ["·" if x == y else _fmt(board.pairs[x, y].prob_improvement)
                    for y in keys] for x in keys]
     out.append(("Probability of improvement P(row < column)", _table(["X \\ Y"] + keys, prow)))
-    drow = [[x] + ["·" if x == y else _iv(board.pairs[x, y].difference)
-                   + (" (tie)" if board.pairs[x, y].tie else "") for y in keys] for x in keys]
-    out.append(("Paired difference of suite scores S(row) − S(column) [95 % CI]",
+    drow = [[x] + ["·" if x == y else f"{_iv(board.pairs[x, y].difference)} · p "
+                   f"{_fmt(board.pairs[x, y].p_value, 3)} · {board.pairs[x, y].verdict}"
+                   for y in keys] for x in keys]
+    out.append(("Paired difference of suite scores S(row) − S(column) [95 % CI] · p · Holm "
+                f"decision at α = {ALPHA:g} (better / worse / tie)",
                 _table(["X \\ Y"] + keys, drow)))
     if board.pareto:
         out.append(("Tracking, effort and smoothness per robot (IQM over successful runs)",
@@ -500,7 +503,7 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
                 fmt="none", ecolor="k", capsize=3)
     ax.set_yticks(y, [f"{r.rank_label}  {r.entry.key}" for r in board.ranking])
     ax.axvline(0, color="grey", lw=0.8)
-    ax.set_xlabel(f"suite score ({100 * CONFIDENCE:g} % CI; 0 = {board.reference})")
+    ax.set_xlabel(f"suite score ({100 * CONFIDENCE:g} % CI; 0 = the no-progress cost)")
     out.append(("Suite score", _png(fig)))
     plt.close(fig)
 
