@@ -3,10 +3,12 @@ Chromium, offline), plug-ins, comparison, bad input. A tiny test suite keeps it 
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -153,7 +155,8 @@ def test_rows_scores_and_leaderboard(bench_dir):
     md = (bench_dir / "leaderboard.md").read_text()
     ranking = md.split("## Ranking")[1].split("##")[0]
     assert all(f"| {c} |" in ranking for c in ("fixtc", "ctc", "pd_gravity"))
-    assert "| ctc | default | 0.00 [0.00, 0.00] |" in ranking  # the reference scores 0
+    # the reference's paired difference to itself ("Δ vs ctc") is 0
+    assert re.search(r"\| ctc \| default \| [^|]+ \| 0\.00 \[0\.00, 0\.00\] \|", ranking)
     assert suite.hash in md
     board = json.loads((bench_dir / "leaderboard.json").read_text())
     assert board["suite_hash"] == suite.hash and board["reference"] == "ctc"
@@ -248,7 +251,7 @@ def test_compare_refuses_other_suite_versions(tmp_path, bench_dir, capsys):
     assert _cli("--compare", str(bench_dir), str(d), "--out", str(out)) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "different suite versions" in err
-    assert "vt2" in err and "vt1" in err
+    assert "suite_version t2 vs t1" in err
     assert not out.exists()
     part = tmp_path / "part"  # the same suite, one task only
     assert _cli("--suite", str(TINY), "--controller", "fixtc", "--out", str(part),
@@ -257,6 +260,37 @@ def test_compare_refuses_other_suite_versions(tmp_path, bench_dir, capsys):
     assert _cli("--compare", str(bench_dir), str(part), "--out", str(out)) == 2
     err = capsys.readouterr().err.strip()
     assert "ran different tasks" in err and "two_link/sensors" in err and not out.exists()
+
+
+def _edited_copy(src: Path, dst: Path, **changes) -> Path:
+    """A copy of the bench folder ``src`` whose bench.json has ``changes`` and another hash."""
+    shutil.copytree(src, dst)
+    meta = json.loads((dst / "bench.json").read_text())
+    meta = {**copy.deepcopy(meta), **changes, "suite_hash": "0123456789abcdef"}
+    (dst / "bench.json").write_text(json.dumps(meta))
+    return dst
+
+
+def test_compare_names_the_field_that_differs(tmp_path, bench_dir, capsys):
+    """Folders that differ only in seed or effort_weight (both "fxst-bench v2" on issue 22's
+    board) or in one key of the suite file: the one-line refusal names the field and both
+    values, and writes nothing."""
+    out = tmp_path / "cmp"
+    for name, changes, want in (
+            ("seed", {"seed": 1}, "seed 1 vs 0"),
+            ("ew", {"effort_weight": 0.5}, "effort_weight 0.5 vs 1.0")):
+        d = _edited_copy(bench_dir, tmp_path / name, **changes)
+        assert _cli("--compare", str(bench_dir), str(d), "--out", str(out)) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "different suite versions or definitions" in err
+        assert f"differs in: {want})" in err  # the second folder's value first, as named
+        assert not out.exists()
+    toml = tmp_path / "dt.toml"
+    toml.write_text(TINY.read_text().replace("dt_s = 2e-4", "dt_s = 1e-4"))
+    d = _edited_copy(bench_dir, tmp_path / "dt", suite_source=str(toml))
+    assert _cli("--compare", str(d), str(bench_dir), "--out", str(out)) == 2
+    err = capsys.readouterr().err.strip()
+    assert "differs in: suite key suite.dt_s 0.0002 vs 0.0001)" in err and not out.exists()
 
 
 def test_bad_input_one_line_nothing_written(tmp_path, bench_dir, capsys):

@@ -175,8 +175,8 @@ def _multiplicities(idx: np.ndarray, n_units: int) -> np.ndarray:
 def _resampled_mean(sums: np.ndarray, counts: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """``(E, B)``: the mean over the runs of the resampled units (``weights`` ``(B, n)``, the
     multiplicity of each unit in each resample)."""
-    s = sums @ weights.T
-    k = counts @ weights.T
+    s = np.einsum("en,bn->eb", sums, weights)  # no BLAS: the same sums on any thread count
+    k = np.einsum("en,bn->eb", counts, weights)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(k > 0, s / np.maximum(k, 1), np.nan)
 
@@ -186,12 +186,13 @@ def _rescaled(point: np.ndarray, samples: np.ndarray, n_units: int) -> np.ndarra
     point alone with one unit)."""
     if n_units < 2:
         return np.repeat(point[:, None], samples.shape[1], axis=1)
-    dev = np.nan_to_num(samples - point[:, None], nan=0.0)
+    dev = samples - point[:, None]
+    dev[np.isnan(dev)] = 0.0
     return point[:, None] + math.sqrt(n_units / (n_units - 1)) * dev
 
 
 def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray], *,
-                     resamples: int, seed: int) -> BootstrapScores:
+                     resamples: int, seed: int, per_task: bool = True) -> BootstrapScores:
     """Task and suite scores of every entry with their paired, stratified bootstrap samples
     (the design of the module docstring).
 
@@ -201,14 +202,20 @@ def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray], 
             every entry.
         groups: per task, ``(m_t,)`` the plant draw of each slot.
         resamples: ``B`` ≥ 1; seed: the bootstrap's seed (tasks drawn in order).
+        per_task: also keep the per-task samples (``task_samples``, ``gm_cost_samples``);
+            without, they are ``(E, T, 0)`` and only the suite samples are formed (the same
+            numbers: the same resamples).
     """
     n_t = len(costs)
     n_e = np.asarray(costs[0]).shape[0] if n_t else 0
     rng = np.random.default_rng(seed)
     shape = (n_e, n_t)
     task, gm, success, n_runs = (np.full(shape, np.nan) for _ in range(4))
-    task_s = np.full(shape + (resamples,), np.nan)
-    gm_s = np.full(shape + (resamples,), np.nan)
+    kept = resamples if per_task else 0
+    task_s = np.full(shape + (kept,), np.nan)
+    gm_s = np.full(shape + (kept,), np.nan)
+    suite_sum = np.zeros((n_e, resamples))
+    suite_n = np.zeros((n_e, 1))
     n_units = np.zeros(n_t, dtype=np.int64)
     for t, (c, grp) in enumerate(zip(costs, groups, strict=True)):
         c = np.asarray(c, dtype=float)
@@ -231,9 +238,15 @@ def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray], 
         if n == 0:
             continue
         sums, counts = _unit_sums(run_log_scores(c), units, n)
-        task_s[:, t] = _rescaled(task[:, t], _resampled_mean(sums, counts, w), n)
-        lsums, lcounts = _unit_sums(logs, units, n)
-        gm_s[:, t] = np.exp(_rescaled(log_gm, _resampled_mean(lsums, lcounts, w), n))
+        ts = _rescaled(task[:, t], _resampled_mean(sums, counts, w), n)  # (E, B)
+        has = ~np.isnan(task[:, t])  # NaN point: NaN samples, the task left out
+        suite_sum[has] += ts[has]
+        suite_n[has] += 1
+        if per_task:
+            task_s[:, t] = ts
+            lsums, lcounts = _unit_sums(logs, units, n)
+            gm_s[:, t] = np.exp(_rescaled(log_gm, _resampled_mean(lsums, lcounts, w), n))
     suite = suite_scores(task)
-    suite_s = suite_scores(np.moveaxis(task_s, 2, 1))  # (E, B)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        suite_s = np.where(suite_n > 0, suite_sum / np.maximum(suite_n, 1), np.nan)  # (E, B)
     return BootstrapScores(task, task_s, suite, suite_s, gm, gm_s, success, n_runs, n_units)

@@ -37,7 +37,8 @@ from fxst.rundir import atomic_write_bytes, atomic_write_text
 from fxst.sweep.store import metric_fields
 
 __all__ = ["FORMAT", "BenchDir", "read_bench", "read_bench_runs", "is_bench_dir", "row_schema",
-           "read_bench_folders", "MAX_JOINTS", "IDENTITY"]
+           "read_bench_folders", "definition_differences", "DEFINING", "MAX_JOINTS",
+           "IDENTITY"]
 
 FORMAT = "fxst-bench/2"
 #: the keys of bench.json that must match for a rerun to resume
@@ -112,7 +113,8 @@ def read_bench_folders(dirs: Sequence[str | Path], *, stream: TextIO | None = No
     """The rows of several bench folders to rank together, each with a ``source`` column (its
     folder, as given), and their ``bench.json``.
 
-    Refuses (BenchError, one line naming both) folders of different suite hashes or modes;
+    Refuses (BenchError, one line naming both folders, the field(s) that differ and both
+    values: :func:`definition_differences`) folders of different suite hashes or modes;
     warns on ``stream`` (one line each) where their manifests' library versions differ.
     """
     import pandas as pd
@@ -120,13 +122,17 @@ def read_bench_folders(dirs: Sequence[str | Path], *, stream: TextIO | None = No
     metas = [(str(d), read_bench(d)) for d in dirs]
     first_dir, first = metas[0]
     for d, m in metas[1:]:
-        for key, what in (("suite_hash", "suite versions or definitions"), ("mode", "modes")):
-            if m.get(key) != first.get(key):
-                raise BenchError(
-                    f"{d!r} and {first_dir!r} ran different {what} ({key} "
-                    f"{m.get(key)} (suite {m.get('suite')} v{m.get('suite_version')}) vs "
-                    f"{first.get(key)} (suite {first.get('suite')} v"
-                    f"{first.get('suite_version')})); their scores cannot be ranked together")
+        if m.get("mode") != first.get("mode"):
+            raise BenchError(f"{d!r} and {first_dir!r} ran different modes (mode "
+                             f"{m.get('mode')} vs {first.get('mode')}); their scores cannot "
+                             "be ranked together")
+        if m.get("suite_hash") != first.get("suite_hash"):
+            diffs = definition_differences(m, first)
+            raise BenchError(
+                f"{d!r} and {first_dir!r} ran different suite versions or definitions "
+                f"(suite_hash {m.get('suite_hash')} vs {first.get('suite_hash')}; differs in: "
+                + "; ".join(f"{k} {a} vs {b}" for k, a, b in diffs)
+                + "); their scores cannot be ranked together")
     if stream is not None:
         ref = (first.get("manifest") or {}).get("versions", {})
         for d, m in metas[1:]:
@@ -141,6 +147,80 @@ def read_bench_folders(dirs: Sequence[str | Path], *, stream: TextIO | None = No
         df.insert(0, "source", d)
         frames.append(df)
     return pd.concat(frames, ignore_index=True), [m for _, m in metas]
+
+
+#: the fields of bench.json that enter the suite hash, compared first by
+#: :func:`definition_differences` (``scoring_version`` where a bench.json records it)
+DEFINING = ("suite", "suite_version", "seed", "effort_weight", "not_converged_band_rad",
+            "reference_best", "reference_worst", "scoring_version")
+
+
+def _flat(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """A TOML document as ``{"[table] key": value}`` (arrays of tables by index)."""
+    out: dict[str, Any] = {}
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            out.update(_flat(v, f"{prefix}.{k}" if prefix else str(k)))
+    elif isinstance(obj, list) and obj and all(isinstance(v, dict) for v in obj):
+        for i, v in enumerate(obj):
+            out.update(_flat(v, f"{prefix}[{i}]"))
+    else:
+        out[prefix] = obj
+    return out
+
+
+def _suite_document(source: Any) -> dict[str, Any] | None:
+    """The suite file ``source`` of a bench.json as TOML data (None if it cannot be read)."""
+    import sys
+    from importlib import resources
+
+    from fxst.bench.suite import DEFAULT_SUITE
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    try:
+        if source == DEFAULT_SUITE:
+            text = resources.files("fxst.bench").joinpath("suite.toml").read_text("utf-8")
+        elif isinstance(source, str) and source:
+            text = Path(source).read_text(encoding="utf-8")
+        else:
+            return None
+        return tomllib.loads(text)
+    except (OSError, ValueError):
+        return None
+
+
+def definition_differences(a: dict[str, Any], b: dict[str, Any]
+                           ) -> list[tuple[str, Any, Any]]:
+    """What makes two bench.json of different suite hashes differ: ``(field, value in a,
+    value in b)`` for each of :data:`DEFINING` that differs, else each key of their suite
+    files (``suite_source``, read now) that differs (``[suite] seed`` aside: the seed used is
+    compared above), else one line naming what the hash also covers and bench.json does not
+    record (the scoring version, the reference controllers' default gains, the robots'
+    defaults and limits) with the fxst version and commit of each.
+    """
+    out = [(k, a.get(k), b.get(k)) for k in DEFINING
+           if (k in a or k in b) and a.get(k) != b.get(k)]
+    if out:
+        return out
+    da, db = _suite_document(a.get("suite_source")), _suite_document(b.get("suite_source"))
+    if da is not None and db is not None:
+        fa, fb = _flat(da), _flat(db)
+        out = [(f"suite key {k}", fa.get(k, "(absent)"), fb.get(k, "(absent)"))
+               for k in sorted(set(fa) | set(fb))
+               if k != "suite.seed" and fa.get(k, "(absent)") != fb.get(k, "(absent)")]
+        if out:
+            return out
+
+    def fxst_of(m: dict[str, Any]) -> str:
+        man = m.get("manifest") or {}
+        commit = (man.get("git") or {}).get("commit") or "?"
+        return f"fxst {man.get('fxst', '?')} (commit {str(commit)[:12]})"
+
+    return [("scoring version, reference default gains or robot defaults (not recorded in "
+             "bench.json; computed by)", fxst_of(a), fxst_of(b))]
 
 
 class BenchDir:
