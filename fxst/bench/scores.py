@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from fxst.bench.version import SCORING_VERSION  # the version of these definitions (hashed)
 from fxst.metrics import Metrics
 
 __all__ = ["RUN_SCORES", "PRIMARY_COSTS", "SCORING_VERSION", "CLIP_L", "FAIL_SCORE",
@@ -37,12 +38,8 @@ __all__ = ["RUN_SCORES", "PRIMARY_COSTS", "SCORING_VERSION", "CLIP_L", "FAIL_SCO
            "cvar", "geometric_mean", "run_log_scores", "task_score",
            "margin"]
 
-#: the version of the score definitions below and in :mod:`fxst.bench.aggregate` /
-#: :mod:`fxst.bench.pairwise` (part of what a suite hash covers: results scored by other
-#: definitions are not ranked together)
-SCORING_VERSION = "3"
-#: a successful run's log-ratio score is clipped to [−CLIP_L, CLIP_L]: 100× the reference's
-#: cost either way is as good, or as bad, as a run can score
+#: a successful run's log score is clipped to [−CLIP_L, CLIP_L]: a cost 100× below or above
+#: the no-progress cost is as good, or as bad, as a run can score
 CLIP_L = math.log(100.0)
 #: the score of a failed run: below anything a successful run can score
 FAIL_SCORE = -2.0 * CLIP_L

@@ -1,5 +1,6 @@
-"""The version of the bench's scoring: part of every suite hash
-(:func:`fxst.bench.suite.suite_hash`).
+"""The version of the bench's scoring (the definitions of :mod:`fxst.bench.scores`,
+:mod:`fxst.bench.aggregate` and :mod:`fxst.bench.pairwise`): part of every suite hash
+(:func:`fxst.bench.suite.suite_hash`), written into leaderboard.json.
 
 A change to how rows become scores (the run cost, the failure kinds, the task score, the
 aggregate) bumps it, so that folders scored differently are never ranked together.
@@ -10,4 +11,4 @@ from __future__ import annotations
 __all__ = ["SCORING_VERSION"]
 
 #: the scoring version (a string: compared, never ordered)
-SCORING_VERSION = "2"
+SCORING_VERSION = "3"
