@@ -351,3 +351,47 @@ def test_a_full_size_board_builds_fast():
     b = board(df, resamples=2000)
     assert time.perf_counter() - t0 < 30
     assert len(b.ranking) == 12 and all(r.suite.low <= r.suite.high for r in b.ranking)
+
+
+# --- the boards of issue 22, end to end (rows → board) -------------------------------------------
+
+def _quick_table(rng: np.random.Generator, n_tasks: int = 48) -> dict[str, list]:
+    return {f"r{t // 8}/c{t}": list(np.exp(rng.normal(0, 0.5) + 0.3 * rng.standard_normal(4)))
+            for t in range(n_tasks)}
+
+
+def test_twin_failing_8_of_48_tasks_ranks_below_on_the_board():
+    """ctc's twin failing every run of the 8 tasks of one robot: rank 2 under ctc's 1, the
+    suite scores apart by ≥ (8/48)·L, its "Δ vs ctc" interval below 0, and the rule and the
+    Holm decision printed (md, html, json)."""
+    rng = np.random.default_rng(22)
+    ctc = _quick_table(rng)
+    twin = {t: ([F] * 4 if t.startswith("r0/") else c) for t, c in ctc.items()}
+    df = rows({"ctc": ctc, "twin": twin}, draws=2)
+    b = board(df, resamples=1000)
+    labels = {r.entry.key: r.rank_label for r in b.ranking}
+    assert labels == {"ctc": "1", "twin": "2"}
+    assert score(b, "ctc") - score(b, "twin") >= 8 / 48 * CLIP_L
+    vs = next(r.vs_reference for r in b.ranking if r.entry.key == "twin")
+    assert vs.high < 0 and b.pairs["ctc", "twin"].verdict == "better"
+    md = markdown(b)
+    assert "Holm-corrected over all 1 pairs" in md and "· better" in md and "Δ vs ctc" in md
+    assert "Holm-corrected" in html_page(b, df)
+    assert "Holm" in board_dict(b)["definitions"]["rank"]
+
+
+def test_reference_failing_changes_no_other_line_of_the_board():
+    """ctc failing 0, 8 and 16 of 16 runs of a task: every other entry's cells (score, cost,
+    intervals) and ranking line are unchanged, and no note speaks of a reference."""
+    rng = np.random.default_rng(5)
+    tasks = {f"a/t{t}": list(np.exp(rng.normal(0, 0.5, 16))) for t in range(3)}
+    mine = {t: list(np.exp(rng.normal(-0.5, 0.5, 16))) for t in tasks}
+    seen = []
+    for n_fail in (0, 8, 16):
+        ctc = {t: ([F] * n_fail + c[n_fail:]) if t == "a/t0" else c for t, c in tasks.items()}
+        b = board(rows({"ctc": ctc, "mine": mine}, draws=4), resamples=300)
+        line = next(r for r in b.ranking if r.entry.key == "mine")
+        seen.append(({t: b.cells["mine", t] for t in b.tasks}, line.suite, line.n_tasks))
+        assert not any("reference" in n for n in b.notes)
+        assert b.cells["ctc", "a/t0"].success_rate == 1 - n_fail / 16
+    assert seen[0] == seen[1] == seen[2]
