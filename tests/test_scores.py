@@ -395,3 +395,26 @@ def test_reference_failing_changes_no_other_line_of_the_board():
         assert not any("reference" in n for n in b.notes)
         assert b.cells["ctc", "a/t0"].success_rate == 1 - n_fail / 16
     assert seen[0] == seen[1] == seen[2]
+
+
+def test_definition_differences_name_the_field_and_both_values(tmp_path):
+    """What `--compare` prints: the bench.json fields that differ, else the suite file's keys,
+    else what the hash also covers, with the fxst that computed each folder."""
+    from fxst.bench.store import definition_differences
+
+    a = {"suite": "s", "seed": 1, "effort_weight": 1.0, "suite_source": "",
+         "manifest": {"fxst": "0.9", "git": {"commit": "a" * 40}}}
+    b = {**a, "seed": 0, "effort_weight": 0.5}
+    assert definition_differences(a, b) == [("seed", 1, 0), ("effort_weight", 1.0, 0.5)]
+    assert definition_differences({**a, "scoring_version": "3"},
+                                  {**a, "scoring_version": "2"}) == [
+        ("scoring_version", "3", "2")]
+    one, two = tmp_path / "one.toml", tmp_path / "two.toml"
+    one.write_text('[suite]\nseed = 0\ndt_s = 1e-4\n[[robots]]\nname = "ur5"\n')
+    two.write_text('[suite]\nseed = 5\ndt_s = 1e-4\n[[robots]]\nname = "panda"\n')
+    assert definition_differences({**a, "suite_source": str(one)},
+                                  {**a, "suite_source": str(two)}) == [
+        ("suite key robots[0].name", "ur5", "panda")]  # the seed is compared as "seed"
+    (key, x, y), = definition_differences(a, {**a, "manifest": {"fxst": "1.0", "git": {}}})
+    assert "scoring version" in key and "robot defaults" in key
+    assert x == "fxst 0.9 (commit aaaaaaaaaaaa)" and y == "fxst 1.0 (commit ?)"
