@@ -176,7 +176,10 @@ def _resampled_mean(sums: np.ndarray, counts: np.ndarray, weights: np.ndarray) -
     """``(E, B)``: the mean over the runs of the resampled units (``weights`` ``(B, n)``, the
     multiplicity of each unit in each resample)."""
     s = np.einsum("en,bn->eb", sums, weights)  # no BLAS: the same sums on any thread count
-    k = np.einsum("en,bn->eb", counts, weights)
+    if (counts == counts[:1]).all():  # every entry has the same runs (the usual case)
+        k = np.einsum("n,bn->b", counts[0], weights)[None, :]
+    else:
+        k = np.einsum("en,bn->eb", counts, weights)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(k > 0, s / np.maximum(k, 1), np.nan)
 
@@ -240,8 +243,12 @@ def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray], 
         sums, counts = _unit_sums(run_log_scores(c), units, n)
         ts = _rescaled(task[:, t], _resampled_mean(sums, counts, w), n)  # (E, B)
         has = ~np.isnan(task[:, t])  # NaN point: NaN samples, the task left out
-        suite_sum[has] += ts[has]
-        suite_n[has] += 1
+        if has.all():
+            suite_sum += ts
+            suite_n += 1
+        else:
+            suite_sum[has] += ts[has]
+            suite_n[has] += 1
         if per_task:
             task_s[:, t] = ts
             lsums, lcounts = _unit_sums(logs, units, n)
