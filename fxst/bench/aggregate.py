@@ -162,7 +162,8 @@ def _unit_sums(values: np.ndarray, units: np.ndarray, n_units: int) -> tuple[np.
     """Per entry and unit: the sum of the non-NaN ``values`` ``(E, m)`` and their count."""
     ok = ~np.isnan(values)
     onehot = (units[:, None] == np.arange(n_units)[None, :]).astype(float)  # (m, n)
-    return np.where(ok, values, 0.0) @ onehot, ok.astype(float) @ onehot
+    return (np.einsum("em,mn->en", np.where(ok, values, 0.0), onehot),
+            np.einsum("em,mn->en", ok.astype(float), onehot))
 
 
 def _multiplicities(idx: np.ndarray, n_units: int) -> np.ndarray:
