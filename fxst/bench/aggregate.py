@@ -196,7 +196,8 @@ def _rescaled(point: np.ndarray, samples: np.ndarray, n_units: int) -> np.ndarra
 
 
 def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray], *,
-                     resamples: int, seed: int, per_task: bool = True) -> BootstrapScores:
+                     resamples: int, seed: int, per_task: bool = True,
+                     n_entries: int | None = None) -> BootstrapScores:
     """Task and suite scores of every entry with their paired, stratified bootstrap samples
     (the design of the module docstring).
 
@@ -209,9 +210,10 @@ def bootstrap_scores(costs: Sequence[np.ndarray], groups: Sequence[np.ndarray], 
         per_task: also keep the per-task samples (``task_samples``, ``gm_cost_samples``);
             without, they are ``(E, T, 0)`` and only the suite samples are formed (the same
             numbers: the same resamples).
+        n_entries: ``E`` (needed when there is no task: a board of unscored tasks only).
     """
     n_t = len(costs)
-    n_e = np.asarray(costs[0]).shape[0] if n_t else 0
+    n_e = np.asarray(costs[0]).shape[0] if n_t else (n_entries or 0)
     rng = np.random.default_rng(seed)
     shape = (n_e, n_t)
     task, gm, success, n_runs = (np.full(shape, np.nan) for _ in range(4))

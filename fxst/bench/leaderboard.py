@@ -192,7 +192,7 @@ def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: 
         if (np.isnan(scored["cost"].to_numpy(float)[sel])
                 & (scored["status"].to_numpy()[sel] == "ok")).any():
             notes.append(f"{t}: successful runs without a cost are left out")
-    bs = bootstrap_scores(costs, groups, resamples=resamples, seed=seed)
+    bs = bootstrap_scores(costs, groups, resamples=resamples, seed=seed, n_entries=n_all)
     sel_e = np.array([full_index[e.source, e.track, e.spec] for e in entries], dtype=np.int64)
     bs = BootstrapScores(*(getattr(bs, f.name)[sel_e] if f.name != "n_units" else bs.n_units
                            for f in dataclasses.fields(bs)))
@@ -630,18 +630,16 @@ def write_leaderboard(dirs: Sequence[str | Path], out: str | Path, *,
             those of :data:`SECTION_PROVIDERS`.
     """
     from fxst.bench.board_json import board_json
-    from fxst.bench.suite import load_suite
+    from fxst.bench.suite import suite_of
 
     df, meta = load_results(dirs)
     resamples, primary, needed = 2000, "iae_norm_rad_s", 0.95
-    src = meta.get("suite_source")
-    try:
-        st = load_suite(src)
-        if st.hash == meta.get("suite_hash"):
-            resamples, primary = st.bootstrap_resamples, st.primary
-            needed = st.margin.converged_fraction if st.margin else needed
-    except BenchError:
-        pass  # the suite file moved: the defaults above
+    seed = meta.get("seed")
+    st = suite_of(meta.get("suite_source"), str(meta.get("suite_hash")),
+                  [int(seed)] if seed is not None else [])
+    if st is not None:  # else the suite file moved: the defaults above
+        resamples, primary = st.bootstrap_resamples, st.primary
+        needed = st.margin.converged_fraction if st.margin else needed
     board = build_board(df, meta, [str(d) for d in dirs], resamples=resamples,
                         primary=primary, converged_needed=needed)
     secs = [s for s in (f(board, df) for f in _providers(sections)) if s is not None]

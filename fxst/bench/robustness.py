@@ -340,20 +340,15 @@ def suite_pass_rate(board: Board, rows: Any) -> float:
     """The ``pass_rate`` of the suite ``board`` was computed on (its file and hash), whatever
     seed its rows were drawn with (their ``seed`` column); :data:`DEFAULT_PASS_RATE` when that
     suite cannot be read again."""
-    from fxst.bench.suite import load_suite
-    from fxst.errors import FxstError
+    from fxst.bench.suite import suite_of
 
-    seeds: list[int | None] = [None]
+    seeds: list[int | None] = []
     if len(rows) and "seed" in rows.columns:
-        seeds += sorted({int(s) for s in rows["seed"].dropna()})
-    for seed in seeds:
-        try:
-            st = load_suite(board.suite_source or None, seed=seed)
-        except FxstError:  # BenchError, LadderError: the suite file moved or changed
-            return DEFAULT_PASS_RATE
-        if st.hash == board.suite_hash:
-            return st.ladders.pass_rate if st.ladders is not None else DEFAULT_PASS_RATE
-    return DEFAULT_PASS_RATE
+        seeds = sorted({int(s) for s in rows["seed"].dropna()})
+    st = suite_of(board.suite_source or None, board.suite_hash, seeds)
+    if st is None or st.ladders is None:
+        return DEFAULT_PASS_RATE
+    return st.ladders.pass_rate
 
 
 def _md_table(head: list[str], rows: list[list[str]]) -> str:

@@ -39,6 +39,7 @@ import json
 import math
 import sys
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -450,6 +451,21 @@ def load_suite(path: str | Path | None = None, *, seed: int | None = None) -> Su
             data["suite"]["seed"] = seed
     suite = _parse(data, source, "")
     return dataclasses.replace(suite, hash=suite_hash(suite, data))
+
+
+def suite_of(source: str | None, suite_hash: str, seeds: Sequence[int | None] = (None,)
+             ) -> Suite | None:
+    """The suite a result of hash ``suite_hash`` was drawn from: the file ``source`` (None:
+    the shipped suite) loaded with each of ``seeds`` in turn (None: the file's own seed) until
+    its hash matches; None when none does or the file cannot be read again."""
+    for seed in dict.fromkeys([None, *seeds]):
+        try:
+            st = load_suite(source or None, seed=seed)
+        except FxstError:  # BenchError, LadderError: the suite file moved or changed
+            return None
+        if st.hash == suite_hash:
+            return st
+    return None
 
 
 def _canonical(obj: Any) -> str:
