@@ -165,9 +165,15 @@ def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int
     assert s.perturbation is not None and s.disturbance is not None
     armature = run.armature_kgm2
     if s.plant == "pinocchio":
+        external = None
+        if s.push is not None:  # a force pulse at the end-effector: Jᵀ F (fxst.families.push)
+            from fxst.families.push import PushTorque
+
+            external = PushTorque(run.robot.model, s.push)
         return PinocchioPlant(run.robot.model, s.perturbation, s.disturbance, clock,
                               n_runs=n_runs, pool=pool, threads=threads, friction=friction,
-                              armature_kgm2=armature, payload=s.payload, q0=q0)
+                              armature_kgm2=armature, payload=s.payload, q0=q0,
+                              external=external)
     from fxst.mujoco_plant import MujocoPlant
 
     return MujocoPlant(run.robot, s.perturbation, s.disturbance, clock, n_runs=n_runs,

@@ -48,7 +48,7 @@ from fxst.errors import FxstError
 from fxst.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
 from fxst.plant import Plant
 from fxst.recorder import Recorder
-from fxst.reference import Reference
+from fxst.reference import JointReference
 from fxst.running_metrics import RunningMetrics
 from fxst.sensors import Sensor
 
@@ -79,7 +79,7 @@ class LoopOutcome:
 class _ReferenceSamples:
     """``(q_ref, v_ref, a_ref)`` at the control ticks, sampled a block of ticks at a time."""
 
-    def __init__(self, reference: Reference, clock: Clock, nominal: Dynamics) -> None:
+    def __init__(self, reference: JointReference, clock: Clock, nominal: Dynamics) -> None:
         self.reference, self.clock, self.nominal = reference, clock, nominal
         self.neutral = pin.neutral(nominal.model)[:, None]
         self.lo = self.hi = 0
@@ -100,7 +100,7 @@ class _ReferenceSamples:
 
 
 def run_loop(*, nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actuator,
-             sensor: Sensor | None, reference: Reference, clock: Clock, q0: np.ndarray,
+             sensor: Sensor | None, reference: JointReference, clock: Clock, q0: np.ndarray,
              v0: np.ndarray, recorder: Recorder, metrics: RunningMetrics, v_max: float,
              on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
              effort_limit_Nm: np.ndarray | None = None) -> LoopOutcome:
@@ -251,7 +251,7 @@ def _put(full: np.ndarray, cols: np.ndarray | None, part: np.ndarray | None) -> 
 
 
 def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actuator,
-         sensor: Sensor | None, reference: Reference, clock: Clock, q: np.ndarray,
+         sensor: Sensor | None, reference: JointReference, clock: Clock, q: np.ndarray,
          v: np.ndarray, recorder: Recorder, metrics: RunningMetrics, v_max: float,
          on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None,
          effort_limit_Nm: np.ndarray | None) -> LoopOutcome:

@@ -45,7 +45,7 @@ from fxst.payload import Payload, ScheduledInertials
 from fxst.perturbation import Perturbation, PerturbedModel
 
 __all__ = ["Plant", "PinocchioPlant", "PlantSchedule", "BLOCK_STAGES", "plant_inertials",
-           "check_friction_step", "staged_accel", "ForwardDynamics"]
+           "check_friction_step", "staged_accel", "ForwardDynamics", "ExternalTorque"]
 
 #: Stage times sampled at once for the time-dependent parts of a plant.
 BLOCK_STAGES = 4096
@@ -54,6 +54,19 @@ BLOCK_STAGES = 4096
 Inertials = PerturbedModel | ScheduledInertials
 #: ``forward(q, v, tau) -> a``: forward dynamics of ``N`` columns (rad/s², ``(nv, N)``)
 ForwardDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+class ExternalTorque(Protocol):
+    """A joint torque from outside the arm, ``τ_ext(t, q)`` (N·m, ``(nv, N)``), nonzero only
+    while :meth:`active` (e.g. :class:`fxst.families.push.PushTorque`, ``Jᵀ F``)."""
+
+    def active(self, t: float) -> bool:
+        """True when the torque may be nonzero at ``t`` (s)."""
+        ...
+
+    def __call__(self, t: float, q: np.ndarray) -> np.ndarray:
+        """``τ_ext`` at ``t`` (s) and the configurations ``q`` ``(nq, N)``."""
+        ...
 
 
 @runtime_checkable
@@ -167,19 +180,26 @@ class PlantSchedule:
 
 
 def staged_accel(schedule: PlantSchedule, forward: ForwardDynamics,
-                 friction: JointFriction | None) -> Accel:
+                 friction: JointFriction | None, external: ExternalTorque | None = None
+                 ) -> Accel:
     """The plant's :data:`fxst.integrator.Accel`: at stage ``h``,
-    ``forward(q, v, τ + d(t_h) + τ_f(v))`` after ``schedule.stage(h)`` — the one expression of
-    the torque a plant applies, for every plant and backend (so a column gets the same bits
-    alone or in a batch). ``friction`` None: no ``τ_f``."""
+    ``forward(q, v, τ + d(t_h) + τ_f(v) + τ_ext(t_h, q))`` after ``schedule.stage(h)`` — the
+    one expression of the torque a plant applies, for every plant and backend (so a column gets
+    the same bits alone or in a batch). ``friction`` None: no ``τ_f``; ``external`` None: no
+    ``τ_ext`` (added only while it is active)."""
     stage = schedule.stage
     torque = friction.torque if friction is not None else None
+    stage_time = schedule.clock.stage_time
 
     def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         i = stage(h)  # first: a refill replaces schedule.d
         applied = tau + schedule.d[i]
         if torque is not None:
             applied = applied + torque(v)
+        if external is not None:
+            t = stage_time(h)
+            if external.active(t):
+                applied = applied + external(t, q)
         return forward(q, v, applied)
 
     return accel
@@ -201,6 +221,8 @@ class PinocchioPlant:
         payload: a payload on the plant (None: none).
         q0: the initial configurations ``(nq, N)``; with a friction, the RK4 stiffness check
             (:func:`check_friction_step`) runs at them (None: no check).
+        external: an external joint torque ``τ_ext(t, q)`` (:class:`ExternalTorque`, e.g. a
+            push at the end-effector), None: none.
 
     Attributes:
         stage_accel: the backend's :data:`fxst.integrator.Accel`, chosen once here; what
@@ -211,7 +233,8 @@ class PinocchioPlant:
                  clock: Clock, *, n_runs: int, pool: bool, threads: int = 1,
                  friction: JointFriction | None = None,
                  armature_kgm2: np.ndarray | None = None,
-                 payload: Payload | None = None, q0: np.ndarray | None = None) -> None:
+                 payload: Payload | None = None, q0: np.ndarray | None = None,
+                 external: ExternalTorque | None = None) -> None:
         nv = model.nv
         self.nq, self.nv, self.clock = model.nq, nv, clock
         if armature_kgm2 is not None:
@@ -231,7 +254,7 @@ class PinocchioPlant:
                 dynamics.sync_inertias(ids)  # type: ignore[attr-defined]
         self.schedule = PlantSchedule(clock, disturbance, nv, inertials, sync)
         forward = self._forward_one() if n_runs == 1 and not pool else self.dynamics.aba
-        self.stage_accel: Accel = staged_accel(self.schedule, forward, self.friction)
+        self.stage_accel: Accel = staged_accel(self.schedule, forward, self.friction, external)
 
     def _forward_one(self) -> ForwardDynamics:
         """The hot path of one run: ``pin.aba`` on the ``(nv, 1)`` column with everything it

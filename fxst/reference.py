@@ -11,12 +11,35 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
 from fxst.schedule import Sinusoid
 
-__all__ = ["Reference", "section51"]
+__all__ = ["Reference", "JointReference", "section51"]
+
+
+class JointReference(Protocol):
+    """What the loop needs of any joint reference (the sinusoids here, the kinds of
+    :mod:`fxst.families.registry`): ``(θ, θ̇, θ̈)`` (rad, rad/s, rad/s²) at times (s)."""
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        ...
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(θ, θ̇, θ̈)`` at ``t`` (s), each ``(nv,)``."""
+        ...
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(θ, θ̇, θ̈)`` at the times ``t`` (s, ``(T,)``), each ``(T, nv)``."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """As a JSON-ready dict (with a ``kind`` key, except the sinusoids')."""
+        ...
 
 
 @dataclass(frozen=True)

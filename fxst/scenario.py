@@ -24,6 +24,8 @@ from fxst.controllers.base import default_params, get_controller, set_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.disturbance import Disturbance
 from fxst.errors import ScenarioError
+from fxst.families.push import Push
+from fxst.families.registry import AnyReference, reference_from_dict
 from fxst.joint_friction import (
     DEFAULT_V_SMOOTH_RAD_S,
     JointFriction,
@@ -35,7 +37,7 @@ from fxst.joint_friction import (
 from fxst.payload import Payload
 from fxst.perturbation import Perturbation
 from fxst.recorder import check_memory
-from fxst.reference import Reference, section51
+from fxst.reference import section51
 from fxst.robot import Robot
 from fxst.sensors import SensorModel
 
@@ -80,7 +82,7 @@ class Scenario:
     control_period_s: float | None = None
     perturbation: Perturbation | None = None
     disturbance: Disturbance | None = None
-    reference: Reference | None = None
+    reference: AnyReference | None = None
     package_dirs: tuple[str, ...] = ()
     convergence_tol_rad: float = 1e-3
     accuracy_window_fraction: float = 0.2
@@ -97,6 +99,7 @@ class Scenario:
     torque_noise: TorqueNoise | None = None
     plant: str = "pinocchio"
     nominal_friction: bool = False
+    push: Push | None = None
 
     def replace(self, **changes: Any) -> Scenario:
         """A copy with ``changes`` applied."""
@@ -114,6 +117,10 @@ class Scenario:
         for k in ("x0", "v0", "package_dirs", "joints"):
             d[k] = list(d[k]) if d[k] is not None else None
         d["gains"] = {k: list(v) if isinstance(v, tuple) else v for k, v in self.gains.items()}
+        if self.push is None:
+            del d["push"]  # a run without a push keeps the config.json it had before pushes
+        else:
+            d["push"] = self.push.to_dict()
         return d
 
     @classmethod
@@ -125,10 +132,13 @@ class Scenario:
             raise ScenarioError(f"unknown scenario key(s) {', '.join(sorted(unknown))}; "
                                 f"accepted: {', '.join(sorted(names))}")
         kw = dict(d)
-        for k, typ in (("perturbation", Perturbation), ("disturbance", Disturbance),
-                       ("reference", Reference)):
+        for k, typ in (("perturbation", Perturbation), ("disturbance", Disturbance)):
             if kw.get(k) is not None:
                 kw[k] = typ.from_dict(kw[k])
+        if kw.get("reference") is not None:
+            kw["reference"] = reference_from_dict(kw["reference"])  # by its "kind"
+        if kw.get("push") is not None:
+            kw["push"] = Push.from_dict(kw["push"])
         for k in ("x0", "v0", "package_dirs", "joints"):
             if kw.get(k) is not None:
                 kw[k] = tuple(kw[k])
@@ -200,7 +210,7 @@ class ResolvedRun:
     n_ticks: int
     x0: tuple[float, ...]
     v0: tuple[float, ...]
-    reference: Reference
+    reference: AnyReference
     perturbation: Perturbation
     disturbance: Disturbance
     control_period_s: float
@@ -280,7 +290,9 @@ def resolve(scenario: Scenario, robot: Robot | None = None, *, check_record: boo
     if check_record:
         check_memory(n_ticks, s.record_every, robot.model.nq, nv, 1, period,
                      option="record_every (fxst run --record-every)")
-    return ResolvedRun(s, robot, cls, params, m, n_ticks, x0, v0, _given(s.reference),
+    reference = s.reference
+    assert reference is not None
+    return ResolvedRun(s, robot, cls, params, m, n_ticks, x0, v0, reference,
                        _given(s.perturbation), _given(s.disturbance), float(period))
 
 
@@ -306,6 +318,15 @@ def _check_plant_parts(s: Scenario, robot: Robot) -> None:
         check_rk4_step(model, robot.home, friction, s.dt_s, f"robot {robot.name!r}")
     if s.payload is not None:
         s.payload.frame_name(robot.model)  # an unknown frame, no end-effector: ScenarioError
+    if s.push is not None:
+        if not isinstance(s.push, Push):
+            raise ScenarioError(f"push {s.push!r} must be a Push (impulse_Ns, direction, t0_s, "
+                                "duration_s, frame) or None")
+        if s.plant != "pinocchio":
+            raise ScenarioError(f"a push acts through the Pinocchio plant only; plant "
+                                f"{s.plant!r} does not take one (accepted: pinocchio)")
+        s.push.frame_name(robot.model)
+
     TransportDelay(s.actuator_delay_ticks)
     if s.actuator_bandwidth_hz is not None:
         FirstOrderLag(s.actuator_bandwidth_hz)

@@ -51,6 +51,8 @@ from fxst.cost import converged, run_cost
 from fxst.dynamics import Dynamics
 from fxst.errors import FxstError
 from fxst.failures import CONTROLLER_ERROR, FAILURE_KINDS, INFRASTRUCTURE
+from fxst.families.figures import no_figures, run_figures
+from fxst.families.registry import TRACKING
 from fxst.metrics import Metrics
 from fxst.provenance import DECIDING, manifest
 from fxst.robot import Robot
@@ -221,7 +223,9 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
     initial error, every :class:`Metrics` field per joint, the scores of
     :data:`fxst.bench.scores.RUN_SCORES` (``score_*``), the run cost
     (:func:`fxst.cost.run_cost`: ``cost``, ``cost_tracking``, ``cost_effort``, NaN when
-    failed), ``velocity_limit_violation_s`` and the full ``scenario`` (JSON)."""
+    failed), the task's ``family`` and its end-effector figures
+    (:data:`fxst.families.figures.FIGURE_COLUMNS`, NaN where they do not apply: every
+    ``tracking`` row), ``velocity_limit_violation_s`` and the full ``scenario`` (JSON)."""
     rows = []
     label = controller_label(chunk.controller)
     robot = robot if robot is not None else load_robot(chunk.task.robot)
@@ -234,6 +238,13 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
     else:
         viol = np.zeros(n)
     task = chunk.task
+    figures = None  # the end-effector figures of a family's runs (fxst.families.figures)
+    if result is not None and task.family != TRACKING and "q" in result.trajectory \
+            and len(result.t):
+        traj = result.trajectory
+        figures = [run_figures(task.family, chunk.scenarios[j], robot.model, result.t,
+                               traj["q"][:, :, j], traj["q_ref"][:, :, j])
+                   if not result.failure_kind[j] else no_figures() for j in range(n)]
     for j, run_id in enumerate(chunk.run_ids):
         s = chunk.scenarios[j]
         nv = len(s.x0 or ())
@@ -276,6 +287,8 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
         row.update({f"score_{k}": v for k, v in scores.items()})
         row["cost"], row["cost_tracking"], row["cost_effort"] = (cost.total, cost.tracking,
                                                                  cost.effort)
+        row["family"] = task.family
+        row.update(figures[j] if figures is not None else no_figures())
         row["velocity_limit_violation_s"] = float(viol[j])
         row["not_converged_band_rad"] = suite.not_converged_band_rad
         row["effort_weight"] = suite.effort_weight
@@ -311,7 +324,8 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
               stream: TextIO | None = None, seed: int | None = None,
               run_timeout_s: float | None = RUN_TIMEOUT_S, tuned: int | None = None,
               gains_dir: str | Path | None = None,
-              ranges: dict[str, dict[str, Any]] | None = None) -> BenchOutcome:
+              ranges: dict[str, dict[str, Any]] | None = None,
+              families: Sequence[str] | None = None) -> BenchOutcome:
     """Run (or resume) the bench into ``out`` and write its leaderboard.
 
     Args:
@@ -319,6 +333,8 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
             suite's references are always added).
         suite: a suite file (default: the shipped ``fxst-bench``); ``quick``: its quick mode.
         tasks: task ids / ``robot/*`` / ``*/condition`` to keep (default: all).
+        families: keep the scored tasks of these task families only
+            (:data:`fxst.families.registry.FAMILIES`; default: every task).
         workers: local worker processes (default one per core); ``dask``: ``"local"`` or a
             scheduler address.
         force: start a folder of another bench afresh; resume one computed with other versions
@@ -343,7 +359,8 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     names = {t.split("/")[0] for t in (tasks or ())}
     robots = {r.name: load_robot(r.name) for r in st.robots
               if not tasks or r.name in names or "*" in names}
-    todo_tasks, skipped = plan_tasks(st, quick=quick, only=tuple(tasks) if tasks else None)
+    todo_tasks, skipped = plan_tasks(st, quick=quick, only=tuple(tasks) if tasks else None,
+                                     families=tuple(families) if families else None)
     for t in todo_tasks:
         if t.robot not in robots:
             robots[t.robot] = load_robot(t.robot)

@@ -32,6 +32,7 @@ import pyarrow.parquet as pq
 
 from fxst.bench.suite import BenchError
 from fxst.failures import INFRASTRUCTURE
+from fxst.families.figures import FIGURE_COLUMNS
 from fxst.provenance import DECIDING, manifest
 from fxst.rundir import atomic_write_bytes, atomic_write_text
 from fxst.sweep.store import metric_fields
@@ -66,8 +67,9 @@ def row_schema() -> pa.Schema:
         fields += ([(f"{name}_j{i}", f64) for i in range(1, MAX_JOINTS + 1)] if per_joint
                    else [(name, f64)])
     fields += [(f"score_{k}", f64) for k in SCORE_COLUMNS]
-    fields += [("cost", f64), ("cost_tracking", f64), ("cost_effort", f64),
-               ("velocity_limit_violation_s", f64), ("not_converged_band_rad", f64),
+    fields += [("cost", f64), ("cost_tracking", f64), ("cost_effort", f64), ("family", s)]
+    fields += [(name, f64) for name in FIGURE_COLUMNS]  # fxst.families.figures
+    fields += [("velocity_limit_violation_s", f64), ("not_converged_band_rad", f64),
                ("effort_weight", f64), ("primary", s), ("scenario", s)]
     return pa.schema(fields)
 

@@ -22,6 +22,13 @@ subset of the full mode's states, so that its intervals hold plant variance too)
 tasks have one plant (draw 0). Sensor noise is seeded per plant draw
 (``SeedSequence([seed, crc32(task), 2, d])``). A margin task shares its condition's draws.
 
+Task families (:mod:`fxst.families`, ``docs/families.md``): every robot × condition task is of
+the family ``tracking``; each ``[[families]]`` entry adds, on each of its robots (default: every
+suite robot), one task per task of the family (``ur5/point_to_point``, ``ur5/line``,
+``ur5/circle``, ``ur5/pick``, ``ur5/push``, ``ur5/speed2x``) on its ``condition``'s plant, its
+reference, duration, payload or push from :func:`fxst.families.registry.family_changes`, its
+initial errors drawn in its own ``band_rad`` around the family's ``θ_ref(0)``.
+
 A condition may set any :class:`fxst.scenario.Scenario` field through its ``scenario`` table
 (the field's ``config.json`` form, read by :meth:`Scenario.from_dict`). A condition whose
 ``requires`` (one field or a list) names a field this fxst does not have yet (``payload``,
@@ -50,6 +57,7 @@ from fxst import perturbation as pert_mod
 from fxst.bench.ladders import Ladders, Rung, apply_rung, ladder_tasks, parse_ladders
 from fxst.cost import DEFAULT_EFFORT_WEIGHT
 from fxst.errors import FxstError
+from fxst.families.registry import FAMILIES, FAMILY_TASKS, TRACKING, family_changes, family_task
 from fxst.joint_limits import tangent_limits
 from fxst.robot import Robot
 from fxst.scenario import Scenario, robot_defaults
@@ -60,7 +68,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["BenchError", "Condition", "RobotEntry", "Mode", "Margin", "Suite", "Task",
+__all__ = ["BenchError", "Condition", "RobotEntry", "Mode", "Margin", "Suite", "Task", "Family",
+           "parse_families",
            "SkippedTask", "load_suite", "DEFAULT_SUITE", "plan_tasks", "task_scenarios",
            "scenario_fields", "plant_draws", "is_random", "task_seed", "suite_hash",
            "effort_limits", "velocity_limits", "check_limits", "UNLIMITED"]
@@ -139,6 +148,21 @@ class Margin:
 
 
 @dataclass(frozen=True)
+class Family:
+    """A ``[[families]]`` entry: a task family (:data:`fxst.families.registry.FAMILIES`) on the
+    plant of ``condition``, its initial-error band (rad; None: the suite's), the robots it runs
+    on in the full mode (empty: every suite robot) and in the quick mode (``quick`` False:
+    none; ``quick_robots`` empty: the full mode's)."""
+
+    name: str
+    condition: str = "nominal"
+    band_rad: float | None = None
+    robots: tuple[str, ...] = ()
+    quick: bool = True
+    quick_robots: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Suite:
     """A parsed suite (see ``fxst/bench/suite.toml`` for every key and its unit)."""
 
@@ -165,6 +189,7 @@ class Suite:
     source: str
     hash: str
     ladders: Ladders | None = None  # robustness ladders (fxst.bench.ladders)
+    families: tuple[Family, ...] = ()  # task families beside tracking (fxst.families)
 
     def condition(self, name: str) -> Condition:
         """The condition called ``name`` (BenchError if none)."""
@@ -191,7 +216,8 @@ class Suite:
 class Task:
     """One task: id, robot, condition, factor on the condition's perturbation, scored or not;
     a ladder task also carries its rung (``ladder``: the perturbation type, the severity in the
-    ladder's unit and the rung's index, :class:`fxst.bench.ladders.Rung`)."""
+    ladder's unit and the rung's index, :class:`fxst.bench.ladders.Rung`); its ``family`` and
+    the family's task (``tracking`` for every robot × condition task)."""
 
     task_id: str
     robot: str
@@ -199,6 +225,8 @@ class Task:
     factor: float = 1.0
     scored: bool = True
     ladder: Rung | None = None  # a ladder's rung (fxst.bench.ladders), None for other tasks
+    family: str = TRACKING  # its task family (fxst.families.registry.FAMILIES)
+    family_task: str = TRACKING  # the family's task (``line``, ``speed2x``, ...)
 
     @property
     def kind_of_task(self) -> str:
@@ -241,7 +269,7 @@ def _positive(val: float, key: str) -> float:
 
 
 _KEYS = {
-    "": {"suite", "modes", "robots", "conditions", "margin", "ladders"},
+    "": {"suite", "modes", "robots", "conditions", "margin", "ladders", "families"},
     "[suite]": {"name", "version", "seed", "dt_s", "duration_s", "band_rad", "band_rad_s",
                 "convergence_tol_rad", "not_converged_band_rad", "accuracy_window_fraction",
                 "effort_weight", "states_per_plant_draw", "primary", "reference_best",
@@ -385,7 +413,10 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         modes=modes, robots=tuple(robots), conditions=tuple(conditions), margin=margin,
         source=source, hash=digest,
         ladders=parse_ladders(data.get("ladders"), source, tuple(r.name for r in robots),
-                              tuple(c.name for c in conditions)))  # [ladders] (task L)
+                              tuple(c.name for c in conditions)),  # [ladders] (task L)
+        families=parse_families(data.get("families", []), source,
+                                tuple(r.name for r in robots),
+                                tuple(c.name for c in conditions)))
     if not (math.isfinite(suite.effort_weight) and suite.effort_weight >= 0):
         raise BenchError(f"suite [suite]: effort_weight = {suite.effort_weight!r} must be a "
                          "finite number >= 0")
@@ -403,6 +434,70 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
         raise BenchError(f"suite [suite]: primary = {suite.primary!r}; accepted: "
                          f"{', '.join(PRIMARY_COSTS)}")
     return suite
+
+
+_FAMILY_KEYS = {"name", "condition", "band_rad", "robots", "quick", "quick_robots"}
+
+
+def parse_families(tables: Any, source: str, robots: tuple[str, ...],
+                   conditions: tuple[str, ...]) -> tuple[Family, ...]:
+    """The ``[[families]]`` entries (BenchError, one line, for an unknown family, key, robot or
+    condition, or a family given twice)."""
+    if not isinstance(tables, list):
+        raise BenchError(f"suite {source!r}: families must be an array of tables [[families]]")
+    out: list[Family] = []
+    for t in tables:
+        if not isinstance(t, dict):
+            raise BenchError(f"suite {source!r}: each [[families]] entry must be a table")
+        name = _get(t, "name", str, "[[families]]")
+        where = f"[[families]] {name}"
+        if name not in FAMILIES or name == TRACKING:
+            raise BenchError(f"suite {where}: unknown family {name!r}; accepted: "
+                             f"{', '.join(f for f in FAMILIES if f != TRACKING)} (tracking is "
+                             "every robot x condition task)")
+        unknown = set(t) - _FAMILY_KEYS
+        if unknown:
+            raise BenchError(f"suite {where}: unknown key(s) {', '.join(sorted(unknown))}; "
+                             f"accepted: {', '.join(sorted(_FAMILY_KEYS))}")
+        cond = _get(t, "condition", str, where, "nominal")
+        if cond not in conditions:
+            raise BenchError(f"suite {where}: condition {cond!r} is not one of the suite's "
+                             f"({', '.join(conditions)})")
+        band = _get(t, "band_rad", float, where, None)
+        fam_robots = tuple(_get(t, "robots", list, where, []))
+        quick_robots = tuple(_get(t, "quick_robots", list, where, []))
+        for r in fam_robots + quick_robots:
+            if r not in robots:
+                raise BenchError(f"suite {where}: robot {r!r} is not one of the suite's "
+                                 f"({', '.join(robots)})")
+        if fam_robots and not set(quick_robots) <= set(fam_robots):
+            raise BenchError(f"suite {where}: quick_robots {list(quick_robots)} must be among "
+                             f"its robots {list(fam_robots)} (the quick mode runs a subset)")
+        out.append(Family(name, cond, None if band is None else _positive(band, f"{where} "
+                                                                           "band_rad"),
+                          fam_robots, _get(t, "quick", bool, where, True), quick_robots))
+    names = [f.name for f in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise BenchError(f"suite {source!r}: family {', '.join(dup)} given twice")
+    return tuple(out)
+
+
+def family_tasks(suite: Suite, *, quick: bool) -> list[Task]:
+    """The tasks of the suite's ``[[families]]`` (in their order, robot-major within each), the
+    quick mode's those of its ``quick_robots`` (or robots) when ``quick`` is true."""
+    out = []
+    for fam in suite.families:
+        if quick and not fam.quick:
+            continue
+        names = (fam.quick_robots or fam.robots) if quick else fam.robots
+        for r in suite.robots:
+            if names and r.name not in names:
+                continue
+            for task in FAMILY_TASKS[fam.name]:
+                out.append(Task(f"{r.name}/{task}", r.name, fam.condition, family=fam.name,
+                                family_task=task))
+    return out
 
 
 def load_suite(path: str | Path | None = None, *, seed: int | None = None) -> Suite:
@@ -520,12 +615,16 @@ def _requires_missing(cond: Condition) -> str:
     return ""
 
 
-def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
+def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None,
+               families: tuple[str, ...] | None = None
                ) -> tuple[tuple[Task, ...], tuple[SkippedTask, ...]]:
-    """The tasks to run and those skipped (with the reason), in a fixed order.
+    """The tasks to run and those skipped (with the reason), in a fixed order: the robot ×
+    condition tasks (family ``tracking``), the margin tasks, the ladders' rungs, then the
+    ``[[families]]`` tasks.
 
-    ``only``: task ids, ``robot/*`` or ``*/condition`` patterns to keep (BenchError for one
-    that matches nothing).
+    ``only``: task ids, ``robot/*`` or ``*/condition`` (or ``*/task``, e.g. ``*/line``)
+    patterns to keep (BenchError for one that matches nothing). ``families``: keep the scored
+    tasks of these families only (BenchError for an unknown one).
     """
     tasks: list[Task] = []
     skipped: list[SkippedTask] = []
@@ -563,13 +662,28 @@ def plan_tasks(suite: Suite, *, quick: bool, only: tuple[str, ...] | None = None
         else:
             tasks.append(Task(rung.task_id, rung.robot, rung.base, scored=False, ladder=rung))
     skipped += [SkippedTask(t, r) for t, r in not_run]
+    for task in family_tasks(suite, quick=quick):
+        reason = _requires_missing(suite.condition(task.condition))
+        if reason:
+            skipped.append(SkippedTask(task.task_id, reason))
+        else:
+            tasks.append(task)
+    if families:
+        for name in families:
+            if name not in FAMILIES:
+                raise BenchError(f"unknown family {name!r}; accepted: {', '.join(FAMILIES)}")
+        tasks = [t for t in tasks if t.scored and t.family in families]
+        if not tasks:
+            raise BenchError(f"no task of the families {', '.join(families)} in this suite's "
+                             f"{'quick' if quick else 'full'} mode")
     if only:
         keep: list[Task] = []
         for pat in only:
             robot, _, cond = pat.partition("/")
             hits = [t for t in tasks if t.task_id == pat or (
-                cond and (robot in ("*", t.robot)) and (cond in ("*", t.condition))
-                and t.scored)]
+                cond and (robot in ("*", t.robot)) and t.scored and (
+                    cond in ("*", t.task_id.partition("/")[2])
+                    or (cond == t.condition and t.family == TRACKING)))]
             if not hits:
                 known = ", ".join(t.task_id for t in tasks if t.scored)
                 raise BenchError(f"unknown task {pat!r}; accepted: robot/condition (or * for "
@@ -658,10 +772,19 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
         perts[draw] = pert
     dist = d["disturbance"] if cond.disturbance == "default" else dist_mod.zero(robot.nv)
     reference = d["reference"]
+    family: dict[str, Any] = {}  # a family's Scenario fields (fxst.families.registry)
+    band_rad = entry.band_rad or suite.band_rad
+    if task.family != TRACKING:
+        family = family_changes(family_task(task.family_task), robot, reference,
+                                suite.duration(task.robot))
+        reference = family.get("reference", reference)
+        fam = next((f for f in suite.families if f.name == task.family), None)
+        if fam is not None and fam.band_rad is not None:
+            band_rad = fam.band_rad
     th0, dth0, _ = reference(0.0)
     lim = tangent_limits(robot.model)
     room = np.maximum(np.minimum(th0 - lim.lower, lim.upper - th0), 0.0)
-    band = np.minimum(entry.band_rad or suite.band_rad, 0.5 * room)
+    band = np.minimum(band_rad, 0.5 * room)
     fields = json.loads(cond.scenario)
     bases: dict[int, Scenario] = {}
     for draw, pert in perts.items():
@@ -673,6 +796,8 @@ def task_scenarios(suite: Suite, task: Task, controller: str, robot: Robot, *, q
                         reference=reference, convergence_tol_rad=suite.convergence_tol_rad,
                         accuracy_window_fraction=suite.accuracy_window_fraction,
                         saturate=cond.saturate, sensors=sensors)
+        if family:
+            base = base.replace(**family)
         if fields:
             try:
                 base = Scenario.from_dict({**base.to_dict(), **fields})

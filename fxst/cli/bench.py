@@ -32,6 +32,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "states of the full mode's, at the same step and durations")
     p.add_argument("--task", type=name_list, action="append", metavar="TASKS",
                    help="only these tasks: robot/condition, robot/* or */condition")
+    p.add_argument("--family", type=name_list, action="append", metavar="NAMES",
+                   help="only the tasks of these task families, comma-separated: tracking, "
+                   "point_to_point, cartesian_path, pick, push, speed (docs/families.md)")
     p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
                    "together (same suite version) into --out; nothing is simulated")
     p.add_argument("--workers", type=positive_int, help="local worker processes (default: one "
@@ -83,9 +86,10 @@ def _compare(args: argparse.Namespace) -> int:
     if args.tuned is not None or args.gains_dir or args.range:
         raise BenchError("--compare ranks existing folders: --tuned, --gains-dir and --range "
                          "do not apply")
-    if args.controller or args.task or args.quick or args.suite or args.seed is not None:
-        raise BenchError("--compare ranks existing folders: --controller, --task, --quick, "
-                         "--suite and --seed do not apply")
+    if args.controller or args.task or args.quick or args.suite or args.seed is not None \
+            or args.family:
+        raise BenchError("--compare ranks existing folders: --controller, --task, --family, "
+                         "--quick, --suite and --seed do not apply")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise BenchError(f"--out {args.out!r} is a file, not a folder")
@@ -133,11 +137,12 @@ def bench_command(args: argparse.Namespace) -> int:
 
     controllers = [c for group in (args.controller or [["all"]]) for c in group]
     tasks = [t for group in (args.task or []) for t in group] or None
+    families = [f for group in (args.family or []) for f in group] or None
     out = run_bench(args.out, controllers=controllers, suite=args.suite, quick=args.quick,
                     tasks=tasks, workers=args.workers, dask=args.dask,
                     dask_workers=args.dask_workers, force=args.force,
                     progress=not args.no_progress, run_timeout_s=args.run_timeout,
-                    seed=args.seed, **_tuned_options(args))
+                    seed=args.seed, families=families, **_tuned_options(args))
     if out.n_failed:
         print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
               file=sys.stderr)

@@ -27,6 +27,7 @@ from fxst.joint_limits import reference_violations, with_sinusoids
 from fxst.payload import payload_from_spec
 from fxst.perturbation import NO_PERTURBATION
 from fxst.perturbation import from_spec as perturbation_from_spec
+from fxst.reference import Reference
 from fxst.robot import Robot
 from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import PLANTS, Scenario, resolve, robot_defaults
@@ -73,6 +74,10 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gain", action="append", type=gain_pair, default=None, metavar="NAME=VALUE",
                    help="override a gain or option, e.g. ks1=300 or ks1=300,400 (repeatable)")
     p.add_argument("--gains-file", metavar="FILE", help="JSON object of gains")
+    p.add_argument("--family", metavar="NAME", help="a task family's reference, duration, "
+                   "payload or push on this robot (docs/families.md): tracking, point_to_point, "
+                   "cartesian_path (= line), circle, pick, push, speed (= speed2x), speed0.5x; "
+                   "x0, v0 default to its start, at rest on the reference")
     p.add_argument("--x0", type=float_list, help="initial joint positions, rad, comma-separated")
     p.add_argument("--v0", type=float_list, help="initial joint velocities, rad/s")
     p.add_argument("--duration", type=positive_float, help="simulated time, s (default 5)")
@@ -205,8 +210,10 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
     s = s.replace(**changes)
     robot: Robot | None = None  # loaded once, only when an option needs it before resolve
     if args.perturbation is not None or args.ref_amplitude or args.ref_frequency \
-            or args.no_disturbance:
+            or args.no_disturbance or args.family is not None:
         robot = load_robot(s.robot, s.package_dirs, s.joints)
+    if args.family is not None and robot is not None:
+        s = _with_family(s, robot, args)
     if robot is not None and (args.perturbation is not None or args.ref_amplitude
                               or args.ref_frequency):
         if args.perturbation is not None:
@@ -214,6 +221,10 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
                                                               robot.joint_names))
         if args.ref_amplitude or args.ref_frequency:
             base = s.reference or robot_defaults(robot)["reference"]
+            if not isinstance(base, Reference):
+                raise UsageError("--ref-amplitude and --ref-frequency change the sinusoid "
+                                 "reference; this scenario's is of another kind (--family or "
+                                 "--config): drop them")
             reference = with_sinusoids(base, args.ref_amplitude, args.ref_frequency)
             s = s.replace(reference=reference)
             for msg in reference_violations(reference, robot.model, s.duration_s):
@@ -221,6 +232,27 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
     if robot is not None and args.no_disturbance:
         s = s.replace(disturbance=zero_disturbance(robot.nv))
     return s, robot
+
+
+def _with_family(s: Scenario, robot: Robot, args: argparse.Namespace) -> Scenario:
+    """``s`` with the fields of the task family ``--family`` (ScenarioError, one line, for an
+    unknown name): its reference built on the robot's sinusoids, its duration unless
+    ``--duration``, and ``x0``, ``v0`` at its start unless given."""
+    from fxst.families.registry import family_changes, family_task
+
+    task = family_task(args.family)
+    base = s.reference if isinstance(s.reference, Reference) else \
+        robot_defaults(robot)["reference"]
+    changes = family_changes(task, robot, base, s.duration_s)
+    if args.duration is not None:
+        changes.pop("duration_s", None)
+    ref = changes.get("reference", base)
+    th0, dth0, _ = ref(0.0)
+    if args.x0 is None:
+        changes["x0"] = tuple(float(x) for x in th0)
+    if args.v0 is None:
+        changes["v0"] = tuple(float(x) for x in dth0)
+    return s.replace(reference=ref, **{k: v for k, v in changes.items() if k != "reference"})
 
 
 def print_metrics(result: RunResult, file=None) -> None:
