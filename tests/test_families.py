@@ -318,3 +318,143 @@ def test_pick_payload_and_move(ur5):
 
 def test_figure_columns_named_with_units():
     assert all(c.endswith(("_mm", "_mrad", "_s", "_mm_s")) for c in FIGURE_COLUMNS)
+
+
+# --- the suite's family tasks ---------------------------------------------------------------
+
+def _suite_without_families(tmp_path):
+    from importlib import resources
+
+    text = resources.files("fxst.bench").joinpath("suite.toml").read_text(encoding="utf-8")
+    path = tmp_path / "no_families.toml"
+    path.write_text(text.split("\n[[families]]")[0].rsplit("\n# Task families", 1)[0] + "\n")
+    return path
+
+
+def test_suite_family_tasks_and_unchanged_tracking(tmp_path, ur5):
+    from fxst.bench.suite import load_suite, plan_tasks, task_scenarios
+
+    suite = load_suite()
+    plain = load_suite(_suite_without_families(tmp_path))
+    assert not plain.families and suite.families
+    for quick in (False, True):
+        tasks, _ = plan_tasks(suite, quick=quick)
+        before, _ = plan_tasks(plain, quick=quick)
+        tracking = [t for t in tasks if t.family == "tracking"]
+        assert tracking == list(before)  # the same tracking tasks, in the same order
+        fam = {t.task_id: t for t in tasks if t.family != "tracking"}
+        robots = {"two_link"} if quick else {r.name for r in suite.robots}
+        assert {i.split("/")[0] for i in fam} == robots
+        for r in robots:
+            assert {f"{r}/{n}" for n in ("point_to_point", "line", "circle", "pick", "push",
+                                         "speed0.5x", "speed2x")} <= set(fam)
+    # a tracking task's scenarios are those of the suite without families
+    task = next(t for t in plan_tasks(suite, quick=True)[0] if t.task_id == "ur5/nominal")
+    a = task_scenarios(suite, task, "ctc", ur5, quick=True)
+    b = task_scenarios(plain, task, "ctc", ur5, quick=True)
+    assert [s.to_dict() for s in a] == [s.to_dict() for s in b]
+    # a family task: its reference, states in its own band around the family's start
+    task = next(t for t in plan_tasks(suite, quick=False)[0] if t.task_id == "ur5/pick")
+    runs = task_scenarios(suite, task, "ctc", ur5, quick=False)
+    assert all(isinstance(s.reference, PointToPoint) and s.payload is not None for s in runs)
+    th0 = runs[0].reference(0.0)[0]
+    e0 = np.array([s.x0 for s in runs]) - th0
+    assert 0 < np.abs(e0).max() <= 0.01 + 1e-12
+
+
+def test_bench_family_filter_and_errors(tmp_path):
+    from fxst.bench.suite import BenchError, load_suite, plan_tasks
+
+    suite = load_suite()
+    tasks, _ = plan_tasks(suite, quick=True, families=("push", "speed"))
+    assert [t.task_id for t in tasks] == ["two_link/push", "two_link/speed0.5x",
+                                          "two_link/speed2x"]
+    tasks, _ = plan_tasks(suite, quick=False, only=("*/line",))
+    assert {t.task_id for t in tasks} == {f"{r.name}/line" for r in suite.robots}
+    with pytest.raises(BenchError, match="unknown family 'jump'; accepted: tracking"):
+        plan_tasks(suite, quick=True, families=("jump",))
+    bad = tmp_path / "bad.toml"
+    bad.write_text(_suite_without_families(tmp_path).read_text()
+                   + '\n[[families]]\nname = "juggle"\n')
+    with pytest.raises(BenchError, match="unknown family 'juggle'"):
+        load_suite(bad)
+
+
+def test_cli_bad_family_is_one_line_exit_2():
+    import subprocess
+    import sys
+
+    for argv in (["run", "--family", "juggle", "--duration", "0.01"],
+                 ["bench", "--quick", "--family", "juggle", "--out", "/nonexistent/x"]):
+        out = subprocess.run([sys.executable, "-m", "fxst", *argv], capture_output=True,
+                             text=True, timeout=120)
+        assert out.returncode == 2, out.stderr
+        assert "unknown family 'juggle'" in out.stderr and "Traceback" not in out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
+
+
+# --- the board per family -------------------------------------------------------------------
+
+def test_family_scores_by_hand():
+    from fxst.bench.aggregate import BootstrapScores
+    from fxst.bench.families_board import family_scores, pose_accuracy_rows, task_families
+
+    # 2 entries x 3 tasks (two tracking, one point_to_point), 4 bootstrap samples
+    task = np.array([[1.0, 3.0, -2.0], [0.0, 0.5, 4.0]])
+    samples = np.repeat(task[:, :, None], 4, axis=2) + np.arange(4)[None, None, :]
+    e = np.zeros((2, 3))
+    bs = BootstrapScores(task, samples, task.mean(axis=1), samples.mean(axis=1), e, samples, e,
+                         e, e)
+    tasks = ["ur5/nominal", "ur5/payload", "ur5/point_to_point"]
+    fams = {"ur5/point_to_point": "point_to_point"}
+    got = {f.family: f for f in family_scores(bs, tasks, fams)}
+    assert list(got) == ["tracking", "point_to_point"]
+    assert np.allclose(got["tracking"].score, [2.0, 0.25])
+    assert np.allclose(got["point_to_point"].score, [-2.0, 4.0])
+    assert got["tracking"].tasks == ("ur5/nominal", "ur5/payload")
+    assert np.allclose(got["tracking"].low, [2.0 + 0.075, 0.25 + 0.075])  # samples +0..3
+    assert np.allclose(got["tracking"].high, [2.0 + 2.925, 0.25 + 2.925])
+    import pandas as pd
+
+    rows = pd.DataFrame({"task": ["a/point_to_point"] * 2 + ["a/nominal"],
+                         "family": ["point_to_point"] * 2 + [None],
+                         "controller": ["c"] * 3, "track": ["default"] * 3,
+                         "status": ["ok"] * 3, "ee_final_dx_mm": [1.0, 3.0, 9.0],
+                         "ee_final_dy_mm": [0.0, 0.0, 9.0], "ee_final_dz_mm": [0.0, 0.0, 9.0]})
+    assert task_families(rows) == {"a/point_to_point": "point_to_point",
+                                   "a/nominal": "tracking"}
+    (row,) = pose_accuracy_rows(rows)
+    assert row["pose_accuracy_mm"] == pytest.approx(2.0)
+    assert row["pose_repeatability_mm"] == pytest.approx(1.0)
+
+
+@pytest.mark.slow
+def test_bench_family_rows_and_replay(tmp_path):
+    """A bench of two family tasks: its rows carry the family and its figures (the tracking
+    figures NaN), a row replays bit for bit, and its figures are those of the run alone."""
+    from fxst.bench.replay import replay
+    from fxst.bench.runner import record_every, run_bench
+    from fxst.bench.store import read_bench_runs
+
+    out = run_bench(tmp_path / "b", controllers=["ctc"], quick=True,
+                    tasks=["two_link/push", "two_link/line", "two_link/nominal"], workers=1,
+                    progress=False, leaderboard=False)
+    df = read_bench_runs(out.out)
+    assert set(df["family"]) == {"push", "cartesian_path", "tracking"}
+    track = df[df["family"] == "tracking"]
+    assert track[list(FIGURE_COLUMNS)].isna().all().all()
+    ok = df[(df["controller"] == "ctc") & (df["status"] == "ok")]
+    line, push = ok[ok["task"] == "two_link/line"], ok[ok["task"] == "two_link/push"]
+    assert len(line) and len(push)
+    assert np.isfinite(line["path_accuracy_mm"]).all() and line["push_peak_deviation_mm"].isna().all()
+    assert (push["push_peak_deviation_mm"] > 0).all() and push["path_accuracy_mm"].isna().all()
+    row = push.iloc[0]
+    r = replay(out.out, int(row["run_id"]))
+    assert r.mismatches == ()
+    s = Scenario.from_dict(json.loads(row["scenario"]))
+    robot = load_robot("two_link")
+    res = simulate(s.replace(record_every=record_every(s.dt_s)), robot)
+    fig = run_figures("push", s, robot.model, res.trajectory.t, res.trajectory.q,
+                      res.trajectory.q_ref)
+    for k in FIGURE_COLUMNS:
+        assert (fig[k] == row[k]) or (math.isnan(fig[k]) and math.isnan(row[k])), k
