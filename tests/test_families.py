@@ -446,7 +446,8 @@ def test_bench_family_rows_and_replay(tmp_path):
     ok = df[(df["controller"] == "ctc") & (df["status"] == "ok")]
     line, push = ok[ok["task"] == "two_link/line"], ok[ok["task"] == "two_link/push"]
     assert len(line) and len(push)
-    assert np.isfinite(line["path_accuracy_mm"]).all() and line["push_peak_deviation_mm"].isna().all()
+    assert np.isfinite(line["path_accuracy_mm"]).all()
+    assert line["push_peak_deviation_mm"].isna().all()
     assert (push["push_peak_deviation_mm"] > 0).all() and push["path_accuracy_mm"].isna().all()
     row = push.iloc[0]
     r = replay(out.out, int(row["run_id"]))
@@ -458,3 +459,19 @@ def test_bench_family_rows_and_replay(tmp_path):
                       res.trajectory.q_ref)
     for k in FIGURE_COLUMNS:
         assert (fig[k] == row[k]) or (math.isnan(fig[k]) and math.isnan(row[k])), k
+
+
+def test_sweep_spec_family():
+    from fxst.errors import SweepError
+    from fxst.sweep.spec import SweepSpec, plan
+
+    spec = SweepSpec.from_dict({"robot": "two_link", "controller": ["ctc", "pid"],
+                                "family": "circle", "dt": 1e-3})
+    runs = plan(spec).runs
+    assert len(runs) == 2 and all(isinstance(r.scenario.reference, JointSpline) for r in runs)
+    th0 = runs[0].scenario.reference(0.0)[0]
+    assert np.allclose(runs[0].scenario.x0, th0)  # at rest on the family's start
+    assert SweepSpec.from_dict(spec.to_dict()).family == "circle"
+    assert "family" not in SweepSpec.from_dict({}).to_dict()  # older sweep.json unchanged
+    with pytest.raises(SweepError, match="unknown family 'juggle'"):
+        SweepSpec.from_dict({"family": "juggle"})

@@ -34,6 +34,10 @@ Read from TOML (``tomllib``) or built from ``fxst sweep`` flags, into one canoni
 ``trajectory_every``   keep every k-th control tick of each run's trajectory (0: none)
 ``chunk_size``         runs per batch (and per Parquet part), default 256
 ``package_dirs``       folders for ``package://`` meshes
+``family``             a task family's task on every run (``docs/families.md``): its reference,
+                       payload or push, and its own duration where it has one
+                       (``point_to_point``, ``line``, ``circle``, ``pick``); ``x0``, ``v0``
+                       default to its start, at rest on the reference; default ``tracking``
 ``description``        free text
 =====================  =====================================================================
 
@@ -86,7 +90,8 @@ COMBINE = ("product", "zip")
 _KEYS = ("description", "duration", "dt", "control_period", "robot", "controller",
          "perturbation_scale", "disturbance_scale", "gains", "x0", "v0", "combine", "saturate",
          "convergence_tol", "accuracy_window", "v_max", "trajectory_every", "chunk_size",
-         "package_dirs", "payload", "friction", "actuator_delay", "actuator_bandwidth", "plant")
+         "package_dirs", "payload", "friction", "actuator_delay", "actuator_bandwidth", "plant",
+         "family")
 #: the plant axes (``docs/plants.md``): spec key → SweepSpec field, and their defaults; written
 #: by ``to_dict`` only when not the default (the canonical form of older sweeps is unchanged)
 PLANT_AXES = {"payload": "payload_kg", "friction": "friction",
@@ -189,6 +194,7 @@ class SweepSpec:
     actuator_delay_ticks: tuple[int, ...] = (0,)
     actuator_bandwidth_hz: tuple[float, ...] = (math.inf,)
     plant: tuple[str, ...] = ("pinocchio",)
+    family: str = "tracking"
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SweepSpec:
@@ -271,6 +277,16 @@ class SweepSpec:
                 math.inf if x is None or x == "none" or x == math.inf
                 else _number("actuator_bandwidth", x)
                 for x in _axis("actuator_bandwidth", d["actuator_bandwidth"]))
+        if "family" in d:
+            from fxst.families.registry import family_task
+
+            if not isinstance(d["family"], str):
+                raise SweepError(f"family={d['family']!r} must be a family or task name")
+            try:
+                family_task(d["family"])
+            except FxstError as exc:
+                raise SweepError(str(exc)) from None
+            kw["family"] = d["family"]
         spec = cls(**kw)
         for c in spec.controller_gains:
             if c not in spec.controller:
@@ -296,7 +312,8 @@ class SweepSpec:
             "accuracy_window": self.accuracy_window_fraction, "v_max": self.v_max_rad_s,
             "trajectory_every": self.trajectory_every, "chunk_size": self.chunk_size,
             "package_dirs": list(self.package_dirs),
-        } | self._plant_axes_dict()
+        } | self._plant_axes_dict() | ({} if self.family == "tracking"
+                                       else {"family": self.family})  # older sweeps unchanged
 
     def _plant_axes_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -537,6 +554,8 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
                          actuator_bandwidth_hz=(None if combo["actuator_bandwidth_hz"] == math.inf
                                                 else combo["actuator_bandwidth_hz"]),
                          plant=combo["plant"])
+            if spec.family != "tracking":  # a task family (fxst.families): its fields
+                s = _with_family(s, robot, spec.family)
             try:
                 resolved_run = resolve(s, robot, check_record=False)
                 base = resolved_run.scenario
@@ -565,3 +584,14 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
     return Plan(spec, tuple(runs), tuple(chunks), {r: robots[r] for r in spec.robot},
                 gain_names, nv_max)
 
+
+def _with_family(s: Scenario, robot: Robot, name: str) -> Scenario:
+    """``s`` with the fields of the task family (or task) ``name`` on ``robot``, its ``x0``,
+    ``v0`` at the family reference's start."""
+    from fxst.families.registry import family_changes, family_task
+
+    base = robot_defaults(robot)["reference"]
+    changes = family_changes(family_task(name), robot, base, s.duration_s)
+    th0, dth0, _ = changes.get("reference", base)(0.0)
+    return s.replace(**changes, x0=tuple(float(x) for x in th0),
+                     v0=tuple(float(x) for x in dth0))
