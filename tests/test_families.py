@@ -345,9 +345,9 @@ def test_suite_family_tasks_and_unchanged_tracking(tmp_path, ur5):
         fam = {t.task_id: t for t in tasks if t.family != "tracking"}
         robots = {"two_link"} if quick else {r.name for r in suite.robots}
         assert {i.split("/")[0] for i in fam} == robots
-        for r in robots:
-            assert {f"{r}/{n}" for n in ("point_to_point", "line", "circle", "pick", "push",
-                                         "speed0.5x", "speed2x")} <= set(fam)
+        names = ("point_to_point", "line", "circle", "pick", "push") + (
+            () if quick else ("speed0.5x", "speed2x"))  # speed: the full mode only
+        assert set(fam) == {f"{r}/{n}" for r in robots for n in names}
     # a tracking task's scenarios are those of the suite without families
     task = next(t for t in plan_tasks(suite, quick=True)[0] if t.task_id == "ur5/nominal")
     a = task_scenarios(suite, task, "ctc", ur5, quick=True)
@@ -366,9 +366,10 @@ def test_bench_family_filter_and_errors(tmp_path):
     from fxst.bench.suite import BenchError, load_suite, plan_tasks
 
     suite = load_suite()
-    tasks, _ = plan_tasks(suite, quick=True, families=("push", "speed"))
-    assert [t.task_id for t in tasks] == ["two_link/push", "two_link/speed0.5x",
-                                          "two_link/speed2x"]
+    tasks, _ = plan_tasks(suite, quick=True, families=("push", "cartesian_path"))
+    assert [t.task_id for t in tasks] == ["two_link/line", "two_link/circle", "two_link/push"]
+    tasks, _ = plan_tasks(suite, quick=False, families=("speed",))
+    assert len(tasks) == 2 * len(suite.robots) and {t.family for t in tasks} == {"speed"}
     tasks, _ = plan_tasks(suite, quick=False, only=("*/line",))
     assert {t.task_id for t in tasks} == {f"{r.name}/line" for r in suite.robots}
     with pytest.raises(BenchError, match="unknown family 'jump'; accepted: tracking"):
