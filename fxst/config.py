@@ -19,6 +19,8 @@ from collections.abc import Callable
 from typing import Any
 
 from fxst.errors import ScenarioError
+from fxst.families.push import Push
+from fxst.families.registry import reference_from_dict
 from fxst.payload import Payload
 from fxst.scenario import Scenario
 
@@ -135,6 +137,38 @@ _REFERENCE = _object({
     "name": _string(nonempty=False),
     "joints": _list_of(_SINUSOID, "a list of sinusoids, one per joint", nonempty=True),
 }, required=("joints",))
+_SINUSOIDS = _REFERENCE
+
+
+def _reference(key: str, value: Any) -> None:
+    """The sinusoids (no ``kind``), or a reference of a ``kind`` of
+    :data:`fxst.families.registry.REFERENCE_KINDS`, read by its own ``from_dict``."""
+    if not isinstance(value, dict) or "kind" not in value:
+        _SINUSOIDS(key, value)
+        return
+    try:
+        reference_from_dict(value)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{key}: {exc}") from None
+    except (KeyError, TypeError, ValueError, IndexError):
+        raise _fail(key, value, f"a reference of kind {value.get('kind')!r} as its to_dict "
+                    "writes it (docs/families.md)") from None
+
+
+def _push(key: str, value: Any) -> None:
+    keys = ("impulse_Ns", "direction", "t0_s", "duration_s", "frame")
+    if not isinstance(value, dict) or "impulse_Ns" not in value or set(value) - set(keys):
+        raise _fail(key, value, f"an object with impulse_Ns and optionally "
+                    f"{', '.join(keys[1:])}")
+    try:
+        Push.from_dict(value)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{key}: {exc}") from None
+    except (TypeError, ValueError):
+        raise _fail(key, value, "impulse_Ns a number >= 0, direction 3 numbers, t0_s and "
+                    "duration_s numbers, frame a name or null") from None
+
+
 _SENSORS = _object({
     "encoder_counts_per_rev": _integer(low=0, what="an integer >= 0 (0: no quantisation)"),
     "q_noise_rad": _number(low=0, what="a finite number >= 0 (rad)"),
@@ -199,7 +233,8 @@ SCHEMA: dict[str, Check] = {
     "control_period_s": _nullable(_POSITIVE_S, "a positive number of seconds"),
     "perturbation": _nullable(_PERTURBATION, 'an object {"name", "links": [...]}'),
     "disturbance": _nullable(_DISTURBANCE, 'an object {"name", "terms": [...]}'),
-    "reference": _nullable(_REFERENCE, 'an object {"name", "joints": [...]}'),
+    "reference": _nullable(_reference, 'an object {"name", "joints": [...]} or a reference '
+                           'with a "kind" (docs/families.md)'),
     "package_dirs": _list_of(_string(), "a list of folder names"),
     "convergence_tol_rad": _number(low=0, low_open=True, what="a positive number of rad"),
     "accuracy_window_fraction": _number(low=0, low_open=True, high=1,
@@ -223,6 +258,7 @@ SCHEMA: dict[str, Check] = {
     "torque_noise": _nullable(_TORQUE_NOISE, "an object {multiplicative, additive_Nm, seed}"),
     "plant": _string(),
     "nominal_friction": _boolean,
+    "push": _nullable(_push, "an object {impulse_Ns, direction, t0_s, duration_s, frame}"),
 }
 """The check of each key of ``scenario`` (every field of :class:`Scenario`)."""
 

@@ -277,7 +277,7 @@ def test_config_schema_accepts_a_run_and_its_optional_keys(tmp_path, capsys):
     doc = json.loads((out / "config.json").read_text())
     assert scenario_from_config(doc) == Scenario.from_dict(doc["scenario"])
     for key in OPTIONAL_KEYS:  # an older config.json without them still reads
-        del doc["scenario"][key]
+        doc["scenario"].pop(key, None)  # (push: written only when the run has one)
     assert scenario_from_config(doc).x0 == (1.5, 0.2)
 
 

@@ -476,3 +476,38 @@ def test_sweep_spec_family():
     assert "family" not in SweepSpec.from_dict({}).to_dict()  # older sweep.json unchanged
     with pytest.raises(SweepError, match="unknown family 'juggle'"):
         SweepSpec.from_dict({"family": "juggle"})
+
+
+def test_fxst_run_family_prints_its_figures(capsys, tmp_path):
+    from fxst.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", "--family", "line", "--controller", "ctc", "--dt", "1e-3",
+                 "--saturate", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "end-effector: " in text and "path_accuracy_mm" in text
+    config = json.loads((out / "config.json").read_text())
+    scen = config.get("scenario", config)
+    assert scen["reference"]["kind"] == "joint_spline"
+    # rerun from its config.json: the same trajectory, bit for bit
+    again = tmp_path / "again"
+    assert main(["run", "--config", str(out / "config.json"), "--out", str(again)]) == 0
+    a, b = np.load(out / "trajectory.npz"), np.load(again / "trajectory.npz")
+    assert np.array_equal(a["q"], b["q"]) and np.array_equal(a["u"], b["u"])
+
+
+def test_config_with_a_bad_reference_kind_is_one_line(tmp_path, capsys):
+    from fxst.cli import main
+
+    out = tmp_path / "run"
+    assert main(["run", "--family", "push", "--duration", "0.05", "--dt", "1e-3",
+                 "--out", str(out)]) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["scenario"]["push"]["impulse_Ns"] > 0  # the push is in the run's config
+    config["scenario"]["reference"] = {"kind": "bezier"}
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(config))
+    capsys.readouterr()
+    assert main(["run", "--config", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown reference kind 'bezier'" in err and len(err.strip().splitlines()) == 1

@@ -35,7 +35,7 @@ from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
 from fxst.timeout import RunTimeout, time_limit
 
-__all__ = ["add_parser", "scenario_from_args", "print_metrics"]
+__all__ = ["add_parser", "scenario_from_args", "print_metrics", "print_figures"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -255,6 +255,22 @@ def _with_family(s: Scenario, robot: Robot, args: argparse.Namespace) -> Scenari
     return s.replace(reference=ref, **{k: v for k, v in changes.items() if k != "reference"})
 
 
+def print_figures(result: RunResult, robot: Robot, family: str, file=None) -> None:
+    """The end-effector figures of a family's run (``docs/families.md``), one line (to
+    ``file``, default stdout); nothing for a family without figures."""
+    import math
+
+    from fxst.families.figures import run_figures
+    from fxst.families.registry import family_task
+
+    tr = result.trajectory
+    figs = run_figures(family_task(family).family, result.scenario, robot.model, tr.t, tr.q,
+                       tr.q_ref)
+    shown = [f"{k} {v:.4g}" for k, v in figs.items() if not math.isnan(v)]
+    if shown:
+        print("end-effector: " + ", ".join(shown), file=file if file is not None else sys.stdout)
+
+
 def print_metrics(result: RunResult, file=None) -> None:
     """A short table of the metrics, one row per joint (to ``file``, default stdout)."""
     from tabulate import tabulate  # only when printing a table (~20 ms)
@@ -346,6 +362,8 @@ def run_command(args: argparse.Namespace) -> int:
             print(f"{robot.name}: {robot.nv} driven joints; locked at home: "
                   f"{', '.join(robot.locked_joints)}")
         print_metrics(result)
+        if args.family is not None:
+            print_figures(result, robot, args.family)
     if out is not None:
         print(f"wrote {out}/trajectory.npz, metrics.json, config.json")
     if args.view:
