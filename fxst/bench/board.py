@@ -123,7 +123,7 @@ class Board:
     per ordered pair of keys the verdicts; per controller its tracks' suite scores (when both
     tracks are present); the Pareto points; the infrastructure runs left out; skipped tasks;
     the folders; notes; per entry key every scored run's score ``r`` (for the score
-    distributions); and the suite file it was read from."""
+    distributions); the suite file it was read from; and the scores per task family."""
 
     suite: str
     suite_version: str
@@ -146,3 +146,6 @@ class Board:
     notes: tuple[str, ...]
     run_scores: dict[str, np.ndarray] = field(default_factory=dict, compare=False)
     suite_source: str = ""
+    #: per task family (in the families' order): its tasks, and per entry key its score (the
+    #: mean of the entry's task scores over the family's tasks) with its interval
+    families: tuple[tuple[str, tuple[str, ...], dict[str, Interval]], ...] = ()

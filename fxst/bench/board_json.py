@@ -112,6 +112,8 @@ def board_dict(board: Board, sections: Sequence[BoardSection] = ()) -> dict[str,
         "infrastructure": list(board.infrastructure),
         "skipped": [{"task": t, "reason": r} for t, r in board.skipped],
         "notes": list(board.notes),
+        "families": {f: {"tasks": list(t), "scores": {k: _iv(iv) for k, iv in s.items()}}
+                     for f, t, s in board.families},
         "sections": {s.key: s.data for s in sections},
     }
 

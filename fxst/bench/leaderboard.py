@@ -43,7 +43,8 @@ from fxst.bench.board import (
     ParetoPoint,
     TaskCell,
 )
-from fxst.bench.markup import markdown_html
+from fxst.bench.families_board import family_scores, task_families
+from fxst.bench.markup import markdown_html, md_table
 from fxst.bench.pairwise import (
     ALPHA,
     holm_ranks,
@@ -66,7 +67,8 @@ __all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "Pareto
 #: ``"module:function"`` of the functions that add a section to the board, each called as
 #: ``f(board, rows) -> BoardSection | None`` when its module exists (the robustness ladders'
 #: section); :func:`write_leaderboard` also takes more.
-SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.robustness:leaderboard_section",)
+SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.families_board:leaderboard_section",
+                                      "fxst.bench.robustness:leaderboard_section")
 
 
 def load_results(dirs: Sequence[str | Path], *, stream: TextIO | None = None
@@ -287,12 +289,16 @@ def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
          "track": str(r.track), "task": str(r.task), "state": int(r.state),
          "failure": str(r.failure)} for r in infra.itertuples())
     skipped = tuple((s["task"], s["reason"]) for s in meta.get("skipped", []))
+    fams = tuple(
+        (f.family, f.tasks, {en.key: Interval(float(f.score[e]), float(f.low[e]),
+                                              float(f.high[e])) for e, en in enumerate(entries)})
+        for f in family_scores(bs, tasks, task_families(scored))) if tasks else ()
     return Board(meta.get("suite", "?"), str(meta.get("suite_version", "?")),
                  meta.get("suite_hash", "?"), meta.get("mode", "?"), SCORING_VERSION,
                  reference, resamples, seed, tuple(ranking), tasks, cells, pairs, tracks,
                  _pareto(scored, entries), infra_list, skipped, tuple(map(str, sources)),
                  primary, tuple(dict.fromkeys(notes)), run_sc,
-                 str(meta.get("suite_source", "")))
+                 str(meta.get("suite_source", "")), fams)
 
 
 def _failure_kinds(scored) -> dict[tuple[str, str, str, str], dict[str, int]]:
@@ -363,12 +369,6 @@ def _pct(x: float) -> str:
     return "—" if not np.isfinite(x) else f"{100 * x:.0f} %"
 
 
-def _table(h: list[str], rs: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(h) + " |", "|" + "---|" * len(h)]
-    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rs]
-    return "\n".join(lines)
-
-
 def _margin_text(m: dict[str, float]) -> str:
     if not m:
         return "—"
@@ -406,42 +406,42 @@ def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[s
              _pct(r.success_rate), str(r.n_tasks),
              f"{_fmt(r.loto_max_change, 3)} ({r.loto_task or '—'})",
              _margin_text(r.margins)] for r in board.ranking]
-    out = [("Ranking", _table(head, rows))]
+    out = [("Ranking", md_table(head, rows))]
     if board.tracks:
         cols = ["default", "tuned", "tuned − default"]
-        out.append(("Default and tuned gains", _table(
+        out.append(("Default and tuned gains", md_table(
             ["controller"] + cols,
             [[name] + [_iv(v[c]) if c in v else "—" for c in cols]
              for name, v in board.tracks.items()])))
     out.append(("Charts", ""))
     trows = [[t] + [f"{_iv(board.cells[k, t].score)} · {_pct(board.cells[k, t].success_rate)}"
                     if (k, t) in board.cells else "—" for k in keys] for t in board.tasks]
-    out.append(("Task scores [95 % CI] · success rate", _table(["task"] + keys, trows)))
+    out.append(("Task scores [95 % CI] · success rate", md_table(["task"] + keys, trows)))
     crows = [[t] + [f"{_iv(board.cells[k, t].gm_cost, 3)} · "
                     f"{_pct(board.cells[k, t].success_rate)}"
                     if (k, t) in board.cells else "—" for k in keys] for t in board.tasks]
     out.append(("Geometric mean cost of the successful runs [95 % CI] · success rate",
-                _table(["task"] + keys, crows)))
+                md_table(["task"] + keys, crows)))
     kinds = sorted({k for c in board.cells.values() for k in c.failure_kinds})
     frows = [[t, k] + [str(board.cells[k, t].failure_kinds.get(kind, 0)) for kind in kinds]
              + [str(board.cells[k, t].n_runs)]
              for t in board.tasks for k in keys
              if (k, t) in board.cells and board.cells[k, t].failure_kinds]
     out.append(("Failures per task and kind",
-                _table(["task", "controller"] + kinds + ["runs"], frows) if frows
+                md_table(["task", "controller"] + kinds + ["runs"], frows) if frows
                 else "No scored run failed."))
     prow = [[x] + ["·" if x == y else _fmt(board.pairs[x, y].prob_improvement)
                    for y in keys] for x in keys]
-    out.append(("Probability of improvement P(row < column)", _table(["X \\ Y"] + keys, prow)))
+    out.append(("Probability of improvement P(row < column)", md_table(["X \\ Y"] + keys, prow)))
     drow = [[x] + ["·" if x == y else f"{_iv(board.pairs[x, y].difference)} · p "
                    f"{_fmt(board.pairs[x, y].p_value, 3)} · {board.pairs[x, y].verdict}"
                    for y in keys] for x in keys]
     out.append(("Paired difference of suite scores S(row) − S(column) [95 % CI] · p · Holm "
                 f"decision at α = {ALPHA:g} (better / worse / tie)",
-                _table(["X \\ Y"] + keys, drow)))
+                md_table(["X \\ Y"] + keys, drow)))
     if board.pareto:
         out.append(("Tracking, effort and smoothness per robot (IQM over successful runs)",
-                    _table(["robot", "controller", "tracking", "effort",
+                    md_table(["robot", "controller", "tracking", "effort",
                             "total variation (N·m)"],
                            [[p.robot, p.key, _g(p.tracking), _g(p.effort),
                              _g(p.total_variation_Nm)] for p in board.pareto])))

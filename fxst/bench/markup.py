@@ -8,7 +8,7 @@ from __future__ import annotations
 import html
 import re
 
-__all__ = ["inline_html", "markdown_html"]
+__all__ = ["inline_html", "markdown_html", "md_table"]
 
 _TOKEN = re.compile(r"`([^`]+)`|\*\*(.+?)\*\*|\[([^\]]+)\]\(([^)\s]+)\)")
 
@@ -75,3 +75,11 @@ def markdown_html(md: str) -> str:
                 i += 1
             out.append(f"<p>{inline_html(' '.join(para))}</p>")
     return "\n".join(out)
+
+
+def md_table(head: list[str], rows: list[list[str]]) -> str:
+    """A Markdown pipe table: the header ``head`` and the ``rows`` (cells as text; a ``|``
+    inside a cell is escaped)."""
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
+    return "\n".join(lines)

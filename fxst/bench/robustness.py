@@ -34,6 +34,7 @@ import numpy as np
 
 from fxst.bench.board import Board, BoardSection
 from fxst.bench.ladders import DEFAULT_PASS_RATE, UNITS
+from fxst.bench.markup import md_table
 from fxst.bench.scores import iqm
 
 __all__ = ["RungStats", "LadderScore", "ladder_rows", "wilson_interval",
@@ -318,9 +319,9 @@ def robustness_section(df: Any, *, pass_rate: float = DEFAULT_PASS_RATE,
                                  f"{p['n_ok']}/{p['n']} [{_fmt(p['success_ci'][0])}, "
                                  f"{_fmt(p['success_ci'][1])}]")
                 rung_rows.append([name, f"{r:g}"] + cells)
-        md += [f"### {robot}: fraction passed (AUC)", "", _md_table(head, rows), "",
+        md += [f"### {robot}: fraction passed (AUC)", "", md_table(head, rows), "",
                "Success per rung (successes/runs [95 % CI]):", "",
-               _md_table(rung_head, rung_rows), ""]
+               md_table(rung_head, rung_rows), ""]
         png = robustness_figure(df, robot, pass_rate=pass_rate)
         if png:
             figures.append((f"{robot}: success rate per rung",
@@ -349,9 +350,3 @@ def suite_pass_rate(board: Board, rows: Any) -> float:
     if st is None or st.ladders is None:
         return DEFAULT_PASS_RATE
     return st.ladders.pass_rate
-
-
-def _md_table(head: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
-    return "\n".join(lines)
