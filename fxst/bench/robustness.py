@@ -343,7 +343,7 @@ def suite_pass_rate(board: Board, rows: Any) -> float:
     suite cannot be read again."""
     from fxst.bench.suite import suite_of
 
-    seeds: list[int | None] = []
+    seeds: list[int] = []
     if len(rows) and "seed" in rows.columns:
         seeds = sorted({int(s) for s in rows["seed"].dropna()})
     st = suite_of(board.suite_source or None, board.suite_hash, seeds)
