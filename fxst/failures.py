@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from fxst.errors import ControllerError
+
 __all__ = ["FailureTracker", "FAILURE_KINDS", "DIVERGED", "CONTROLLER_ERROR", "TIMED_OUT",
-           "INFRASTRUCTURE"]
+           "CRASHED", "INFRASTRUCTURE", "ControllerRefusal"]
 
 #: the state left ``v_max`` or became non-finite
 DIVERGED = "diverged"
@@ -19,11 +21,24 @@ DIVERGED = "diverged"
 CONTROLLER_ERROR = "controller_error"
 #: the run exceeded its wall-time limit (a controller that does not return)
 TIMED_OUT = "timed_out"
-#: the run could not be computed (a worker process died, a Dask task was lost): not the
-#: controller's doing; a bench reruns it and never scores it
+#: the run killed its process each time it was computed alone (twice: a plug-in's
+#: ``os._exit``, a segfault in its extension; :func:`fxst.sweep.execute.run_local`): the
+#: controller's failure, scored as one and never computed again on resume
+CRASHED = "crashed"
+#: the run could not be computed (a Dask task was lost, a process death that did not repeat
+#: when the run was computed again): not the controller's doing; a bench reruns it on resume
+#: and never scores it
 INFRASTRUCTURE = "infrastructure"
 #: every kind a column of the engine may fail with (``""``: it did not fail)
-FAILURE_KINDS = ("", DIVERGED, CONTROLLER_ERROR, TIMED_OUT, INFRASTRUCTURE)
+FAILURE_KINDS = ("", DIVERGED, CONTROLLER_ERROR, TIMED_OUT, CRASHED, INFRASTRUCTURE)
+
+
+class ControllerRefusal(ControllerError):
+    """The controller refused every run of a batch in ``reset``: each state alone raised an
+    :class:`fxst.errors.FxstError` (a gain or setting this robot does not accept). Bad input
+    for ``fxst run`` and ``fxst sweep`` (one line, exit status 2); ``fxst bench`` writes the
+    chunk's runs as failed (``controller_error``, "cannot run") and goes on. Its message:
+    ``"controller 'NAME' cannot run: <the controller's message>"``."""
 
 
 class FailureTracker:

@@ -45,7 +45,7 @@ from fxst.clock import Clock
 from fxst.controllers.base import Controller, ControlOutput
 from fxst.dynamics import Dynamics
 from fxst.errors import FxstError
-from fxst.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
+from fxst.failures import CONTROLLER_ERROR, DIVERGED, ControllerRefusal, FailureTracker
 from fxst.plant import Plant
 from fxst.recorder import Recorder
 from fxst.reference import Reference
@@ -120,7 +120,9 @@ def run_loop(*, nominal: Dynamics, controller: Controller, plant: Plant, actuato
             them. The actuator applies its own saturation to the plant's torque.
 
     Raises:
-        FxstError: a setting the controller rejects in ``reset`` (bad input, not a failed run).
+        ControllerRefusal: the controller's ``reset`` raised an FxstError on every initial state
+            alone (a setting it rejects: bad input, not failed runs). A ``reset`` that raises on
+            some states only fails those runs (``controller_error``, at ``t = 0``).
     """
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _run(nominal, controller, plant, actuator, sensor, reference, clock, q0, v0,
@@ -169,6 +171,37 @@ def _after_raise(call: Callable[[np.ndarray | None], R], cols: np.ndarray | None
         except (Exception, SystemExit) as exc:  # not column-wise: every column fails
             raising += [(int(j), exc) for j in good]
     return None, good[:0], raising
+
+
+def _reset(controller: Controller, nominal: Dynamics, q: np.ndarray, v: np.ndarray,
+           e: np.ndarray, de: np.ndarray, name: str
+           ) -> tuple[np.ndarray, list[tuple[int, BaseException]]]:
+    """The controller's ``reset`` on the ``N`` measured initial states (``(nq, N)``, ``(nv, N)``):
+    ``(x, raising)``, its state ``x`` ``(m, N)`` (zero in the columns that raised) and the
+    columns on which it raises alone, each with its exception, found by bisection as for
+    ``law`` (any exception, :class:`fxst.errors.FxstError` included: one bad state fails its
+    run only).
+
+    Raises:
+        ControllerRefusal: every column alone raised an FxstError (the controller refuses this
+            robot or setting: bad input, one line).
+    """
+    n_runs = v.shape[1]
+
+    def call(cols: np.ndarray | None) -> np.ndarray:
+        return np.asarray(controller.reset(nominal, _take(q, cols), _take(v, cols),
+                                           _take(e, cols), _take(de, cols)))
+
+    x, done, raising = _guarded(call, None, n_runs)
+    if not raising:
+        assert x is not None
+        return x, raising
+    if len(raising) == n_runs and all(isinstance(exc, FxstError) for _, exc in raising):
+        first = raising[0][1]
+        raise ControllerRefusal(f"controller {name!r} cannot run: {first}") from first
+    if x is None or done is None or not done.size:
+        return np.zeros((0, n_runs)), raising
+    return _put(np.zeros((x.shape[0], n_runs)), done, x), raising
 
 
 class _ControllerCalls:
@@ -312,14 +345,17 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
             em, dem = difference(qr, qm), vm - vr
         if k == 0:
             e0 = e.copy()
-            try:
-                x = controller.reset(nominal, qm, vm, em, dem)
-            except FxstError:
-                raise  # a gain or setting this robot does not accept: bad input
-            except (Exception, SystemExit) as exc:  # user code may raise anything: all fail
-                reason = f"controller {name!r} raised {type(exc).__name__} in reset: {exc}"
-                return LoopOutcome((reason,) * n_runs, np.zeros(n_runs), e0,
-                                   (CONTROLLER_ERROR,) * n_runs)
+            x, raising = _reset(controller, nominal, qm, vm, em, dem, name)
+            if raising:
+                for j, exc in raising:
+                    raised[j] = True
+                    failures.fail(np.arange(n_runs) == j, f"controller {name!r} raised "
+                                  f"{type(exc).__name__} in reset: {exc}", t, q, v,
+                                  CONTROLLER_ERROR)
+                if not failures.alive.any():
+                    return LoopOutcome(tuple(failures.reasons), failures.t_fail, e0,
+                                       tuple(failures.kinds))
+                running = np.flatnonzero(~raised)
         bad_cols = None  # (1, N): the columns whose torque was not finite
         if running is None:  # every column: one call (the hot path)
             try:

@@ -182,14 +182,16 @@ def slow_flags(n_runs: int, chunk: int, duration: float = 0.5) -> list[str]:
 
 # -- a worker that dies --------------------------------------------------------------------------
 
-def test_plugin_that_kills_its_worker_fails_its_rows_and_the_sweep_ends(plugins):
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_plugin_that_kills_its_worker_fails_its_rows_as_crashed_and_the_sweep_ends(plugins,
+                                                                                   workers):
     out = plugins / "out"
     cmd = fxst_cmd("--out", str(out), "--controller", "fixtc,./laws.py:ExitLaw",
-                   "--duration", "0.05", "--x0", "0.2,0.1", "--x0", "-0.3,0.4", "--workers", "2",
-                   "--no-progress", "--no-plot")
+                   "--duration", "0.05", "--x0", "0.2,0.1", "--x0", "-0.3,0.4", "--workers",
+                   workers, "--no-progress", "--no-plot")
     res = subprocess.run(cmd, cwd=plugins, env=env(), capture_output=True, text=True,
                          timeout=TIMEOUT_S)
-    assert res.returncode == 1, res.stderr  # some runs failed
+    assert res.returncode == 1, res.stderr  # some runs failed (with 1 worker: fxst survived)
     df = read_runs(out)
     assert len(df) == 4
     fix = df[df["controller"] == "fixtc"]
@@ -197,11 +199,14 @@ def test_plugin_that_kills_its_worker_fails_its_rows_and_the_sweep_ends(plugins)
     assert np.isfinite(fix["accuracy_rad_j1"]).all()
     lost = df[df["controller"] != "fixtc"]
     assert len(lost) == 2 and (lost["status"] == "failed").all()
-    assert (lost["failure"] == "worker process died (exit code 3) while running this chunk").all()
+    assert (lost["failure_kind"] == "crashed").all()
+    assert (lost["failure"] == "crashed: its process died (exit code 3) each of the 2 times "
+            "this run was computed alone").all()
     metric_cols = [c for c in df.columns if c.startswith(("accuracy_rad_j", "iae", "energy"))]
     assert lost[metric_cols].isna().all().all()
-    # retried twice, then given up; the summary says runs failed
-    assert res.stderr.count("running it again") == 2 and "3 times" in res.stderr, res.stderr
+    # the chunk run again once, then each run alone, twice; the summary says runs failed
+    assert res.stderr.count("running it again") == 3, res.stderr
+    assert res.stderr.count("in halves") == 1 and res.stderr.count("2 times") == 2, res.stderr
     assert "2 of 4 runs failed; see the status/failure columns" in res.stdout
     assert json.loads((out / "sweep.json").read_text())["status"] == "complete"
 
@@ -242,7 +247,7 @@ def test_a_worker_killed_mid_chunk_is_replaced_and_its_chunk_run_again(plugins):
             os.killpg(proc.pid, signal.SIGKILL)
             proc.communicate()
     assert proc.returncode == 0, stderr
-    assert "exit code -9, SIGKILL" in stderr and "running it again (attempt 2 of 3)" in stderr
+    assert "exit code -9, SIGKILL" in stderr and "running it again (attempt 2 of 2)" in stderr
     df = read_runs(out)
     assert list(df["run_id"]) == list(range(8)) and (df["status"] == "ok").all()
 
@@ -504,8 +509,32 @@ def test_an_exception_in_a_worker_is_raised_with_its_traceback_and_stops_the_wor
     p = plan(SweepSpec.from_dict({"duration": 0.01, "x0": [[0.1, 0.0], [0.0, 0.1]],
                                   "perturbation_scale": [1.0, 2.0]}), {"two_link": two_link})
     good = ChunkTask(0, two_link, (p.runs[0].scenario,))
-    bad = ChunkTask(1, two_link, (p.runs[0].scenario, p.runs[3].scenario))  # not one batch
-    with pytest.raises(WorkerError, match=r"(?s)chunk 1 raised ScenarioError: a batch holds runs "
-                                          r"that differ only in x0.*Traceback.*simulate_batch"):
+    bad = ChunkTask(1, two_link, (p.runs[0].scenario, 42))  # type: ignore[arg-type]  # a bug
+    with pytest.raises(WorkerError, match=r"(?s)chunk 1 raised AttributeError: .*Traceback.*"
+                                          r"simulate_batch"):
         list(run_local([good, bad], 2))
     assert workers_of(os.getpid()) == []  # none left running
+
+
+def test_bad_input_found_in_a_worker_is_its_one_line_error_not_a_worker_error():
+    """The RK4 stiffness check at a run's initial state (panda, where ``M(q)`` is lighter than
+    at home: the planner's check at home passes) raises its ScenarioError in the worker; the
+    parent raises that error (one line: exit status 2 in the CLI), not a WorkerError."""
+    from fxst.catalog import load_robot
+    from fxst.errors import ScenarioError
+    from fxst.scenario import Scenario, resolve
+    from fxst.joint_friction import JointFriction, friction_rate_s_inv
+
+    panda = load_robot("panda")
+    fr = JointFriction.of(0.0, 1.0, panda.nv, v_smooth_rad_s=1.0)  # 80 % of RK4's limit at home
+    fr = fr.scaled(0.8 * 2.785 / (1e-4 * friction_rate_s_inv(panda.model, panda.home, fr)))
+    spec = f"0,{'/'.join(map(repr, fr.coulomb_Nm))}"
+    base = Scenario(robot="panda", duration_s=0.005, friction=spec,
+                    friction_v_smooth_rad_s=1.0)
+    light = resolve(base.replace(x0=(-2.25, 1.02, 0.88, 0.69, -0.7, 2.98, 2.89)), panda)
+    home = resolve(base.replace(x0=tuple(map(float, panda.home))), panda)
+    tasks = [ChunkTask(0, panda, (home.scenario,)), ChunkTask(1, panda, (light.scenario,))]
+    with pytest.raises(ScenarioError, match="too stiff for RK4") as info:
+        list(run_local(tasks, 2))
+    assert "\n" not in str(info.value) and "Traceback" not in str(info.value)
+    assert workers_of(os.getpid()) == []

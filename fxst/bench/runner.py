@@ -56,7 +56,14 @@ from fxst.provenance import DECIDING, manifest
 from fxst.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult
-from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
+from fxst.sweep.execute import (
+    ChunkTask,
+    check_dask_address,
+    isolated,
+    local_layout,
+    run_dask,
+    run_local,
+)
 from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
@@ -131,7 +138,7 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
                 runs = [resolve(s, robot) for s in raw]
                 scen = tuple(r.scenario for r in runs)
                 if (ctrl, task.robot) not in refused:
-                    refused[ctrl, task.robot] = _reset_refusal(runs[0])
+                    refused[ctrl, task.robot] = _reset_refusal(runs)
                 err = refused[ctrl, task.robot]
             except FxstError as exc:
                 scen, err = raw, str(exc)
@@ -149,20 +156,32 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
     return chunks
 
 
-def _reset_refusal(run: ResolvedRun) -> str:
-    """"" or why the controller refuses this robot in ``reset`` (an FxstError: bad input, which
-    the engine raises instead of failing the runs; caught here so that the bench goes on)."""
-    s = run.scenario
-    dyn = Dynamics(run.robot.model)
-    q = dyn.integrate(pin.neutral(run.robot.model)[:, None], np.array(s.x0)[:, None])
-    zeros = np.zeros((run.robot.nv, 1))
-    try:
-        run.make_controller().reset(dyn, q, zeros, zeros, zeros)
-    except FxstError as exc:
-        return str(exc)
-    except Exception:  # anything else is the engine's to report: it fails the runs with it
+def _reset_refusal(runs: Sequence[ResolvedRun]) -> str:
+    """"" or why the controller refuses this robot in ``reset``: an FxstError on each of the
+    task's initial states alone (the first message). A plug-in's ``reset`` is never called
+    here (its code runs in a child process: :func:`fxst.sweep.execute.isolated`): the engine
+    fails the runs it refuses there, and a chunk it refuses entirely is written as "cannot run"
+    rows (``ChunkTask.refusal_fails``). A reset that refuses some states only is left to the
+    engine too, which fails those runs only."""
+    if not runs or isolated(runs[0].scenario.controller):
         return ""
-    return ""
+    first = ""
+    for run in runs:
+        s = run.scenario
+        dyn = Dynamics(run.robot.model)
+        q = dyn.integrate(pin.neutral(run.robot.model)[:, None], np.array(s.x0)[:, None])
+        th_ref, v_ref, _ = (np.asarray(a, dtype=float)[:, None] for a in run.reference(0.0))
+        e = np.array(s.x0, dtype=float)[:, None] - th_ref  # the initial error (tangent, rad)
+        v = np.array(s.v0, dtype=float)[:, None]
+        try:
+            run.make_controller().reset(dyn, q, v, e, v - v_ref)
+        except FxstError as exc:
+            first = first or str(exc)
+            continue
+        except Exception:  # anything else is the engine's to report: it fails the runs with it
+            return ""
+        return ""
+    return first
 
 
 def _metric_columns(m: Metrics, nv: int) -> dict[str, Any]:
@@ -383,7 +402,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     sim = [c for c in todo if not c.setup_error]
     task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1,
                            record_every(c.scenarios[0].control_period_s or st.dt_s),
-                           run_timeout_s) for c in sim]
+                           run_timeout_s, refusal_fails=True) for c in sim]
     n_total = sum(len(c.run_ids) for c in chunks)
     bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
                disable=not progress, dynamic_ncols=True)

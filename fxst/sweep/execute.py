@@ -56,9 +56,11 @@ from typing import Any
 
 import numpy as np
 
+from fxst.controllers.plugins import is_spec, plugin_entry_points
+from fxst.controllers.registry import get_controller
 from fxst.dynamics import default_threads
-from fxst.errors import MissingExtraError, SweepError
-from fxst.failures import INFRASTRUCTURE, TIMED_OUT
+from fxst.errors import FxstError, MissingExtraError, SweepError
+from fxst.failures import CONTROLLER_ERROR, CRASHED, INFRASTRUCTURE, TIMED_OUT, ControllerRefusal
 from fxst.metrics import Metrics
 from fxst.robot import Robot
 from fxst.scenario import Scenario
@@ -67,10 +69,12 @@ from fxst.timeout import RunTimeout, time_limit
 
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
-           "undefined_metrics", "MAX_RETRIES", "WorkerError", "simulate_limited"]
+           "undefined_metrics", "MAX_RETRIES", "WorkerError", "simulate_limited",
+           "crashed_result", "isolated"]
 
-#: How many times a chunk whose worker died is run again before its runs are marked failed.
-MAX_RETRIES = 2
+#: How many times a chunk (or one run of it) whose process died is run again before it is
+#: bisected (or, a single run, failed as ``crashed``).
+MAX_RETRIES = 1
 
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
@@ -78,7 +82,10 @@ _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 @dataclass(frozen=True)
 class ChunkTask:
     """One chunk to simulate: its id, robot, scenarios, OpenMP threads, trajectory sampling,
-    and the wall-time limit of a run in s (None: none; see :func:`simulate_limited`)."""
+    the wall-time limit of a run in s (None: none; see :func:`simulate_limited`), and what a
+    controller refusing every run in ``reset`` gives (:class:`fxst.failures.ControllerRefusal`):
+    raised (``refusal_fails`` False: bad input, ``fxst sweep``), or every run failed with kind
+    ``controller_error`` and its message (True: ``fxst bench``'s "cannot run" rows)."""
 
     chunk_id: int
     robot: Robot
@@ -86,16 +93,25 @@ class ChunkTask:
     threads: int | None = 1
     record_every: int | None = None
     run_timeout_s: float | None = None
+    refusal_fails: bool = False
 
 
 def run_task(task: ChunkTask, progress: Callable[[float], None] | None = None
              ) -> tuple[int, BatchResult]:
     """Simulate one chunk (in whatever process this is called)."""
-    if task.run_timeout_s is None:
-        return task.chunk_id, simulate_batch(task.scenarios, task.robot, task.threads,
-                                             task.record_every, progress=progress)
-    return task.chunk_id, simulate_limited(task.scenarios, task.robot, task.run_timeout_s,
-                                           task.threads, task.record_every, progress)
+    try:
+        if task.run_timeout_s is None:
+            return task.chunk_id, simulate_batch(task.scenarios, task.robot, task.threads,
+                                                 task.record_every, progress=progress)
+        return task.chunk_id, simulate_limited(task.scenarios, task.robot, task.run_timeout_s,
+                                               task.threads, task.record_every, progress)
+    except ControllerRefusal as exc:
+        if not task.refusal_fails:
+            raise
+        return task.chunk_id, dataclasses.replace(lost_chunk_result(task, str(exc)),
+                                                  failure_kind=(CONTROLLER_ERROR,) *
+                                                  len(task.scenarios),
+                                                  t_fail_s=np.zeros(len(task.scenarios)))
 
 
 def simulate_limited(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s: float,
@@ -217,16 +233,31 @@ def lost_chunk_result(task: ChunkTask, reason: str) -> BatchResult:
                        wall_time_s=0.0, failure_kind=(INFRASTRUCTURE,) * n)
 
 
-def _death_reason(exitcode: int | None, where: str = "this chunk") -> str:
-    """``"worker process died (exit code N) while running <where>"`` (with the signal's name
-    when it was killed by one)."""
+def crashed_result(task: ChunkTask, exitcode: int | None, times: int) -> BatchResult:
+    """The result of a one-run ``task`` whose process died each of the ``times`` times it was
+    computed alone (exit code ``exitcode`` the last time): failed with kind ``crashed``
+    (:data:`fxst.failures.CRASHED`, the controller's failure), NaN metrics."""
+    reason = (f"crashed: its process died ({_exit_text(exitcode)}) each of the {times} times "
+              "this run was computed alone")
+    return dataclasses.replace(lost_chunk_result(task, reason),
+                               failure_kind=(CRASHED,) * len(task.scenarios))
+
+
+def _exit_text(exitcode: int | None) -> str:
+    """``"exit code N"``, with the signal's name when the process was killed by one."""
     code = f"exit code {exitcode}"
     if exitcode is not None and exitcode < 0:
         try:
             code += f", {signal.Signals(-exitcode).name}"
         except ValueError:
             pass
-    return f"worker process died ({code}) while running {where}"
+    return code
+
+
+def _death_reason(exitcode: int | None, where: str = "this chunk") -> str:
+    """``"worker process died (exit code N) while running <where>"`` (with the signal's name
+    when it was killed by one)."""
+    return f"worker process died ({_exit_text(exitcode)}) while running {where}"
 
 
 # -- supervised local worker processes -----------------------------------------------------------
@@ -268,6 +299,9 @@ def _worker_main(conn: Connection, parent_pid: int) -> None:
 
         try:
             result = run_task(task, progress)[1]
+        except FxstError as exc:  # bad input (a stiffness refusal): the parent raises it
+            conn.send(("refused", cid, exc))
+            return
         except Exception as exc:  # sent to the parent, which raises it (a bug, not a failure)
             conn.send(("error", cid, f"{type(exc).__name__}: {exc}", traceback.format_exc()))
             return
@@ -275,27 +309,40 @@ def _worker_main(conn: Connection, parent_pid: int) -> None:
 
 
 @dataclass
+class _Piece:
+    """Columns ``cols`` of chunk ``cid`` to compute in one process (``whole``: the chunk
+    itself), and how many times they were sent to a worker."""
+
+    cid: int
+    cols: tuple[int, ...]
+    whole: bool
+    attempts: int = 0
+
+
+@dataclass
 class _Worker:
     process: Any  # multiprocessing.context.SpawnProcess
     conn: Connection
-    chunk: int | None = None
+    piece: _Piece | None = None
     closed: bool = False  # its pipe is at end of file: it is exiting
 
 
 class _Supervisor:
-    """Worker processes handed one chunk at a time; see :func:`run_local`."""
+    """Worker processes handed one piece of a chunk at a time; see :func:`run_local`."""
 
     def __init__(self, tasks: Sequence[ChunkTask], workers: int, max_retries: int,
                  progress: Callable[[int, float], None] | None,
                  on_event: Callable[[str], None]) -> None:
         self.tasks = {t.chunk_id: t for t in tasks}
-        self.queue: deque[int] = deque(t.chunk_id for t in tasks)
+        self.queue: deque[_Piece] = deque(
+            _Piece(t.chunk_id, tuple(range(len(t.scenarios))), True) for t in tasks)
         self.n_workers = workers
         self.max_retries = max_retries
         self.progress = progress
         self.on_event = on_event
-        self.attempts = dict.fromkeys(self.tasks, 0)
-        self.reported = dict.fromkeys(self.tasks, 0.0)  # progress reported of each attempt
+        self.parts: dict[int, dict[tuple[int, ...], BatchResult]] = {c: {} for c in self.tasks}
+        self.open = dict.fromkeys(self.tasks, 1)  # pieces of each chunk not finished
+        self.reported: dict[int, float] = {}  # id(piece) → progress reported (of its chunk)
         self.workers: list[_Worker] = []
         self.ctx = multiprocessing.get_context("spawn")  # no fork of a process with OpenMP
         self.outstanding = len(self.tasks)
@@ -311,49 +358,86 @@ class _Supervisor:
         return w
 
     def _assign(self) -> None:
-        """Hand queued chunks to idle workers, starting workers up to ``n_workers`` (all
-        started before any is sent a chunk: a send waits until the worker has started)."""
-        idle = sum(1 for w in self.workers if w.chunk is None and not w.closed)
+        """Hand queued pieces to idle workers, starting workers up to ``n_workers`` (all
+        started before any is sent a piece: a send waits until the worker has started)."""
+        idle = sum(1 for w in self.workers if w.piece is None and not w.closed)
         while len(self.queue) > idle and len(self.workers) < self.n_workers:
             self._spawn()
             idle += 1
         for w in self.workers:
             if not self.queue:
                 return
-            if w.chunk is None and not w.closed:
+            if w.piece is None and not w.closed:
                 self._send(w, self.queue.popleft())
 
-    def _send(self, w: _Worker, cid: int) -> None:
-        w.chunk = cid
-        self.attempts[cid] += 1
+    def _send(self, w: _Worker, piece: _Piece) -> None:
+        w.piece = piece
+        piece.attempts += 1
+        self.reported[id(piece)] = 0.0
+        task = self.tasks[piece.cid]
+        if not piece.whole:
+            task = dataclasses.replace(task, scenarios=tuple(task.scenarios[j]
+                                                             for j in piece.cols))
         try:
-            w.conn.send(self.tasks[cid])
+            w.conn.send(task)
         except OSError:
-            pass  # the worker is gone: its sentinel says so, and the chunk is charged to it
+            pass  # the worker is gone: its sentinel says so, and the piece is charged to it
+
+    def _finished(self, piece: _Piece, result: BatchResult
+                  ) -> Iterator[tuple[int, BatchResult]]:
+        """``piece`` is computed: yield its chunk once every piece of it is."""
+        cid = piece.cid
+        self.parts[cid][piece.cols] = result
+        self.open[cid] -= 1
+        if self.open[cid]:
+            return
+        parts = self.parts.pop(cid)
+        self.outstanding -= 1
+        if len(parts) == 1:
+            yield cid, parts[next(iter(parts))]
+        else:
+            yield cid, _joined([parts[k] for k in sorted(parts)],
+                               sum(r.wall_time_s for r in parts.values()))
+
+    def _where(self, piece: _Piece) -> str:
+        if piece.whole:
+            return f"chunk {piece.cid}"
+        if len(piece.cols) == 1:
+            return f"run {piece.cols[0]} of chunk {piece.cid} alone"
+        return f"runs {piece.cols[0]}-{piece.cols[-1]} of chunk {piece.cid}"
 
     def _lost(self, w: _Worker) -> Iterator[tuple[int, BatchResult]]:
-        """``w`` has exited: retry its chunk, or return the chunk's runs as failed."""
+        """``w`` has exited: run its piece again, bisect it, or fail its one run as crashed."""
         self.workers.remove(w)
         w.process.join()
         code = w.process.exitcode
         w.conn.close()
-        cid = w.chunk
-        if cid is None:  # it held no chunk (nothing was left to do)
+        piece = w.piece
+        if piece is None:  # it held no piece (nothing was left to do)
             return
-        if self.progress is not None and self.reported[cid]:
-            self.progress(cid, -self.reported[cid])  # that attempt's progress is lost
-        self.reported[cid] = 0.0
-        tries = self.attempts[cid]
-        if tries <= self.max_retries:
-            self.on_event(f"{_death_reason(code, f'chunk {cid}')}; running it again (attempt "
-                          f"{tries + 1} of {self.max_retries + 1})")
-            self.queue.appendleft(cid)
+        lost = self.reported.pop(id(piece), 0.0)
+        if self.progress is not None and lost:
+            self.progress(piece.cid, -lost)  # that attempt's progress is lost
+        died = _death_reason(code, self._where(piece))
+        if (piece.whole or len(piece.cols) == 1) and piece.attempts <= self.max_retries:
+            self.on_event(f"{died}; running it again (attempt {piece.attempts + 1} of "
+                          f"{self.max_retries + 1})")
+            self.queue.appendleft(dataclasses.replace(piece, attempts=piece.attempts))
             return
-        self.on_event(f"{_death_reason(code, f'chunk {cid}')}, {tries} times; its runs are "
-                      "marked failed")
-        reason = _death_reason(code)
-        self.outstanding -= 1
-        yield cid, lost_chunk_result(self.tasks[cid], reason)
+        if len(piece.cols) > 1:  # it died again: each half in a fresh process
+            mid = len(piece.cols) // 2
+            halves = (piece.cols[:mid], piece.cols[mid:])
+            self.on_event(f"{died}; computing its runs in halves to find the runs that kill "
+                          "their process")
+            self.open[piece.cid] += 1
+            for h in reversed(halves):
+                self.queue.appendleft(_Piece(piece.cid, h, False))
+            return
+        self.on_event(f"{died}, {piece.attempts} times: the run is failed as crashed")
+        yield from self._finished(piece, crashed_result(
+            dataclasses.replace(self.tasks[piece.cid],
+                                scenarios=(self.tasks[piece.cid].scenarios[piece.cols[0]],)),
+            code, piece.attempts))
 
     def _message(self, w: _Worker) -> Iterator[tuple[int, BatchResult]]:
         """Read what ``w`` sent (it may have died: then nothing is read)."""
@@ -365,15 +449,20 @@ class _Supervisor:
             except (EOFError, OSError):
                 w.closed = True  # it is exiting: its sentinel says when it is gone
                 return
-            kind, cid = msg[0], msg[1]
+            kind, piece = msg[0], w.piece
+            assert piece is not None, msg
+            cid = piece.cid
             if kind == "progress":
-                self.reported[cid] += msg[2]
+                step = msg[2] * len(piece.cols) / len(self.tasks[cid].scenarios)
+                self.reported[id(piece)] += step
                 if self.progress is not None:
-                    self.progress(cid, msg[2])
+                    self.progress(cid, step)
             elif kind == "done":
-                w.chunk = None
-                self.outstanding -= 1
-                yield cid, msg[2]
+                w.piece = None
+                self.reported.pop(id(piece), None)
+                yield from self._finished(piece, msg[2])
+            elif kind == "refused":  # bad input found in the worker (FxstError): one line
+                raise msg[2]
             else:  # "error": a bug in a chunk; its traceback is the worker's
                 raise WorkerError(f"chunk {cid} raised {msg[2]} in a worker process; the "
                                   f"worker's traceback:\n{msg[3]}")
@@ -414,33 +503,59 @@ def _print_event(message: str) -> None:
     print(f"fxst sweep: {message}", file=sys.stderr)
 
 
+def isolated(spec: str) -> bool:
+    """True when the controller ``spec`` is a plug-in (``module:Class``, ``file.py:Class``, an
+    installed entry point): its chunks run in a child process even with one worker, so that
+    its death (``os._exit``, a segfault) cannot take fxst with it. fxst's own controllers (and
+    classes :func:`fxst.controllers.register`-ed in this process) run here."""
+    if is_spec(spec):
+        return True
+    if spec not in plugin_entry_points():
+        return False
+    return not getattr(get_controller(spec), "__module__", "").startswith("fxst.")
+
+
 def run_local(tasks: Sequence[ChunkTask], workers: int,
               progress: Callable[[int, float], None] | None = None, *,
               max_retries: int = MAX_RETRIES, on_event: Callable[[str], None] | None = None
               ) -> Iterator[tuple[int, BatchResult]]:
     """Run ``tasks`` here (``workers = 1``) or in ``workers`` spawned, supervised processes;
-    yields ``(chunk_id, result)`` as chunks finish.
+    yields ``(chunk_id, result)`` as chunks finish. With one worker, the chunks of plug-in
+    controllers (:func:`isolated`) run in one supervised child process, after the others.
+
+    A chunk whose process dies is run again (``max_retries`` times); if it dies again its runs
+    are computed in halves, each in a fresh process, a half that dies split again, down to
+    single runs, each run again ``max_retries`` times: a run whose process dies every time is
+    failed with kind ``crashed`` (:func:`crashed_result`), and every other run has its own
+    numbers (equal bit for bit to its column's in the whole chunk).
 
     Args:
         progress: ``progress(chunk_id, fraction)`` reports the fraction of a chunk done since
             the last call (from the workers too; negative when a worker died and the chunk's
             progress so far is lost).
-        max_retries: with workers, how many times a chunk whose worker died is run again; then
-            its runs are yielded as failed (:func:`lost_chunk_result`).
+        max_retries: how many times a chunk (or a single run) whose process died is run again
+            before it is bisected (or failed as crashed).
         on_event: called with a one-line note when a worker dies (default: printed on stderr).
 
     Raises:
         WorkerError: a chunk raised an exception in a worker (a bug; the worker's traceback).
+        FxstError: a chunk's bad input found in a worker (e.g. the RK4 stiffness check), as
+            raised there.
     """
-    if workers == 1:
-        for task in tasks:
-            cb = (lambda f, cid=task.chunk_id: progress(cid, f)) if progress else None
-            yield run_task(task, cb)
-        return
     if max_retries < 0:
         raise SweepError(f"max_retries={max_retries!r} must be an integer >= 0")
     if not tasks:
         return
+    if workers == 1:
+        aside = [t for t in tasks if isolated(t.scenarios[0].controller)]
+        for task in tasks:
+            if task in aside:
+                continue
+            cb = (lambda f, cid=task.chunk_id: progress(cid, f)) if progress else None
+            yield run_task(task, cb)
+        tasks = aside
+        if not tasks:
+            return
     yield from _Supervisor(tasks, workers, max_retries, progress,
                            on_event or _print_event).run()
 

@@ -136,12 +136,17 @@ def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
                bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} runs [{elapsed}<{remaining}, "
                           "{rate_fmt}{postfix}]")
     bar.set_postfix(failed=failed)
+    # runs of each chunk reported done (less when a worker died and its progress was lost),
+    # and the most shown: the bar never goes back (a rerun or a bisection of a chunk whose
+    # process died reports its runs again from 0; they are shown once they pass that mark)
+    reported = {cid: 0.0 for cid in todo}
     counted = {cid: 0.0 for cid in todo}
 
     def advance(cid: int, fraction: float) -> None:
-        step = fraction * len(p.chunks[cid].run_ids)
-        counted[cid] += step
-        bar.update(step)
+        reported[cid] += fraction * len(p.chunks[cid].run_ids)
+        if (step := reported[cid] - counted[cid]) > 0:
+            counted[cid] = reported[cid]
+            bar.update(step)
 
     def event(message: str) -> None:
         tqdm.write(f"fxst sweep: {message}", file=sys.stderr)
@@ -160,9 +165,11 @@ def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
             sdir.write_chunk(chunk, result)
             computed += len(chunk.run_ids)
             failed += sum(1 for f in result.failure if f)
-            bar.update(len(chunk.run_ids) - counted[cid])
-            counted[cid] = len(chunk.run_ids)
-            bar.n = n_resumed + computed  # exact, whatever the rounding of the partial updates
+            bar.update(max(0.0, len(chunk.run_ids) - counted[cid]))
+            counted[cid] = reported[cid] = len(chunk.run_ids)
+            # exact, whatever the rounding of the partial updates; the other chunks' progress
+            # kept (set to the runs written alone, it dropped their progress: the bar went back)
+            bar.n = n_resumed + sum(counted.values())
             bar.set_postfix(failed=failed)
     finally:
         bar.close()
