@@ -522,8 +522,8 @@ def test_bad_input_found_in_a_worker_is_its_one_line_error_not_a_worker_error():
     parent raises that error (one line: exit status 2 in the CLI), not a WorkerError."""
     from fxst.catalog import load_robot
     from fxst.errors import ScenarioError
-    from fxst.scenario import Scenario, resolve
     from fxst.joint_friction import JointFriction, friction_rate_s_inv
+    from fxst.scenario import Scenario, resolve
 
     panda = load_robot("panda")
     fr = JointFriction.of(0.0, 1.0, panda.nv, v_smooth_rad_s=1.0)  # 80 % of RK4's limit at home

@@ -3,11 +3,14 @@
 worker processes, or on Dask), each committed as it finishes, then the leaderboard.
 
 A controller that fails on a task does not stop the bench: its runs are marked failed with
-their kind (``diverged``, ``controller_error``, ``timed_out``: the engine's; ``not_converged``:
-the final-window accuracy above the suite's band); one that cannot even be set up on a robot
-(its gains refused) has every run of that task failed (``controller_error``) with the reason,
-without simulating. Runs that could not be computed (``infrastructure``: a dead worker, a lost
-Dask task) are written, and their chunk is computed again on the next resume.
+their kind (``diverged``, ``controller_error``, ``timed_out``, ``crashed``: the engine's and the
+executor's; ``not_converged``: the final-window accuracy above the suite's band); one that
+cannot even be set up on a robot (its gains refused, or its ``reset`` refusing every state of a
+chunk with an FxstError) has those runs failed (``controller_error``, "cannot run") with the
+reason. A plug-in runs in a child process, also with one worker
+(:func:`fxst.sweep.execute.run_local`): a run that kills its process twice alone is
+``crashed``. Runs that could not be computed (``infrastructure``: a lost Dask task) are
+written, and their chunk is computed again on the next resume.
 
 Velocity-limit violations: the engine has no per-joint velocity counter, so the runner records
 ``v`` every :data:`VELOCITY_SAMPLE_S` (the recorder of :func:`fxst.engine.run_batch`, which does
@@ -304,6 +307,11 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
     return rows
 
 
+def _bench_event(message: str) -> None:
+    """A worker process died (or a chunk is bisected): one line on stderr, above the bar."""
+    tqdm.write(f"fxst bench: {message}", file=sys.stderr)
+
+
 @dataclass(frozen=True)
 class BenchOutcome:
     """What :func:`run_bench` did: runs in the bench, resumed, computed now, failed (the
@@ -412,7 +420,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
             results = run_dask(task_list, dask, dask_workers)
         else:
             n_workers, _ = local_layout(len(task_list), workers, 1)
-            results = run_local(task_list, n_workers) if task_list else iter(())
+            results = run_local(task_list, n_workers, on_event=_bench_event)
         for cid, result in results:
             chunk = chunks[cid]
             bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick, robots[chunk.task.robot]))

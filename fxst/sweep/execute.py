@@ -70,7 +70,7 @@ from fxst.timeout import RunTimeout, time_limit
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
            "undefined_metrics", "MAX_RETRIES", "WorkerError", "simulate_limited",
-           "crashed_result", "isolated"]
+           "crashed_result", "isolated", "simulate_chunk"]
 
 #: How many times a chunk (or one run of it) whose process died is run again before it is
 #: bisected (or, a single run, failed as ``crashed``).
@@ -143,6 +143,38 @@ def simulate_limited(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s:
     task = ChunkTask(0, robot, tuple(scenarios))
     return dataclasses.replace(lost_chunk_result(task, reason), failure_kind=(TIMED_OUT,),
                                wall_time_s=time.perf_counter() - t0)
+
+
+def simulate_chunk(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s: float | None,
+                   threads: int | None = None, record_every: int | None = None, *,
+                   refusal_fails: bool = False,
+                   progress: Callable[[float], None] | None = None,
+                   on_event: Callable[[str], None] | None = None) -> BatchResult:
+    """One batch of runs (scenarios of ``robot`` that differ only in their initial state) as a
+    sweep or the bench computes a chunk with one worker: a plug-in's (:func:`isolated`) in a
+    supervised child process, where a run that kills its process twice alone is failed as
+    ``crashed`` and the others keep their numbers (:func:`run_local`); fxst's own controllers
+    in this process. Each run is limited to ``run_timeout_s`` s of wall time (None: none;
+    :func:`simulate_limited`): one that passes it alone fails as ``timed_out``. For callers
+    outside a sweep (the bench's tuned track, tuning trials).
+
+    Args:
+        refusal_fails: a controller refusing every run in ``reset`` gives failed runs
+            (``controller_error``) instead of raising :class:`fxst.failures.ControllerRefusal`.
+        progress: the fraction of the batch done since the last call (negative when a child
+            process died and its progress was lost).
+        on_event: a one-line note when a child process dies (default: printed on stderr).
+
+    Raises:
+        FxstError: bad input found while computing (the RK4 stiffness check, a refusal).
+        WorkerError: a bug in fxst raised in the child process (with its traceback).
+    """
+    task = ChunkTask(0, robot, tuple(scenarios), threads, record_every, run_timeout_s,
+                     refusal_fails)
+    cb = (lambda cid, fraction: progress(fraction)) if progress is not None else None
+    for _, result in run_local([task], 1, cb, on_event=on_event):
+        return result
+    raise RuntimeError("bug: run_local returned no result for a chunk")  # pragma: no cover
 
 
 def _joined(parts: Sequence[BatchResult], wall_time_s: float) -> BatchResult:
