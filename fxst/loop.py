@@ -17,10 +17,12 @@ At each control tick ``k`` (time ``t_k = k T_c``, :class:`fxst.clock.Clock`):
    state diverged (non-finite, or ``|v| > v_max``); the others go on.
 
 Everything is column-batched: ``N`` runs advance in lock-step (``N = 1`` for one run). When the
-controller's ``law`` or ``derivative`` raises (or returns a bad shape), the columns that raise
-are found by calling it again on halves of the columns (bisection; the calls are column-wise,
-see :mod:`fxst.controllers.protocol`): only those fail, the others go on with the values
-computed for them, and the controller is called on them alone from then on. Only the
+controller's ``reset``, ``law`` or ``derivative`` raises (or returns a bad shape), the columns
+that raise are found by calling it again on halves of the columns (bisection; the calls are
+column-wise, see :mod:`fxst.controllers.protocol`): only those fail, the others go on with the
+values computed for them, and the controller is called on them alone from then on. A ``reset``
+raising an :class:`fxst.errors.FxstError` on every state alone is a refusal (bad input:
+:class:`fxst.failures.ControllerRefusal`), not failed runs. Only the
 controller's own calls are guarded: an exception of fxst's own parts (sensor, plant, actuator,
 recorder, metrics) propagates with its traceback. A failed column is frozen at the state of the
 tick it failed at and stamped with that tick's time (a divergence over period ``k`` freezes it

@@ -12,9 +12,10 @@ loop and a wait on a lock or socket are all interrupted; a C call that never ret
 (a deadlock inside an extension) is not.
 
 Signals reach the main thread only, so the limit is enforced where a run or a chunk runs in its
-process's main thread: ``fxst run``, a sweep/bench in this process or in its local worker
-processes. In any other thread (a Dask worker runs its tasks in threads) :func:`time_limit`
-enforces nothing and says so (it yields False).
+process's main thread: ``fxst run``, a sweep/bench in this process, in its local worker
+processes or in a plug-in's child process (:func:`fxst.sweep.execute.simulate_chunk`). In any
+other thread (a Dask worker runs its tasks in threads) :func:`time_limit` enforces nothing and
+says so (it yields False).
 """
 
 from __future__ import annotations

@@ -7,26 +7,33 @@ A task is one chunk: its scenarios and the pickled :class:`fxst.robot.Robot` (wi
 depend on where it runs, nor on its OpenMP threads (each column is computed by one thread, on its
 own copy of the model).
 
-Local worker processes are supervised (:func:`run_local`): each worker is handed one chunk at a
-time over its own pipe, so the parent always knows which chunk a worker holds. A worker that
-dies (killed, out of memory, a plug-in calling ``os._exit``) is noticed at once through its
-process sentinel: its chunk is retried in a new worker, at most ``max_retries`` times (default
-2), after which the chunk's runs are returned as failed (:func:`lost_chunk_result`, ``failure``
-= ``"worker process died (exit code N) while running this chunk"``); the sweep finishes either
-way and never waits for a process that is gone. Workers die with the parent: each asks the
-kernel for ``SIGKILL`` when its parent dies (Linux ``prctl(PR_SET_PDEATHSIG)``; the signal is
-tied to the parent's thread that started the worker, so call :func:`run_local` from a thread
-that lives as long as the sweep), and exits if the parent died before it asked. A Python
-exception inside a chunk is a bug: it is raised in the parent with the worker's traceback.
+Local worker processes are supervised (:func:`run_local`): each worker is handed one piece of a
+chunk at a time over its own pipe, so the parent always knows which runs a worker holds. A
+plug-in controller's chunks (:func:`isolated`) run in a supervised child process also with one
+worker, so that its death cannot take fxst with it. A worker that dies (killed, out of memory, a
+plug-in calling ``os._exit``) is noticed at once through its process sentinel: its chunk is run
+again in a new worker (``max_retries`` times, default 1); if it dies again, its runs are
+computed in halves, each in a fresh process, a half that dies split again, down to single runs,
+each run again ``max_retries`` times: a run whose process dies every time is failed with kind
+``crashed`` (:func:`crashed_result`), the others keep their numbers (a column's numbers do not
+depend on its batch). The sweep finishes either way and never waits for a process that is gone.
+Workers die with the parent: each asks the kernel for ``SIGKILL`` when its parent dies (Linux
+``prctl(PR_SET_PDEATHSIG)``; the signal is tied to the parent's thread that started the worker,
+so call :func:`run_local` from a thread that lives as long as the sweep), and exits if the
+parent died before it asked. Bad input found in a worker (an :class:`fxst.errors.FxstError`: the
+RK4 stiffness check) is raised in the parent as it was raised there; any other exception inside
+a chunk is a bug: raised in the parent as :class:`WorkerError` with the worker's traceback.
 
 Run time limit (``run_timeout_s``, :func:`simulate_limited`): a chunk's runs are computed
 together, so the chunk's loop is limited to ``run_timeout_s`` of wall time (:mod:`fxst.timeout`).
 When it passes, every run of the chunk is computed again alone, each limited to
-``run_timeout_s``: a run that passes it again is failed with kind ``timed_out``, the others get
+``run_timeout_s``: a run that passes it alone is failed with kind ``timed_out``, the others get
 the numbers they have alone, which equal their columns' bit for bit. A controller that hangs on
 some states thus fails those runs only, at the cost of ``run_timeout_s`` for the chunk and for
 each hanging run. The limit is enforced where a chunk runs in its process's main thread (here, a
-local worker process); on Dask (tasks run in threads) it is not: a hanging run blocks its task.
+local worker process, a plug-in's child process); on Dask (tasks run in threads of daemon
+processes, which may not start a child) it is not: a hanging run blocks its task.
+:func:`simulate_chunk` is one batch under these rules, for callers outside a sweep.
 
 Threads (:mod:`fxst.threads`): a batch in this process gets the cores not busy with other work
 when it starts, so a busy machine costs a fair share, not a multiple. Threads are never
