@@ -76,15 +76,20 @@ def _env() -> dict[str, str]:
         [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
 
 
-@pytest.mark.parametrize("workers", ["1", "2"])
+@pytest.mark.parametrize("workers", ["1", "2", "dask"])
 def test_a_hanging_plugin_times_out_its_runs_and_the_others_keep_their_numbers(plugin_dir,
                                                                                workers):
+    """With 1 worker the plug-in runs in a child process, with 2 in the workers, on Dask in a
+    child process of the Dask worker (whose task threads get no alarm)."""
+    if workers == "dask":
+        pytest.importorskip("distributed", reason="Dask is the optional extra fxst[dask]")
     out = plugin_dir / "out"
     states = [OK_STATES[0], HANG_STATES[0], OK_STATES[1], HANG_STATES[1]]
     x0 = [a for s in states for a in ("--x0", f"{s[0]},{s[1]}")]
     cmd = [sys.executable, "-m", "fxst", "sweep", "--out", str(out), "--controller",
            "./laws.py:HangPD", "--duration", "0.05", "--dt", "1e-3", *x0, "--run-timeout", "1",
-           "--workers", workers, "--no-progress", "--no-plot"]
+           *(["--dask", "local", "--dask-workers", "1"] if workers == "dask" else
+             ["--workers", workers]), "--no-progress", "--no-plot"]
     t0 = time.monotonic()
     res = subprocess.run(cmd, cwd=plugin_dir, env=_env(), capture_output=True, text=True,
                          timeout=TIMEOUT_S)

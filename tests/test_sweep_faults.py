@@ -211,7 +211,9 @@ def test_plugin_that_kills_its_worker_fails_its_rows_as_crashed_and_the_sweep_en
     assert json.loads((out / "sweep.json").read_text())["status"] == "complete"
 
 
-def test_a_chunk_that_kills_its_dask_worker_is_failed_rows(plugins, monkeypatch, capsys):
+def test_a_plugin_that_kills_its_process_on_dask_is_crashed_rows(plugins, monkeypatch, capsys):
+    """On ``--dask local`` a plug-in's chunk runs in a child process of its Dask worker: its
+    death is bisected to ``crashed`` runs there, the worker lives on, the other chunk is ok."""
     pytest.importorskip("distributed", reason="Dask is the optional extra fxst[dask]")
     import dask
 
@@ -220,17 +222,14 @@ def test_a_chunk_that_kills_its_dask_worker_is_failed_rows(plugins, monkeypatch,
     monkeypatch.chdir(plugins)
     spec = SweepSpec.from_dict({"duration": 0.02, "controller": ["fixtc", "./laws.py:ExitLaw"],
                                 "x0": [[0.2, 0.1]]})
-    # no Dask retries; one single-threaded worker. Dask usually runs fixtc's task first, but
-    # under load both tasks can be on the worker when it dies: then both are lost
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         outcome = run_sweep(spec, plugins / "out", dask="local", dask_workers=1,
                             progress=False, plot=False)
     capsys.readouterr()
-    df = read_runs(plugins / "out")
-    killed = "worker process died (Dask KilledWorker) while running this chunk"
-    assert df["status"][1] == "failed" and df["failure"][1] == killed
-    assert df["status"][0] == "ok" or df["failure"][0] == killed
-    assert outcome.n_failed == int((df["status"] == "failed").sum())
+    df = read_runs(plugins / "out").sort_values("run_id")
+    assert list(df["status"]) == ["ok", "failed"] and outcome.n_failed == 1
+    assert df["failure_kind"].iloc[1] == "crashed"
+    assert df["failure"].iloc[1].startswith("crashed: its process died (exit code 3)")
 
 
 def test_a_worker_killed_mid_chunk_is_replaced_and_its_chunk_run_again(plugins):

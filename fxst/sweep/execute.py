@@ -31,8 +31,11 @@ When it passes, every run of the chunk is computed again alone, each limited to
 the numbers they have alone, which equal their columns' bit for bit. A controller that hangs on
 some states thus fails those runs only, at the cost of ``run_timeout_s`` for the chunk and for
 each hanging run. The limit is enforced where a chunk runs in its process's main thread (here, a
-local worker process, a plug-in's child process); on Dask (tasks run in threads of daemon
-processes, which may not start a child) it is not: a hanging run blocks its task.
+local worker process, a plug-in's child process). On Dask tasks run in threads: a plug-in's
+chunk runs in a child process of its Dask worker (:func:`dask_task`), where the limit holds; the
+built-ins' chunks (which always return) run in the task's thread, unlimited; on a cluster whose
+workers are daemon processes (Dask's default; ``--dask local`` starts them otherwise) no child
+can be started and nothing is limited: a hanging run blocks its task.
 :func:`simulate_chunk` is one batch under these rules, for callers outside a sweep.
 
 Threads (:mod:`fxst.threads`): a batch in this process gets the cores not busy with other work
@@ -72,12 +75,12 @@ from fxst.metrics import Metrics
 from fxst.robot import Robot
 from fxst.scenario import Scenario
 from fxst.sweep.batch import BatchResult, simulate_batch
-from fxst.timeout import RunTimeout, time_limit
+from fxst.timeout import RunTimeout, can_limit, time_limit
 
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
            "undefined_metrics", "MAX_RETRIES", "WorkerError", "simulate_limited",
-           "crashed_result", "isolated", "simulate_chunk"]
+           "crashed_result", "isolated", "simulate_chunk", "dask_task"]
 
 #: How many times a chunk (or one run of it) whose process died is run again before it is
 #: bisected (or, a single run, failed as ``crashed``).
@@ -649,8 +652,14 @@ def connect_dask(address: str, n_workers: int = 2, *, timeout_s: float = 10.0
     if address == "local":
         if n_workers < 1:
             raise SweepError(f"--dask-workers {n_workers!r} must be an integer >= 1")
-        cluster = dist.LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                    host="127.0.0.1", dashboard_address=None)
+        import dask
+
+        # workers that may start a child process: a plug-in's chunk and a limited chunk run in
+        # one there (dask_task), where the run time limit's alarm can reach them
+        with dask.config.set({"distributed.worker.daemon": False}):
+            cluster = dist.LocalCluster(n_workers=n_workers, threads_per_worker=1,
+                                        processes=True, host="127.0.0.1",
+                                        dashboard_address=None)
         try:
             return DaskConnection(address, dist.Client(cluster), cluster)
         except BaseException:
@@ -664,6 +673,23 @@ def connect_dask(address: str, n_workers: int = 2, *, timeout_s: float = 10.0
                          ) from None
 
 
+def dask_task(task: ChunkTask) -> tuple[int, BatchResult]:
+    """One chunk in a Dask worker. A Dask worker runs its tasks in threads, where no alarm
+    arrives: a plug-in controller's chunk (:func:`isolated`) is computed in a supervised child
+    process of the worker (as :func:`run_local` does: the run time limit enforced per run, a
+    crash bisected to ``crashed`` runs), when the worker may start one (not a daemon process:
+    ``--dask local`` starts its workers so; a cluster of your own needs
+    ``distributed.worker.daemon: false``). Otherwise, and for fxst's own controllers (which
+    always return: a child process per task would cost its start-up, ~1 s), in the task's
+    thread (:func:`run_task`: the limit is not enforced, a crash loses the worker)."""
+    if (can_limit() or multiprocessing.current_process().daemon
+            or not isolated(task.scenarios[0].controller)):
+        return run_task(task)
+    for result in _Supervisor([task], 1, MAX_RETRIES, None, _print_event).run():
+        return result
+    raise RuntimeError("bug: no result for a chunk")  # pragma: no cover
+
+
 def run_dask(tasks: Sequence[ChunkTask], address: str, n_workers: int = 2, *,
              connection: DaskConnection | None = None) -> Iterator[tuple[int, BatchResult]]:
     """Run ``tasks`` on a Dask distributed cluster; yields ``(chunk_id, result)`` as they finish.
@@ -675,12 +701,13 @@ def run_dask(tasks: Sequence[ChunkTask], address: str, n_workers: int = 2, *,
         connection: an open :func:`connect_dask` connection to use instead (left open).
 
     A chunk whose workers Dask gave up on (``KilledWorker``: they died running it, after Dask's
-    own retries) is yielded as failed runs (:func:`lost_chunk_result`).
+    own retries) is yielded as failed runs (:func:`lost_chunk_result`, ``infrastructure``). A
+    plug-in's chunk runs in a child process of its worker where it can (:func:`dask_task`).
     """
     dist = _distributed()
     conn = connection if connection is not None else connect_dask(address, n_workers)
     try:
-        futures = {conn.client.submit(run_task, t, pure=False): t for t in tasks}
+        futures = {conn.client.submit(dask_task, t, pure=False): t for t in tasks}
         try:
             for fut in dist.as_completed(list(futures)):
                 try:
