@@ -105,6 +105,15 @@ class LateExit(CTC):
         if t >= 0.03 and (e[0] > 0).any():
             os._exit(1)
         return super().law(t, q, v, e, de, a_ref, x)
+
+
+class RefuseOrExit(BadReset):
+    """BadReset whose law ends its process (every state it does not refuse crashes)."""
+
+    name = "refuse_or_exit"
+
+    def law(self, t, q, v, e, de, a_ref, x):
+        os._exit(1)
 '''
 
 #: the bench's float columns that hold a run's numbers (metrics, scores, costs, e0)
@@ -336,3 +345,17 @@ def test_simulate_chunk_isolates_a_plugin_and_limits_each_run(two_link, laws, mo
     alone = simulate_chunk(scen[1:], two_link, None)
     _same_metrics(res.metrics[1], alone.metrics[0])
     assert any("failed as crashed" in e for e in events)
+
+
+def test_a_part_of_a_crashing_chunk_refused_in_reset_fails_its_runs(two_link, laws,
+                                                                    monkeypatch):
+    """The chunk got past reset (its other run crashed in law): when its bisection reaches the
+    refused run alone, that run fails (controller_error), it does not stop the batch."""
+    monkeypatch.chdir(laws)
+    base = resolve(Scenario(duration_s=0.05,
+                            controller=str(laws / "laws.py") + ":RefuseOrExit"), two_link)
+    scen = [base.scenario.replace(x0=tuple(X0[:, j])) for j in range(2)]  # e[0] > 0, < 0
+    res = simulate_chunk(scen, two_link, None, on_event=lambda m: None)
+    assert res.failure_kind == (CONTROLLER_ERROR, CRASHED)
+    assert res.failure[0] == ("controller 'refuse_or_exit' cannot run: bad_reset refuses "
+                              "e[0] = 0.300 rad > 0")

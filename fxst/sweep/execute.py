@@ -118,10 +118,25 @@ def run_task(task: ChunkTask, progress: Callable[[float], None] | None = None
     except ControllerRefusal as exc:
         if not task.refusal_fails:
             raise
-        return task.chunk_id, dataclasses.replace(lost_chunk_result(task, str(exc)),
-                                                  failure_kind=(CONTROLLER_ERROR,) *
-                                                  len(task.scenarios),
-                                                  t_fail_s=np.zeros(len(task.scenarios)))
+        return task.chunk_id, _refused(task, exc)
+
+
+def _refused(task: ChunkTask, exc: ControllerRefusal) -> BatchResult:
+    """Every run of ``task`` failed at ``t = 0`` with the refusal's message
+    (``controller_error``)."""
+    return dataclasses.replace(lost_chunk_result(task, str(exc)),
+                               failure_kind=(CONTROLLER_ERROR,) * len(task.scenarios),
+                               t_fail_s=np.zeros(len(task.scenarios)))
+
+
+def _alone(scenario: Scenario, robot: Robot, run_timeout_s: float,
+           record_every: int | None) -> BatchResult:
+    """One run of a chunk that passed its limit, again alone within it; a refusal of its state
+    in ``reset`` fails it (the chunk as a whole was not refused)."""
+    try:
+        return simulate_limited([scenario], robot, run_timeout_s, 1, record_every)
+    except ControllerRefusal as exc:
+        return _refused(ChunkTask(0, robot, (scenario,)), exc)
 
 
 def simulate_limited(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s: float,
@@ -145,8 +160,7 @@ def simulate_limited(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s:
     if res is not None and TIMED_OUT not in res.failure_kind:
         return res
     if len(scenarios) > 1:
-        parts = [simulate_limited([s], robot, run_timeout_s, 1, record_every)
-                 for s in scenarios]
+        parts = [_alone(s, robot, run_timeout_s, record_every) for s in scenarios]
         return _joined(parts, time.perf_counter() - t0)
     if res is not None:
         return res
@@ -417,9 +431,10 @@ class _Supervisor:
         piece.attempts += 1
         self.reported[id(piece)] = 0.0
         task = self.tasks[piece.cid]
-        if not piece.whole:
+        if not piece.whole:  # the chunk got past reset: a part refused there fails its runs
             task = dataclasses.replace(task, scenarios=tuple(task.scenarios[j]
-                                                             for j in piece.cols))
+                                                             for j in piece.cols),
+                                       refusal_fails=True)
         try:
             w.conn.send(task)
         except OSError:
@@ -589,9 +604,11 @@ def run_local(tasks: Sequence[ChunkTask], workers: int,
     if not tasks:
         return
     if workers == 1:
-        aside = [t for t in tasks if isolated(t.scenarios[0].controller)]
+        specs = {t.scenarios[0].controller for t in tasks}
+        away = {spec for spec in specs if isolated(spec)}  # once per controller, not per chunk
+        aside = [t for t in tasks if t.scenarios[0].controller in away]
         for task in tasks:
-            if task in aside:
+            if task.scenarios[0].controller in away:
                 continue
             cb = (lambda f, cid=task.chunk_id: progress(cid, f)) if progress else None
             yield run_task(task, cb)
