@@ -9,7 +9,8 @@ calls stop it, so it leaves the batch, and the caller
 limit, failing those that pass it again with kind ``timed_out``
 (:data:`fxst.failures.TIMED_OUT`). A ``time.sleep``, a busy Python
 loop and a wait on a lock or socket are all interrupted; a C call that never returns to Python
-(a deadlock inside an extension) is not.
+(a deadlock inside an extension) is not: in a worker process the supervisor kills it after a
+hard limit (:func:`fxst.sweep.execute.hard_limit_s`).
 
 Signals reach the main thread only, so the limit is enforced where a run or a chunk runs in its
 process's main thread: ``fxst run``, a sweep/bench in this process, in its local worker

@@ -107,6 +107,22 @@ class LateExit(CTC):
         return super().law(t, q, v, e, de, a_ref, x)
 
 
+class DeafHang(CTC):
+    """fxst's CTC whose law, when a column has e[0] > 0, blocks SIGALRM and sleeps an hour
+    (as a C call that never returns to Python would: the run time limit's alarm cannot stop
+    it)."""
+
+    name = "deaf_hang"
+
+    def law(self, t, q, v, e, de, a_ref, x):
+        if (e[0] > 0).any():
+            import signal
+
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+            time.sleep(3600)
+        return super().law(t, q, v, e, de, a_ref, x)
+
+
 class RefuseOrExit(BadReset):
     """BadReset whose law ends its process (every state it does not refuse crashes)."""
 
@@ -359,3 +375,22 @@ def test_a_part_of_a_crashing_chunk_refused_in_reset_fails_its_runs(two_link, la
     assert res.failure_kind == (CONTROLLER_ERROR, CRASHED)
     assert res.failure[0] == ("controller 'refuse_or_exit' cannot run: bad_reset refuses "
                               "e[0] = 0.300 rad > 0")
+
+
+@pytest.mark.slow  # two attempts of ~10 s each, by design
+def test_a_run_deaf_to_the_alarm_is_stopped_by_its_hard_limit(two_link, laws, monkeypatch):
+    """A child process whose run never returns to Python is killed after its hard limit
+    (``S × (n + 1)`` + the grace, here 8 s), twice: the run fails as timed_out; fxst goes on."""
+    import fxst.sweep.execute as execute
+
+    monkeypatch.setattr(execute, "HARD_LIMIT_GRACE_S", 8.0)
+    monkeypatch.chdir(laws)
+    base = resolve(Scenario(duration_s=0.05, controller=str(laws / "laws.py") + ":DeafHang"),
+                   two_link)
+    events: list[str] = []
+    res = simulate_chunk([base.scenario.replace(x0=tuple(X0[:, 0]))], two_link, 1.0,
+                         on_event=events.append)
+    assert res.failure_kind == ("timed_out",)
+    assert res.failure[0] == ("the run did not finish: its process was stopped after 10 s, "
+                              "each of the 2 times it was computed alone")
+    assert sum("its hard limit" in e for e in events) == 2, events

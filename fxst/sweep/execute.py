@@ -36,7 +36,10 @@ chunk runs in a child process of its Dask worker (:func:`dask_task`), where the 
 built-ins' chunks (which always return) run in the task's thread, unlimited; on a cluster whose
 workers are daemon processes (Dask's default; ``--dask local`` starts them otherwise) no child
 can be started and nothing is limited: a hanging run blocks its task.
-:func:`simulate_chunk` is one batch under these rules, for callers outside a sweep.
+A worker whose call never returns to Python (which no alarm interrupts) is killed by the
+parent after :func:`hard_limit_s` and handled as a death: a run killed so each time it is
+computed alone fails as ``timed_out``. :func:`simulate_chunk` is one batch under these rules,
+for callers outside a sweep.
 
 Threads (:mod:`fxst.threads`): a batch in this process gets the cores not busy with other work
 when it starts, so a busy machine costs a fair share, not a multiple. Threads are never
@@ -80,11 +83,16 @@ from fxst.timeout import RunTimeout, can_limit, time_limit
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
            "undefined_metrics", "MAX_RETRIES", "WorkerError", "simulate_limited",
-           "crashed_result", "isolated", "simulate_chunk", "dask_task"]
+           "crashed_result", "isolated", "simulate_chunk", "dask_task", "hard_limit_s",
+           "HARD_LIMIT_GRACE_S"]
 
 #: How many times a chunk (or one run of it) whose process died is run again before it is
 #: bisected (or, a single run, failed as ``crashed``).
 MAX_RETRIES = 1
+
+#: What a worker process is given beyond its runs' limits before it is killed (s): its start
+#: (imports), the robot's unpickling, the result's return (:func:`hard_limit_s`).
+HARD_LIMIT_GRACE_S = 30.0
 
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
@@ -381,6 +389,8 @@ class _Worker:
     conn: Connection
     piece: _Piece | None = None
     closed: bool = False  # its pipe is at end of file: it is exiting
+    deadline: float | None = None  # time.monotonic() when its piece is overdue (hard limit)
+    overdue: float | None = None   # the hard limit (s) it was stopped at
 
 
 class _Supervisor:
@@ -431,6 +441,8 @@ class _Supervisor:
         piece.attempts += 1
         self.reported[id(piece)] = 0.0
         task = self.tasks[piece.cid]
+        w.deadline = (None if task.run_timeout_s is None else
+                      time.monotonic() + hard_limit_s(task.run_timeout_s, len(piece.cols)))
         if not piece.whole:  # the chunk got past reset: a part refused there fails its runs
             task = dataclasses.replace(task, scenarios=tuple(task.scenarios[j]
                                                              for j in piece.cols),
@@ -475,7 +487,9 @@ class _Supervisor:
         lost = self.reported.pop(id(piece), 0.0)
         if self.progress is not None and lost:
             self.progress(piece.cid, -lost)  # that attempt's progress is lost
-        died = _death_reason(code, self._where(piece))
+        died = (_death_reason(code, self._where(piece)) if w.overdue is None else
+                f"worker process stopped after {w.overdue:g} s, its hard limit, while running "
+                f"{self._where(piece)} (the run time limit's alarm did not stop it)")
         if (piece.whole or len(piece.cols) == 1) and piece.attempts <= self.max_retries:
             self.on_event(f"{died}; running it again (attempt {piece.attempts + 1} of "
                           f"{self.max_retries + 1})")
@@ -490,11 +504,30 @@ class _Supervisor:
             for h in reversed(halves):
                 self.queue.appendleft(_Piece(piece.cid, h, False))
             return
+        one = dataclasses.replace(self.tasks[piece.cid],
+                                  scenarios=(self.tasks[piece.cid].scenarios[piece.cols[0]],))
+        if w.overdue is not None:  # a call that never returned to Python, not even to the alarm
+            self.on_event(f"{died}, {piece.attempts} times: the run is failed as timed out")
+            yield from self._finished(piece, dataclasses.replace(lost_chunk_result(
+                one, f"the run did not finish: its process was stopped after {w.overdue:g} s, "
+                f"each of the {piece.attempts} times it was computed alone"),
+                failure_kind=(TIMED_OUT,)))
+            return
         self.on_event(f"{died}, {piece.attempts} times: the run is failed as crashed")
-        yield from self._finished(piece, crashed_result(
-            dataclasses.replace(self.tasks[piece.cid],
-                                scenarios=(self.tasks[piece.cid].scenarios[piece.cols[0]],)),
-            code, piece.attempts))
+        yield from self._finished(piece, crashed_result(one, code, piece.attempts))
+
+    def _stop_overdue(self) -> None:
+        """Kill the workers whose piece passed its hard limit (:func:`hard_limit_s`): a call
+        that never returns to Python, which the run time limit's alarm cannot interrupt. Their
+        sentinels then say they are gone, and their pieces are handled as deaths."""
+        now = time.monotonic()
+        for w in self.workers:
+            if (w.piece is not None and w.deadline is not None and now >= w.deadline
+                    and w.overdue is None):
+                task = self.tasks[w.piece.cid]
+                assert task.run_timeout_s is not None
+                w.overdue = hard_limit_s(task.run_timeout_s, len(w.piece.cols))
+                w.process.kill()
 
     def _message(self, w: _Worker) -> Iterator[tuple[int, BatchResult]]:
         """Read what ``w`` sent (it may have died: then nothing is read)."""
@@ -515,7 +548,7 @@ class _Supervisor:
                 if self.progress is not None:
                     self.progress(cid, step)
             elif kind == "done":
-                w.piece = None
+                w.piece, w.deadline = None, None
                 self.reported.pop(id(piece), None)
                 yield from self._finished(piece, msg[2])
             elif kind == "refused":  # bad input found in the worker (FxstError): one line
@@ -530,8 +563,13 @@ class _Supervisor:
                 self._assign()
                 if not self.workers:
                     raise RuntimeError(f"bug: {self.outstanding} chunks outstanding, no worker")
+                deadlines = [w.deadline for w in self.workers
+                             if w.deadline is not None and w.piece is not None]
                 ready = set(wait([w.conn for w in self.workers if not w.closed]
-                                 + [w.process.sentinel for w in self.workers]))
+                                 + [w.process.sentinel for w in self.workers],
+                                 None if not deadlines else
+                                 max(0.0, min(deadlines) - time.monotonic())))
+                self._stop_overdue()
                 for w in list(self.workers):
                     if w.conn in ready:
                         yield from self._message(w)
@@ -554,6 +592,13 @@ class _Supervisor:
                 w.process.join()
                 w.conn.close()
             self.workers.clear()
+
+
+def hard_limit_s(run_timeout_s: float, n_runs: int) -> float:
+    """The wall time (s) after which a worker computing ``n_runs`` runs with a run time limit
+    of ``run_timeout_s`` s is killed: ``run_timeout_s × (n_runs + 1)`` (the batch, then each
+    run alone: the most :func:`simulate_limited` takes) plus :data:`HARD_LIMIT_GRACE_S`."""
+    return run_timeout_s * (n_runs + 1) + HARD_LIMIT_GRACE_S
 
 
 def _print_event(message: str) -> None:
