@@ -9,12 +9,14 @@ calls stop it, so it leaves the batch, and the caller
 limit, failing those that pass it again with kind ``timed_out``
 (:data:`fxst.failures.TIMED_OUT`). A ``time.sleep``, a busy Python
 loop and a wait on a lock or socket are all interrupted; a C call that never returns to Python
-(a deadlock inside an extension) is not.
+(a deadlock inside an extension) is not: in a worker process the supervisor kills it after a
+hard limit (:func:`fxst.sweep.execute.hard_limit_s`).
 
 Signals reach the main thread only, so the limit is enforced where a run or a chunk runs in its
-process's main thread: ``fxst run``, a sweep/bench in this process or in its local worker
-processes. In any other thread (a Dask worker runs its tasks in threads) :func:`time_limit`
-enforces nothing and says so (it yields False).
+process's main thread: ``fxst run``, a sweep/bench in this process, in its local worker
+processes or in a plug-in's child process (:func:`fxst.sweep.execute.simulate_chunk`). In any
+other thread (a Dask worker runs its tasks in threads) :func:`time_limit` enforces nothing and
+says so (it yields False).
 """
 
 from __future__ import annotations

@@ -3,11 +3,14 @@
 worker processes, or on Dask), each committed as it finishes, then the leaderboard.
 
 A controller that fails on a task does not stop the bench: its runs are marked failed with
-their kind (``diverged``, ``controller_error``, ``timed_out``: the engine's; ``not_converged``:
-the final-window accuracy above the suite's band); one that cannot even be set up on a robot
-(its gains refused) has every run of that task failed (``controller_error``) with the reason,
-without simulating. Runs that could not be computed (``infrastructure``: a dead worker, a lost
-Dask task) are written, and their chunk is computed again on the next resume.
+their kind (``diverged``, ``controller_error``, ``timed_out``, ``crashed``: the engine's and the
+executor's; ``not_converged``: the final-window accuracy above the suite's band); one that
+cannot even be set up on a robot (its gains refused, or its ``reset`` refusing every state of a
+chunk with an FxstError) has those runs failed (``controller_error``, "cannot run") with the
+reason. A plug-in runs in a child process, also with one worker
+(:func:`fxst.sweep.execute.run_local`): a run that kills its process twice alone is
+``crashed``. Runs that could not be computed (``infrastructure``: a lost Dask task) are
+written, and their chunk is computed again on the next resume.
 
 Velocity-limit violations: the engine has no per-joint velocity counter, so the runner records
 ``v`` every :data:`VELOCITY_SAMPLE_S` (the recorder of :func:`fxst.engine.run_batch`, which does
@@ -58,7 +61,14 @@ from fxst.provenance import DECIDING, manifest
 from fxst.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult
-from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
+from fxst.sweep.execute import (
+    ChunkTask,
+    check_dask_address,
+    isolated,
+    local_layout,
+    run_dask,
+    run_local,
+)
 from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
@@ -133,7 +143,7 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
                 runs = [resolve(s, robot) for s in raw]
                 scen = tuple(r.scenario for r in runs)
                 if (ctrl, task.robot) not in refused:
-                    refused[ctrl, task.robot] = _reset_refusal(runs[0])
+                    refused[ctrl, task.robot] = _reset_refusal(runs)
                 err = refused[ctrl, task.robot]
             except FxstError as exc:
                 scen, err = raw, str(exc)
@@ -151,20 +161,32 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
     return chunks
 
 
-def _reset_refusal(run: ResolvedRun) -> str:
-    """"" or why the controller refuses this robot in ``reset`` (an FxstError: bad input, which
-    the engine raises instead of failing the runs; caught here so that the bench goes on)."""
-    s = run.scenario
-    dyn = Dynamics(run.robot.model)
-    q = dyn.integrate(pin.neutral(run.robot.model)[:, None], np.array(s.x0)[:, None])
-    zeros = np.zeros((run.robot.nv, 1))
-    try:
-        run.make_controller().reset(dyn, q, zeros, zeros, zeros)
-    except FxstError as exc:
-        return str(exc)
-    except Exception:  # anything else is the engine's to report: it fails the runs with it
+def _reset_refusal(runs: Sequence[ResolvedRun]) -> str:
+    """"" or why the controller refuses this robot in ``reset``: an FxstError on each of the
+    task's initial states alone (the first message). A plug-in's ``reset`` is never called
+    here (its code runs in a child process: :func:`fxst.sweep.execute.isolated`): the engine
+    fails the runs it refuses there, and a chunk it refuses entirely is written as "cannot run"
+    rows (``ChunkTask.refusal_fails``). A reset that refuses some states only is left to the
+    engine too, which fails those runs only."""
+    if not runs or isolated(runs[0].scenario.controller):
         return ""
-    return ""
+    first = ""
+    for run in runs:
+        s = run.scenario
+        dyn = Dynamics(run.robot.model)
+        q = dyn.integrate(pin.neutral(run.robot.model)[:, None], np.array(s.x0)[:, None])
+        th_ref, v_ref, _ = (np.asarray(a, dtype=float)[:, None] for a in run.reference(0.0))
+        e = np.array(s.x0, dtype=float)[:, None] - th_ref  # the initial error (tangent, rad)
+        v = np.array(s.v0, dtype=float)[:, None]
+        try:
+            run.make_controller().reset(dyn, q, v, e, v - v_ref)
+        except FxstError as exc:
+            first = first or str(exc)
+            continue
+        except Exception:  # anything else is the engine's to report: it fails the runs with it
+            return ""
+        return ""
+    return first
 
 
 def _metric_columns(m: Metrics, nv: int) -> dict[str, Any]:
@@ -298,6 +320,11 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
     return rows
 
 
+def _bench_event(message: str) -> None:
+    """A worker process died (or a chunk is bisected): one line on stderr, above the bar."""
+    tqdm.write(f"fxst bench: {message}", file=sys.stderr)
+
+
 @dataclass(frozen=True)
 class BenchOutcome:
     """What :func:`run_bench` did: runs in the bench, resumed, computed now, failed (the
@@ -400,7 +427,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     sim = [c for c in todo if not c.setup_error]
     task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1,
                            record_every(c.scenarios[0].control_period_s or st.dt_s),
-                           run_timeout_s) for c in sim]
+                           run_timeout_s, refusal_fails=True) for c in sim]
     n_total = sum(len(c.run_ids) for c in chunks)
     bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
                disable=not progress, dynamic_ncols=True)
@@ -410,7 +437,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
             results = run_dask(task_list, dask, dask_workers)
         else:
             n_workers, _ = local_layout(len(task_list), workers, 1)
-            results = run_local(task_list, n_workers) if task_list else iter(())
+            results = run_local(task_list, n_workers, on_event=_bench_event)
         for cid, result in results:
             chunk = chunks[cid]
             bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick, robots[chunk.task.robot]))
