@@ -1,6 +1,8 @@
 """The bench's tuned track (``fxst bench --tuned``): training draws disjoint from the bench's,
 tuned gains stored, reused and written into the rows (replayed bit for bit), plug-ins with and
-without ranges, the references left untuned, and Dask giving the rows of a local run."""
+without ranges, the references tuned like every controller, the board's aggregate as the
+objective, trials batched as columns (bit-equal to each trial alone), a resume with other
+ranges replacing the tuned rows, and Dask giving the rows of a local run."""
 
 from __future__ import annotations
 
@@ -135,12 +137,19 @@ def _plan(suite_file: Path, controllers: tuple[str, ...] = ("pid",)):
     return st, chunks, robots, labels
 
 
+def _job(plan, controller: str = "pid"):
+    (job,) = [j for j in plan.jobs if j.label == controller]
+    return job
+
+
 def test_training_draws_are_disjoint_from_the_bench(suite_file):
     st, chunks, robots, labels = _plan(suite_file)
     plan = tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2)
     assert tuned_mod.training_seed(st.seed) != st.seed
-    (job,) = plan.jobs  # pid on two_link; the references are not tuned
-    assert job.controller == "pid"
+    # pid on two_link, and the references too, every one with the same budget
+    assert sorted(j.label for j in plan.jobs) == ["ctc", "pd_gravity", "pid"]
+    assert {j.budget for j in plan.jobs} == {2}
+    job = _job(plan)
     bench = [c for c in chunks if c.controller == "pid"]
     bench_states = {(s.x0, s.v0) for c in bench for s in c.scenarios}
     train_states = {(s.x0, s.v0) for _, ss in job.training for s in ss}
@@ -164,7 +173,7 @@ def test_tuned_gains_are_no_worse_than_the_shipped_ones_on_training(tuned_dir, s
     """Trial 0 is the shipped gains, fully evaluated: the kept gains' training objective is at
     most the shipped gains' (recomputed here from the plan, at full fidelity)."""
     st, chunks, robots, labels = _plan(suite_file)
-    (job,) = tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=4).jobs
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=4))
     stored = json.loads((tuned_dir / "gains" / "pid" / "two_link.json").read_text())
     shipped = tuned_mod.evaluate(job, {r.name: r.default for r in job.search})
     assert stored["value"] <= shipped
@@ -174,21 +183,24 @@ def test_tuned_gains_are_no_worse_than_the_shipped_ones_on_training(tuned_dir, s
 def test_multi_fidelity_prunes_on_a_share_of_the_tasks_and_never_reruns(suite_file,
                                                                         monkeypatch):
     """Each fidelity level adds training tasks: a pruned trial simulated fewer tasks, none is
-    simulated twice in a trial, and the study is the same when run again (seeded)."""
+    simulated twice in a trial, and the study is the same when run again (seeded). Trials in
+    batches of 3 (one batch of 3 gain sets per task)."""
     st, chunks, robots, labels = _plan(suite_file)
-    (job,) = tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=8).jobs
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=8,
+                                     trials_per_batch=3))
     job = dataclasses.replace(job, training=(*job.training, ("again", job.training[0][1])))
     assert [tuned_mod.level_tasks(2, lv) for lv in range(3)] == [[0], [1], []]
     assert [tuned_mod.level_tasks(9, lv) for lv in range(3)] == [[0, 3, 6], [1, 4, 7],
                                                                  [2, 5, 8]]
     calls: list[tuple[tuple, int]] = []
-    real = tuned_mod.task_costs
+    real = tuned_mod.trial_costs
 
     def counted(job_, gains, index):
-        calls.append((tuple(sorted(gains.items())), index))
+        assert 1 <= len(gains) <= 3
+        calls.extend((tuple(sorted(g.items())), index) for g in gains)
         return real(job_, gains, index)
 
-    monkeypatch.setattr(tuned_mod, "task_costs", counted)
+    monkeypatch.setattr(tuned_mod, "trial_costs", counted)
     g = tuned_mod.tune_pair(job)
     assert g.complete + g.pruned == 8 and g.pruned >= 1
     per_trial: dict[tuple, list[int]] = {}
@@ -201,20 +213,27 @@ def test_multi_fidelity_prunes_on_a_share_of_the_tasks_and_never_reruns(suite_fi
     # trial 0 is the shipped gains, evaluated on every task
     shipped = {r.name: float(r.default) for r in job.search}
     assert per_trial[tuple(sorted(shipped.items()))] == [0, 1, 2]
-    monkeypatch.setattr(tuned_mod, "task_costs", real)
+    monkeypatch.setattr(tuned_mod, "trial_costs", real)
     assert tuned_mod.tune_pair(job).gains == g.gains
 
 
 def test_tuned_rows_carry_the_stored_gains_and_replay_bit_for_bit(tuned_dir):
     df = read_bench_runs(tuned_dir)
     assert set(df["track"]) == {"default", "tuned"}
-    tuned = df[df["track"] == "tuned"]
-    # only pid is tuned: the references ctc and pd_gravity are the fixed yardsticks
-    assert set(tuned["controller"]) == {"pid"}
-    assert len(tuned) == len(df[(df["track"] == "default") & (df["controller"] == "pid")])
+    # pid is tuned, and the references ctc and pd_gravity too (their shipped rows stay)
+    assert set(df[df["track"] == "tuned"]["controller"]) == {"pid", "ctc", "pd_gravity"}
+    counts = df.groupby(["controller", "track"]).size().unstack()
+    assert (counts["default"] == counts["tuned"]).all()  # a tuned row for every default one
+    # the number of gains searched is on every tuned row (none on the default track)
+    want = {"pid": 3, "ctc": 2, "pd_gravity": 2}
+    for c, n in want.items():
+        got = set(df[(df["track"] == "tuned") & (df["controller"] == c)]["searched_gains"])
+        assert got == {n}, (c, got)
+    assert df[df["track"] == "default"]["searched_gains"].isna().all()
+    tuned = df[(df["track"] == "tuned") & (df["controller"] == "pid")]
     stored = json.loads((tuned_dir / "gains" / "pid" / "two_link.json").read_text())
     assert stored["key"]["budget"] == 4 and stored["complete"] + stored["pruned"] == 4
-    assert set(stored["gains"]) == {"kp", "kd", "ki"}
+    assert set(stored["gains"]) == {"kp", "kd", "ki"} and stored["searched"] == 3
     for _, row in tuned.iterrows():
         gains = json.loads(row["scenario"])["gains"]
         assert {k: gains[k] for k in stored["gains"]} == stored["gains"]
@@ -261,8 +280,8 @@ def test_plugins_with_ranges_are_tuned_without_are_refused(suite_file, plugin_fi
                  "--task", "two_link/inertial", "--tuned", "3", "--out", str(out),
                  "--workers", "1", "--no-progress"]) == 0
     df = read_bench_runs(out)
-    tuned = df[df["track"] == "tuned"]
-    assert set(tuned["controller"]) == {"ranged"}
+    assert set(df[df["track"] == "tuned"]["controller"]) == {"ranged", "ctc", "pd_gravity"}
+    tuned = df[(df["track"] == "tuned") & (df["controller"] == "ranged")]
     stored = json.loads((out / "gains" / "ranged" / "two_link.json").read_text())
     k = stored["gains"]["k"]
     assert 5.0 <= k <= 2000.0 and stored["complete"] + stored["pruned"] == 3
@@ -297,9 +316,13 @@ def test_bad_tuned_options(suite_file, tmp_path, capsys):
         assert not (tmp_path / "x").exists()
 
 
-def test_search_ranges_refuses_a_controller_without_ranges():
+def test_search_ranges_refuses_a_controller_without_ranges(plugin_file):
     with pytest.raises(ControllerError, match="--range"):
-        tuned_mod.search_ranges("fxst.bench.pd_gravity:PDGravity", "pd_gravity")
+        tuned_mod.search_ranges(f"{plugin_file}:Bare", "bare")
+    # the references declare theirs: tuned like every controller
+    assert [r.name for r in tuned_mod.search_ranges("fxst.bench.pd_gravity:PDGravity",
+                                                    "pd_gravity")] == ["kp", "kd"]
+    assert [r.name for r in tuned_mod.search_ranges("ctc", "ctc")] == ["kp", "kd"]
 
 
 def test_dask_rows_equal_local_rows(tuned_dir, suite_file, tmp_path):
@@ -313,3 +336,124 @@ def test_dask_rows_equal_local_rows(tuned_dir, suite_file, tmp_path):
     assert a[cols].equals(b[cols])
     assert json.loads((out / "gains" / "pid" / "two_link.json").read_text())["gains"] == \
         json.loads((tuned_dir / "gains" / "pid" / "two_link.json").read_text())["gains"]
+
+
+def test_the_objective_is_the_board_score_of_the_training_tasks(suite_file):
+    """A trial's value is −board_score of its runs per training task (failed: +inf), as the
+    board aggregates an entry; by hand: cost 0.01 scores ln 100, a failed run −2 ln 100."""
+    from fxst.bench.aggregate import board_score
+    from fxst.bench.scores import CLIP_L
+
+    inf = np.inf
+    assert tuned_mod.trial_values([np.array([0.01, 0.01]), np.array([inf, inf])]) == \
+        pytest.approx(CLIP_L / 2)
+    assert tuned_mod.trial_values([np.array([1.0, 1.0])]) == pytest.approx(0.0)
+    # a wholly failed task weighs its share: not trimmed, not pooled with the other's runs
+    assert tuned_mod.trial_values([np.array([0.01] * 8), np.array([inf])]) == \
+        pytest.approx(CLIP_L / 2)
+    np.testing.assert_array_equal(tuned_mod.board_costs(np.array([0.5, np.nan]),
+                                                        np.array([False, True])), [0.5, inf])
+    st, chunks, robots, labels = _plan(suite_file)
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2))
+    gains = {r.name: r.default for r in job.search}
+    per_task = [tuned_mod.task_costs(job, gains, i) for i in range(len(job.training))]
+    want = -board_score([np.where(f, inf, c) for c, f in per_task])
+    assert tuned_mod.evaluate(job, gains) == want
+    # the first fidelity level: the first task only
+    assert tuned_mod.evaluate(job, gains, 0) == -board_score([np.where(per_task[0][1], inf,
+                                                                       per_task[0][0])])
+
+
+@pytest.mark.parametrize("controller", ["pid", "ctc", "fixtc", "finitetc", "stsmc", "ntsmc",
+                                        "fixtc_no_observer", "pd_gravity"])
+def test_trials_as_columns_equal_each_trial_alone(tmp_path, controller):
+    """K gain sets evaluated as one batch of K × states columns per plant draw (gains per
+    column) give each set's runs exactly what they give alone, on both tasks (a random
+    plant and a fixed one), with a set the controller refuses failing alone. (A wide band,
+    so that the 0.1-s runs count as converged and every cost is compared.)"""
+    suite_file = tmp_path / "wide.toml"
+    suite_file.write_text(SUITE.replace("not_converged_band_rad = 0.1",
+                                        "not_converged_band_rad = 10.0"))
+    st, chunks, robots, labels = _plan(suite_file, (controller,))
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2),
+               controller)
+    shipped = {r.name: float(r.default) for r in job.search}
+    sets = [shipped, {k: v * 1.5 for k, v in shipped.items()},
+            {k: v * 0.6 for k, v in shipped.items()},
+            {**shipped, job.search[0].name: -1.0}]  # refused (a gain must be > 0)
+    for i in range(len(job.training)):
+        together = tuned_mod.trial_costs(job, sets, i)
+        alone = [tuned_mod.task_costs(job, g, i) for g in sets]
+        assert len(together) == 4
+        for (c1, f1), (c2, f2) in zip(together, alone, strict=True):
+            np.testing.assert_array_equal(c1, c2)
+            np.testing.assert_array_equal(f1, f2)
+        assert together[3][1].all()  # the refused set: every run failed
+        assert not any(f.any() for _, f in together[:3])  # the others: every run costed
+        # the sets' own numbers differ (the columns do not share one set's gains)
+        assert not np.array_equal(together[0][0], together[1][0], equal_nan=True)
+
+
+def test_column_params_only_searched_gains_differ():
+    from fxst.controllers import FixTC, FixTCParams
+    from fxst.controllers.columns import column_params
+
+    p = column_params(FixTC, [FixTCParams(), FixTCParams(ks1=100.0, ke1=(1.0, 2.0))], [2, 3], 2)
+    assert p.ks1.shape == (2, 5) and p.ks1.tolist() == [[500.0] * 2 + [100.0] * 3] * 2
+    assert p.ke1.tolist() == [[5.0, 5.0, 1.0, 1.0, 1.0], [5.0, 5.0, 2.0, 2.0, 2.0]]
+    assert p.kII == 10.0  # equal in every set: left as it is
+    assert FixTC(p).gain("ks1", 2).shape == (2, 5)
+    with pytest.raises(ControllerError, match="epsilon differs"):
+        column_params(FixTC, [FixTCParams(), FixTCParams(epsilon=1e-2)], [1, 1], 2)
+
+
+def test_a_resume_with_other_ranges_retunes_and_replaces_the_tuned_rows(tuned_dir, suite_file,
+                                                                      tmp_path):
+    """The tuned track's identity holds its ranges and sampler settings: rerun with another
+    --range, the studies run again, the tuned rows are replaced (none of the old kept beside
+    them) and the default rows resumed as they were."""
+    import shutil
+
+    out = tmp_path / "resumed"
+    shutil.copytree(tuned_dir, out)
+    before = read_bench_runs(out)
+    meta = json.loads((out / "bench.json").read_text())
+    assert meta["tuned"]["budget"] == 4 and meta["tuned"]["sampler"]["constant_liar"]
+    assert meta["tuned"]["search"]["pid"][0] == {"name": "kp", "low": 10.0, "high": 1e5,
+                                                 "log": True}
+    default_ids = set(before[before["track"] == "default"]["chunk_id"])
+    parts = out / "runs.parquet"
+    stamps = {c: (parts / f"chunk-{c:06d}.parquet").stat().st_mtime_ns for c in default_ids}
+    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
+              leaderboard=False, tuned=4, ranges={"pid": {"kp": tuned_mod.GainRange(
+                  "kp", 20.0, 40.0, False, None)}})
+    after = read_bench_runs(out)
+    assert len(after) == len(before)  # replaced, not added
+    kp = {json.loads(s)["gains"]["kp"] for s in
+          after[(after["track"] == "tuned") & (after["controller"] == "pid")]["scenario"]}
+    assert len(kp) == 1 and 20.0 <= kp.pop() <= 40.0
+    meta = json.loads((out / "bench.json").read_text())
+    assert meta["tuned"]["search"]["pid"][0]["low"] == 20.0
+    cols = ["run_id", "iae_norm_rad_s", "cost", "scenario"]
+    d0, d1 = (x[x["track"] == "default"][cols].reset_index(drop=True) for x in (before, after))
+    assert d0.equals(d1)
+    assert all((parts / f"chunk-{c:06d}.parquet").stat().st_mtime_ns == t
+               for c, t in stamps.items())  # the default parts resumed, not rewritten
+    # the same command again resumes everything
+    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
+              leaderboard=False, tuned=4, ranges={"pid": {"kp": tuned_mod.GainRange(
+                  "kp", 20.0, 40.0, False, None)}})
+    assert read_bench_runs(out)[cols].equals(after[cols])
+
+
+def test_pd_gravity_is_a_builtin_under_both_names():
+    from fxst.bench.pd_gravity import SPEC, PDGravity
+    from fxst.bench.runner import controller_specs
+    from fxst.controllers import controller_names, get_controller
+
+    assert "pd_gravity" in controller_names()
+    assert get_controller("pd_gravity") is get_controller(SPEC) is PDGravity
+    st = load_suite()
+    specs = controller_specs(["all"], st)
+    assert specs.count(SPEC) == 1 and "pd_gravity" not in specs  # one entry, the suite's name
+    assert controller_specs(["pd_gravity", "pid"], st) == ("pid", "ctc", SPEC)

@@ -83,9 +83,13 @@ def controller_specs(names: Sequence[str], suite: Suite) -> tuple[str, ...]:
             if spec not in out:
                 out.append(spec)
     for ref in (suite.reference_best, suite.reference_worst):
-        get_controller(ref)
-        if canonical_spec(ref) not in out:
-            out.append(canonical_spec(ref))
+        cls = get_controller(ref)
+        spec = canonical_spec(ref)
+        # a registered name of the reference's class (``pd_gravity`` for the suite's
+        # ``fxst.bench.pd_gravity:PDGravity``) is the reference: one entry, named by the suite
+        out = [n for n in out if n == spec or is_spec(n) or get_controller(n) is not cls]
+        if spec not in out:
+            out.append(spec)
     return tuple(out)
 
 
@@ -103,7 +107,8 @@ class BenchChunk:
     """One (controller, task, plant draw) batch: its id, run ids, the task's states it holds,
     resolved scenarios (unresolved when the controller could not be set up: ``setup_error``
     says why), the task, and the track (``"default"``: shipped gains; ``"tuned"``: the gains in
-    the scenarios come from a tuning study)."""
+    the scenarios come from a tuning study, ``searched_gains`` of them searched; None on the
+    default track)."""
 
     chunk_id: int
     controller: str
@@ -114,6 +119,7 @@ class BenchChunk:
     plant_draw: int = 0
     states: tuple[int, ...] = ()
     track: str = "default"
+    searched_gains: int | None = None
 
 
 def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
@@ -264,6 +270,7 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
             "robot": task.robot, "condition": task.condition,
             "factor": task.factor, "scored": task.scored, "kind_of_task": task.kind_of_task,
             "controller": label, "controller_spec": chunk.controller, "track": chunk.track,
+            "searched_gains": chunk.searched_gains,
             "state": chunk.states[j] if chunk.states else j, "plant_draw": chunk.plant_draw,
             "status": "failed" if kind else "ok", "failure_kind": kind, "failure": failure,
             "saturated": _saturated(m), "t_fail_s": t_fail, "e0_norm_rad": e0_norm,
@@ -355,7 +362,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         from fxst.bench.tuned import plan_tuning, tuned_chunks
 
         tuning = plan_tuning(st, chunks, robots, labels, quick=quick, budget=tuned,
-                             ranges=ranges)
+                             ranges=ranges, run_timeout_s=run_timeout_s)
     meta = {"format": FORMAT, "suite": st.name, "suite_version": st.version,
             "suite_hash": st.hash, "suite_source": st.source, "seed": st.seed,
             "effort_weight": st.effort_weight,
@@ -368,7 +375,7 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
             "skipped": [{"task": s.task_id, "reason": s.reason} for s in skipped],
             "manifest": manifest()}
     if tuned is not None:
-        meta["tuned"] = {"budget": tuned}
+        meta["tuned"] = tuning.identity
     bdir = BenchDir.open(out, meta, force=force, deciding=DECIDING)
     if tuned is not None:  # its studies (or stored gains), then its chunks
         chunks += tuned_chunks(tuning, len(chunks), sum(len(c.run_ids) for c in chunks),

@@ -40,7 +40,9 @@ __all__ = ["FORMAT", "BenchDir", "read_bench", "read_bench_runs", "is_bench_dir"
            "read_bench_folders", "MAX_JOINTS", "IDENTITY"]
 
 FORMAT = "fxst-bench/2"
-#: the keys of bench.json that must match for a rerun to resume
+#: the keys of bench.json that must match for a rerun to resume (``tuned``: the tuned track's
+#: budget, search ranges and sampler settings, :func:`fxst.bench.tuned.track_identity`; a rerun
+#: that differs in it alone resumes the default track and replaces the tuned rows)
 IDENTITY = ("format", "suite_hash", "seed", "mode", "controllers", "tasks", "tuned")
 #: per-joint columns are written for joints 1..MAX_JOINTS (null beyond a robot's own)
 MAX_JOINTS = 7
@@ -58,7 +60,7 @@ def row_schema() -> pa.Schema:
         ("suite_hash", s), ("seed", i64), ("mode", s), ("task", s), ("robot", s),
         ("condition", s), ("factor", f64), ("scored", b), ("kind_of_task", s), ("ladder", s),
         ("rung", f64), ("rung_index", i64), ("controller", s), ("controller_spec", s),
-        ("track", s), ("state", i64), ("plant_draw", i64), ("status", s),
+        ("track", s), ("searched_gains", i64), ("state", i64), ("plant_draw", i64), ("status", s),
         ("failure_kind", s), ("failure", s), ("saturated", b), ("t_fail_s", f64),
         ("e0_norm_rad", f64), ("converged", b)]
     fields += [(f"e0_j{i}", f64) for i in range(1, MAX_JOINTS + 1)]
@@ -143,6 +145,17 @@ def read_bench_folders(dirs: Sequence[str | Path], *, stream: TextIO | None = No
     return pd.concat(frames, ignore_index=True), [m for _, m in metas]
 
 
+def _drop_track(parts: Path, track: str) -> None:
+    """Remove the parts of ``parts`` (``runs.parquet``) whose rows are of track ``track``."""
+    for f in sorted(parts.glob("chunk-*.parquet")):
+        try:
+            tracks = set(pq.read_table(f, columns=["track"]).column("track").to_pylist())
+        except (OSError, pa.ArrowException, KeyError):
+            continue  # unreadable: done_chunks names it
+        if track in tracks:
+            f.unlink()
+
+
 class BenchDir:
     """The output folder of one bench: :meth:`open` checks it before anything is written."""
 
@@ -186,6 +199,12 @@ class BenchDir:
                 raise BenchError(f"--out {str(path)!r} was computed with other versions: "
                                  f"{'; '.join(other)}; its numbers would mix; use --force to "
                                  "resume it anyway, or choose another folder")
+            if diff == ["tuned"] and meta.get("tuned") and not force:  # the tuned track
+                # added, or its settings (budget, ranges, sampler) changed: its rows are
+                # replaced, the default track's resumed (a rerun without --tuned is refused)
+                _drop_track(p / "runs.parquet", "tuned")
+                (p / "bench.json").unlink()
+                diff = []
             if not diff:
                 meta = {**meta, "manifest": old.get("manifest", meta.get("manifest"))}
             if diff and not force:

@@ -6,8 +6,9 @@ and :mod:`~fxst.controllers.params` (gains, their parsing and search ranges) are
 :mod:`~fxst.controllers.base` (``ControllerBase``) above all three; the controllers above that.
 
 The paper's ``fixtc``, ``pid``, ``finitetc``; the baselines ``stsmc``, ``ctc``, ``ntsmc``; the
-FixTC ablation presets (:mod:`fxst.controllers.presets`); and plug-ins from outside fxst
-(:mod:`fxst.controllers.plugins`).
+bench's 0-point reference ``pd_gravity``; the FixTC ablation presets
+(:mod:`fxst.controllers.presets`); per-column gains (:mod:`fxst.controllers.columns`); and
+plug-ins from outside fxst (:mod:`fxst.controllers.plugins`).
 """
 
 from fxst.controllers.base import ControllerBase
@@ -27,6 +28,7 @@ from fxst.controllers.params import (
     set_params,
     tunable,
 )
+from fxst.controllers.pd_gravity import PDGravity, PDGravityParams
 from fxst.controllers.pid import PID, PIDParams
 from fxst.controllers.presets import PRESETS, preset
 from fxst.controllers.protocol import Controller, ControlOutput
@@ -39,4 +41,5 @@ __all__ = ["Controller", "ControllerBase", "ControllerError", "ControlOutput", "
            "set_params", "params_to_dict", "check_positive", "Gain", "GainRange", "gain_range",
            "gain_ranges", "tunable",
            "FixTC", "FixTCParams", "PID", "PIDParams", "FiniteTC", "FiniteTCParams", "STSMC",
-           "STSMCParams", "CTC", "CTCParams", "NTSMC", "NTSMCParams", "PRESETS", "preset"]
+           "STSMCParams", "CTC", "CTCParams", "NTSMC", "NTSMCParams", "PDGravity",
+           "PDGravityParams", "PRESETS", "preset"]

@@ -33,10 +33,16 @@ class ControllerBase:
 
     Subclasses set ``name`` and ``Params``; numeric gains may be a scalar or one value per joint
     (a tuple), and :meth:`gain` turns them into ``(nv, 1)`` arrays that broadcast over columns.
+    A gain may also be one value per column, a 2-D array ``(1, N)`` or ``(nv, N)``
+    (:mod:`fxst.controllers.columns`: several gain sets in one batch); :meth:`gain` gives it
+    as ``(nv, N)``.
     """
 
     name: ClassVar[str] = ""
     Params: ClassVar[type] = NoParams
+    #: the controller reads every searchable gain through :meth:`gain`, so its gains may be
+    #: given per column (:mod:`fxst.controllers.columns`); a subclass that does sets it True
+    column_gains: ClassVar[bool] = False
     #: the nominal model, set by the subclass's ``reset`` (before any ``law``)
     nominal: Dynamics
     #: ``(nv,)`` the torque limits (N·m, ``inf`` for a joint without one) the loop gives the
@@ -49,8 +55,15 @@ class ControllerBase:
         self.params = set_params(base, overrides) if overrides else base
 
     def gain(self, name: str, nv: int) -> np.ndarray:
-        """Gain ``name`` as a ``(nv, 1)`` array (scalar repeated, or one value per joint)."""
-        value = np.atleast_1d(np.asarray(getattr(self.params, name), dtype=float))
+        """Gain ``name`` as a ``(nv, 1)`` array (scalar repeated, or one value per joint), or
+        ``(nv, N)`` for a gain given per column (a 2-D ``(1, N)`` or ``(nv, N)`` array)."""
+        raw = getattr(self.params, name)
+        if isinstance(raw, np.ndarray) and raw.ndim == 2:  # per column
+            if raw.shape[0] not in (1, nv):
+                raise ControllerError(f"gain {name} per column has shape {raw.shape}; the "
+                                      f"robot has {nv} joints (give (1, N) or ({nv}, N))")
+            return np.array(np.broadcast_to(raw.astype(float), (nv, raw.shape[1])))
+        value = np.atleast_1d(np.asarray(raw, dtype=float))
         if value.size == 1:
             return np.full((nv, 1), float(value[0]))
         if value.size != nv:

@@ -43,6 +43,7 @@ class CTC(ControllerBase):
 
     name: ClassVar[str] = "ctc"
     Params: ClassVar[type] = CTCParams
+    column_gains: ClassVar[bool] = True  # every gain read through gain()
 
     def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               de: np.ndarray) -> np.ndarray:

@@ -51,6 +51,7 @@ class FiniteTC(ControllerBase):
 
     name: ClassVar[str] = "finitetc"
     Params: ClassVar[type] = FiniteTCParams
+    column_gains: ClassVar[bool] = True  # every gain read through gain()
 
     def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               de: np.ndarray) -> np.ndarray:

@@ -74,6 +74,7 @@ class FixTC(ControllerBase):
 
     name: ClassVar[str] = "fixtc"
     Params: ClassVar[type] = FixTCParams
+    column_gains: ClassVar[bool] = True  # every gain read through gain()
 
     def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               de: np.ndarray) -> np.ndarray:

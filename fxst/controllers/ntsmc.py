@@ -66,6 +66,7 @@ class NTSMC(ControllerBase):
 
     name: ClassVar[str] = "ntsmc"
     Params: ClassVar[type] = NTSMCParams
+    column_gains: ClassVar[bool] = True  # every gain read through gain()
 
     def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               de: np.ndarray) -> np.ndarray:

@@ -39,6 +39,7 @@ class PID(ControllerBase):
 
     name: ClassVar[str] = "pid"
     Params: ClassVar[type] = PIDParams
+    column_gains: ClassVar[bool] = True  # every gain read through gain()
 
     def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               de: np.ndarray) -> np.ndarray:

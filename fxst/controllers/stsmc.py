@@ -53,6 +53,7 @@ class STSMC(ControllerBase):
 
     name: ClassVar[str] = "stsmc"
     Params: ClassVar[type] = STSMCParams
+    column_gains: ClassVar[bool] = True  # every gain read through gain()
 
     def reset(self, nominal: Dynamics, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               de: np.ndarray) -> np.ndarray:
