@@ -21,7 +21,7 @@ from fxst.controllers import gain_ranges, get_controller
 from fxst.cost import run_cost
 from fxst.errors import UsageError
 from fxst.tune import Condition, EvalSet, Objective, TuneConfig, tune
-from fxst.tune.objective import FAILED_RUN_COST, bench_objective, effort_scales, iqm, run_costs
+from fxst.tune.objective import effort_scales, run_costs
 from fxst.tune.sets import initial_errors
 from fxst.tune.study import base_run, evaluate, open_study
 
@@ -44,6 +44,30 @@ def tiny_config(controller="stsmc", trials=3, **kw) -> TuneConfig:
                                                                 Condition(1.0, 1.0, 0.2)),
                                       0.0, 0.3),
                       duration_s=0.2, trials=trials, **kw)
+
+
+def trials_of_copy(out: Path, tmp: Path):
+    """The trials of the study in ``out`` read from a copy of its database (SQLite's backup:
+    a reader only), never opening the live one the way a worker does: opening it creates its
+    tables and study when they are missing, which races with the worker creating them."""
+    import sqlite3
+
+    import optuna
+
+    from fxst.tune.study import STUDY_NAME
+
+    copy = tmp / "copy.db"
+    copy.unlink(missing_ok=True)
+    src = sqlite3.connect(f"file:{out / 'study.db'}?mode=ro", uri=True, timeout=60)
+    dst = sqlite3.connect(copy)
+    try:
+        src.backup(dst)
+    finally:
+        src.close()
+        dst.close()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.load_study(study_name=STUDY_NAME, storage=f"sqlite:///{copy}")
+    return sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
 
 
 def trials_of(out: Path):
@@ -140,10 +164,14 @@ def test_heldout_set_repeats_no_training_state_or_plant():
                                                 *argv]))
 
 
-def test_the_default_objective_is_the_bench_cost():
+def test_the_default_objective_is_the_board_score():
     """fxst tune's default objective: per run fxst.cost.run_cost (effort over the robot's effort
     limits, the bench's weight), failures (diverged or final accuracy above the band) NaN, and
-    the study's value f·1000 + (1 − f)·IQM(successes): any failure ranks worse."""
+    the study's value −board_score with each condition a task (the tuned track's and the
+    board's aggregate, one definition)."""
+    from fxst.bench.aggregate import board_score
+    from fxst.bench.scores import CLIP_L
+
     cfg = tiny_config(controller="pid")
     assert cfg.objective.name == "bench"
     base = base_run(cfg)
@@ -162,13 +190,15 @@ def test_the_default_objective_is_the_bench_cost():
                              duration_s=0.2, effort_scale_Nm=scale,
                              effort_weight=cfg.objective.effort_weight).total)
     np.testing.assert_array_equal(score.costs.cost, np.array(want))
-    assert score.value == bench_objective(np.array(want), ~np.isfinite(want))
-    ok = np.array([0.5, 0.2, 0.3, 0.9])
-    assert bench_objective(ok, np.zeros(4, bool)) == iqm(ok) == pytest.approx(0.4)
-    one_bad = bench_objective(np.array([0.01, 0.01, 0.01, np.nan]), np.array([0, 0, 0, 1], bool))
-    assert one_bad > bench_objective(ok * 100, np.zeros(4, bool))
-    assert one_bad == pytest.approx(0.25 * FAILED_RUN_COST + 0.75 * 0.01)
-    assert bench_objective(np.full(3, np.nan), np.ones(3, bool)) == FAILED_RUN_COST
+    assert score.value == -board_score([np.where(np.isnan(want), np.inf, want)])
+    # by hand: cost 0.01 scores ln 100, a failed run (NaN) −2 ln 100; conditions are tasks,
+    # averaged (a wholly failed condition costs its share, however many runs the other has)
+    obj = Objective()
+    assert obj.aggregate(np.array([0.01, 0.01])) == pytest.approx(-CLIP_L)
+    assert obj.aggregate(np.array([0.01, np.nan])) == pytest.approx(CLIP_L / 2)
+    assert obj.aggregate_sets([np.full(6, 0.01), np.array([np.nan])]) == pytest.approx(CLIP_L / 2)
+    assert obj.aggregate(np.array([1.0, 1.0])) == pytest.approx(0.0)
+    assert Objective("iae").aggregate_sets([np.array([1.0]), np.array([2.0, 3.0])]) == 2.0
 
 
 def test_objectives_and_failure_penalty():
@@ -219,26 +249,29 @@ def test_resume_after_kill_9_loses_and_repeats_no_trial(tmp_path):
     are kept as they were, the interrupted one is run again once (same gains), no gains are
     evaluated twice, and the study ends with exactly the trials asked for."""
     out = tmp_path / "study"
-    proc = subprocess.Popen(_tune_cmd(out, 6), env=_env(), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    log = tmp_path / "child.stderr"
+    with open(log, "w") as err:  # kept: shown when the child ends before the kill
+        proc = subprocess.Popen(_tune_cmd(out, 6), env=_env(), stdout=subprocess.DEVNULL,
+                                stderr=err, start_new_session=True)
     try:
         deadline = time.monotonic() + 120
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.2)
             if not (out / "study.db").exists():
                 continue
             try:
-                ts = trials_of(out)
+                ts = trials_of_copy(out, tmp_path)
             except Exception:  # the database is being created
                 continue
             done = [t for t in ts if t.state.name in ("COMPLETE", "PRUNED")]
             running = [t for t in ts if t.state.name == "RUNNING" and "pid" in t.user_attrs]
             if len(done) >= 2 and running:
                 break
-        os.killpg(proc.pid, signal.SIGKILL)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
     finally:
         proc.wait(timeout=30)
-    assert proc.returncode == -signal.SIGKILL
+    assert proc.returncode == -signal.SIGKILL, (proc.returncode, log.read_text())
     before = trials_of(out)
     kept = {t.number: (t.state.name, t.value, t.params) for t in before
             if t.state.name in ("COMPLETE", "PRUNED")}
@@ -341,7 +374,7 @@ def test_help_lists_the_objectives(capsys):
     code, out, _ = run_cli(capsys, "tune", "--help")
     text = " ".join(out.split())
     assert code == 0 and "cvar: mean of the worst 10 % of runs" in text
-    assert "bench: the bench's cost" in text and "(default bench)" in text
+    assert "bench: the board's aggregate" in text and "(default bench)" in text
 
 
 def test_another_study_in_dir_is_refused_and_kept(tmp_path, capsys):

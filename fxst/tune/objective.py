@@ -1,11 +1,12 @@
 """What a tuning study minimises: one number per set of runs, from each run's metrics.
 
-``bench`` (the default) is the bench's own cost, shared with ``fxst bench`` and its tuned
+``bench`` (the default) is the board's own aggregate, shared with ``fxst bench`` and its tuned
 track: per run the :func:`fxst.cost.run_cost` total (tracking + ``w`` × effort, the effort
 scaled by the robot's effort limits; ``w`` = ``effort_weight``), a run failed when it diverged,
-its controller failed, or its accuracy over the final window is above ``band_rad`` on a joint;
-the objective is :func:`bench_objective` (failed fraction × :data:`FAILED_RUN_COST` + the rest
-× the IQM of the successful runs' costs).
+its controller failed, or its accuracy over the final window is above ``band_rad`` on a joint
+(cost ``+inf``); each condition of the set is a task, and the objective is ``−``
+:func:`fxst.bench.aggregate.board_score` of the conditions (the mean over them of the task
+scores, higher is better: :meth:`Objective.aggregate_sets`).
 
 The older objectives, per run ``j`` (with ``‖·‖`` the 2-norm over joints, ``T`` the horizon in
 s):
@@ -25,6 +26,7 @@ accumulated at every control tick (no trajectory is recorded).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,12 +37,8 @@ from fxst.errors import UsageError
 from fxst.robot import Robot
 from fxst.sweep.batch import BatchResult
 
-__all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "bench_objective", "iqm",
-           "FAILED_RUN_COST", "DEFAULT_EFFORT_WEIGHT", "effort_scales"]
-
-#: what one failed run weighs in :func:`bench_objective` (unit-free, like the run cost; a
-#: successful run of the bench costs ~1 at most while its torques stay within the limits)
-FAILED_RUN_COST = 1e3
+__all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "DEFAULT_EFFORT_WEIGHT",
+           "effort_scales"]
 
 
 def effort_scales(robot: Robot) -> np.ndarray:
@@ -53,37 +51,10 @@ def effort_scales(robot: Robot) -> np.ndarray:
     return lim
 
 
-def iqm(values: np.ndarray) -> float:
-    """The interquartile mean of ``values`` ``(N,)``: the mean of the middle 50 % (the values
-    sorted, the lowest and highest ``floor(N/4)`` left out; N < 4: the plain mean)."""
-    v = np.sort(np.asarray(values, dtype=float))
-    k = v.size // 4
-    return float(np.mean(v[k:v.size - k]))
-
-
-def bench_objective(cost: np.ndarray, failed: np.ndarray) -> float:
-    """The bench's objective of one set of runs: ``f·P + (1 − f)·IQM(successful costs)``, with
-    ``f`` the failed fraction and ``P`` = :data:`FAILED_RUN_COST` (every run failed: ``P``).
-
-    ``cost`` ``(N,)`` is :func:`fxst.cost.run_cost`'s total per run (NaN where ``failed``).
-    Each failure adds ``P/N``, more than the whole IQM of the successes can differ between two
-    trials while the successes cost less than ``P``: fewer failures always win, and among equal
-    failure counts the lower IQM cost wins (a failure ranks worse than any success, as in the
-    bench's scores; a plain IQM would not see up to 25 % of failed runs).
-    """
-    c = np.asarray(cost, dtype=float)
-    bad = np.asarray(failed, dtype=bool) | ~np.isfinite(c)
-    if c.size == 0:
-        raise ValueError("no runs to score")
-    f = float(np.mean(bad))
-    if f == 1.0:
-        return FAILED_RUN_COST
-    return f * FAILED_RUN_COST + (1.0 - f) * iqm(c[~bad])
-
 #: objective name → what it is (``fxst tune --objective``)
 OBJECTIVES = {
-    "bench": "the bench's cost (tracking + w·effort, unit-free): failed fraction × 1000 + "
-             "the rest × the IQM of the successful runs' costs",
+    "bench": "the board's aggregate: minus the mean over conditions of the bench's task "
+             "scores of the run costs (tracking + w·effort, unit-free; a failed run +inf)",
     "iae": "mean over runs of ∫‖e‖dt + λ·Σ∫u²dt, failures penalised",
     "cvar": "mean of the worst 10 % of runs of ∫‖e‖dt + λ·Σ∫u²dt, failures penalised",
     "itae": "mean over runs of ∫t‖e‖dt + λ·Σ∫u²dt, failures penalised",
@@ -130,10 +101,20 @@ class Objective:
             raise UsageError(f"band {self.band_rad!r} must be a number of rad > 0")
 
     def aggregate(self, costs: np.ndarray) -> float:
-        """The objective of per-run costs ``costs`` (``(N,)``; ``bench``: NaN = failed)."""
-        c = np.asarray(costs, dtype=float)
+        """The objective of per-run costs ``costs`` (``(N,)``; ``bench``: NaN = failed, the
+        runs one task)."""
+        return self.aggregate_sets([costs])
+
+    def aggregate_sets(self, costs: Sequence[np.ndarray]) -> float:
+        """The objective of the runs of several conditions, ``(m_c,)`` costs each: ``bench``
+        ``−`` :func:`fxst.bench.aggregate.board_score` of the conditions as tasks (NaN =
+        failed, scored as ``+inf``); the others of every run together."""
         if self.name == "bench":
-            return bench_objective(c, ~np.isfinite(c))
+            from fxst.bench.aggregate import board_score  # not for fxst tune --help
+
+            return -board_score([np.where(np.isnan(c), np.inf, c) for c in
+                                 (np.asarray(x, dtype=float) for x in costs)])
+        c = np.concatenate([np.asarray(x, dtype=float) for x in costs])
         if self.name == "cvar":
             k = max(1, int(math.ceil(self.cvar_fraction * c.size)))
             return float(np.mean(np.sort(c)[-k:]))

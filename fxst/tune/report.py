@@ -160,7 +160,8 @@ def _markdown(config: Any, result: TuneResult) -> str:
     if obj.name == "bench":
         what = (f"the bench's run cost, tracking + {obj.effort_weight:g} × effort over the "
                 f"effort limits; a run failed when its final accuracy is above "
-                f"{obj.band_rad:g} rad; failed fraction × 1000 + the rest × the IQM")
+                f"{obj.band_rad:g} rad; minus the board score: the mean over conditions of "
+                "the bench's task scores, a failed run scored as cost +inf")
     else:
         what = (f"λ = {obj.energy_weight:g} rad/(N²·m²) on Σ∫u²dt, a failed run costs "
                 f"{obj.fail_penalty:g}·‖e0‖·T")

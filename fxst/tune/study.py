@@ -3,7 +3,8 @@ training set with one set of gains, resumable and shareable by several worker pr
 
 - **Trial**: gains ``fixed ∪ {g: suggest(g) for g in search}`` (each searched gain one scalar for
   every joint, in its declared range, log or linear), one :func:`simulate_batch` per training
-  condition, the objective of :mod:`fxst.tune.objective` over all runs.
+  condition, the objective of :mod:`fxst.tune.objective` over the conditions (``bench``: the
+  board's aggregate, each condition a task).
 - **Pruning**: a trial whose first batch failed in every run is pruned at once (hopeless gains);
   after each batch Optuna's ``MedianPruner`` (5 start-up trials) may prune it too.
 - **Resume**: every trial records its worker's host and pid. A worker starting (or asking for
@@ -201,7 +202,8 @@ def _concat(parts: list[RunCosts]) -> RunCosts:
 def evaluate(config: TuneConfig, base: ResolvedRun, gains: dict[str, Any], evalset: EvalSet,
              *, after_batch: Callable[[int, RunCosts, float], bool] | None = None,
              threads: int | None = 1) -> SetScore:
-    """Simulate ``evalset`` with ``gains`` (one batch per condition) and score it.
+    """Simulate ``evalset`` with ``gains`` (one batch per condition) and score it (the
+    objective of the conditions so far, :meth:`fxst.tune.objective.Objective.aggregate_sets`).
 
     Args:
         after_batch: called after batch ``i`` with that batch's costs and the objective so
@@ -220,11 +222,11 @@ def evaluate(config: TuneConfig, base: ResolvedRun, gains: dict[str, Any], evals
         e0s.append(res.e0)
         by_cond[cond.label if cond.label not in by_cond else f"{cond.label}#{i}"] = \
             config.objective.aggregate(costs.cost)
-        so_far = config.objective.aggregate(_concat(parts).cost)
+        so_far = config.objective.aggregate_sets([p.cost for p in parts])
         if after_batch is not None and after_batch(i, costs, so_far):
             return SetScore(so_far, by_cond, _concat(parts), np.concatenate(e0s), True)
-    return SetScore(config.objective.aggregate(_concat(parts).cost), by_cond, _concat(parts),
-                    np.concatenate(e0s))
+    return SetScore(config.objective.aggregate_sets([p.cost for p in parts]), by_cond,
+                    _concat(parts), np.concatenate(e0s))
 
 
 def _sampler(config: TuneConfig, offset: int) -> Any:
@@ -248,7 +250,9 @@ def _sampler(config: TuneConfig, offset: int) -> Any:
 
 def open_storage(out_dir: Path, url: str | None = None) -> Any:
     """The Optuna storage at ``url`` (an RDB URL, e.g. PostgreSQL through psycopg 3), or of
-    ``DIR/study.db`` (SQLite, waiting up to 60 s for a lock).
+    ``DIR/study.db`` (SQLite, waiting up to 60 s for a lock). Opening a new database creates
+    its tables; two processes doing so at once make one fail (``IntegrityError`` on Optuna's
+    version row): that one tries again.
 
     Raises:
         MissingExtraError: the URL's database driver is not installed.
@@ -256,9 +260,16 @@ def open_storage(out_dir: Path, url: str | None = None) -> Any:
     """
     import optuna
 
-    if url is None:
-        return optuna.storages.RDBStorage(storage_url(out_dir),
-                                          engine_kwargs={"connect_args": {"timeout": 60}})
+    if url is None:  # fxst's workers open it under DIR/.tune.lock; another process may not
+        for attempt in range(5):  # two processes creating the tables at once: one fails
+            try:
+                return optuna.storages.RDBStorage(
+                    storage_url(out_dir), engine_kwargs={"connect_args": {"timeout": 60}})
+            except Exception as exc:
+                if type(exc).__name__ != "IntegrityError" or attempt == 4:
+                    raise
+                time.sleep(0.2 * (attempt + 1))
+        raise AssertionError("unreachable")
     try:
         for attempt in range(5):  # workers starting together race to create the tables
             try:
@@ -377,8 +388,8 @@ def run_worker(out_dir: Path, worker: int = 0, *, threads: int | None = 1,
     out_dir = Path(out_dir)
     config = TuneConfig.from_dict(json.loads(config_path(out_dir).read_text()))
     base = base_run(config)
-    storage = open_storage(out_dir, config.storage)
-    with _locked(out_dir):
+    with _locked(out_dir):  # workers starting together would race to create the tables
+        storage = open_storage(out_dir, config.storage)
         study = open_study(out_dir, config, storage=storage)
         offset = 7919 * worker + len(study.get_trials(deepcopy=False))
     if config.storage is not None:  # processes of other machines: other draws
