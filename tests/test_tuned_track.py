@@ -100,6 +100,24 @@ class Ranged(ControllerBase):
 class Bare(Ranged):
     name = "bare"
     Params = BareGains
+
+
+class Sleepy(Ranged):
+    """Ranged, but a law that hangs while its gain k is above 1000 (gains per column)."""
+    name = "sleepy"
+    column_gains = True
+
+    def reset(self, nominal, q, v, e, de):
+        self.k = self.gain("k", nominal.nv)
+        return super().reset(nominal, q, v, e, de)
+
+    def law(self, t, q, v, e, de, a_ref, x):
+        import time
+
+        if (self.k > 1000).any():
+            time.sleep(5)
+        a = a_ref - 2 * np.sqrt(self.k) * de - self.k * e
+        return ControlOutput(u=self.nominal.rnea(q, v, a), a_cmd=a)
 '''
 
 
@@ -457,3 +475,22 @@ def test_pd_gravity_is_a_builtin_under_both_names():
     specs = controller_specs(["all"], st)
     assert specs.count(SPEC) == 1 and "pd_gravity" not in specs  # one entry, the suite's name
     assert controller_specs(["pd_gravity", "pid"], st) == ("pid", "ctc", SPEC)
+
+
+def test_the_run_time_limit_reaches_the_trials(suite_file, plugin_file):
+    """--run-timeout is enforced where the trials run: a gain set whose law hangs fails its
+    runs (timed out) within the limit, batched with others (the batch rerun set by set) or
+    alone, and the other sets' runs are what they are alone."""
+    import time
+
+    st, chunks, robots, labels = _plan(suite_file, (f"{plugin_file}:Sleepy",))
+    job = dataclasses.replace(_job(tuned_mod.plan_tuning(st, chunks, robots, labels,
+                                                         quick=False, budget=2), "sleepy"),
+                              run_timeout_s=0.5)
+    t0 = time.perf_counter()
+    (c_ok, f_ok), (c_hang, f_hang) = tuned_mod.trial_costs(job, [{"k": 50.0}, {"k": 1500.0}], 0)
+    assert time.perf_counter() - t0 < 30
+    assert f_hang.all() and not f_ok.all()
+    alone = tuned_mod.task_costs(job, {"k": 50.0}, 0)
+    np.testing.assert_array_equal(c_ok, alone[0])
+    assert tuned_mod.task_costs(job, {"k": 1500.0}, 0)[1].all()

@@ -52,8 +52,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                                 "on --dask"))
     # the tuned track (fxst.bench.tuned, docs/bench.md "Tuned track")
     p.add_argument("--tuned", type=positive_int, metavar="TRIALS", help="add the tuned track: "
-                   "every controller but the two references tuned per robot with this many "
-                   "trials (bench cost, training states and plants disjoint from the bench's), "
+                   "every controller, the two references too, tuned per robot with this many "
+                   "trials (the board's aggregate, training states and plants disjoint from "
+                   "the bench's), "
                    "then benched with its tuned gains (rows with track 'tuned')")
     p.add_argument("--gains-dir", metavar="DIR", help="where tuned gains are kept and reused "
                    "(DIR/<controller>/<robot>.json; default OUT/gains)")
