@@ -494,3 +494,19 @@ def test_the_run_time_limit_reaches_the_trials(suite_file, plugin_file):
     alone = tuned_mod.task_costs(job, {"k": 50.0}, 0)
     np.testing.assert_array_equal(c_ok, alone[0])
     assert tuned_mod.task_costs(job, {"k": 1500.0}, 0)[1].all()
+
+
+def test_a_range_on_an_undeclared_field_is_tuned_trial_by_trial(suite_file):
+    """--range may search a field without a declared range (FixTC's exponent p1), which the
+    law reads as a scalar: such a study's trials are not batched as columns (a batch would
+    refuse the differing field), and each gives what it gives alone."""
+    st, chunks, robots, labels = _plan(suite_file, ("fixtc",))
+    ranges = {"fixtc": {"p1": tuned_mod.GainRange("p1", 4.0, 6.0, False, None)}}
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2,
+                                     ranges=ranges), "fixtc")
+    shipped = {r.name: float(r.default) for r in job.search}
+    sets = [shipped, {**shipped, "p1": 5.5, "ks1": 800.0}]
+    for (c1, f1), g in zip(tuned_mod.trial_costs(job, sets, 1), sets, strict=True):
+        c2, f2 = tuned_mod.task_costs(job, g, 1)
+        np.testing.assert_array_equal(c1, c2)
+        np.testing.assert_array_equal(f1, f2)

@@ -6,7 +6,9 @@ Modules: :mod:`~fxst.bench.suite` (the suite file, tasks, scenarios), :mod:`~fxs
 (per run, per task), :mod:`~fxst.bench.aggregate` (suite, bootstrap), :mod:`~fxst.bench.pairwise`
 (verdicts, ranks), :mod:`~fxst.bench.store` (the resumable output folder),
 :mod:`~fxst.bench.runner` (end to end), :mod:`~fxst.bench.leaderboard` (tables and charts),
-:mod:`~fxst.bench.pd_gravity` (the baseline regulator), :mod:`~fxst.bench.replay`
+:mod:`~fxst.bench.pd_gravity` (the suites' name of the baseline regulator, the built-in
+:mod:`fxst.controllers.pd_gravity`), :mod:`~fxst.bench.tuned` (the tuned track),
+:mod:`~fxst.bench.replay`
 (rerun any row of a sweep or bench exactly).
 """
 

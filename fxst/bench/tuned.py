@@ -291,10 +291,13 @@ def trial_costs(job: TuningJob, gains: Sequence[dict[str, float]], index: int
     """Training task ``index`` simulated with each of ``K`` gain sets: per set what
     :func:`task_costs` gives it alone, bit for bit, computed as one batch of ``K × states``
     columns per plant draw when the controller takes gains per column
-    (:mod:`fxst.controllers.columns`), else set by set."""
+    (:mod:`fxst.controllers.columns`) and every searched gain is one it declares a range for,
+    else set by set."""
     scenarios = job.training[index][1]
     cls = get_controller(job.controller)
-    if len(gains) == 1 or not supports_column_gains(cls):
+    declared = gain_ranges(cls)  # read through gain(): a field --range adds may not be
+    if (len(gains) == 1 or not supports_column_gains(cls)
+            or any(r.name not in declared for r in job.search)):
         return [task_costs(job, g, index) for g in gains]
     runs: list[tuple[ResolvedRun, ...] | None] = []
     for g in gains:
