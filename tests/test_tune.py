@@ -407,3 +407,21 @@ def test_a_training_set_every_trial_fails_is_a_stated_result(tmp_path, capsys):
     assert "every one of the 2 trials failed on the training set" in last, err
     assert err.count(": pruned ") == 2 and err.count("(every run of the first batch failed)") == 2
     assert not (out / "tuned.json").exists() and not (out / "report.md").exists()
+
+
+def test_a_study_of_the_former_bench_aggregate_is_not_resumed(tmp_path):
+    """tune.json records how the objective aggregates (bench: the board score); a folder
+    written when bench was f·1000 + IQM (no such record) holds another study: refused, kept."""
+    from fxst.errors import OutDirError
+    from fxst.tune import prepare_study_dir
+
+    cfg = tiny_config()
+    out = prepare_study_dir(tmp_path / "s", cfg)
+    d = json.loads((out / "tune.json").read_text())
+    assert d["objective"]["aggregate"] == "board_score"
+    assert TuneConfig.from_dict(d) == cfg
+    del d["objective"]["aggregate"]
+    (out / "tune.json").write_text(json.dumps(d))
+    with pytest.raises(OutDirError, match="differs in objective"):
+        prepare_study_dir(out, cfg)
+    assert "aggregate" not in json.loads((out / "tune.json").read_text())["objective"]

@@ -60,6 +60,10 @@ OBJECTIVES = {
     "itae": "mean over runs of ∫t‖e‖dt + λ·Σ∫u²dt, failures penalised",
 }
 
+#: how each objective aggregates its runs, recorded in ``tune.json`` (``bench`` was
+#: ``f·1000 + IQM`` before it was the board's aggregate: such a study is not resumed)
+AGGREGATES = {"bench": "board_score", "iae": "mean", "cvar": "cvar", "itae": "mean"}
+
 #: the engine's metric field each objective's error integral uses
 _FIELD = {"bench": "iae_norm_rad_s", "iae": "iae_norm_rad_s", "cvar": "iae_norm_rad_s",
           "itae": "itae_norm_rad_s2"}
@@ -121,10 +125,17 @@ class Objective:
         return float(np.mean(c))
 
     def to_dict(self) -> dict:
-        """JSON-ready."""
+        """JSON-ready, with ``aggregate``: how the runs' costs become the value
+        (:data:`AGGREGATES`; a study of another aggregate is another study)."""
         return {"name": self.name, "energy_weight": self.energy_weight,
                 "fail_penalty": self.fail_penalty, "cvar_fraction": self.cvar_fraction,
-                "effort_weight": self.effort_weight, "band_rad": self.band_rad}
+                "effort_weight": self.effort_weight, "band_rad": self.band_rad,
+                "aggregate": AGGREGATES[self.name]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Objective:
+        """Inverse of :meth:`to_dict`."""
+        return cls(**{k: v for k, v in d.items() if k != "aggregate"})
 
 
 @dataclass(frozen=True)

@@ -129,7 +129,7 @@ class TuneConfig:
                                  else r["default"]) for r in d["search"])
         return cls(controller=d["controller"], robot=d["robot"], search=search,
                    train=evalset(d["train"]), heldout=evalset(d["heldout"]),
-                   objective=Objective(**d["objective"]),
+                   objective=Objective.from_dict(d["objective"]),
                    joints=tuple(d["joints"]) if d.get("joints") is not None else None,
                    duration_s=d["duration_s"], dt_s=d["dt_s"],
                    control_period_s=d["control_period_s"],
