@@ -11,7 +11,10 @@ Prints, each as a ratio to the one-by-one figure measured in the same process:
   differ: a batch's trials are sampled before any of them is told, and pruned differently).
 
     python benchmarks/bench_tuned_batch.py [--robot ur5] [--controller fixtc] [--trials 20]
-        [--batch 5]
+        [--batch 5] [--tasks N] [--rounds R] [--no-study]
+
+(``--tasks``: the first N training tasks only in the first figure; ``--rounds``: that figure
+measured R times, one by one and batched alternating, so that a change of load falls on both.)
 """
 
 from __future__ import annotations
@@ -34,6 +37,9 @@ def main() -> None:
     ap.add_argument("--controller", default="fixtc")
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--batch", type=int, default=tuned.TRIALS_PER_BATCH)
+    ap.add_argument("--tasks", type=int, default=None)
+    ap.add_argument("--rounds", type=int, default=1)
+    ap.add_argument("--no-study", action="store_true")
     args = ap.parse_args()
     st = load_suite()
     tasks, _ = plan_tasks(st, quick=True, only=(f"{args.robot}/*",))
@@ -51,21 +57,24 @@ def main() -> None:
     sets = [{r.name: float(np.exp(rng.uniform(np.log(r.low), np.log(r.high)))) if r.log
              else float(rng.uniform(r.low, r.high)) for r in job.search}
             for _ in range(args.trials)]
-    t0 = time.perf_counter()
-    alone = [[tuned.task_costs(job, g, i) for g in sets] for i in range(len(job.training))]
-    t_alone = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    together = [sum((tuned.trial_costs(job, sets[k:k + args.batch], i)
-                     for k in range(0, len(sets), args.batch)), [])
-                for i in range(len(job.training))]
-    t_together = time.perf_counter() - t0
-    same = all(np.array_equal(a[0], b[0], equal_nan=True) and np.array_equal(a[1], b[1])
-               for ta, tb in zip(alone, together, strict=True)
-               for a, b in zip(ta, tb, strict=True))
-    print(f"{args.trials} gain sets x every training task, full fidelity: one by one "
-          f"{t_alone:.1f} s, {args.batch} at a time {t_together:.1f} s: ratio "
-          f"{t_together / t_alone:.2f} (bit-equal: {same})")
-
+    tasks = range(len(job.training) if args.tasks is None else args.tasks)
+    for _ in range(args.rounds):
+        t0 = time.perf_counter()
+        alone = [[tuned.task_costs(job, g, i) for g in sets] for i in tasks]
+        t_alone = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        together = [sum((tuned.trial_costs(job, sets[k:k + args.batch], i)
+                         for k in range(0, len(sets), args.batch)), [])
+                    for i in tasks]
+        t_together = time.perf_counter() - t0
+        same = all(np.array_equal(a[0], b[0], equal_nan=True) and np.array_equal(a[1], b[1])
+                   for ta, tb in zip(alone, together, strict=True)
+                   for a, b in zip(ta, tb, strict=True))
+        print(f"{args.trials} gain sets x {len(tasks)} training tasks, full fidelity: one by "
+              f"one {t_alone:.1f} s, {args.batch} at a time {t_together:.1f} s: ratio "
+              f"{t_together / t_alone:.2f} (bit-equal: {same})")
+    if args.no_study:
+        return
     walls = {}
     for k in (1, args.batch):
         t0 = time.perf_counter()
