@@ -457,7 +457,18 @@ def test_a_resume_with_other_ranges_retunes_and_replaces_the_tuned_rows(tuned_di
     assert d0.equals(d1)
     assert all((parts / f"chunk-{c:06d}.parquet").stat().st_mtime_ns == t
                for c, t in stamps.items())  # the default parts resumed, not rewritten
-    # the same command again resumes everything
+    # the same command again resumes everything; a retune is refused like any resume when
+    # the folder was computed with other versions of the libraries that decide the numbers
+    from fxst.bench.suite import BenchError
+
+    meta["manifest"]["versions"]["numpy"] = "0.0.1"
+    (out / "bench.json").write_text(json.dumps(meta))
+    with pytest.raises(BenchError, match="numpy 0.0.1"):
+        run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
+                  leaderboard=False, tuned=5)
+    assert read_bench_runs(out)[cols].equals(after[cols])  # nothing removed
+    meta["manifest"]["versions"]["numpy"] = np.__version__
+    (out / "bench.json").write_text(json.dumps(meta))
     run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
               leaderboard=False, tuned=4, ranges={"pid": {"kp": tuned_mod.GainRange(
                   "kp", 20.0, 40.0, False, None)}})

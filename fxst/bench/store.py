@@ -186,6 +186,12 @@ class BenchDir:
                                      "another folder") from None
                 old = {}
             diff = [k for k in IDENTITY if old.get(k) != meta.get(k)]
+            # the tuned track added, or its settings (budget, ranges, sampler) changed: its
+            # rows are replaced, the default track's resumed (a rerun without --tuned of a
+            # tuned folder is refused)
+            retune = diff == ["tuned"] and bool(meta.get("tuned")) and not force
+            if retune:
+                diff = []
             if "seed" in diff and set(diff) <= {"seed", "suite_hash"} and not force:
                 raise BenchError(f"--out {str(path)!r} holds a bench of seed {old.get('seed')}, "
                                  f"not {meta.get('seed')}: resuming with another seed is "
@@ -199,12 +205,9 @@ class BenchDir:
                 raise BenchError(f"--out {str(path)!r} was computed with other versions: "
                                  f"{'; '.join(other)}; its numbers would mix; use --force to "
                                  "resume it anyway, or choose another folder")
-            if diff == ["tuned"] and meta.get("tuned") and not force:  # the tuned track
-                # added, or its settings (budget, ranges, sampler) changed: its rows are
-                # replaced, the default track's resumed (a rerun without --tuned is refused)
+            if retune:  # after the versions' check: the default rows are resumed
                 _drop_track(p / "runs.parquet", "tuned")
                 (p / "bench.json").unlink()
-                diff = []
             if not diff:
                 meta = {**meta, "manifest": old.get("manifest", meta.get("manifest"))}
             if diff and not force:
