@@ -65,7 +65,7 @@ from fxst.robot import Robot
 from fxst.rundir import atomic_write_text
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult, batch_key, simulate_batch
-from fxst.sweep.execute import simulate_limited
+from fxst.sweep.execute import isolated, simulate_chunk
 from fxst.timeout import RunTimeout, time_limit
 from fxst.tune.objective import effort_scales
 
@@ -228,12 +228,14 @@ def _groups(scenarios: Sequence[Scenario]) -> list[list[int]]:
 
 
 def _simulate(job: TuningJob, part: Sequence[Scenario]) -> BatchResult:
-    """One plant draw's runs of one gain set: one batch within the run time limit (the runs
-    one by one, those that pass it failed ``timed_out``, :func:`fxst.sweep.execute.
-    simulate_limited`)."""
-    if job.run_timeout_s is None:
+    """One plant draw's runs of one gain set as the bench computes a chunk
+    (:func:`fxst.sweep.execute.simulate_chunk`): a plug-in in a supervised child process (a
+    run that kills it twice fails ``crashed``), each run within the run time limit (one that
+    passes it alone fails ``timed_out``), a refusal in ``reset`` a failed run."""
+    if job.run_timeout_s is None and not isolated(job.controller):
         return simulate_batch(part, job.robot, threads=1)
-    return simulate_limited(part, job.robot, job.run_timeout_s, 1)
+    return simulate_chunk(part, job.robot, job.run_timeout_s, 1, refusal_fails=True,
+                          on_event=lambda _line: None)
 
 
 def task_costs(job: TuningJob, gains: dict[str, float], index: int
@@ -296,7 +298,7 @@ def trial_costs(job: TuningJob, gains: Sequence[dict[str, float]], index: int
     scenarios = job.training[index][1]
     cls = get_controller(job.controller)
     declared = gain_ranges(cls)  # read through gain(): a field --range adds may not be
-    if (len(gains) == 1 or not supports_column_gains(cls)
+    if (len(gains) == 1 or not supports_column_gains(cls) or isolated(job.controller)
             or any(r.name not in declared for r in job.search)):
         return [task_costs(job, g, index) for g in gains]
     runs: list[tuple[ResolvedRun, ...] | None] = []
