@@ -30,13 +30,15 @@ class Interval:
 @dataclass(frozen=True)
 class Entry:
     """One line of the board: the ``key`` shown (unique), the controller's label and spec, its
-    track (``"default"``/``"tuned"``) and the folder its rows came from."""
+    track (``"default"``/``"tuned"``), the folder its rows came from, and how many gains its
+    tuning study searched (None: the shipped gains)."""
 
     key: str
     label: str
     spec: str
     track: str
     source: str
+    searched_gains: int | None = None
 
 
 @dataclass(frozen=True)

@@ -85,6 +85,7 @@ def board_dict(board: Board, sections: Sequence[BoardSection] = ()) -> dict[str,
         "ranking": [{
             "key": r.entry.key, "label": r.entry.label, "spec": r.entry.spec,
             "track": r.entry.track, "source": r.entry.source, "rank": r.rank,
+            "searched_gains": r.entry.searched_gains,
             "rank_label": r.rank_label, "suite_score": _iv(r.suite),
             "ci_half_width": _num(r.suite.half_width), "success_rate": _num(r.success_rate),
             "vs_reference": _iv(r.vs_reference),

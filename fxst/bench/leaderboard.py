@@ -144,10 +144,15 @@ def _entries(df) -> tuple[list[tuple[str, str, str]], list[Entry]]:
             out.append((src, track, spec, label))
         seen.add((track, spec))
     names = [lb + (" (tuned)" if tr == "tuned" else "") for _, tr, _, lb in out]
+    searched: dict[tuple[str, str, str], int] = {}
+    if "searched_gains" in df.columns:
+        tuned = df[(df["track"] == "tuned") & df["searched_gains"].notna()]
+        for k, g in tuned.groupby(["source", "track", "controller_spec"], sort=False):
+            searched[k] = int(g["searched_gains"].max())
     entries = []
     for (src, track, spec, label), name in zip(out, names, strict=True):
         key = name if names.count(name) == 1 else f"{name} [{Path(src).name or src}]"
-        entries.append(Entry(key, label, spec, track, src))
+        entries.append(Entry(key, label, spec, track, src, searched.get((src, track, spec))))
     return [c[:3] for c in combos], entries
 
 
@@ -395,6 +400,12 @@ def _definitions(board: Board) -> str:
         "failures are left out of every statistic.")
 
 
+def _track_text(en: Entry) -> str:
+    if en.track == "tuned" and en.searched_gains is not None:
+        return f"tuned ({en.searched_gains} gains searched)"
+    return en.track
+
+
 def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[str, str]]:
     """(title, Markdown body) of every section of the page, in order; ``"Charts"`` is where
     the HTML puts its figures."""
@@ -402,7 +413,7 @@ def _sections_md(board: Board, sections: Sequence[BoardSection]) -> list[tuple[s
     head = ["rank", "controller", "track", f"suite score [{100 * CONFIDENCE:g} % CI]",
             f"Δ vs {board.reference} [{100 * CONFIDENCE:g} % CI]", "success rate", "tasks",
             "max leave-one-task-out change (task)", "margin (min; per robot)"]
-    rows = [[r.rank_label, r.entry.key, r.entry.track, _iv(r.suite), _iv(r.vs_reference),
+    rows = [[r.rank_label, r.entry.key, _track_text(r.entry), _iv(r.suite), _iv(r.vs_reference),
              _pct(r.success_rate), str(r.n_tasks),
              f"{_fmt(r.loto_max_change, 3)} ({r.loto_task or '—'})",
              _margin_text(r.margins)] for r in board.ranking]
