@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -476,7 +477,11 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and err.startswith("warning: this sweep is 2000 runs x "
                                                           "5 s (1e+08 plant steps)"), err
-    assert "roughly 2 min on 2 core(s)" in err  # 1e8 steps x 2 us / 2 cores = 100 s
+    # 1e8 steps x 2 us over the cores the sweep gets (2 here; fewer where the machine has
+    # fewer free): 200 s / cores
+    m = re.search(r"roughly (\d+) min on (\d+) core\(s\)", err)
+    assert m is not None, err
+    assert int(m[1]) == round(200 / int(m[2]) / 60) and 1 <= int(m[2]) <= 2
     assert seen["spec"] == load_spec(root / "benchmarks" / "fixed_time_sweep.toml")
     assert main(["sweep", "fixed_time_sweep", "--out", "ft", "--duration", "0.01"]) == 0
     assert capsys.readouterr().err == ""  # a short sweep: no warning
