@@ -101,6 +101,12 @@ class Actuator:
         """True when the command is applied unchanged."""
         return not self.stages
 
+    @property
+    def clips_only(self) -> bool:
+        """True when every stage is a :class:`Saturation`: a column it does not clip is the
+        command itself, bit for bit."""
+        return all(isinstance(stage, Saturation) for stage in self.stages)
+
     def reset(self, nv: int, n_runs: int, control_period: float) -> None:
         """Reset every stage for a run."""
         for stage in self.stages:

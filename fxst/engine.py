@@ -12,7 +12,7 @@ numbers are the same on either backend and in any batch (tested).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +26,7 @@ from fxst.errors import ScenarioError
 from fxst.joint_friction import JointFriction, NominalWithFriction
 from fxst.loop import run_loop
 from fxst.metrics import Metrics
-from fxst.plant import PinocchioPlant, Plant
+from fxst.plant import PinocchioPlant, Plant, PlantStack
 from fxst.recorder import Recorder, check_memory
 from fxst.running_metrics import RunningMetrics
 from fxst.scenario import ResolvedRun
@@ -65,7 +65,8 @@ class EngineResult:
 def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
               controller: Controller | None = None, record_every: int | None = None,
               on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
-              backend: str = "auto", threads: int | None = None) -> EngineResult:
+              backend: str = "auto", threads: int | None = None,
+              plants: Sequence[tuple[ResolvedRun, int]] | None = None) -> EngineResult:
     """Simulate ``run`` from ``N`` initial states in lock-step.
 
     Args:
@@ -80,6 +81,11 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
         backend: one of :data:`BACKENDS`.
         threads: OpenMP threads of the pool backend (default: the cores not busy with other
             work, at most one per 128 columns: :func:`fxst.threads.batch_threads`).
+        plants: the plant of each block of consecutive columns, as ``(run, columns)`` pairs
+            whose columns sum to ``N`` (None: ``run``'s plant for every column). Each block's
+            plant is built from its own run (perturbation, disturbance, payload: every other
+            part of the loop is ``run``'s), over its columns only (:class:`fxst.plant.PlantStack`):
+            a column's numbers are those of its block's run alone.
 
     Raises:
         ScenarioError: a bad backend, an initial state of another shape (e.g. ``(N, nv)``), or a
@@ -104,7 +110,11 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
         nominal = NominalWithFriction(nominal, friction)  # type: ignore[assignment]
     neutral = np.repeat(pin.neutral(model)[:, None], n_runs, axis=1)
     q0 = nominal.integrate(neutral, x0)
-    plant = _plant(run, clock, n_runs, use_pool, threads or 1, friction, q0)
+    if plants is None or len(plants) == 1:
+        plant = _plant(run if plants is None else plants[0][0], clock, n_runs, use_pool,
+                       threads or 1, friction, q0)
+    else:
+        plant = _stack(plants, clock, n_runs, use_pool, threads or 1, friction, q0)
     saturation = (Saturation(run.effort_limit, clock.n_ticks)
                   if run.effort_limit is not None else None)
     stages: list = []  # delay -> lag -> torque noise -> saturation (fxst.actuator)
@@ -155,6 +165,23 @@ def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,
             if a.ndim == 2 and a.shape[1] == nv else "")
     raise ScenarioError(f"{name} has shape {a.shape}; accepted: {cols} (one column per run) "
                         f"or ({nv},){hint}")
+
+
+def _stack(plants: Sequence[tuple[ResolvedRun, int]], clock: Clock, n_runs: int, pool: bool,
+           threads: int, friction: JointFriction | None, q0: np.ndarray) -> Plant:
+    """A :class:`fxst.plant.PlantStack` of each block's plant over its columns of ``q0``
+    ``(nq, N)``; ScenarioError when the blocks' columns do not sum to ``N``."""
+    counts = [int(c) for _, c in plants]
+    if sum(counts) != n_runs or min(counts) < 1:
+        raise ScenarioError(f"plants cover {sum(counts)} columns in blocks {counts}; the batch "
+                            f"has {n_runs} (each block >= 1 column)")
+    built: list[Plant] = []
+    lo = 0
+    for r, c in plants:
+        built.append(_plant(r, clock, c, pool, threads, friction,
+                            np.ascontiguousarray(q0[:, lo:lo + c])))
+        lo += c
+    return PlantStack(built, counts)
 
 
 def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int,

@@ -44,8 +44,8 @@ from fxst.joint_friction import JointFriction, check_rk4_step, with_armature
 from fxst.payload import Payload, ScheduledInertials
 from fxst.perturbation import Perturbation, PerturbedModel
 
-__all__ = ["Plant", "PinocchioPlant", "PlantSchedule", "BLOCK_STAGES", "plant_inertials",
-           "check_friction_step", "staged_accel", "ForwardDynamics"]
+__all__ = ["Plant", "PinocchioPlant", "PlantStack", "PlantSchedule", "BLOCK_STAGES",
+           "plant_inertials", "check_friction_step", "staged_accel", "ForwardDynamics"]
 
 #: Stage times sampled at once for the time-dependent parts of a plant.
 BLOCK_STAGES = 4096
@@ -257,3 +257,73 @@ class PinocchioPlant:
         """``m`` RK4 steps from stage ``h0`` under the held torque ``u`` (N·m)."""
         integrate = None if self.euclidean else self.dynamics.integrate
         return rk4_zoh(self.stage_accel, integrate, q, v, u, h0, m, self.clock.dt, a_first)
+
+
+class PlantStack:
+    """Several plants side by side, each on its own block of consecutive columns of one batch
+    (a batch whose runs differ in their plant: the plant draws of a bench task, or tasks of one
+    robot that differ only in perturbation, disturbance or payload).
+
+    Every plant computes its own columns exactly as it would alone, in a batch of its own
+    columns only: it is given contiguous copies of them (the same memory layout as alone).
+    When every plant is a :class:`PinocchioPlant`, :meth:`advance` runs one RK4 over all the
+    columns (elementwise, so each column's bits are those of its plant's own RK4) whose stage
+    accelerations are the plants' :attr:`PinocchioPlant.stage_accel` on their blocks; otherwise
+    each plant advances its own block.
+
+    Args:
+        plants: the plants, in column order.
+        counts: the columns of each plant (``counts[i] >= 1``), summing to ``N``.
+    """
+
+    def __init__(self, plants: list[Plant], counts: list[int]) -> None:
+        if len(plants) != len(counts) or not plants or min(counts) < 1:
+            raise ValueError(f"a plant stack needs one count >= 1 per plant, got {counts}")
+        self.plants, self.counts = list(plants), list(counts)
+        self.nq, self.nv = plants[0].nq, plants[0].nv
+        edges = np.cumsum([0] + self.counts)
+        self.blocks = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+        self.n_runs = int(edges[-1])
+        pin_plants = [p for p in plants if isinstance(p, PinocchioPlant)]
+        self._one_rk4 = len(pin_plants) == len(plants)
+        if self._one_rk4:
+            first = pin_plants[0]
+            self.clock = first.clock
+            self._integrate = None if first.euclidean else first.dynamics.integrate
+            pairs = list(zip((p.stage_accel for p in pin_plants), self.blocks, strict=True))
+            nv, n = self.nv, self.n_runs
+            contiguous = np.ascontiguousarray
+
+            def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+                out = np.empty((nv, n))
+                for stage_accel, b in pairs:
+                    out[:, b] = stage_accel(h, contiguous(q[:, b]), contiguous(v[:, b]),
+                                            contiguous(tau[:, b]))
+                return out
+
+            self.stage_accel: Accel = accel
+
+    def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """True acceleration (rad/s², ``(nv, N)``) at stage ``h``, each block by its plant."""
+        if self._one_rk4:
+            return self.stage_accel(h, q, v, tau)
+        out = np.empty((self.nv, self.n_runs))
+        for p, b in zip(self.plants, self.blocks, strict=True):
+            out[:, b] = p.accel(h, np.ascontiguousarray(q[:, b]), np.ascontiguousarray(v[:, b]),
+                                np.ascontiguousarray(tau[:, b]))
+        return out
+
+    def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
+                a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``m`` plant steps from stage ``h0`` under the held torque ``u`` (N·m), every block
+        by its plant."""
+        if self._one_rk4:
+            return rk4_zoh(self.stage_accel, self._integrate, q, v, u, h0, m, self.clock.dt,
+                           a_first)
+        q_out, v_out = np.empty_like(q), np.empty_like(v)
+        c = np.ascontiguousarray
+        for p, b in zip(self.plants, self.blocks, strict=True):
+            q_out[:, b], v_out[:, b] = p.advance(
+                c(q[:, b]), c(v[:, b]), c(u[:, b]), h0, m,
+                None if a_first is None else c(a_first[:, b]))
+        return q_out, v_out

@@ -504,7 +504,8 @@ def test_an_exception_in_a_worker_is_raised_with_its_traceback_and_stops_the_wor
     p = plan(SweepSpec.from_dict({"duration": 0.01, "x0": [[0.1, 0.0], [0.0, 0.1]],
                                   "perturbation_scale": [1.0, 2.0]}), {"two_link": two_link})
     good = ChunkTask(0, two_link, (p.runs[0].scenario,))
-    bad = ChunkTask(1, two_link, (p.runs[0].scenario, p.runs[3].scenario))  # not one batch
+    bad = ChunkTask(1, two_link, (p.runs[0].scenario,  # not one batch: another duration
+                                  p.runs[0].scenario.replace(duration_s=0.02)))
     with pytest.raises(WorkerError, match=r"(?s)chunk 1 raised ScenarioError: a batch holds runs "
                                           r"that differ only in x0.*Traceback.*simulate_batch"):
         list(run_local([good, bad], 2))

@@ -1,6 +1,8 @@
-"""Run a bench end to end: the suite's tasks × the controllers, one batched chunk per
-(controller, task, plant draw) through :func:`fxst.sweep.batch.simulate_batch` (here, in local
-worker processes, or on Dask), each committed as it finishes, then the leaderboard.
+"""Run a bench end to end: the suite's tasks × the controllers, one chunk per (controller,
+task, plant draw), the chunks that can share a loop simulated as one batch (:func:`plan_batches`:
+a robot's tasks and plant draws that differ only in the plant) through
+:func:`fxst.sweep.batch.simulate_batch` (here, in local worker processes, or on Dask), each
+chunk committed as its batch finishes, then the leaderboard.
 
 A controller that fails on a task does not stop the bench: its runs are marked failed with
 their kind (``diverged``, ``controller_error``, ``timed_out``: the engine's; ``not_converged``:
@@ -55,13 +57,14 @@ from fxst.metrics import Metrics
 from fxst.provenance import DECIDING, manifest
 from fxst.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
-from fxst.sweep.batch import BatchResult
+from fxst.sweep.batch import BatchResult, loop_key, split_result
 from fxst.sweep.execute import ChunkTask, check_dask_address, local_layout, run_dask, run_local
 from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
            "chunk_rows", "run_bench", "MAX_JOINTS", "NOT_CONVERGED", "ROW_FAILURE_KINDS",
-           "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s", "record_every"]
+           "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s", "record_every",
+           "plan_batches", "MAX_BATCH_COLUMNS"]
 
 #: a run that ended with ``max_i`` accuracy over the final window above the suite's band
 NOT_CONVERGED = "not_converged"
@@ -69,6 +72,9 @@ NOT_CONVERGED = "not_converged"
 ROW_FAILURE_KINDS = FAILURE_KINDS + (NOT_CONVERGED,)
 #: the sampling period of the velocity-limit check (s; every control tick when longer)
 VELOCITY_SAMPLE_S = 1e-3
+#: the most runs :func:`plan_batches` puts in one batch (wider batches gain little: the per-tick
+#: Python work is already shared, and the plants' dynamics grow with the runs)
+MAX_BATCH_COLUMNS = 64
 
 
 def controller_specs(names: Sequence[str], suite: Suite) -> tuple[str, ...]:
@@ -147,6 +153,32 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
                                          tuple(scen[j] for j in idx), err, draw,
                                          tuple(sids[j] for j in idx)))
     return chunks
+
+
+def plan_batches(chunks: Sequence[BenchChunk], max_columns: int = MAX_BATCH_COLUMNS
+                 ) -> list[tuple[int, ...]]:
+    """The chunks simulated together, as tuples of chunk ids: chunks of one robot and one
+    track whose runs share a loop (:func:`fxst.sweep.batch.loop_key`: the same controller and
+    gains, clock, actuator, sensor; plants that differ only in
+    :data:`fxst.sweep.batch.PLANT_FIELDS`, such as a task's plant draws) go in one batch, in
+    chunk order, up to ``max_columns`` runs (a chunk is never split; a chunk with a
+    ``setup_error`` is in none). Each run's numbers are those of its chunk alone (tested)."""
+    open_batches: dict[tuple[str, str, str], list[int]] = {}
+    columns: dict[tuple[str, str, str], int] = {}
+    batches: list[list[int]] = []
+    for c in chunks:
+        if c.setup_error:
+            continue
+        key = (c.task.robot, c.track, loop_key(c.scenarios[0]))
+        n = len(c.run_ids)
+        if key in open_batches and columns[key] + n <= max_columns:
+            open_batches[key].append(c.chunk_id)
+            columns[key] += n
+        else:
+            batch = [c.chunk_id]
+            batches.append(batch)
+            open_batches[key], columns[key] = batch, n
+    return [tuple(b) for b in batches]
 
 
 def _reset_refusal(run: ResolvedRun) -> str:
@@ -380,10 +412,14 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     for c in todo:
         if c.setup_error:
             bdir.write_chunk(c.chunk_id, chunk_rows(st, c, None, quick, robots[c.task.robot]))
-    sim = [c for c in todo if not c.setup_error]
-    task_list = [ChunkTask(c.chunk_id, robots[c.task.robot], c.scenarios, 1,
-                           record_every(c.scenarios[0].control_period_s or st.dt_s),
-                           run_timeout_s) for c in sim]
+    batches = {b[0]: b for b in plan_batches(todo)}  # by the id of the batch's first chunk
+    task_list = []
+    for first, ids in batches.items():
+        c = chunks[first]
+        task_list.append(ChunkTask(first, robots[c.task.robot],
+                                   tuple(s for i in ids for s in chunks[i].scenarios), 1,
+                                   record_every(c.scenarios[0].control_period_s or st.dt_s),
+                                   run_timeout_s))
     n_total = sum(len(c.run_ids) for c in chunks)
     bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
                disable=not progress, dynamic_ncols=True)
@@ -394,14 +430,18 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
         else:
             n_workers, _ = local_layout(len(task_list), workers, 1)
             results = run_local(task_list, n_workers) if task_list else iter(())
-        for cid, result in results:
-            chunk = chunks[cid]
-            bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick, robots[chunk.task.robot]))
-            s0 = chunk.scenarios[0]
-            run_steps += len(chunk.run_ids) * round(s0.duration_s / s0.dt_s)
-            batch_wall += result.wall_time_s
-            computed += len(chunk.run_ids)
-            bar.update(len(chunk.run_ids))
+        for first, batch_result in results:
+            ids = batches[first]
+            parts = split_result(batch_result, [len(chunks[i].run_ids) for i in ids])
+            for cid, result in zip(ids, parts, strict=True):
+                chunk = chunks[cid]
+                bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick,
+                                                 robots[chunk.task.robot]))
+                s0 = chunk.scenarios[0]
+                run_steps += len(chunk.run_ids) * round(s0.duration_s / s0.dt_s)
+                batch_wall += result.wall_time_s
+                computed += len(chunk.run_ids)
+                bar.update(len(chunk.run_ids))
     finally:
         bar.close()
     computed += sum(len(c.run_ids) for c in todo if c.setup_error)

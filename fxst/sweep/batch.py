@@ -1,9 +1,13 @@
-"""The batched engine on scenarios: ``N`` runs that differ only in their initial state, in
-lock-step through one call of :func:`fxst.engine.run_batch` (plant and nominal dynamics through
-Pinocchio's ``ModelPool`` batch calls), with metrics accumulated online.
+"""The batched engine on scenarios: ``N`` runs that differ only in their initial state and
+their plant (:data:`PLANT_FIELDS`), in lock-step through one call of
+:func:`fxst.engine.run_batch` (plant and nominal dynamics through Pinocchio's ``ModelPool`` batch
+calls; consecutive runs of one plant share it, each plant on its own columns:
+:class:`fxst.plant.PlantStack`), with metrics accumulated online.
 
 :func:`simulate_batch` is to a batch what :func:`fxst.simulate` is to one run: each column's
-metrics are those ``simulate`` gives for the same scenario, bit for bit (tested).
+metrics are those ``simulate`` gives for the same scenario, bit for bit (tested), whatever
+else is in the batch. :func:`split_result` cuts a batch's result into those of consecutive
+blocks of its runs (the bench's chunks simulated as one batch).
 """
 
 from __future__ import annotations
@@ -19,9 +23,14 @@ from fxst.engine import run_batch
 from fxst.errors import ScenarioError
 from fxst.metrics import Metrics
 from fxst.robot import Robot
-from fxst.scenario import Scenario, resolve
+from fxst.scenario import ResolvedRun, Scenario, resolve
 
-__all__ = ["BatchResult", "simulate_batch", "batch_key"]
+__all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key", "PLANT_FIELDS",
+           "split_result"]
+
+#: The scenario fields that only the plant reads: runs differing in them (and in ``x0``,
+#: ``v0``) still share one loop (one controller, actuator, sensor and clock).
+PLANT_FIELDS = ("perturbation", "disturbance", "payload")
 
 
 @dataclass(frozen=True)
@@ -56,10 +65,28 @@ def batch_key(s: Scenario) -> str:
     return json.dumps(d, sort_keys=True, default=str)
 
 
+def loop_key(s: Scenario) -> str:
+    """What runs must share to be simulated in one batch: the scenario without its initial
+    state and its :data:`PLANT_FIELDS` (JSON)."""
+    d = s.to_dict()
+    for k in ("x0", "v0") + PLANT_FIELDS:
+        d.pop(k, None)
+    return json.dumps(d, sort_keys=True, default=str)
+
+
+def plant_key(s: Scenario) -> str:
+    """The scenario's :data:`PLANT_FIELDS` (JSON): runs of one batch with equal keys share a
+    plant."""
+    d = s.to_dict()
+    return json.dumps({k: d.get(k) for k in PLANT_FIELDS}, sort_keys=True, default=str)
+
+
 def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | None = None,
                    record_every: int | None = None, backend: str = "auto",
                    progress: Callable[[float], None] | None = None) -> BatchResult:
-    """Simulate scenarios of ``robot`` that differ only in ``x0`` / ``v0``, as one batch.
+    """Simulate scenarios of ``robot`` that differ only in ``x0`` / ``v0`` and their plant
+    (:data:`PLANT_FIELDS`), as one batch: each run of consecutive runs with one plant
+    (:func:`plant_key`) computed as in a batch of those runs alone.
 
     Args:
         scenarios: scenarios of ``robot`` (resolved or not: the first is resolved once).
@@ -70,16 +97,19 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
             call (summing to 1).
 
     Raises:
-        ScenarioError: no scenario, or scenarios that differ in more than their initial state.
+        ScenarioError: no scenario, or scenarios that differ in more than their initial state
+            and plant.
     """
     if not scenarios:
         raise ScenarioError("simulate_batch needs at least one scenario")
     run = resolve(scenarios[0], robot)
     full = [run.scenario] + [s if _is_resolved(s) else resolve(s, robot).scenario
                              for s in scenarios[1:]]
-    key = batch_key(run.scenario)
-    if any(batch_key(s) != key for s in full[1:]):
-        raise ScenarioError("a batch holds runs that differ only in x0 and v0; split the others")
+    key = loop_key(run.scenario)
+    if any(loop_key(s) != key for s in full[1:]):
+        raise ScenarioError("a batch holds runs that differ only in x0, v0 and their plant "
+                            f"({', '.join(PLANT_FIELDS)}); split the others")
+    plants = _plant_blocks(run, full, robot)
     n_ticks = run.n_ticks
     step = max(1, n_ticks // 100)
     done = [0]
@@ -94,12 +124,48 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
     v0 = np.array([s.v0 for s in full], dtype=float).T
     t0 = time.perf_counter()
     res = run_batch(run, x0=x0, v0=v0, record_every=record_every, backend=backend,
-                    threads=threads, on_tick=on_tick if progress is not None else None)
+                    threads=threads, on_tick=on_tick if progress is not None else None,
+                    plants=plants)
     wall = time.perf_counter() - t0
     if progress is not None and done[0] < n_ticks:
         progress((n_ticks - done[0]) / n_ticks)
     return BatchResult(res.metrics, res.failure, res.t_fail_s, res.e0, res.t,
                        res.arrays if record_every is not None else {}, wall, res.failure_kind)
+
+
+def _plant_blocks(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
+                  ) -> list[tuple[ResolvedRun, int]] | None:
+    """The ``(run, columns)`` of each block of consecutive scenarios with one plant, for
+    :func:`fxst.engine.run_batch` (None: one plant, ``run``'s, for all)."""
+    keys = [plant_key(s) for s in full]
+    if all(k == keys[0] for k in keys):
+        return None
+    blocks: list[tuple[ResolvedRun, int]] = []
+    for j, k in enumerate(keys):
+        if j and k == keys[j - 1]:
+            blocks[-1] = (blocks[-1][0], blocks[-1][1] + 1)
+        else:
+            blocks.append((run if j == 0 else resolve(full[j], robot), 1))
+    return blocks
+
+
+def split_result(result: BatchResult, counts: Sequence[int]) -> list[BatchResult]:
+    """The results of consecutive blocks of ``counts`` runs of one batch, in order, as if each
+    block had been its own batch (recorded times shared; ``wall_time_s`` shared out by runs).
+    ValueError when ``counts`` does not sum to the batch's runs."""
+    n = len(result.metrics)
+    if sum(counts) != n or min(counts, default=1) < 1:
+        raise ValueError(f"blocks of {list(counts)} runs do not split a batch of {n}")
+    out, lo = [], 0
+    for c in counts:
+        hi = lo + c
+        out.append(BatchResult(result.metrics[lo:hi], result.failure[lo:hi],
+                               result.t_fail_s[lo:hi].copy(), result.e0[lo:hi].copy(),
+                               result.t, {k: np.ascontiguousarray(a[..., lo:hi])
+                                          for k, a in result.trajectory.items()},
+                               result.wall_time_s * c / n, result.failure_kind[lo:hi]))
+        lo = hi
+    return out
 
 
 def _is_resolved(s: Scenario) -> bool:

@@ -1,0 +1,133 @@
+"""Wide batches: the bench's chunks that share a loop (plant draws of a task, tasks of one robot
+that differ only in the plant) simulated as one batch give every run the numbers of its chunk
+alone, bit for bit; runs of another loop (sensors, controller) are never batched together."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas
+import pytest
+
+from fxst import load_robot
+from fxst.bench import load_suite, run_bench
+from fxst.bench.runner import (
+    chunk_rows,
+    controller_specs,
+    plan_batches,
+    plan_chunks,
+    record_every,
+)
+from fxst.bench.store import read_bench_runs
+from fxst.bench.suite import plan_tasks
+from fxst.errors import ScenarioError
+from fxst.sweep.batch import simulate_batch, split_result
+
+TINY = Path(__file__).parent / "data" / "bench_tiny_suite.toml"
+#: the tiny suite, 0.1 s, with a nominal, a random (2 plant draws x 2 states) and a payload task
+WIDE = (TINY.read_text().replace("duration_s = 0.5", "duration_s = 0.1")
+        + '\n[[conditions]]\nname = "nominal"\nperturbation = "none"\ndisturbance = "none"\n'
+        + '\n[[conditions]]\nname = "random20"\nperturbation = "random:20%"\n'
+        + '\n[[conditions]]\nname = "payload"\nrequires = "payload"\nperturbation = "default"\n'
+        + 'scenario = { payload = { mass_kg = 1.0 } }\n')
+
+
+@pytest.fixture(scope="module")
+def wide_suite(tmp_path_factory):
+    path = tmp_path_factory.mktemp("wide") / "wide.toml"
+    path.write_text(WIDE)
+    return path
+
+
+def _plan(path: Path, controllers: list[str]):
+    st = load_suite(path)
+    tasks, _ = plan_tasks(st, quick=False)
+    robots = {"two_link": load_robot("two_link")}
+    specs = controller_specs(controllers, st)  # the references added, as run_bench does
+    return st, plan_chunks(st, specs, tasks, robots, quick=False), robots
+
+
+def test_plan_batches_groups_plants_of_one_loop_and_nothing_else(wide_suite):
+    st, chunks, _ = _plan(wide_suite, ["fixtc"])
+    batches = plan_batches(chunks)
+    assert sorted(i for b in batches for i in b) == [c.chunk_id for c in chunks]
+    for b in batches:
+        assert len({chunks[i].controller for i in b}) == 1
+        assert len({chunks[i].scenarios[0].sensors for i in b}) == 1
+    by_task = {(chunks[b[0]].controller, chunks[i].task.task_id): b for b in batches for i in b}
+    # per controller: inertial, nominal, both draws of random20 and payload share one batch
+    for ctrl in ("fixtc", "ctc"):
+        shared = by_task[ctrl, "two_link/inertial"]
+        assert {chunks[i].task.task_id for i in shared} == {
+            "two_link/inertial", "two_link/nominal", "two_link/random20", "two_link/payload"}
+        assert sorted(chunks[i].plant_draw for i in shared
+                      if chunks[i].task.task_id == "two_link/random20") == [0, 1]
+        assert by_task[ctrl, "two_link/sensors"] != shared  # another sensor: another loop
+    # the column cap: never more runs than asked, no chunk split
+    for cap in (4, 6):
+        for b in plan_batches(chunks, cap):
+            assert sum(len(chunks[i].run_ids) for i in b) <= cap
+    assert max(len(b) for b in plan_batches(chunks, 4)) == 2  # 2-run chunks, 2 at most
+
+
+def test_bench_rows_equal_each_chunk_alone(wide_suite, tmp_path):
+    """The rows of a bench run in wide batches are those of its chunks simulated one by one
+    (the planning of today's bench), every number bit for bit."""
+    st, chunks, robots = _plan(wide_suite, ["fixtc"])
+    assert any(len(b) >= 4 for b in plan_batches(chunks))  # the bench below does batch wide
+    out = tmp_path / "b"
+    run_bench(out, controllers=["fixtc"], suite=wide_suite, workers=1, progress=False,
+              leaderboard=False)
+    wide = read_bench_runs(out).sort_values("run_id").reset_index(drop=True)
+    rows = []
+    for c in chunks:
+        res = simulate_batch(c.scenarios, robots["two_link"], 1,
+                             record_every(c.scenarios[0].control_period_s or st.dt_s))
+        rows += chunk_rows(st, c, res, False, robots["two_link"])
+    alone = pandas.DataFrame(rows).sort_values("run_id").reset_index(drop=True)
+    assert len(wide) == len(alone) == sum(len(c.run_ids) for c in chunks)
+    assert (wide["velocity_limit_violation_s"] >= 0).all()
+    cols = [c for c in alone.columns if c in wide.columns]
+    assert {"cost", "iae_norm_rad_s", "energy_N2m2s_j1", "t_fail_s",
+            "velocity_limit_violation_s", "scenario"} <= set(cols)
+    pandas.testing.assert_frame_equal(wide[cols], alone[cols], check_exact=True,
+                                      check_dtype=False)
+
+
+def test_a_batch_of_plants_equals_each_plant_alone():
+    """Three plants (nominal, Table 1 perturbed, a payload) as blocks of one batch, with a
+    block of one column: metrics, failures and every recorded signal bit-equal alone."""
+    from fxst import Scenario
+    from fxst.payload import Payload
+    from fxst.perturbation import Perturbation
+
+    robot = load_robot("two_link")
+    base = Scenario(robot="two_link", controller="fixtc", duration_s=0.05, dt_s=2e-4,
+                    saturate=True)
+    plants = [base.replace(perturbation=Perturbation()), base, base.replace(payload=Payload(1.0))]
+    groups = [[p.replace(x0=(1.0 + 0.3 * j, 0.2 - 0.1 * j)) for j in range(n)]
+              for p, n in zip(plants, (2, 1, 3), strict=True)]
+    batch = simulate_batch([s for g in groups for s in g], robot, threads=1, record_every=5)
+    parts = split_result(batch, [len(g) for g in groups])
+    for g, part in zip(groups, parts, strict=True):
+        alone = simulate_batch(g, robot, threads=1, record_every=5, backend="pool")
+        assert part.metrics == alone.metrics and part.failure == alone.failure
+        assert np.array_equal(part.e0, alone.e0)
+        assert part.trajectory.keys() == alone.trajectory.keys()
+        for k, arr in alone.trajectory.items():
+            assert np.array_equal(part.trajectory[k], arr), k
+    # the plants do differ: the same state under each gives other numbers
+    assert parts[0].metrics[0] != parts[2].metrics[0]
+
+
+def test_a_batch_refuses_runs_of_another_loop_and_a_bad_split():
+    from fxst import Scenario
+
+    robot = load_robot("two_link")
+    s = Scenario(robot="two_link", duration_s=0.01)
+    with pytest.raises(ScenarioError, match="differ only in x0, v0 and their plant"):
+        simulate_batch([s, s.replace(actuator_delay_ticks=1)], robot, threads=1)
+    res = simulate_batch([s, s], robot, threads=1)
+    with pytest.raises(ValueError, match=r"blocks of \[1, 2\] runs do not split a batch of 2"):
+        split_result(res, [1, 2])
