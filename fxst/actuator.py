@@ -71,6 +71,7 @@ class Saturation:
     def __init__(self, limit: Sequence[float] | np.ndarray, n_ticks: int) -> None:
         lim = np.asarray(limit, dtype=float).reshape(-1, 1)
         self.limit = np.where(lim > 0, lim, np.inf)
+        self._minus = -self.limit
         self.n_ticks = n_ticks
         self.saturated_s = np.zeros((len(self.limit), 1))
         self._period = 0.0
@@ -81,12 +82,13 @@ class Saturation:
         self._period = control_period
 
     def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
-        clipped = np.abs(u) > self.limit
+        limit = self.limit
+        clipped = np.abs(u) > limit
         if not clipped.any():
             return u
-        if k < self.n_ticks:
-            self.saturated_s += self._period * clipped
-        return np.clip(u, -self.limit, self.limit)
+        if k < self.n_ticks:  # += period where clipped (+ 0.0 elsewhere: the same bits)
+            np.add(self.saturated_s, self._period, out=self.saturated_s, where=clipped)
+        return np.minimum(np.maximum(u, self._minus), limit)  # np.clip's values, cheaper
 
 
 class Actuator:
@@ -106,6 +108,14 @@ class Actuator:
         """True when every stage is a :class:`Saturation`: a column it does not clip is the
         command itself, bit for bit."""
         return all(isinstance(stage, Saturation) for stage in self.stages)
+
+    @property
+    def clip_limit(self) -> np.ndarray | None:
+        """The ``(nv, 1)`` limit (N·m) when the actuator is one :class:`Saturation` and
+        nothing else (its torque is then the command clipped at it), else None."""
+        if len(self.stages) == 1 and isinstance(self.stages[0], Saturation):
+            return self.stages[0].limit
+        return None
 
     def reset(self, nv: int, n_runs: int, control_period: float) -> None:
         """Reset every stage for a run."""

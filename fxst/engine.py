@@ -83,7 +83,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             work, at most one per 128 columns: :func:`fxst.threads.batch_threads`).
         plants: the plant of each block of consecutive columns, as ``(run, columns)`` pairs
             whose columns sum to ``N`` (None: ``run``'s plant for every column). Each block's
-            plant is built from its own run (perturbation, disturbance, payload: every other
+            plant is built from its own run (:data:`fxst.sweep.batch.PLANT_FIELDS`: every other
             part of the loop is ``run``'s), over its columns only (:class:`fxst.plant.PlantStack`):
             a column's numbers are those of its block's run alone.
 
@@ -114,7 +114,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
         plant = _plant(run if plants is None else plants[0][0], clock, n_runs, use_pool,
                        threads or 1, friction, q0)
     else:
-        plant = _stack(plants, clock, n_runs, use_pool, threads or 1, friction, q0)
+        plant = _stack(plants, clock, n_runs, use_pool, threads or 1, q0)
     saturation = (Saturation(run.effort_limit, clock.n_ticks)
                   if run.effort_limit is not None else None)
     stages: list = []  # delay -> lag -> torque noise -> saturation (fxst.actuator)
@@ -168,9 +168,10 @@ def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,
 
 
 def _stack(plants: Sequence[tuple[ResolvedRun, int]], clock: Clock, n_runs: int, pool: bool,
-           threads: int, friction: JointFriction | None, q0: np.ndarray) -> Plant:
-    """A :class:`fxst.plant.PlantStack` of each block's plant over its columns of ``q0``
-    ``(nq, N)``; ScenarioError when the blocks' columns do not sum to ``N``."""
+           threads: int, q0: np.ndarray) -> Plant:
+    """A :class:`fxst.plant.PlantStack` of each block's plant (with its own friction and
+    armature) over its columns of ``q0`` ``(nq, N)``; ScenarioError when the blocks' columns do
+    not sum to ``N``."""
     counts = [int(c) for _, c in plants]
     if sum(counts) != n_runs or min(counts) < 1:
         raise ScenarioError(f"plants cover {sum(counts)} columns in blocks {counts}; the batch "
@@ -178,7 +179,7 @@ def _stack(plants: Sequence[tuple[ResolvedRun, int]], clock: Clock, n_runs: int,
     built: list[Plant] = []
     lo = 0
     for r, c in plants:
-        built.append(_plant(r, clock, c, pool, threads, friction,
+        built.append(_plant(r, clock, c, pool, threads, r.joint_friction,
                             np.ascontiguousarray(q0[:, lo:lo + c])))
         lo += c
     return PlantStack(built, counts)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from math import isfinite
 from typing import TypeVar
 
 import numpy as np
@@ -56,6 +57,7 @@ __all__ = ["LoopOutcome", "run_loop", "REFERENCE_BLOCK_TICKS"]
 
 #: Control ticks of the reference sampled at once.
 REFERENCE_BLOCK_TICKS = 2048
+_NO_COLUMN = np.zeros(1, dtype=bool)  # the mask of no column (a finite torque sum)
 
 R = TypeVar("R")
 
@@ -271,6 +273,8 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
         limit = told.reshape(nv, 1)
     else:
         told = None
+    clip = actuator.clip_limit  # the applied torque is the command as told (clipped at limit)
+    told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
     try:  # what the controller is told before its reset
         controller.effort_limit_Nm = told  # type: ignore[attr-defined]
     except AttributeError:  # a plug-in object that takes no attribute (slots, frozen)
@@ -279,6 +283,7 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
     e0 = np.full((nv, n_runs), np.nan)
     x = zeros
     half_dt, ref_at, record = clock.dt / 2.0, ref.at, recorder.record
+    add_reduce = np.add.reduce
     calls = _ControllerCalls(controller, nv, n_runs, limit)
 
     raised = np.zeros(n_runs, dtype=bool)  # the columns whose controller call raised
@@ -338,7 +343,9 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
         u_law = zeros if out is None else out.u if called is None else _put(zeros, called,
                                                                            out.u)
         if not ideal:
-            bad = np.asarray(~np.isfinite(u_law).all(axis=0))
+            # a finite sum: every torque is finite (the mask only when it is not)
+            bad = (_NO_COLUMN if isfinite(add_reduce(u_law, axis=None))
+                   else np.asarray(~np.isfinite(u_law).all(axis=0)))
             if bad.any():  # an actuator would hide it: a non-finite torque fails its column
                 failures.fail(bad, f"controller {name!r} returned a non-finite torque", t,
                               q, v, CONTROLLER_ERROR)
@@ -376,7 +383,8 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                 try:
                     x_dot = controller.derivative(
                         t, qm, vm, em, dem, out.u if limit is None and bad_cols is None
-                        else _told(out.u, None, bad_cols, limit), x, out)
+                        else u if told_is_applied else _told(out.u, None, bad_cols, limit),
+                        x, out)
                     _check_x_dot(x_dot, x)
                     stepped, raising = None, []
                 except (Exception, SystemExit) as exc:  # user code may raise anything

@@ -96,8 +96,9 @@ def test_bench_rows_equal_each_chunk_alone(wide_suite, tmp_path):
 
 
 def test_a_batch_of_plants_equals_each_plant_alone():
-    """Three plants (nominal, Table 1 perturbed, a payload) as blocks of one batch, with a
-    block of one column: metrics, failures and every recorded signal bit-equal alone."""
+    """Four plants (nominal, Table 1 perturbed, a payload, friction and armature) as blocks of
+    one batch, with a block of one column: metrics, failures and every recorded signal
+    bit-equal alone."""
     from fxst import Scenario
     from fxst.payload import Payload
     from fxst.perturbation import Perturbation
@@ -105,9 +106,10 @@ def test_a_batch_of_plants_equals_each_plant_alone():
     robot = load_robot("two_link")
     base = Scenario(robot="two_link", controller="fixtc", duration_s=0.05, dt_s=2e-4,
                     saturate=True)
-    plants = [base.replace(perturbation=Perturbation()), base, base.replace(payload=Payload(1.0))]
+    plants = [base.replace(perturbation=Perturbation()), base, base.replace(payload=Payload(1.0)),
+              base.replace(friction="5,2", armature="0.05")]
     groups = [[p.replace(x0=(1.0 + 0.3 * j, 0.2 - 0.1 * j)) for j in range(n)]
-              for p, n in zip(plants, (2, 1, 3), strict=True)]
+              for p, n in zip(plants, (2, 1, 3, 2), strict=True)]
     batch = simulate_batch([s for g in groups for s in g], robot, threads=1, record_every=5)
     parts = split_result(batch, [len(g) for g in groups])
     for g, part in zip(groups, parts, strict=True):
@@ -118,7 +120,24 @@ def test_a_batch_of_plants_equals_each_plant_alone():
         for k, arr in alone.trajectory.items():
             assert np.array_equal(part.trajectory[k], arr), k
     # the plants do differ: the same state under each gives other numbers
-    assert parts[0].metrics[0] != parts[2].metrics[0]
+    assert len({p.metrics[0] for p in parts}) == len(parts)
+
+
+def test_saturation_clips_as_np_clip_and_counts_the_clipped_time():
+    from fxst.actuator import Saturation
+
+    sat = Saturation([2.0, 0.0], n_ticks=3)  # joint 2: no limit
+    sat.reset(2, 3, 0.5)
+    u = np.array([[3.0, -2.5, np.nan], [1e9, -0.0, 1.0]])
+    out = sat(0, u)
+    assert np.array_equal(out, np.clip(u, -sat.limit, sat.limit), equal_nan=True)
+    assert np.signbit(out[1, 1])
+    assert sat.saturated_s.tolist() == [[0.5, 0.5, 0.0], [0.0, 0.0, 0.0]]
+    sat(1, u)
+    sat(3, u)  # the final tick is held over no period
+    assert sat.saturated_s.tolist() == [[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]]
+    inside = np.array([[1.0, 2.0, -2.0], [5.0, 5.0, 5.0]])
+    assert sat(2, inside) is inside  # nothing clipped: the command itself
 
 
 def test_a_batch_refuses_runs_of_another_loop_and_a_bad_split():

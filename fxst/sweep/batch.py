@@ -29,8 +29,11 @@ __all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key"
            "split_result"]
 
 #: The scenario fields that only the plant reads: runs differing in them (and in ``x0``,
-#: ``v0``) still share one loop (one controller, actuator, sensor and clock).
-PLANT_FIELDS = ("perturbation", "disturbance", "payload")
+#: ``v0``) still share one loop (one controller, actuator, sensor and clock). The friction
+#: fields are the plant's only without ``nominal_friction`` (else the controller's model has it).
+PLANT_FIELDS = ("perturbation", "disturbance", "payload", "armature", "friction",
+                "friction_v_smooth_rad_s")
+_FRICTION_FIELDS = ("friction", "friction_v_smooth_rad_s")
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,8 @@ def loop_key(s: Scenario) -> str:
     state and its :data:`PLANT_FIELDS` (JSON)."""
     d = s.to_dict()
     for k in ("x0", "v0") + PLANT_FIELDS:
-        d.pop(k, None)
+        if not (s.nominal_friction and k in _FRICTION_FIELDS):
+            d.pop(k, None)
     return json.dumps(d, sort_keys=True, default=str)
 
 
@@ -85,8 +89,8 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
                    record_every: int | None = None, backend: str = "auto",
                    progress: Callable[[float], None] | None = None) -> BatchResult:
     """Simulate scenarios of ``robot`` that differ only in ``x0`` / ``v0`` and their plant
-    (:data:`PLANT_FIELDS`), as one batch: each run of consecutive runs with one plant
-    (:func:`plant_key`) computed as in a batch of those runs alone.
+    (:data:`PLANT_FIELDS`, :func:`loop_key`), as one batch: each run of consecutive runs with
+    one plant (:func:`plant_key`) computed as in a batch of those runs alone.
 
     Args:
         scenarios: scenarios of ``robot`` (resolved or not: the first is resolved once).
