@@ -12,6 +12,13 @@ distort them (OpenMP threads spin-wait: on a busy machine 2 threads can be slowe
 
 Usage: ``python benchmarks/bench_engine.py [--duration 0.2] [--repeat 3] [--sizes 1,16,256,1024]
 [--memory-duration 5] [--no-memory]``.
+
+``--chunks``: the bench's batches instead (the shipped suite's quick mode, ur5, clipped at its
+limits, dt 4e-4 s, one thread, ``--duration`` s of each run): µs per run-step of one bench
+chunk alone (the 4 runs of a task), of the wide batch the bench runs it in
+(:func:`fxst.bench.runner.plan_batches`: the robot's tasks that differ only in the plant), and
+of 64 runs of one plant; the figure is the ratio to the 64-run rate (target: the bench's batch
+within 1.5×).
 """
 
 from __future__ import annotations
@@ -48,6 +55,55 @@ def time_batch(robot, s: Scenario, n: int, threads: int, repeat: int) -> float:
     return best
 
 
+def chunk_table(duration: float, repeat: int, controllers: list[str]) -> None:
+    """Print the bench-batch table of ``--chunks`` (see the module docstring)."""
+    from fxst.bench import load_suite
+    from fxst.bench.runner import controller_specs, plan_batches, plan_chunks
+    from fxst.bench.suite import plan_tasks
+    from fxst.sweep.batch import simulate_batch
+
+    suite = load_suite()
+    robot = load_robot("ur5")
+    tasks = [t for t in plan_tasks(suite, quick=True)[0] if t.robot == "ur5"]
+    specs = controller_specs(controllers, suite)
+    chunks = plan_chunks(suite, specs, tasks, {"ur5": robot}, quick=True)
+    batches = plan_batches(chunks)
+    rows = []
+    for ctrl in controllers:
+        short = [[s.replace(duration_s=duration) for s in c.scenarios] for c in chunks]
+        first = next(c for c in chunks if c.controller == ctrl
+                     and c.task.task_id == "ur5/inertial")
+        wide = next(b for b in batches if first.chunk_id in b)
+        one = short[first.chunk_id]
+        batch = [s for i in wide for s in short[i]]
+        many = [one[j % len(one)].replace(x0=tuple(x + 1e-3 * (j // len(one))
+                                                  for x in one[j % len(one)].x0))
+                for j in range(64)]
+        steps = round(duration / one[0].dt_s)
+        rates = {}
+        for name, runs in (("chunk", one), ("batch", batch), ("64", many)):
+            best = min(_timed(lambda r=runs: simulate_batch(r, robot, threads=1))
+                       for _ in range(repeat))
+            rates[name] = best / steps / len(runs) * 1e6
+        rows.append([ctrl, len(one), rates["chunk"], rates["chunk"] / rates["64"], len(batch),
+                     len(wide), rates["batch"], rates["batch"] / rates["64"], rates["64"]])
+    load = os.getloadavg()
+    print(f"ur5 quick bench batches, clipped, dt 4e-4 s, {duration:g} s per run, 1 thread, best "
+          f"of {repeat}; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(tabulate(rows, headers=["controller", "chunk runs", "µs/run-step", "× N=64",
+                                  "batch runs", "chunks", "µs/run-step", "× N=64",
+                                  "N=64 µs/run-step"], floatfmt=".2f"))
+    worst = max(r[7] for r in rows)
+    print(f"the bench's batch within {worst:.2f}× of N = 64 (target <= 1.5): "
+          f"{'met' if worst <= 1.5 else 'NOT met'}")
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 def memory_child(n: int, duration: float) -> None:
     """Run an ``n``-run sweep (one chunk, this process) and print its peak RSS as JSON."""
     from fxst.sweep import SweepSpec, run_sweep
@@ -74,7 +130,12 @@ def main() -> None:
                     help="simulated s of the 1024-run memory check")
     ap.add_argument("--no-memory", action="store_true")
     ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--chunks", action="store_true", help="the bench-batch table instead")
+    ap.add_argument("--controllers", default="ctc,fixtc", help="of --chunks, comma-separated")
     args = ap.parse_args()
+    if args.chunks:
+        chunk_table(args.duration, args.repeat, args.controllers.split(","))
+        return
     if args.memory_child:
         memory_child(args.memory_child, args.memory_duration)
         return

@@ -79,9 +79,10 @@ def plant_inertials(model: pin.Model, perturbation: Perturbation, payload: Paylo
 
     A constant payload without a perturbation is added to the copy once (no cost per stage);
     a scheduled one, or one with a perturbation, is a :class:`fxst.payload.ScheduledInertials`;
-    a perturbation alone a :class:`fxst.perturbation.PerturbedModel`. Returns ``(model,
-    inertials)`` with ``model`` the copy the schedule edits (``inertials.model``) or, with
-    nothing scheduled, a plain copy.
+    a perturbation alone a :class:`fxst.perturbation.PerturbedModel` (a constant one, every
+    amplitude 0, is set on the copy once: the values its schedule would set at every stage).
+    Returns ``(model, inertials)`` with ``model`` the copy the schedule edits
+    (``inertials.model``) or, with nothing scheduled, a plain copy.
     """
     perturbed = not perturbation.is_zero
     if payload is not None and payload.constant and not perturbed:
@@ -91,6 +92,11 @@ def plant_inertials(model: pin.Model, perturbation: Perturbation, payload: Paylo
         return inertials.model, inertials
     if perturbed:
         inertials = PerturbedModel(model, perturbation)
+        if all(sch.amplitude == 0.0 for lp in perturbation.links
+               for sch in (lp.mass, lp.inertia)):  # constant in time: set once, the same bits
+            inertials.precompute(np.zeros(1))
+            inertials.at_index(0)
+            return inertials.model, None
         return inertials.model, inertials
     PerturbedModel(model, perturbation)  # checks the perturbation's joint names
     return pin.Model(model), None

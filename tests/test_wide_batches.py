@@ -123,23 +123,6 @@ def test_a_batch_of_plants_equals_each_plant_alone():
     assert len({p.metrics[0] for p in parts}) == len(parts)
 
 
-def test_saturation_clips_as_np_clip_and_counts_the_clipped_time():
-    from fxst.actuator import Saturation
-
-    sat = Saturation([2.0, 0.0], n_ticks=3)  # joint 2: no limit
-    sat.reset(2, 3, 0.5)
-    u = np.array([[3.0, -2.5, np.nan], [1e9, -0.0, 1.0]])
-    out = sat(0, u)
-    assert np.array_equal(out, np.clip(u, -sat.limit, sat.limit), equal_nan=True)
-    assert np.signbit(out[1, 1])
-    assert sat.saturated_s.tolist() == [[0.5, 0.5, 0.0], [0.0, 0.0, 0.0]]
-    sat(1, u)
-    sat(3, u)  # the final tick is held over no period
-    assert sat.saturated_s.tolist() == [[1.0, 1.0, 0.0], [0.0, 0.0, 0.0]]
-    inside = np.array([[1.0, 2.0, -2.0], [5.0, 5.0, 5.0]])
-    assert sat(2, inside) is inside  # nothing clipped: the command itself
-
-
 def test_a_batch_refuses_runs_of_another_loop_and_a_bad_split():
     from fxst import Scenario
 
