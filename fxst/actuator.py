@@ -42,8 +42,8 @@ import numpy as np
 
 from fxst.errors import ScenarioError
 
-__all__ = ["ActuatorStage", "Actuator", "Saturation", "TransportDelay", "FirstOrderLag",
-           "TorqueNoise", "TorqueNoiseStage"]
+__all__ = ["ActuatorStage", "Actuator", "ActuatorStack", "Saturation", "TransportDelay",
+           "FirstOrderLag", "TorqueNoise", "TorqueNoiseStage"]
 
 
 @runtime_checkable
@@ -117,6 +117,12 @@ class Actuator:
             return self.stages[0].limit
         return None
 
+    @property
+    def clip_columns(self) -> np.ndarray | None:
+        """Where the torque is the command clipped and nothing else: ``True`` (every column)
+        when :attr:`clips_only`, else None (no column)."""
+        return np.ones((), dtype=bool) if self.clips_only else None
+
     def reset(self, nv: int, n_runs: int, control_period: float) -> None:
         """Reset every stage for a run."""
         for stage in self.stages:
@@ -133,6 +139,76 @@ class Actuator:
             if isinstance(stage, Saturation):
                 return stage.saturated_s
         return None
+
+
+class ActuatorStack(Actuator):
+    """Several actuators side by side, each on its own block of consecutive columns of one batch
+    (runs that differ in their actuator's delay, lag or torque noise), each computing its
+    columns as it would alone (given contiguous copies of them). Every actuator is ideal, or
+    none (ValueError otherwise: the loop checks a non-ideal actuator's command for non-finite
+    torques, an ideal one's not).
+
+    Args:
+        actuators: the actuators, in column order.
+        counts: the columns of each (``>= 1``).
+    """
+
+    def __init__(self, actuators: Sequence[Actuator], counts: Sequence[int]) -> None:
+        if len(actuators) != len(counts) or not actuators or min(counts) < 1:
+            raise ValueError(f"an actuator stack needs one count >= 1 per actuator, got "
+                             f"{list(counts)}")
+        if len({a.ideal for a in actuators}) > 1:
+            raise ValueError("an actuator stack holds ideal actuators or none")
+        super().__init__(())
+        self.actuators, self.counts = list(actuators), [int(c) for c in counts]
+        edges = np.cumsum([0] + self.counts)
+        self.blocks = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+        mask = np.concatenate([np.full(c, a.clips_only) for a, c
+                               in zip(self.actuators, self.counts, strict=True)])
+        self._clip_columns = mask if mask.any() else None
+
+    @property
+    def ideal(self) -> bool:
+        """True when every actuator is ideal."""
+        return self.actuators[0].ideal
+
+    @property
+    def clips_only(self) -> bool:
+        """True when every actuator is one saturation or none."""
+        return all(a.clips_only for a in self.actuators)
+
+    @property
+    def clip_limit(self) -> np.ndarray | None:
+        """None: the blocks' actuators differ."""
+        return None
+
+    @property
+    def clip_columns(self) -> np.ndarray | None:
+        """``(N,)``: the columns whose actuator is a saturation alone (None: none)."""
+        return self._clip_columns
+
+    def reset(self, nv: int, n_runs: int, control_period: float) -> None:
+        """Reset every actuator for its columns of a run of ``n_runs``."""
+        if n_runs != sum(self.counts):
+            raise ValueError(f"the actuator stack has {sum(self.counts)} columns, not {n_runs}")
+        for a, c in zip(self.actuators, self.counts, strict=True):
+            a.reset(nv, c, control_period)
+
+    def __call__(self, k: int, u: np.ndarray) -> np.ndarray:
+        out = np.empty_like(u)
+        for a, b in zip(self.actuators, self.blocks, strict=True):
+            out[:, b] = a(k, np.ascontiguousarray(u[:, b]))
+        return out
+
+    def saturated_s(self) -> np.ndarray | None:
+        """``(nv, N)``: time clipped (s) of each block's saturation; None without any (an
+        actuator without one among some with: NaN in its columns)."""
+        parts = [a.saturated_s() for a in self.actuators]
+        if all(p is None for p in parts):
+            return None
+        nv = next(p for p in parts if p is not None).shape[0]
+        return np.concatenate([p if p is not None else np.full((nv, c), np.nan)
+                               for p, c in zip(parts, self.counts, strict=True)], axis=1)
 
 
 class TransportDelay:

@@ -18,7 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from fxst.actuator import Actuator, FirstOrderLag, Saturation, TorqueNoiseStage, TransportDelay
+from fxst.actuator import (
+    Actuator,
+    ActuatorStack,
+    FirstOrderLag,
+    Saturation,
+    TorqueNoiseStage,
+    TransportDelay,
+)
 from fxst.clock import Clock
 from fxst.controllers.base import Controller
 from fxst.dynamics import Dynamics, PoolDynamics
@@ -29,7 +36,7 @@ from fxst.metrics import Metrics
 from fxst.plant import PinocchioPlant, Plant, PlantStack
 from fxst.recorder import Recorder, check_memory
 from fxst.running_metrics import RunningMetrics
-from fxst.scenario import ResolvedRun
+from fxst.scenario import ResolvedRun, Scenario
 from fxst.sensors import Sensor
 from fxst.threads import batch_threads
 
@@ -83,8 +90,9 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             work, at most one per 128 columns: :func:`fxst.threads.batch_threads`).
         plants: the plant of each block of consecutive columns, as ``(run, columns)`` pairs
             whose columns sum to ``N`` (None: ``run``'s plant for every column). Each block's
-            plant is built from its own run (:data:`fxst.sweep.batch.PLANT_FIELDS`: every other
-            part of the loop is ``run``'s), over its columns only (:class:`fxst.plant.PlantStack`):
+            plant and actuator are built from its own run (:data:`fxst.sweep.batch.PLANT_FIELDS`
+            and ``ACTUATOR_FIELDS``: every other part of the loop is ``run``'s), over its
+            columns only (:class:`fxst.plant.PlantStack`, :class:`fxst.actuator.ActuatorStack`):
             a column's numbers are those of its block's run alone.
 
     Raises:
@@ -115,18 +123,13 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
                        threads or 1, friction, q0)
     else:
         plant = _stack(plants, clock, n_runs, use_pool, threads or 1, q0)
-    saturation = (Saturation(run.effort_limit, clock.n_ticks)
-                  if run.effort_limit is not None else None)
-    stages: list = []  # delay -> lag -> torque noise -> saturation (fxst.actuator)
-    if s.actuator_delay_ticks:
-        stages.append(TransportDelay(s.actuator_delay_ticks))
-    if s.actuator_bandwidth_hz is not None:
-        stages.append(FirstOrderLag(s.actuator_bandwidth_hz))
-    if s.torque_noise is not None and not s.torque_noise.is_zero:  # ladders (task L)
-        stages.append(TorqueNoiseStage(s.torque_noise))
-    if saturation is not None:
-        stages.append(saturation)
-    actuator = Actuator(stages)
+    actuator, saturation = _actuator(run, clock)
+    if plants is not None and len({_actuator_key(r.scenario) for r, _ in plants}) > 1:
+        try:
+            actuator = ActuatorStack([_actuator(r, clock)[0] for r, _ in plants],
+                                     [c for _, c in plants])
+        except ValueError as exc:
+            raise ScenarioError(f"the blocks of this batch cannot share a loop: {exc}") from None
     sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
               else None)
     recorder = Recorder(model.nq, nv, n_runs, clock.n_ticks, record_every)
@@ -165,6 +168,30 @@ def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,
             if a.ndim == 2 and a.shape[1] == nv else "")
     raise ScenarioError(f"{name} has shape {a.shape}; accepted: {cols} (one column per run) "
                         f"or ({nv},){hint}")
+
+
+def _actuator_key(s: Scenario) -> tuple:
+    """What an actuator is made of (runs with equal keys have equal actuators)."""
+    noise = s.torque_noise.to_dict() if s.torque_noise is not None else None
+    return (s.actuator_delay_ticks, s.actuator_bandwidth_hz, repr(noise))
+
+
+def _actuator(run: ResolvedRun, clock: Clock) -> tuple[Actuator, Saturation | None]:
+    """The run's actuator (delay -> lag -> torque noise -> saturation, :mod:`fxst.actuator`)
+    and its saturation stage (None: the run does not saturate)."""
+    s = run.scenario
+    saturation = (Saturation(run.effort_limit, clock.n_ticks)
+                  if run.effort_limit is not None else None)
+    stages: list = []
+    if s.actuator_delay_ticks:
+        stages.append(TransportDelay(s.actuator_delay_ticks))
+    if s.actuator_bandwidth_hz is not None:
+        stages.append(FirstOrderLag(s.actuator_bandwidth_hz))
+    if s.torque_noise is not None and not s.torque_noise.is_zero:  # ladders (task L)
+        stages.append(TorqueNoiseStage(s.torque_noise))
+    if saturation is not None:
+        stages.append(saturation)
+    return Actuator(stages), saturation
 
 
 def _stack(plants: Sequence[tuple[ResolvedRun, int]], clock: Clock, n_runs: int, pool: bool,

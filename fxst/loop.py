@@ -264,7 +264,7 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
     name = getattr(controller, "name", type(controller).__name__)
     zeros = np.zeros((nv, n_runs))  # the torque of a failed law; the signal a law lacks
     zeros.setflags(write=False)
-    ideal, clips_only = actuator.ideal, actuator.clips_only
+    ideal, clip_cols = actuator.ideal, actuator.clip_columns
     actuator.reset(nv, n_runs, period)
     limit = None
     if effort_limit_Nm is not None:
@@ -366,9 +366,9 @@ def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actu
                 eta_rec = zeros if out.eta_hat is None else out.eta_hat
                 if sensor is None and u is out.u:
                     a_nom = out.a_cmd  # u = rnea_nominal(q, v, a_cmd) at the true state
-                elif sensor is None and clips_only and out.a_cmd is not None:
+                elif sensor is None and clip_cols is not None and out.a_cmd is not None:
                     # per column, as alone: a_cmd where the saturation left the command as is
-                    a_nom = np.where((u == out.u).all(axis=0), out.a_cmd,
+                    a_nom = np.where((u == out.u).all(axis=0) & clip_cols, out.a_cmd,
                                      nominal.aba(q, v, u))
             elif out is not None:
                 s_rec = _put(zeros, called, out.s)

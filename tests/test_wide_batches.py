@@ -30,7 +30,9 @@ WIDE = (TINY.read_text().replace("duration_s = 0.5", "duration_s = 0.1")
         + '\n[[conditions]]\nname = "nominal"\nperturbation = "none"\ndisturbance = "none"\n'
         + '\n[[conditions]]\nname = "random20"\nperturbation = "random:20%"\n'
         + '\n[[conditions]]\nname = "payload"\nrequires = "payload"\nperturbation = "default"\n'
-        + 'scenario = { payload = { mass_kg = 1.0 } }\n')
+        + 'scenario = { payload = { mass_kg = 1.0 } }\n'
+        + '\n[[conditions]]\nname = "actuator"\nperturbation = "default"\n'
+        + 'scenario = { actuator_delay_ticks = 2, actuator_bandwidth_hz = 50.0 }\n')
 
 
 @pytest.fixture(scope="module")
@@ -56,11 +58,13 @@ def test_plan_batches_groups_plants_of_one_loop_and_nothing_else(wide_suite):
         assert len({chunks[i].controller for i in b}) == 1
         assert len({chunks[i].scenarios[0].sensors for i in b}) == 1
     by_task = {(chunks[b[0]].controller, chunks[i].task.task_id): b for b in batches for i in b}
-    # per controller: inertial, nominal, both draws of random20 and payload share one batch
+    # per controller: inertial, nominal, both draws of random20, payload and the delayed,
+    # lagged actuator share one batch
     for ctrl in ("fixtc", "ctc"):
         shared = by_task[ctrl, "two_link/inertial"]
         assert {chunks[i].task.task_id for i in shared} == {
-            "two_link/inertial", "two_link/nominal", "two_link/random20", "two_link/payload"}
+            "two_link/inertial", "two_link/nominal", "two_link/random20", "two_link/payload",
+            "two_link/actuator"}
         assert sorted(chunks[i].plant_draw for i in shared
                       if chunks[i].task.task_id == "two_link/random20") == [0, 1]
         assert by_task[ctrl, "two_link/sensors"] != shared  # another sensor: another loop
@@ -96,8 +100,8 @@ def test_bench_rows_equal_each_chunk_alone(wide_suite, tmp_path):
 
 
 def test_a_batch_of_plants_equals_each_plant_alone():
-    """Four plants (nominal, Table 1 perturbed, a payload, friction and armature) as blocks of
-    one batch, with a block of one column: metrics, failures and every recorded signal
+    """Five blocks of one batch (nominal, Table 1 perturbed, a payload, friction and armature;
+    a delayed and lagged actuator), one of one column: metrics, failures and every recorded signal
     bit-equal alone."""
     from fxst import Scenario
     from fxst.payload import Payload
@@ -107,9 +111,10 @@ def test_a_batch_of_plants_equals_each_plant_alone():
     base = Scenario(robot="two_link", controller="fixtc", duration_s=0.05, dt_s=2e-4,
                     saturate=True)
     plants = [base.replace(perturbation=Perturbation()), base, base.replace(payload=Payload(1.0)),
-              base.replace(friction="5,2", armature="0.05")]
+              base.replace(friction="5,2", armature="0.05"),
+              base.replace(actuator_delay_ticks=2, actuator_bandwidth_hz=50.0)]
     groups = [[p.replace(x0=(1.0 + 0.3 * j, 0.2 - 0.1 * j)) for j in range(n)]
-              for p, n in zip(plants, (2, 1, 3, 2), strict=True)]
+              for p, n in zip(plants, (2, 1, 3, 2, 2), strict=True)]
     batch = simulate_batch([s for g in groups for s in g], robot, threads=1, record_every=5)
     parts = split_result(batch, [len(g) for g in groups])
     for g, part in zip(groups, parts, strict=True):
@@ -119,6 +124,9 @@ def test_a_batch_of_plants_equals_each_plant_alone():
         assert part.trajectory.keys() == alone.trajectory.keys()
         for k, arr in alone.trajectory.items():
             assert np.array_equal(part.trajectory[k], arr), k
+    sat = [simulate_batch(g, robot, threads=1, backend="pool") for g in groups]
+    assert np.array_equal(np.concatenate([m.metrics[0].saturated_time_s for m in sat]),
+                          np.concatenate([p.metrics[0].saturated_time_s for p in parts]))
     # the plants do differ: the same state under each gives other numbers
     assert len({p.metrics[0] for p in parts}) == len(parts)
 
@@ -129,7 +137,7 @@ def test_a_batch_refuses_runs_of_another_loop_and_a_bad_split():
     robot = load_robot("two_link")
     s = Scenario(robot="two_link", duration_s=0.01)
     with pytest.raises(ScenarioError, match="differ only in x0, v0 and their plant"):
-        simulate_batch([s, s.replace(actuator_delay_ticks=1)], robot, threads=1)
+        simulate_batch([s, s.replace(duration_s=0.02)], robot, threads=1)
     res = simulate_batch([s, s], robot, threads=1)
     with pytest.raises(ValueError, match=r"blocks of \[1, 2\] runs do not split a batch of 2"):
         split_result(res, [1, 2])

@@ -26,7 +26,7 @@ from fxst.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 
 __all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key", "PLANT_FIELDS",
-           "split_result"]
+           "ACTUATOR_FIELDS", "split_result"]
 
 #: The scenario fields that only the plant reads: runs differing in them (and in ``x0``,
 #: ``v0``) still share one loop (one controller, actuator, sensor and clock). The friction
@@ -34,6 +34,9 @@ __all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key"
 PLANT_FIELDS = ("perturbation", "disturbance", "payload", "armature", "friction",
                 "friction_v_smooth_rad_s")
 _FRICTION_FIELDS = ("friction", "friction_v_smooth_rad_s")
+#: The fields of the actuator before its saturation: runs of a saturated loop differing in them
+#: share the loop too (each block of runs its own actuator, :class:`fxst.actuator.ActuatorStack`).
+ACTUATOR_FIELDS = ("actuator_delay_ticks", "actuator_bandwidth_hz", "torque_noise")
 
 
 @dataclass(frozen=True)
@@ -72,17 +75,18 @@ def loop_key(s: Scenario) -> str:
     """What runs must share to be simulated in one batch: the scenario without its initial
     state and its :data:`PLANT_FIELDS` (JSON)."""
     d = s.to_dict()
-    for k in ("x0", "v0") + PLANT_FIELDS:
+    for k in ("x0", "v0") + PLANT_FIELDS + (ACTUATOR_FIELDS if s.saturate else ()):
         if not (s.nominal_friction and k in _FRICTION_FIELDS):
             d.pop(k, None)
     return json.dumps(d, sort_keys=True, default=str)
 
 
 def plant_key(s: Scenario) -> str:
-    """The scenario's :data:`PLANT_FIELDS` (JSON): runs of one batch with equal keys share a
-    plant."""
+    """The scenario's :data:`PLANT_FIELDS` and :data:`ACTUATOR_FIELDS` (JSON): runs of one batch
+    with equal keys share a plant and an actuator."""
     d = s.to_dict()
-    return json.dumps({k: d.get(k) for k in PLANT_FIELDS}, sort_keys=True, default=str)
+    return json.dumps({k: d.get(k) for k in PLANT_FIELDS + ACTUATOR_FIELDS}, sort_keys=True,
+                      default=str)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | None = None,
