@@ -343,7 +343,7 @@ def test_suite_family_tasks_and_unchanged_tracking(tmp_path, ur5):
         tracking = [t for t in tasks if t.family == "tracking"]
         assert tracking == list(before)  # the same tracking tasks, in the same order
         fam = {t.task_id: t for t in tasks if t.family != "tracking"}
-        robots = {"two_link"} if quick else {r.name for r in suite.robots}
+        robots = {r.name for r in suite.robots}  # both modes: every family on every robot
         assert {i.split("/")[0] for i in fam} == robots
         names = ("point_to_point", "line", "circle", "pick", "push") + (
             () if quick else ("speed0.5x", "speed2x"))  # speed: the full mode only
@@ -367,7 +367,9 @@ def test_bench_family_filter_and_errors(tmp_path):
 
     suite = load_suite()
     tasks, _ = plan_tasks(suite, quick=True, families=("push", "cartesian_path"))
-    assert [t.task_id for t in tasks] == ["two_link/line", "two_link/circle", "two_link/push"]
+    assert {t.task_id for t in tasks} == {f"{r.name}/{n}" for r in suite.robots
+                                          for n in ("line", "circle", "push")}
+    assert {t.family for t in tasks} == {"push", "cartesian_path"}
     tasks, _ = plan_tasks(suite, quick=False, families=("speed",))
     assert len(tasks) == 2 * len(suite.robots) and {t.family for t in tasks} == {"speed"}
     tasks, _ = plan_tasks(suite, quick=False, only=("*/line",))

@@ -323,8 +323,12 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _recover_stale(study: Any, storage: Any) -> list[int]:
-    """Mark trials of dead workers (this host) FAIL and enqueue their parameters again."""
+def _recover_stale(study: Any, storage: Any, *, local: bool) -> list[int]:
+    """Mark trials of dead workers (this host) FAIL and enqueue their parameters again.
+
+    Called under the study lock: with a study of this ``DIR`` only (``local``: no shared
+    ``--storage``), a RUNNING trial that has no ``pid`` yet was asked by a worker that died
+    between asking and tagging it (both happen under the lock), so it is stale too."""
     from optuna.trial import TrialState
 
     host = socket.gethostname()
@@ -333,7 +337,9 @@ def _recover_stale(study: Any, storage: Any) -> list[int]:
     stale = []
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         pid = t.user_attrs.get("pid")
-        if t.user_attrs.get("host") != host or pid is None or _alive(int(pid)):
+        orphan = pid is None and local  # its asker died before tagging it
+        if not orphan and (t.user_attrs.get("host") != host or pid is None
+                           or _alive(int(pid))):
             continue
         trial_id = storage.get_trial_id_from_study_id_trial_number(study_id, t.number)
         storage.set_trial_state_values(trial_id, state=TrialState.FAIL)
@@ -352,7 +358,8 @@ def completed_trials(study: Any) -> list[Any]:
                   key=lambda t: t.number)
 
 
-def _ask(study: Any, storage: Any, out_dir: Path, trials: int) -> Any | None:
+def _ask(study: Any, storage: Any, out_dir: Path, trials: int, *, local: bool = True
+         ) -> Any | None:
     """The next trial, or None once the study has ``trials``. The lock serialises workers of
     one ``DIR``; workers of other machines on a shared storage may ask together, so a trial
     whose number ranks beyond ``trials`` among the counted ones is marked FAIL
@@ -360,7 +367,7 @@ def _ask(study: Any, storage: Any, out_dir: Path, trials: int) -> Any | None:
     from optuna.trial import TrialState
 
     with _locked(out_dir):
-        _recover_stale(study, storage)
+        _recover_stale(study, storage, local=local)
         states = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)
         if len(study.get_trials(deepcopy=False, states=states)) >= trials:
             return None
@@ -399,7 +406,7 @@ def run_worker(out_dir: Path, worker: int = 0, *, threads: int | None = 1,
         ready.set()
     ran = 0
     while True:
-        trial = _ask(study, storage, out_dir, config.trials)
+        trial = _ask(study, storage, out_dir, config.trials, local=config.storage is None)
         if trial is None:
             return ran
         gains = dict(config.fixed_gains)
