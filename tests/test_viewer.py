@@ -381,7 +381,8 @@ def test_html_plays_offline_in_chromium(browser, robot_name, two_link_run, ur5_r
     t0 = page.evaluate("() => viewer.animator.actions[0].time")
     time.sleep(0.3)
     assert page.evaluate("() => viewer.animator.playing")
-    assert page.evaluate("() => viewer.animator.actions[0].time") > t0
+    # time moved on (it may have wrapped past the end of a looping clip meanwhile)
+    assert page.evaluate("() => viewer.animator.actions[0].time") != t0
 
     # the arm is drawn in its colours, and a later frame differs from the first
     page.evaluate("() => { viewer.animator.pause(); viewer.animator.seek(0); }")
