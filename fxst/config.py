@@ -155,18 +155,25 @@ def _reference(key: str, value: Any) -> None:
                     "writes it (docs/families.md)") from None
 
 
-def _push(key: str, value: Any) -> None:
-    keys = ("impulse_Ns", "direction", "t0_s", "duration_s", "frame")
-    if not isinstance(value, dict) or "impulse_Ns" not in value or set(value) - set(keys):
-        raise _fail(key, value, f"an object with impulse_Ns and optionally "
+def _part(key: str, value: Any, keys: tuple[str, ...], from_dict: Callable[[dict], Any],
+          types: str) -> None:
+    """A plant part's object: ``keys[0]`` required, the others optional, accepted by
+    ``from_dict`` (its ScenarioError prefixed with ``key``; a wrong type: ``types``)."""
+    if not isinstance(value, dict) or keys[0] not in value or set(value) - set(keys):
+        raise _fail(key, value, f"an object with {keys[0]} and optionally "
                     f"{', '.join(keys[1:])}")
     try:
-        Push.from_dict(value)
+        from_dict(value)
     except ScenarioError as exc:
         raise ScenarioError(f"{key}: {exc}") from None
     except (TypeError, ValueError):
-        raise _fail(key, value, "impulse_Ns a number >= 0, direction 3 numbers, t0_s and "
-                    "duration_s numbers, frame a name or null") from None
+        raise _fail(key, value, types) from None
+
+
+def _push(key: str, value: Any) -> None:
+    _part(key, value, ("impulse_Ns", "direction", "t0_s", "duration_s", "frame"),
+          Push.from_dict, "impulse_Ns a number >= 0, direction 3 numbers, t0_s and "
+          "duration_s numbers, frame a name or null")
 
 
 _SENSORS = _object({
@@ -175,7 +182,6 @@ _SENSORS = _object({
     "v_noise_rad_s": _number(low=0, what="a finite number >= 0 (rad/s)"),
     "seed": _integer(low=0, what="an integer >= 0"),
 })
-
 _TORQUE_NOISE = _object({
     "multiplicative": _number(low=0, what="a finite number >= 0 (σ_m, a fraction)"),
     "additive_Nm": _number(low=0, what="a finite number >= 0 (σ_a, N·m)"),
@@ -203,17 +209,9 @@ def _gains(key: str, value: Any) -> None:
 
 
 def _payload(key: str, value: Any) -> None:
-    keys = ("mass_kg", "frame", "offset_m", "inertia_kgm2", "t0_s", "t1_s")
-    if not isinstance(value, dict) or "mass_kg" not in value or set(value) - set(keys):
-        raise _fail(key, value, f"an object with mass_kg and optionally {', '.join(keys[1:])}")
-    try:
-        Payload.from_dict(value)
-    except ScenarioError as exc:
-        raise ScenarioError(f"{key}: {exc}") from None
-    except (TypeError, ValueError):
-        raise _fail(key, value, "mass_kg a number >= 0, frame a name or null, offset_m 3 "
-                    "numbers, inertia_kgm2 9 numbers, t0_s/t1_s numbers (t1_s may be null)"
-                    ) from None
+    _part(key, value, ("mass_kg", "frame", "offset_m", "inertia_kgm2", "t0_s", "t1_s"),
+          Payload.from_dict, "mass_kg a number >= 0, frame a name or null, offset_m 3 "
+          "numbers, inertia_kgm2 9 numbers, t0_s/t1_s numbers (t1_s may be null)")
 
 
 _VECTOR = _nullable(_list_of(_FINITE, "a list of finite numbers", nonempty=True),
