@@ -16,7 +16,7 @@ Usage: ``python benchmarks/bench_engine.py [--duration 0.2] [--repeat 3] [--size
 ``--chunks``: the bench's batches instead (the shipped suite's quick mode, ur5, clipped at its
 limits, dt 4e-4 s, one thread, ``--duration`` s of each run): µs per run-step of one bench
 chunk alone (the 4 runs of a task), of the wide batch the bench runs it in
-(:func:`fxst.bench.runner.plan_batches`: the robot's tasks that differ only in the plant), and
+(:func:`fxst.bench.runs.runner.plan_batches`: the robot's tasks that differ only in the plant), and
 of 64 runs of one plant; the figure is the ratio to the 64-run rate (target: the bench's batch
 within 1.5×).
 """
@@ -36,8 +36,8 @@ import numpy as np
 from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
-from fxst.dynamics import default_threads
-from fxst.engine import run_batch
+from fxst.loop.engine import run_batch
+from fxst.robots.dynamics import default_threads
 from fxst.scenario import resolve
 
 LOW, HIGH = np.array([-2.0, -2.5]), np.array([2.0, 2.5])
@@ -58,8 +58,8 @@ def time_batch(robot, s: Scenario, n: int, threads: int, repeat: int) -> float:
 def chunk_table(duration: float, repeat: int, controllers: list[str]) -> None:
     """Print the bench-batch table of ``--chunks`` (see the module docstring)."""
     from fxst.bench import load_suite
-    from fxst.bench.runner import controller_specs, plan_batches, plan_chunks
-    from fxst.bench.suite import plan_tasks
+    from fxst.bench.runs.runner import controller_specs, plan_batches, plan_chunks
+    from fxst.bench.tasks.suite import plan_tasks
     from fxst.sweep.batch import simulate_batch
 
     suite = load_suite()

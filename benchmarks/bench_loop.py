@@ -21,8 +21,8 @@ from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
 from fxst.controllers import ControlOutput
-from fxst.engine import run_batch
-from fxst.payload import Payload
+from fxst.loop.engine import run_batch
+from fxst.plants.payload import Payload
 from fxst.scenario import resolve
 from fxst.sweep.batch import simulate_batch
 

@@ -24,7 +24,7 @@ import timeit
 from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
-from fxst.catalog import catalogue
+from fxst.robots.catalog import catalogue
 
 COLD = ("import time; t0 = time.perf_counter(); from fxst import load_robot; "
         "load_robot({name!r}); print(time.perf_counter() - t0)")

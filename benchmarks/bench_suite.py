@@ -23,8 +23,8 @@ import time
 from tabulate import tabulate
 
 from fxst.bench import load_suite, run_bench
-from fxst.bench.runner import controller_specs
-from fxst.bench.suite import plan_tasks
+from fxst.bench.runs.runner import controller_specs
+from fxst.bench.tasks.suite import plan_tasks
 from fxst.sweep.execute import local_layout
 
 

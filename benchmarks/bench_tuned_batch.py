@@ -5,7 +5,7 @@ shipped suite's quick mode, in this process, one thread.
 Prints, each as a ratio to the one-by-one figure measured in the same process:
 
 - the same 20 gain sets (the study's own, at every fidelity level) evaluated on every training
-  task one set at a time and ``K`` at a time (the same runs: :func:`fxst.bench.tuned.
+  task one set at a time and ``K`` at a time (the same runs: :func:`fxst.bench.runs.tuned.
   trial_costs` gives each set's numbers bit for bit, checked here);
 - one whole study of ``--trials`` trials with ``trials_per_batch`` 1 and ``K`` (the studies
   differ: a batch's trials are sampled before any of them is told, and pruned differently).
@@ -25,10 +25,10 @@ import time
 
 import numpy as np
 
-from fxst.bench import tuned
-from fxst.bench.runner import controller_label, controller_specs, plan_chunks
-from fxst.bench.suite import load_suite, plan_tasks
-from fxst.catalog import load_robot
+from fxst.bench.runs import tuned
+from fxst.bench.runs.runner import controller_label, controller_specs, plan_chunks
+from fxst.bench.tasks.suite import load_suite, plan_tasks
+from fxst.robots.catalog import load_robot
 
 
 def main() -> None:

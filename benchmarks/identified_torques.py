@@ -29,11 +29,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 
-from fxst.bench.suite import load_suite
-from fxst.catalog import load_robot
-from fxst.joint_friction import friction_from_spec
-from fxst.payload import Payload
-from fxst.plant_urdf import load_plant_model, plant_urdf_path
+from fxst.bench.tasks.suite import load_suite
+from fxst.plants.joint_friction import friction_from_spec
+from fxst.plants.payload import Payload
+from fxst.plants.plant_urdf import load_plant_model, plant_urdf_path
+from fxst.robots.catalog import load_robot
 from fxst.scenario import robot_defaults
 
 

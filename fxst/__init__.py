@@ -8,16 +8,19 @@ Observer for Uncertain Manipulators* (Sensors 2025) on Pinocchio models.
 >>> result.metrics.accuracy_rad                                        # doctest: +SKIP
 
 A batch's OpenMP threads are the cores not busy with other work when it starts
-(:mod:`fxst.threads`), so a busy machine costs a fair share, not a multiple.
+(:mod:`fxst.loop.threads`), so a busy machine costs a fair share, not a multiple.
 """
 
 from importlib.metadata import PackageNotFoundError, version
 
-from fxst.catalog import load_robot, load_urdf
+from fxst import moved
 from fxst.controllers import controller_names, get_controller, make_controller, register
-from fxst.robot import Robot
+from fxst.robots.catalog import load_robot, load_urdf
+from fxst.robots.robot import Robot
 from fxst.scenario import Scenario
 from fxst.simulation import RunResult, Trajectory, simulate
+
+moved.install()  # the old module paths of the flat layout (fxst.plant, …) keep working
 
 try:
     __version__ = version("fxst")

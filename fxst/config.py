@@ -21,7 +21,7 @@ from typing import Any
 from fxst.errors import ScenarioError
 from fxst.families.push import Push
 from fxst.families.registry import reference_from_dict
-from fxst.payload import Payload
+from fxst.plants.payload import Payload
 from fxst.scenario import Scenario
 
 __all__ = ["REQUIRED_KEYS", "OPTIONAL_KEYS", "TOP_LEVEL_KEYS", "SCHEMA", "scenario_from_config",

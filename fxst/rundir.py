@@ -25,7 +25,7 @@ import numpy as np
 
 from fxst.config import scenario_from_config
 from fxst.errors import MotionError, OutDirError, ScenarioError
-from fxst.metrics import Metrics
+from fxst.measures.metrics import Metrics
 from fxst.provenance import manifest
 from fxst.scenario import Scenario
 from fxst.simulation import RunResult
@@ -142,7 +142,7 @@ def _json(obj: Any) -> str:
 
 
 METRIC_SETTINGS = ("convergence_tol_rad", "accuracy_window_fraction")
-"""The fields of :class:`fxst.metrics.Metrics` that are settings, not measured values."""
+"""The fields of :class:`fxst.measures.metrics.Metrics` that are settings, not measured values."""
 
 STATUS_DEFINITIONS = {
     "status": "'ok': the run reached its horizon; 'failed': it stopped early (see failure), and "

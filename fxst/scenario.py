@@ -15,19 +15,18 @@ from typing import Any, TypeVar
 import numpy as np
 import pinocchio as pin
 
-from fxst import disturbance as dist_mod
-from fxst import joint_limits
-from fxst import perturbation as pert_mod
-from fxst.actuator import TorqueNoise
-from fxst.catalog import load_robot
-from fxst.clock import control_ticks, steps_per_period
 from fxst.controllers.base import default_params, get_controller, set_params
 from fxst.controllers.plugins import canonical_spec
-from fxst.disturbance import Disturbance
 from fxst.errors import ScenarioError
 from fxst.families.push import Push
 from fxst.families.registry import AnyReference, reference_from_dict
-from fxst.joint_friction import (
+from fxst.loop.clock import control_ticks, steps_per_period
+from fxst.loop.recorder import check_memory
+from fxst.plants import disturbance as dist_mod
+from fxst.plants import perturbation as pert_mod
+from fxst.plants.actuator import TorqueNoise
+from fxst.plants.disturbance import Disturbance
+from fxst.plants.joint_friction import (
     DEFAULT_V_SMOOTH_RAD_S,
     JointFriction,
     armature_from_spec,
@@ -35,13 +34,14 @@ from fxst.joint_friction import (
     friction_from_spec,
     with_armature,
 )
-from fxst.payload import Payload
-from fxst.perturbation import Perturbation
-from fxst.plant_urdf import canonical_plant_urdf, load_plant_model
-from fxst.recorder import check_memory
+from fxst.plants.payload import Payload
+from fxst.plants.perturbation import Perturbation
+from fxst.plants.plant_urdf import canonical_plant_urdf, load_plant_model
+from fxst.plants.sensors import SensorModel
 from fxst.reference import section51
-from fxst.robot import Robot
-from fxst.sensors import SensorModel
+from fxst.robots import joint_limits
+from fxst.robots.catalog import load_robot
+from fxst.robots.robot import Robot
 
 __all__ = ["Scenario", "ScenarioError", "ResolvedRun", "resolve", "robot_defaults", "PLANTS"]
 
@@ -60,21 +60,21 @@ class Scenario:
     URDF's effort limits (the time spent saturated
     is reported in the metrics). ``sensors``: what the controller measures (encoder
     quantisation, noise); ``None`` is the true state. ``joints``: the joints to drive, the
-    others locked (``None``: the catalogue's choice, see :mod:`fxst.catalog`).
+    others locked (``None``: the catalogue's choice, see :mod:`fxst.robots.catalog`).
 
     The plant's own parts (``docs/plants.md``; the controller's nominal model knows none of them,
     except the friction with ``nominal_friction``): ``friction`` a spec of
-    :func:`fxst.joint_friction.friction_from_spec` (``none``, ``urdf``, ``urdf*K``, ``B,F``,
+    :func:`fxst.plants.joint_friction.friction_from_spec` (``none``, ``urdf``, ``urdf*K``, ``B,F``,
     ``gaz2019``) with
     the Coulomb smoothing velocity ``friction_v_smooth_rad_s``; ``armature`` (``none``, or
     kg·m² for every joint or one per joint joined by ``/``); ``payload``
-    (:class:`fxst.payload.Payload`); the actuator's ``actuator_delay_ticks`` (whole control
+    (:class:`fxst.plants.payload.Payload`); the actuator's ``actuator_delay_ticks`` (whole control
     ticks) and ``actuator_bandwidth_hz`` (a first-order lag, ``None``: none); ``torque_noise``
-    (:class:`fxst.actuator.TorqueNoise`: multiplicative and additive white noise on the applied
-    torque, ``None``: none); ``plant``, one of :data:`PLANTS`; ``plant_urdf``: the plant's
+    (:class:`fxst.plants.actuator.TorqueNoise`: multiplicative and additive white noise on the
+    applied torque, ``None``: none); ``plant``, one of :data:`PLANTS`; ``plant_urdf``: the plant's
     inertials (and ``<dynamics>``) from a second URDF of the same kinematic tree, a path or a
-    plant shipped in ``robots/`` (``panda_identified``; :mod:`fxst.plant_urdf`), ``None``: the
-    robot's URDF.
+    plant shipped in ``robots/`` (``panda_identified``; :mod:`fxst.plants.plant_urdf`), ``None``:
+    the robot's URDF.
     """
 
     robot: str = "two_link"
@@ -164,11 +164,11 @@ class Scenario:
 def robot_defaults(robot: Robot) -> dict[str, Any]:
     """Default ``x0, v0, reference, perturbation, disturbance`` for a robot.
 
-    ``two_link``: the paper's section 5.1. Any other arm (:mod:`fxst.joint_limits`): per-joint
-    sinusoids around the home configuration (the SRDF posture, else mid-range), amplitude and
-    frequency inside the URDF's position and velocity limits; ``x0`` 0.2 rad (0.01 m) off the
+    ``two_link``: the paper's section 5.1. Any other arm (:mod:`fxst.robots.joint_limits`):
+    per-joint sinusoids around the home configuration (the SRDF posture, else mid-range), amplitude
+    and frequency inside the URDF's position and velocity limits; ``x0`` 0.2 rad (0.01 m) off the
     reference, ``v0 = 0``; every link's mass and inertia ×(1 + 0.05 sin t)
-    (:func:`fxst.perturbation.sinusoidal`); no disturbance.
+    (:func:`fxst.plants.perturbation.sinusoidal`); no disturbance.
     """
     if robot.name == "two_link" and robot.nv == 2:
         return {"x0": (1.5, 0.2), "v0": (0.1, 0.1), "reference": section51(),
@@ -272,8 +272,9 @@ def resolve(scenario: Scenario, robot: Robot | None = None, *, check_record: boo
     """Load the robot, fill in defaults and check every value, once.
 
     ``check_record``: also refuse a ``record_every`` whose trajectory cannot fit in memory
-    (:func:`fxst.recorder.check_memory`), for a single run that records it (:func:`fxst.simulate`,
-    ``fxst run``); batches record per their own setting, which the engine checks.
+    (:func:`fxst.loop.recorder.check_memory`), for a single run that records it
+    (:func:`fxst.simulate`, ``fxst run``); batches record per their own setting, which the engine
+    checks.
 
     Raises:
         ScenarioError (or RobotError / ControllerError, all :class:`fxst.errors.FxstError`):
@@ -320,12 +321,12 @@ def resolve(scenario: Scenario, robot: Robot | None = None, *, check_record: boo
 
 def _check_plant_parts(s: Scenario, robot: Robot, plant_model: pin.Model) -> None:
     """ScenarioError (MissingExtraError for MuJoCo) on a plant part that cannot be used."""
-    from fxst.actuator import FirstOrderLag, TransportDelay
+    from fxst.plants.actuator import FirstOrderLag, TransportDelay
 
     if s.plant not in PLANTS:
         raise ScenarioError(f"unknown plant {s.plant!r}; accepted: {', '.join(PLANTS)}")
     if s.plant != "pinocchio":
-        from fxst.mujoco_plant import check_compiles, import_mujoco
+        from fxst.plants.mujoco_plant import check_compiles, import_mujoco
 
         import_mujoco()
         check_compiles(robot)

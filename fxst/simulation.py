@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.engine import run_batch
-from fxst.metrics import Metrics
-from fxst.robot import Robot
+from fxst.loop.engine import run_batch
+from fxst.measures.metrics import Metrics
+from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 
 __all__ = ["Trajectory", "RunResult", "simulate"]

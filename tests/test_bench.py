@@ -21,9 +21,9 @@ import pandas as pd
 import pytest
 
 from fxst.bench import load_suite, run_bench
-from fxst.bench.scores import cvar, iqm, margin
-from fxst.bench.store import read_bench_runs
-from fxst.bench.suite import BenchError, plan_tasks
+from fxst.bench.runs.store import read_bench_runs
+from fxst.bench.tasks.suite import BenchError, plan_tasks
+from fxst.bench.verdict.scores import cvar, iqm, margin
 from fxst.cli import main
 
 TINY = Path(__file__).parent / "data" / "bench_tiny_suite.toml"
@@ -394,7 +394,7 @@ def test_leaderboard_html_renders_offline(bench_dir):
 def test_sections_added_by_providers(tmp_path, bench_dir):
     """Another part of fxst (the robustness ladders) adds a section: its Markdown in the .md
     and rendered in the .html, its data under ``sections`` in leaderboard.json."""
-    from fxst.bench.leaderboard import BoardSection, write_leaderboard
+    from fxst.bench.board.leaderboard import BoardSection, write_leaderboard
 
     seen = []
 
@@ -415,7 +415,7 @@ def test_condition_switches_on_when_its_field_exists(tmp_path):
     """A condition whose required field exists runs, with its ``scenario`` table applied (the
     mechanism by which payload / friction / delay / plant switch on when their fields land)."""
     from fxst import load_robot
-    from fxst.bench.suite import task_scenarios
+    from fxst.bench.tasks.suite import task_scenarios
 
     text = TINY.read_text().replace(
         'requires = "joint_backlash_rad"\nscenario = { joint_backlash_rad = 0.01 }',
@@ -434,10 +434,10 @@ def test_condition_switches_on_when_its_field_exists(tmp_path):
 
 
 def test_run_scores_come_from_the_metric_path():
-    """e(t) = (e^{−t}, 0) through fxst.metrics: IAE = 1 − e^{−T}, ISE = (1 − e^{−2T})/2,
+    """e(t) = (e^{−t}, 0) through fxst.measures.metrics: IAE = 1 − e^{−T}, ISE = (1 − e^{−2T})/2,
     ITAE = 1 − (1 + T)e^{−T}; the scores are those metrics."""
-    from fxst.bench.scores import run_scores
-    from fxst.metrics import compute_metrics
+    from fxst.bench.verdict.scores import run_scores
+    from fxst.measures.metrics import compute_metrics
 
     T = 10.0
     t = np.linspace(0.0, T, 20001)

@@ -13,9 +13,9 @@ import pytest
 
 from fxst import load_robot
 from fxst.bench import load_suite, run_bench
-from fxst.bench.runner import row_failure_kind, velocity_violation_s
-from fxst.bench.store import BenchDir, read_bench_runs
-from fxst.bench.suite import (
+from fxst.bench.runs.runner import row_failure_kind, velocity_violation_s
+from fxst.bench.runs.store import BenchDir, read_bench_runs
+from fxst.bench.tasks.suite import (
     BenchError,
     check_limits,
     plan_tasks,
@@ -24,7 +24,7 @@ from fxst.bench.suite import (
     task_scenarios,
 )
 from fxst.cli import main
-from fxst.metrics import Metrics
+from fxst.measures.metrics import Metrics
 
 TINY = Path(__file__).parent / "data" / "bench_tiny_suite.toml"
 SUITE_ROBOTS = ("two_link", "ur5", "panda", "kinova", "xarm7", "so101")
@@ -85,10 +85,10 @@ def test_quick_states_are_full_ones_of_two_plant_draws_and_plants_vary_per_draw(
 
 
 def test_suite_hash_covers_the_scoring_version(monkeypatch):
-    import fxst.bench.version
+    import fxst.bench.tasks.version
 
     before = load_suite(TINY).hash
-    monkeypatch.setattr(fxst.bench.version, "SCORING_VERSION", "test")
+    monkeypatch.setattr(fxst.bench.tasks.version, "SCORING_VERSION", "test")
     assert load_suite(TINY).hash != before
 
 
@@ -217,7 +217,7 @@ def test_resume_refuses_another_seed_and_other_versions(tiny_dir, tmp_path, caps
 def test_compare_warns_on_versions_and_adds_the_source(tiny_dir, tmp_path, capsys):
     import shutil
 
-    from fxst.bench.store import read_bench_folders
+    from fxst.bench.runs.store import read_bench_folders
 
     other = tmp_path / "other"
     shutil.copytree(tiny_dir, other)
@@ -284,7 +284,7 @@ def test_quick_rows_are_the_full_rows_first_states(tmp_path):
 def test_a_full_only_condition_is_left_out_of_the_quick_mode():
     """``quick = false`` (the shipped ``mujoco`` condition): the quick tasks are a subset of the
     full ones, without that condition's."""
-    from fxst.bench.suite import load_suite, plan_tasks
+    from fxst.bench.tasks.suite import load_suite, plan_tasks
 
     suite = load_suite()
     quick, _ = plan_tasks(suite, quick=True)

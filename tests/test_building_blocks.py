@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from fxst import Scenario, simulate
-from fxst.disturbance import Disturbance, DisturbanceTerm
-from fxst.disturbance import table1 as table1_disturbance
-from fxst.metrics import convergence_time
-from fxst.perturbation import NO_PERTURBATION, PerturbedModel, table1
+from fxst.blocks.sliding import lemma3_bound, psi, simulate_surface, sliding_surface
+from fxst.blocks.super_twisting import GeneralizedSuperTwisting
+from fxst.measures.metrics import convergence_time
+from fxst.plants.disturbance import Disturbance, DisturbanceTerm
+from fxst.plants.disturbance import table1 as table1_disturbance
+from fxst.plants.perturbation import NO_PERTURBATION, PerturbedModel, table1
+from fxst.plants.schedule import Sinusoid
 from fxst.reference import Reference, section51
-from fxst.schedule import Sinusoid
-from fxst.sliding import lemma3_bound, psi, simulate_surface, sliding_surface
-from fxst.super_twisting import GeneralizedSuperTwisting
 
 
 def test_surface_fixed_time_below_lemma3_bound():

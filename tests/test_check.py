@@ -7,11 +7,11 @@ import sys
 
 import pytest
 
-from fxst.catalog import load_robot
 from fxst.cli import main
 from fxst.errors import RobotError
-from fxst.robot import robots_dir
-from fxst.urdf_check import check_urdf
+from fxst.robots.catalog import load_robot
+from fxst.robots.robot import robots_dir
+from fxst.robots.urdf_check import check_urdf
 
 TWO_LINK = robots_dir() / "two_link" / "two_link.urdf"
 
@@ -146,7 +146,7 @@ def test_not_a_urdf_is_exit_2_one_line(tmp_path, capsys, content, needle):
 
 
 def test_import_fxst_does_not_import_yourdfpy():
-    code = "import sys, fxst, fxst.urdf_check, fxst.cli; print('yourdfpy' in sys.modules)"
+    code = "import sys, fxst, fxst.robots.urdf_check, fxst.cli; print('yourdfpy' in sys.modules)"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
     assert proc.stdout.strip() == "False"

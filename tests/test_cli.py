@@ -346,12 +346,12 @@ def test_json_output_is_the_metrics_document(capsys):
 def test_one_run_loads_the_robot_once_and_resolves_once(monkeypatch, capsys):
     """`fxst run` validates once: one robot load, one resolve, whatever options need the
     robot before resolving (--perturbation, --no-disturbance)."""
-    import fxst.catalog
     import fxst.cli.run
+    import fxst.robots.catalog
     import fxst.scenario
 
     calls = {"load": 0, "resolve": 0}
-    load, resolve = fxst.catalog.load, fxst.scenario.resolve
+    load, resolve = fxst.robots.catalog.load, fxst.scenario.resolve
 
     def counted_load(*a, **k):
         calls["load"] += 1
@@ -361,7 +361,7 @@ def test_one_run_loads_the_robot_once_and_resolves_once(monkeypatch, capsys):
         calls["resolve"] += 1
         return resolve(*a, **k)
 
-    monkeypatch.setattr(fxst.catalog, "load", counted_load)
+    monkeypatch.setattr(fxst.robots.catalog, "load", counted_load)
     monkeypatch.setattr(fxst.cli.run, "resolve", counted_resolve)
     monkeypatch.setattr("fxst.simulation.resolve", counted_resolve)
     assert main(["run", "--duration", "0.01", "--perturbation", "table1",
@@ -489,7 +489,7 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
 
 
 def test_check_takes_a_robot_name(capsys, monkeypatch, tmp_path):
-    from fxst.robot import robots_dir
+    from fxst.robots.robot import robots_dir
 
     monkeypatch.chdir(tmp_path)  # not a checkout: robots/ is not here
     assert main(["check", "two_link"]) == 0
@@ -531,9 +531,9 @@ def test_run_clips_at_urdf_limits_by_default_and_says_so(tmp_path, capsys):
 
 def test_paper_arm_keeps_the_unlimited_regime_and_python_defaults_do_not_move(capsys):
     from fxst import Scenario
-    from fxst.catalog import load_robot
     from fxst.cli.run import saturates_by_default
-    from fxst.robot import robots_dir
+    from fxst.robots.catalog import load_robot
+    from fxst.robots.robot import robots_dir
 
     code, out, _ = run_cli(capsys, "run", "--duration", "0.01")
     assert code == 0
@@ -575,15 +575,15 @@ def test_run_with_a_mujoco_plant_says_so(capsys):
 
 
 def test_default_saturation_loads_the_robot_once(monkeypatch, capsys):
-    import fxst.catalog
+    import fxst.robots.catalog
 
     calls = {"load": 0}
-    load = fxst.catalog.load
+    load = fxst.robots.catalog.load
 
     def counted_load(*a, **k):
         calls["load"] += 1
         return load(*a, **k)
 
-    monkeypatch.setattr(fxst.catalog, "load", counted_load)
+    monkeypatch.setattr(fxst.robots.catalog, "load", counted_load)
     assert main(["run", "--robot", "ur5", "--duration", "0.01"]) == 0
     assert calls["load"] == 1 and "torque: clipped" in capsys.readouterr().out

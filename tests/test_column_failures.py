@@ -14,15 +14,15 @@ import pytest
 from fxst import Scenario, simulate
 from fxst.cli import main
 from fxst.controllers.base import ControlOutput
-from fxst.disturbance import zero
-from fxst.engine import run_batch
 from fxst.errors import ScenarioError
-from fxst.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
-from fxst.metrics import compute_metrics
-from fxst.perturbation import NO_PERTURBATION
-from fxst.running_metrics import RunningMetrics
+from fxst.loop.engine import run_batch
+from fxst.loop.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
+from fxst.measures.metrics import compute_metrics
+from fxst.measures.running_metrics import RunningMetrics
+from fxst.plants.disturbance import zero
+from fxst.plants.perturbation import NO_PERTURBATION
+from fxst.plants.sensors import Sensor, SensorModel
 from fxst.scenario import resolve
-from fxst.sensors import Sensor, SensorModel
 
 #: initial states; the runs that start with q1 > 1 rad (columns 0 and 3) are the "bad" ones
 X0 = np.array([(1.5, 0.2), (-1.0, 2.0), (0.3, -2.4), (1.2, 0.5), (-2.0, -2.5), (0.9, 0.1)]).T
@@ -150,10 +150,10 @@ def _boom(*args, **kwargs):
 def test_an_error_of_fxst_itself_propagates(two_link, monkeypatch, part):
     """Only the controller's own calls are guarded: the sensor, the plant, the actuator, the
     recorder and the ABA of the recorded η raise through (not a failed run)."""
-    import fxst.dynamics
-    import fxst.engine
-    import fxst.recorder
-    from fxst.actuator import Actuator
+    import fxst.loop.engine
+    import fxst.loop.recorder
+    import fxst.robots.dynamics
+    from fxst.plants.actuator import Actuator
 
     s = Scenario(duration_s=0.01, controller="pid",
                  sensors=SensorModel(q_noise_rad=1e-4, seed=1), actuator_delay_ticks=1)
@@ -162,11 +162,11 @@ def test_an_error_of_fxst_itself_propagates(two_link, monkeypatch, part):
     elif part == "actuator":
         monkeypatch.setattr(Actuator, "__call__", _boom)
     elif part == "recorder":
-        monkeypatch.setattr(fxst.recorder.Recorder, "record", _boom)
+        monkeypatch.setattr(fxst.loop.recorder.Recorder, "record", _boom)
     elif part == "dynamics":  # pid never calls its model: the loop's η does
-        monkeypatch.setattr(fxst.dynamics.Dynamics, "aba", _boom)
+        monkeypatch.setattr(fxst.robots.dynamics.Dynamics, "aba", _boom)
     else:
-        make = fxst.engine._plant
+        make = fxst.loop.engine._plant
 
         class BrokenPlant:
             def __init__(self, plant):
@@ -178,7 +178,7 @@ def test_an_error_of_fxst_itself_propagates(two_link, monkeypatch, part):
             def advance(self, *args):
                 raise Boom("a bug in fxst")
 
-        monkeypatch.setattr(fxst.engine, "_plant", lambda *a, **k: BrokenPlant(make(*a, **k)))
+        monkeypatch.setattr(fxst.loop.engine, "_plant", lambda *a, **k: BrokenPlant(make(*a, **k)))
     with pytest.raises(Boom, match="a bug in fxst"):
         simulate(s, two_link)
 

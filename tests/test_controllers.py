@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from fxst import Scenario, load_robot, simulate
+from fxst.blocks.sliding import sig
 from fxst.controllers import (
     CTC,
     NTSMC,
@@ -27,9 +28,8 @@ from fxst.controllers import (
     gain_ranges,
     get_controller,
 )
-from fxst.disturbance import zero as zero_disturbance
-from fxst.perturbation import NO_PERTURBATION
-from fxst.sliding import sig
+from fxst.plants.disturbance import zero as zero_disturbance
+from fxst.plants.perturbation import NO_PERTURBATION
 
 PAPER_S, UR5_S = 2.5, 2.0
 
@@ -173,7 +173,7 @@ def test_deterministic(name, arm):
 def test_laws_match_their_equations(arm):
     """One control tick of each baseline against its docstring's equation (rnea by Pinocchio
     on the nominal model; the rest written out here)."""
-    from fxst.dynamics import Dynamics
+    from fxst.robots.dynamics import Dynamics
 
     nominal = Dynamics(arm.model)
     rng = np.random.default_rng(0)

@@ -16,10 +16,10 @@ import pytest
 
 from fxst import Scenario, simulate
 from fxst.controllers.base import ControlOutput
-from fxst.dynamics import PoolDynamics
-from fxst.engine import run_batch
-from fxst.metrics import Metrics, compute_metrics
-from fxst.running_metrics import RunningMetrics
+from fxst.loop.engine import run_batch
+from fxst.measures.metrics import Metrics, compute_metrics
+from fxst.measures.running_metrics import RunningMetrics
+from fxst.robots.dynamics import PoolDynamics
 from fxst.scenario import resolve
 from fxst.sweep.batch import simulate_batch
 

@@ -11,9 +11,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from fxst.catalog import load_robot
-from fxst.disturbance import zero
-from fxst.engine import run_batch
 from fxst.errors import ScenarioError
 from fxst.families import ee_figures as ee
 from fxst.families.cartesian_path import CartesianPath, JointSpline, path_reference
@@ -28,9 +25,12 @@ from fxst.families.point_to_point import (
 from fxst.families.push import Push, PushTorque
 from fxst.families.registry import family_changes, family_task, reference_from_dict
 from fxst.families.speed import at_speed
-from fxst.payload import Payload, end_effector_frame
-from fxst.perturbation import from_spec
+from fxst.loop.engine import run_batch
+from fxst.plants.disturbance import zero
+from fxst.plants.payload import Payload, end_effector_frame
+from fxst.plants.perturbation import from_spec
 from fxst.reference import Reference
+from fxst.robots.catalog import load_robot
 from fxst.scenario import Scenario, resolve, robot_defaults
 from fxst.simulation import simulate
 
@@ -325,14 +325,14 @@ def test_figure_columns_named_with_units():
 def _suite_without_families(tmp_path):
     from importlib import resources
 
-    text = resources.files("fxst.bench").joinpath("suite.toml").read_text(encoding="utf-8")
+    text = resources.files("fxst.bench.tasks").joinpath("suite.toml").read_text(encoding="utf-8")
     path = tmp_path / "no_families.toml"
     path.write_text(text.split("\n[[families]]")[0].rsplit("\n# Task families", 1)[0] + "\n")
     return path
 
 
 def test_suite_family_tasks_and_unchanged_tracking(tmp_path, ur5):
-    from fxst.bench.suite import load_suite, plan_tasks, task_scenarios
+    from fxst.bench.tasks.suite import load_suite, plan_tasks, task_scenarios
 
     suite = load_suite()
     plain = load_suite(_suite_without_families(tmp_path))
@@ -363,7 +363,7 @@ def test_suite_family_tasks_and_unchanged_tracking(tmp_path, ur5):
 
 
 def test_bench_family_filter_and_errors(tmp_path):
-    from fxst.bench.suite import BenchError, load_suite, plan_tasks
+    from fxst.bench.tasks.suite import BenchError, load_suite, plan_tasks
 
     suite = load_suite()
     tasks, _ = plan_tasks(suite, quick=True, families=("push", "cartesian_path"))
@@ -399,8 +399,8 @@ def test_cli_bad_family_is_one_line_exit_2():
 # --- the board per family -------------------------------------------------------------------
 
 def test_family_scores_by_hand():
-    from fxst.bench.aggregate import BootstrapScores
-    from fxst.bench.families_board import family_scores, pose_accuracy_rows, task_families
+    from fxst.bench.board.families import family_scores, pose_accuracy_rows, task_families
+    from fxst.bench.verdict.aggregate import BootstrapScores
 
     # 2 entries x 3 tasks (two tracking, one point_to_point), 4 bootstrap samples
     task = np.array([[1.0, 3.0, -2.0], [0.0, 0.5, 4.0]])
@@ -435,9 +435,9 @@ def test_family_scores_by_hand():
 def test_bench_family_rows_and_replay(tmp_path):
     """A bench of two family tasks: its rows carry the family and its figures (the tracking
     figures NaN), a row replays bit for bit, and its figures are those of the run alone."""
-    from fxst.bench.replay import replay
-    from fxst.bench.runner import record_every, run_bench
-    from fxst.bench.store import read_bench_runs
+    from fxst.bench.runs.replay import replay
+    from fxst.bench.runs.runner import record_every, run_bench
+    from fxst.bench.runs.store import read_bench_runs
 
     out = run_bench(tmp_path / "b", controllers=["ctc"], quick=True,
                     tasks=["two_link/push", "two_link/line", "two_link/nominal"], workers=1,

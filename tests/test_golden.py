@@ -5,8 +5,8 @@ the applied torques only (ticks ``0 … K−1``, energy the exact ``Σ u_k² T_c
 torque); every other number of it is the first freeze's, unchanged.
 
 The frozen numbers were made on one machine; this test must pass on any. So each quantity is
-compared by the rule of its kind in :mod:`fxst.tolerance` (failures exactly, convergence times
-to 2 ticks, errors to 1e-8 rad + 1e-4 relative, peak torques to 1e-6, error integrals to 1e-5
+compared by the rule of its kind in :mod:`fxst.measures.tolerance` (failures exactly, convergence
+times to 2 ticks, errors to 1e-8 rad + 1e-4 relative, peak torques to 1e-6, error integrals to 1e-5
 and torque integrals to 2e-2 of the run's total over joints, final positions to 1e-6 rad and
 velocities to 1e-3 rad/s). Why these bounds: a perturbation of rounding size moves the numbers
 of these very cases by (measured on the project's x86-64 machine, pin 4.1.0, numpy 2.4.6), as
@@ -46,7 +46,7 @@ from pathlib import Path
 
 import pytest
 
-from fxst.tolerance import compare
+from fxst.measures.tolerance import compare
 
 GOLDEN = Path(__file__).parent / "golden"
 sys.path.insert(0, str(GOLDEN))

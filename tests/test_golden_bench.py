@@ -1,7 +1,7 @@
 """A small bench's rows against ``tests/golden/bench_tiny.json``, frozen before fxst's modules
 became packages (``tests/golden/make_bench_golden.py``): the same runs, failures and kinds, and
-each frozen number within the rule of its kind (:mod:`fxst.tolerance`; per-joint numbers as one
-sequence, scaled by the run's total over joints), so the test holds on any machine."""
+each frozen number within the rule of its kind (:mod:`fxst.measures.tolerance`; per-joint numbers as
+one sequence, scaled by the run's total over joints), so the test holds on any machine."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from fxst.tolerance import DIFFERENT, compare
+from fxst.measures.tolerance import DIFFERENT, compare
 
 GOLDEN = Path(__file__).parent / "golden"
 sys.path.insert(0, str(GOLDEN))

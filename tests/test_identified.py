@@ -17,10 +17,12 @@ import pinocchio as pin
 import pytest
 
 from fxst import load_robot
-from fxst.bench.suite import BenchError, load_suite, plan_tasks
+from fxst.bench.tasks.suite import BenchError, load_suite, plan_tasks
 from fxst.cli import main
 from fxst.errors import ScenarioError
-from fxst.identified import (
+from fxst.plants.joint_friction import JointFriction, friction_from_spec
+from fxst.plants.plant_urdf import check_same_tree, load_plant_model, plant_urdf_path
+from fxst.robots.identified import (
     GAZ2019_COM_M,
     GAZ2019_INERTIA_KGM2,
     GAZ2019_MASS_KG,
@@ -29,8 +31,6 @@ from fxst.identified import (
     gaz2019_friction_Nm,
     identified_panda_urdf,
 )
-from fxst.joint_friction import JointFriction, friction_from_spec
-from fxst.plant_urdf import check_same_tree, load_plant_model, plant_urdf_path
 from fxst.scenario import Scenario, resolve
 from fxst.simulation import simulate
 
@@ -274,7 +274,7 @@ def test_the_identified_condition_is_panda_only_and_full_mode_only(tmp_path):
     assert not [t for t in quick if t.condition == "identified"]
     cond = suite.condition("identified")
     assert cond.robots == ("panda",) and not cond.quick
-    text = (Path(__file__).parents[1] / "fxst" / "bench" / "suite.toml").read_text()
+    text = (Path(__file__).parents[1] / "fxst" / "bench" / "tasks" / "suite.toml").read_text()
     bad = tmp_path / "suite.toml"
     bad.write_text(text.replace('robots = ["panda"]', 'robots = ["pand"]'))
     with pytest.raises(BenchError, match="'pand', not a suite robot"):
@@ -287,7 +287,7 @@ def test_the_identified_condition_is_panda_only_and_full_mode_only(tmp_path):
 def test_the_suite_hash_covers_the_plant_urdf_file(tmp_path):
     """The same suite file naming the same plant path hashes differently once the plant file
     is edited (link 7 heavier), and the same again once it is restored."""
-    text = (Path(__file__).parents[1] / "fxst" / "bench" / "suite.toml").read_text()
+    text = (Path(__file__).parents[1] / "fxst" / "bench" / "tasks" / "suite.toml").read_text()
     shipped = plant_urdf_path("panda_identified").read_text()
     plant = tmp_path / "plant.urdf"
     suite = tmp_path / "suite.toml"

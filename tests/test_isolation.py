@@ -25,9 +25,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fxst.bench.store import read_bench_runs
-from fxst.engine import run_batch
-from fxst.failures import CONTROLLER_ERROR, CRASHED, ControllerRefusal
+from fxst.bench.runs.store import read_bench_runs
+from fxst.loop.engine import run_batch
+from fxst.loop.failures import CONTROLLER_ERROR, CRASHED, ControllerRefusal
 from fxst.scenario import Scenario, resolve
 from fxst.sweep import SweepSpec, read_runs, run_sweep
 from fxst.sweep.execute import isolated, simulate_chunk

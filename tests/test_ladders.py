@@ -1,6 +1,6 @@
 """Robustness ladders: the suite's ``[ladders]`` table → unscored rung tasks → per-rung
-scenarios (fxst.bench.ladders), their aggregation (fxst.bench.robustness) on rows whose answer
-is known, and a tiny bench end to end."""
+scenarios (fxst.bench.tasks.ladders), their aggregation (fxst.bench.board.robustness) on rows whose
+answer is known, and a tiny bench end to end."""
 
 from __future__ import annotations
 
@@ -12,8 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fxst.bench.ladders import LadderError, apply_rung, ladder_columns, ladder_tasks
-from fxst.bench.robustness import (
+from fxst.bench.board.robustness import (
     ladder_scores,
     robustness_figure,
     robustness_json,
@@ -21,8 +20,9 @@ from fxst.bench.robustness import (
     rung_stats,
     wilson_interval,
 )
-from fxst.bench.scores import iqm
-from fxst.bench.suite import load_suite, plan_tasks, task_scenarios
+from fxst.bench.tasks.ladders import LadderError, apply_rung, ladder_columns, ladder_tasks
+from fxst.bench.tasks.suite import load_suite, plan_tasks, task_scenarios
+from fxst.bench.verdict.scores import iqm
 
 DATA = Path(__file__).parent / "data"
 LADDERS = DATA / "bench_ladders_suite.toml"
@@ -153,7 +153,7 @@ def test_pass_rate_comes_from_the_suite_whatever_the_seed(tmp_path):
     falls back to the default."""
     from types import SimpleNamespace
 
-    from fxst.bench.robustness import leaderboard_section, suite_pass_rate
+    from fxst.bench.board.robustness import leaderboard_section, suite_pass_rate
 
     path = tmp_path / "s.toml"
     path.write_text(LADDERS.read_text().replace("pass_rate = 0.75", "pass_rate = 0.5"))
@@ -182,7 +182,7 @@ def test_robot_glob_selects_the_robots_ladder_rungs():
     ids = [t.task_id for t in plan_tasks(suite, quick=True,
                                          only=("two_link/ladder:payload@*",))[0]]
     assert ids == ["two_link/ladder:payload@0.5", "two_link/ladder:payload@5"]
-    from fxst.bench.suite import BenchError
+    from fxst.bench.tasks.suite import BenchError
 
     with pytest.raises(BenchError, match="unknown task 'ur5/\\*'"):
         plan_tasks(suite, quick=True, only=("ur5/*",))
@@ -225,7 +225,7 @@ def test_shipped_ladders_per_robot_and_run_budget():
 
 def test_rung_scenarios_per_kind():
     from fxst import load_robot
-    from fxst.actuator import TorqueNoise
+    from fxst.plants.actuator import TorqueNoise
     from fxst.scenario import resolve
 
     suite = load_suite()
@@ -336,9 +336,9 @@ def test_cli_bad_ladder_is_exit_2(tmp_path, capsys):
 # --- end to end -------------------------------------------------------------------------------
 
 def test_tiny_bench_writes_ladder_rows_and_the_section(tmp_path):
-    from fxst.bench.replay import replay
-    from fxst.bench.runner import run_bench
-    from fxst.bench.store import read_bench_runs
+    from fxst.bench.runs.replay import replay
+    from fxst.bench.runs.runner import run_bench
+    from fxst.bench.runs.store import read_bench_runs
 
     out = tmp_path / "b"
     res = run_bench(out, controllers=["ctc"], suite=LADDERS, quick=True, workers=1,
@@ -379,7 +379,7 @@ def test_tiny_bench_writes_ladder_rows_and_the_section(tmp_path):
 def test_bench_with_another_seed_keeps_the_suites_pass_rate(tmp_path):
     """End to end: a bench of a suite with pass_rate 0.5 run with --seed 3 (its hash is not the
     file's own): leaderboard.json's ladders use 0.5, not the 0.75 default."""
-    from fxst.bench.runner import run_bench
+    from fxst.bench.runs.runner import run_bench
 
     path = tmp_path / "s.toml"
     path.write_text(LADDERS.read_text().replace("pass_rate = 0.75", "pass_rate = 0.5"))

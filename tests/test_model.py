@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from fxst.dynamics import Dynamics
-from fxst.robot import robots_dir
+from fxst.robots.dynamics import Dynamics
+from fxst.robots.robot import robots_dir
 
 M1, M2, L1, LC1, LC2, I1, I2, G = 10.0, 5.0, 1.0, 0.5, 0.25, 0.83, 0.83, 9.81
 

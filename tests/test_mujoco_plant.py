@@ -9,14 +9,14 @@ import pinocchio as pin
 import pytest
 
 from fxst import load_robot
-from fxst.dynamics import Dynamics
 from fxst.errors import MissingExtraError, RobotError
-from fxst.joint_friction import with_armature
-from fxst.payload import Payload
-from fxst.perturbation import PerturbedModel, seeded_random
+from fxst.plants.joint_friction import with_armature
+from fxst.plants.payload import Payload
+from fxst.plants.perturbation import PerturbedModel, seeded_random
+from fxst.robots.dynamics import Dynamics
 
 pytest.importorskip("mujoco")
-from fxst.mujoco_plant import MujocoModel  # noqa: E402
+from fxst.plants.mujoco_plant import MujocoModel  # noqa: E402
 
 SPINNER = """<?xml version="1.0"?>
 <robot name="spinner">

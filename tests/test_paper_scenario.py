@@ -96,7 +96,7 @@ def test_saturation_clips_and_is_reported(two_link):
     limit = 2000.0
     model = two_link.model.copy()
     model.effortLimit[:] = limit
-    from fxst.robot import Robot
+    from fxst.robots.robot import Robot
 
     robot = Robot("two_link", two_link.urdf_path, model, two_link.package_dirs)
     r = simulate(Scenario(duration_s=1.0, saturate=True), robot)

@@ -11,12 +11,12 @@ import pinocchio as pin
 import pytest
 
 from fxst import Scenario, load_robot
-from fxst.clock import Clock
-from fxst.disturbance import zero
 from fxst.errors import ScenarioError
-from fxst.joint_friction import JointFriction, check_rk4_step, friction_rate_s_inv
-from fxst.payload import Payload, ScheduledInertials
-from fxst.perturbation import NO_PERTURBATION, PerturbedModel, constant, sinusoidal, table1
+from fxst.loop.clock import Clock
+from fxst.plants.disturbance import zero
+from fxst.plants.joint_friction import JointFriction, check_rk4_step, friction_rate_s_inv
+from fxst.plants.payload import Payload, ScheduledInertials
+from fxst.plants.perturbation import NO_PERTURBATION, PerturbedModel, constant, sinusoidal, table1
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_a_nan_or_huge_torque_fails_its_column_under_mujoco_native(bad, tmp_path
     (MuJoCo would reset its data to qpos0 and go on: the run scored "ok"); the other column of
     the batch is untouched."""
     pytest.importorskip("mujoco")
-    from fxst.engine import run_batch
+    from fxst.loop.engine import run_batch
     from fxst.scenario import resolve
 
     monkeypatch.chdir(tmp_path)  # MuJoCo's warning goes to ./MUJOCO_LOG.TXT
@@ -89,7 +89,7 @@ def test_mujoco_step_returns_nan_for_a_bad_column_and_resets_it(two_link, tmp_pa
                                                                 monkeypatch):
     pytest.importorskip("mujoco")
     monkeypatch.chdir(tmp_path)
-    from fxst.mujoco_plant import MujocoModel
+    from fxst.plants.mujoco_plant import MujocoModel
 
     mm = MujocoModel(two_link, timestep_s=1e-4)
     q = np.array([[0.3, 0.3], [0.2, 0.2]])
@@ -124,12 +124,12 @@ def test_a_friction_run_alone_equals_its_column_in_a_batch_bit_for_bit(two_link)
 def test_the_plants_apply_one_friction_law(two_link):
     """The single-run closure, the serial and the pool backend give the same bits for the
     same columns (the applied torque ``τ + d + τ_f`` computed by one expression)."""
-    from fxst.disturbance import Disturbance
-    from fxst.plant import PinocchioPlant
+    from fxst.plants.disturbance import Disturbance
+    from fxst.plants.plant import PinocchioPlant
 
     clock = Clock(1e-4, 10, 10)
     fr = JointFriction.of(5.0, 2.0, 2, v_smooth_rad_s=0.05)
-    from fxst.disturbance import table1 as table1_disturbance
+    from fxst.plants.disturbance import table1 as table1_disturbance
 
     dist = table1_disturbance()
     rng = np.random.default_rng(3)
@@ -155,7 +155,7 @@ def test_changed_mujoco_inertials_equal_a_model_compiled_with_them(two_link):
     constraint) and a native step with friction loss are those of a model MuJoCo compiled with
     the inertials."""
     mujoco = pytest.importorskip("mujoco")
-    from fxst.mujoco_plant import MujocoModel, urdf_for_mujoco
+    from fxst.plants.mujoco_plant import MujocoModel, urdf_for_mujoco
 
     heavy = constant(["joint1", "joint2"], 0.8)
     model = PerturbedModel(two_link.model, heavy).at(0.0)
@@ -222,7 +222,7 @@ def test_the_rk4_stiffness_check_runs_at_the_initial_states():
     """Friction that passes the check at panda's home is too stiff for RK4 at a run's real
     initial state (where ``M(q)`` is lighter: rate x1.46): refused before it diverges, alone
     or as one column of a batch."""
-    from fxst.engine import run_batch
+    from fxst.loop.engine import run_batch
     from fxst.scenario import resolve
 
     panda = load_robot("panda")
@@ -243,7 +243,7 @@ def test_the_rk4_stiffness_check_runs_at_the_initial_states():
 def test_the_rk4_stiffness_check_takes_the_lightest_perturbed_plant(two_link):
     """At home, friction that passes on the nominal model is too stiff on the plant whose
     links a perturbation makes 60 % lighter (a sinusoid at its minimum counts)."""
-    from fxst.engine import run_batch
+    from fxst.loop.engine import run_batch
     from fxst.scenario import resolve
 
     fr, spec = stiff_friction(two_link, 1e-4, 0.7)

@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 
 from fxst import load_robot
-from fxst.actuator import FirstOrderLag, TransportDelay
 from fxst.errors import ScenarioError
-from fxst.joint_friction import (
+from fxst.plants.actuator import FirstOrderLag, TransportDelay
+from fxst.plants.joint_friction import (
     JointFriction,
     armature_from_spec,
     check_rk4_step,
@@ -21,7 +21,7 @@ from fxst.joint_friction import (
     friction_rate_s_inv,
     with_armature,
 )
-from fxst.payload import Payload, PayloadModel, end_effector_frame, payload_from_spec
+from fxst.plants.payload import Payload, PayloadModel, end_effector_frame, payload_from_spec
 
 ONE_JOINT_URDF = """<?xml version="1.0"?>
 <robot name="spinner">
@@ -251,8 +251,8 @@ def test_stiff_friction_is_refused_for_rk4():
 
 def test_payload_composes_with_a_perturbation(two_link):
     """The payload joint's body is the perturbed link plus σ(t) · payload, at every time."""
-    from fxst.payload import ScheduledInertials
-    from fxst.perturbation import PerturbedModel, table1
+    from fxst.plants.payload import ScheduledInertials
+    from fxst.plants.perturbation import PerturbedModel, table1
 
     pert = table1()
     payload = Payload(2.0, "tool", (0.0, 0.1, 0.0), t0_s=0.0, t1_s=1.0)
@@ -275,8 +275,8 @@ def test_payload_composes_with_a_perturbation(two_link):
 
 
 def test_a_nominal_model_that_knows_the_friction(two_link):
-    from fxst.dynamics import Dynamics
-    from fxst.joint_friction import NominalWithFriction
+    from fxst.plants.joint_friction import NominalWithFriction
+    from fxst.robots.dynamics import Dynamics
 
     fr = JointFriction.of((0.5, 0.2), (1.0, 0.3), 2)
     plain = Dynamics(two_link.model)
@@ -312,7 +312,7 @@ class OpenLoop:
 
 def test_delay_in_the_loop_shifts_the_applied_torque_by_k_ticks():
     from fxst import Scenario
-    from fxst.engine import run_batch
+    from fxst.loop.engine import run_batch
     from fxst.scenario import resolve
 
     base = Scenario(duration_s=0.01, control_period_s=1e-3)
@@ -470,7 +470,7 @@ def test_nominal_friction_lets_computed_torque_cancel_it():
 def test_torque_noise_statistics_match_the_setting():
     """The applied − command of a constant command: multiplicative noise has std σ_m |τ|,
     additive std σ_a, both zero-mean, independent per joint and tick, shared by the columns."""
-    from fxst.actuator import TorqueNoise, TorqueNoiseStage
+    from fxst.plants.actuator import TorqueNoise, TorqueNoiseStage
 
     n_ticks, tau = 20000, np.array([[10.0, 10.0], [-4.0, -4.0]])
     for sm, sa in ((0.05, 0.0), (0.0, 0.3), (0.1, 0.2)):
@@ -488,8 +488,8 @@ def test_torque_noise_statistics_match_the_setting():
 
 def test_torque_noise_is_deterministic_and_equal_alone_or_in_a_batch(two_link):
     from fxst import Scenario, simulate
-    from fxst.actuator import TorqueNoise
-    from fxst.engine import run_batch
+    from fxst.loop.engine import run_batch
+    from fxst.plants.actuator import TorqueNoise
     from fxst.scenario import resolve
     from fxst.sweep.batch import simulate_batch
 
@@ -516,8 +516,8 @@ def test_torque_noise_is_deterministic_and_equal_alone_or_in_a_batch(two_link):
 
 def test_torque_noise_in_config_and_bad_values(two_link):
     from fxst import Scenario
-    from fxst.actuator import TorqueNoise
     from fxst.config import scenario_from_config
+    from fxst.plants.actuator import TorqueNoise
     from fxst.scenario import resolve
 
     s = resolve(Scenario(duration_s=0.01, torque_noise=TorqueNoise(0.1, 2.0, 5)),

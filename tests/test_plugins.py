@@ -17,8 +17,8 @@ import pytest
 from fxst import Scenario, load_robot, simulate
 from fxst.cli import main
 from fxst.controllers import ControllerError, controller_names, get_controller
-from fxst.disturbance import zero as zero_disturbance
-from fxst.perturbation import NO_PERTURBATION
+from fxst.plants.disturbance import zero as zero_disturbance
+from fxst.plants.perturbation import NO_PERTURBATION
 
 ROOT = Path(__file__).resolve().parents[1]
 

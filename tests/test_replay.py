@@ -10,8 +10,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from fxst.bench.replay import replay
-from fxst.bench.store import read_bench_runs
+from fxst.bench.runs.replay import replay
+from fxst.bench.runs.store import read_bench_runs
 from fxst.cli import main
 from fxst.sweep import SweepSpec, read_runs, run_sweep
 
@@ -130,7 +130,7 @@ def _total(row, base):
 def test_replay_of_a_folder_from_another_machine_is_within_tolerance(tmp_path, sweep_dir,
                                                                      capsys):
     """"Another machine" faked by moving the stored numbers of a FixTC row by known amounts:
-    each within its rule (fxst.tolerance: a torque integral by 1 % of the run's total, half
+    each within its rule (fxst.measures.tolerance: a torque integral by 1 % of the run's total, half
     the 2 % bound; an accuracy by 5e-9 rad, half the 1e-8 floor; a peak torque by 5e-7
     relative, half the 1e-6 bound) is "within tolerance" (exit 0); one torque integral moved
     by 3x its bound is "different" (exit 1). Whatever this CPU computes, the replay of the

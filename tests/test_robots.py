@@ -14,8 +14,10 @@ import pinocchio as pin
 import pytest
 
 from fxst import Scenario, load_robot, simulate
-from fxst import perturbation as pert
-from fxst.catalog import (
+from fxst.cli import main
+from fxst.plants import perturbation as pert
+from fxst.plants.perturbation import PerturbedModel
+from fxst.robots.catalog import (
     ERD_ARMS,
     NOT_ARMS,
     catalogue,
@@ -23,16 +25,14 @@ from fxst.catalog import (
     load,
     load_path,
 )
-from fxst.cli import main
-from fxst.dynamics import Dynamics
-from fxst.joint_limits import (
+from fxst.robots.dynamics import Dynamics
+from fxst.robots.joint_limits import (
     default_reference,
     reference_violations,
     tangent_limits,
     with_sinusoids,
 )
-from fxst.perturbation import PerturbedModel
-from fxst.robot import RobotError, RobotWarning, inspect_urdf
+from fxst.robots.robot import RobotError, RobotWarning, inspect_urdf
 from fxst.scenario import resolve, robot_defaults
 
 TRACKED = ("two_link", "ur5", "panda", "double_pendulum_continuous")

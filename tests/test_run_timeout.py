@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fxst.loop.timeout import RunTimeout, time_limit
 from fxst.sweep import SweepSpec, read_runs, run_sweep
-from fxst.timeout import RunTimeout, time_limit
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 120  # the subprocess is killed after this: the limit did not work

@@ -15,18 +15,18 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from fxst.bench.aggregate import (
+from fxst.bench.board.as_json import board_dict, board_json
+from fxst.bench.board.leaderboard import build_board, html_page, markdown
+from fxst.bench.board.markup import inline_html, markdown_html
+from fxst.bench.verdict.aggregate import (
     bootstrap_scores,
     leave_one_task_out,
     percentile_interval,
     resampling_units,
     unit_indices,
 )
-from fxst.bench.board_json import board_dict, board_json
-from fxst.bench.leaderboard import build_board, html_page, markdown
-from fxst.bench.markup import inline_html, markdown_html
-from fxst.bench.pairwise import holm_ranks, probability_of_improvement, rank_labels
-from fxst.bench.scores import CLIP_L, FAIL_SCORE, iqm, run_log_scores, task_score
+from fxst.bench.verdict.pairwise import holm_ranks, probability_of_improvement, rank_labels
+from fxst.bench.verdict.scores import CLIP_L, FAIL_SCORE, iqm, run_log_scores, task_score
 
 META = {"suite": "syn", "suite_version": "1", "suite_hash": "h", "mode": "quick",
         "reference_best": "ctc", "reference_worst": "pd_gravity"}
@@ -400,7 +400,7 @@ def test_reference_failing_changes_no_other_line_of_the_board():
 def test_definition_differences_name_the_field_and_both_values(tmp_path):
     """What `--compare` prints: the bench.json fields that differ, else the suite file's keys,
     else what the hash also covers, with the fxst that computed each folder."""
-    from fxst.bench.store import definition_differences
+    from fxst.bench.runs.store import definition_differences
 
     a = {"suite": "s", "seed": 1, "effort_weight": 1.0, "suite_source": "",
          "manifest": {"fxst": "0.9", "git": {"commit": "a" * 40}}}

@@ -12,20 +12,20 @@ import math
 import numpy as np
 import pytest
 
-from fxst.bench.aggregate import (
+from fxst.bench.verdict.aggregate import (
     board_score,
     bootstrap_scores,
     percentile_interval,
     suite_scores,
 )
-from fxst.bench.pairwise import (
+from fxst.bench.verdict.pairwise import (
     holm_ranks,
     holm_significant,
     pairwise_p_values,
     rank_labels,
     significantly_better,
 )
-from fxst.bench.scores import CLIP_L, FAIL_SCORE, task_score
+from fxst.bench.verdict.scores import CLIP_L, FAIL_SCORE, task_score
 
 N_TASKS = 48
 SIGMA_STATE = 0.3  # the spread of ln(cost) between the states of one plant draw

@@ -25,7 +25,7 @@ import pytest
 
 from fxst.cli import main
 from fxst.errors import MissingExtraError, OutDirError, SweepError
-from fxst.metrics import Metrics
+from fxst.measures.metrics import Metrics
 from fxst.sweep import SweepSpec, plan, read_runs
 from fxst.sweep.execute import (
     ChunkTask,
@@ -519,9 +519,9 @@ def test_bad_input_found_in_a_worker_is_its_one_line_error_not_a_worker_error():
     """The RK4 stiffness check at a run's initial state (panda, where ``M(q)`` is lighter than
     at home: the planner's check at home passes) raises its ScenarioError in the worker; the
     parent raises that error (one line: exit status 2 in the CLI), not a WorkerError."""
-    from fxst.catalog import load_robot
     from fxst.errors import ScenarioError
-    from fxst.joint_friction import JointFriction, friction_rate_s_inv
+    from fxst.plants.joint_friction import JointFriction, friction_rate_s_inv
+    from fxst.robots.catalog import load_robot
     from fxst.scenario import Scenario, resolve
 
     panda = load_robot("panda")

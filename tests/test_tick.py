@@ -7,15 +7,15 @@ import numpy as np
 import pinocchio as pin
 
 from fxst import load_robot
-from fxst.clock import Clock
-from fxst.disturbance import zero as zero_disturbance
-from fxst.dynamics import ABA_CONVENTION
-from fxst.perturbation import PerturbedModel, from_spec
-from fxst.plant import PinocchioPlant
+from fxst.loop.clock import Clock
+from fxst.plants.disturbance import zero as zero_disturbance
+from fxst.plants.perturbation import PerturbedModel, from_spec
+from fxst.plants.plant import PinocchioPlant
+from fxst.robots.dynamics import ABA_CONVENTION
 
 
 def test_saturation_clips_as_np_clip_and_counts_the_clipped_time():
-    from fxst.actuator import Saturation
+    from fxst.plants.actuator import Saturation
 
     sat = Saturation([2.0, 0.0], n_ticks=3)  # joint 2: no limit
     sat.reset(2, 3, 0.5)

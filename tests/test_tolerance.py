@@ -1,4 +1,5 @@
-"""The one rule for numbers from another machine (fxst.tolerance): exact, close, different."""
+"""The one rule for numbers from another machine (fxst.measures.tolerance): exact, close,
+different."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from fxst.tolerance import RULES, bound, compare, relative_difference, rule
+from fxst.measures.tolerance import RULES, bound, compare, relative_difference, rule
 
 
 def test_rules_by_name():

@@ -18,8 +18,8 @@ import pytest
 from fxst import Scenario, simulate
 from fxst.cli import main
 from fxst.controllers import gain_ranges, get_controller
-from fxst.cost import run_cost
 from fxst.errors import UsageError
+from fxst.measures.cost import run_cost
 from fxst.tune import Condition, EvalSet, Objective, TuneConfig, tune
 from fxst.tune.objective import effort_scales, run_costs
 from fxst.tune.sets import initial_errors
@@ -165,12 +165,12 @@ def test_heldout_set_repeats_no_training_state_or_plant():
 
 
 def test_the_default_objective_is_the_board_score():
-    """fxst tune's default objective: per run fxst.cost.run_cost (effort over the robot's effort
-    limits, the bench's weight), failures (diverged or final accuracy above the band) NaN, and
-    the study's value −board_score with each condition a task (the tuned track's and the
+    """fxst tune's default objective: per run fxst.measures.cost.run_cost (effort over the robot's
+    effort limits, the bench's weight), failures (diverged or final accuracy above the band) NaN,
+    and the study's value −board_score with each condition a task (the tuned track's and the
     board's aggregate, one definition)."""
-    from fxst.bench.aggregate import board_score
-    from fxst.bench.scores import CLIP_L
+    from fxst.bench.verdict.aggregate import board_score
+    from fxst.bench.verdict.scores import CLIP_L
 
     cfg = tiny_config(controller="pid")
     assert cfg.objective.name == "bench"

@@ -14,14 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fxst.bench import tuned as tuned_mod
-from fxst.bench.replay import replay
-from fxst.bench.runner import plan_chunks, run_bench
-from fxst.bench.store import read_bench_runs
-from fxst.bench.suite import load_suite, plan_tasks
-from fxst.catalog import load_robot
+from fxst.bench.runs import tuned as tuned_mod
+from fxst.bench.runs.replay import replay
+from fxst.bench.runs.runner import plan_chunks, run_bench
+from fxst.bench.runs.store import read_bench_runs
+from fxst.bench.tasks.suite import load_suite, plan_tasks
 from fxst.cli import main
 from fxst.errors import ControllerError
+from fxst.robots.catalog import load_robot
 
 #: a tiny suite: two_link, one random-plant task and one fixed-plant task, 4 states of 0.1 s
 SUITE = """
@@ -147,7 +147,7 @@ def _plan(suite_file: Path, controllers: tuple[str, ...] = ("pid",)):
     st = load_suite(suite_file)
     tasks, _ = plan_tasks(st, quick=False)
     robots = {"two_link": load_robot("two_link")}
-    from fxst.bench.runner import controller_label, controller_specs
+    from fxst.bench.runs.runner import controller_label, controller_specs
 
     specs = controller_specs(controllers, st)
     chunks = plan_chunks(st, specs, tasks, robots, quick=False)
@@ -359,8 +359,8 @@ def test_dask_rows_equal_local_rows(tuned_dir, suite_file, tmp_path):
 def test_the_objective_is_the_board_score_of_the_training_tasks(suite_file):
     """A trial's value is −board_score of its runs per training task (failed: +inf), as the
     board aggregates an entry; by hand: cost 0.01 scores ln 100, a failed run −2 ln 100."""
-    from fxst.bench.aggregate import board_score
-    from fxst.bench.scores import CLIP_L
+    from fxst.bench.verdict.aggregate import board_score
+    from fxst.bench.verdict.scores import CLIP_L
 
     inf = np.inf
     assert tuned_mod.trial_values([np.array([0.01, 0.01]), np.array([inf, inf])]) == \
@@ -459,7 +459,7 @@ def test_a_resume_with_other_ranges_retunes_and_replaces_the_tuned_rows(tuned_di
                for c, t in stamps.items())  # the default parts resumed, not rewritten
     # the same command again resumes everything; a retune is refused like any resume when
     # the folder was computed with other versions of the libraries that decide the numbers
-    from fxst.bench.suite import BenchError
+    from fxst.bench.tasks.suite import BenchError
 
     meta["manifest"]["versions"]["numpy"] = "0.0.1"
     (out / "bench.json").write_text(json.dumps(meta))
@@ -477,7 +477,7 @@ def test_a_resume_with_other_ranges_retunes_and_replaces_the_tuned_rows(tuned_di
 
 def test_pd_gravity_is_a_builtin_under_both_names():
     from fxst.bench.pd_gravity import SPEC, PDGravity
-    from fxst.bench.runner import controller_specs
+    from fxst.bench.runs.runner import controller_specs
     from fxst.controllers import controller_names, get_controller
 
     assert "pd_gravity" in controller_names()

@@ -12,15 +12,15 @@ import pytest
 
 from fxst import load_robot
 from fxst.bench import load_suite, run_bench
-from fxst.bench.runner import (
+from fxst.bench.runs.runner import (
     chunk_rows,
     controller_specs,
     plan_batches,
     plan_chunks,
     record_every,
 )
-from fxst.bench.store import read_bench_runs
-from fxst.bench.suite import plan_tasks
+from fxst.bench.runs.store import read_bench_runs
+from fxst.bench.tasks.suite import plan_tasks
 from fxst.errors import ScenarioError
 from fxst.sweep.batch import simulate_batch, split_result
 
@@ -104,8 +104,8 @@ def test_a_batch_of_plants_equals_each_plant_alone():
     a delayed and lagged actuator), one of one column: metrics, failures and every recorded signal
     bit-equal alone."""
     from fxst import Scenario
-    from fxst.payload import Payload
-    from fxst.perturbation import Perturbation
+    from fxst.plants.payload import Payload
+    from fxst.plants.perturbation import Perturbation
 
     robot = load_robot("two_link")
     base = Scenario(robot="two_link", controller="fixtc", duration_s=0.05, dt_s=2e-4,

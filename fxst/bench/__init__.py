@@ -2,17 +2,20 @@
 scores against a reference controller with paired bootstrap CIs, a leaderboard (Markdown, one
 offline HTML page, JSON), and comparison of bench folders of the same suite.
 
-Modules: :mod:`~fxst.bench.suite` (the suite file, tasks, scenarios), :mod:`~fxst.bench.scores`
-(per run, per task), :mod:`~fxst.bench.aggregate` (suite, bootstrap), :mod:`~fxst.bench.pairwise`
-(verdicts, ranks), :mod:`~fxst.bench.store` (the resumable output folder),
-:mod:`~fxst.bench.runner` (end to end), :mod:`~fxst.bench.leaderboard` (tables and charts),
+Modules: :mod:`~fxst.bench.tasks.suite` (the suite file, tasks, scenarios),
+:mod:`~fxst.bench.verdict.scores` (per run, per task), :mod:`~fxst.bench.verdict.aggregate` (suite,
+bootstrap),
+:mod:`~fxst.bench.verdict.pairwise` (verdicts, ranks), :mod:`~fxst.bench.runs.store` (the resumable
+output folder),
+:mod:`~fxst.bench.runs.runner` (end to end), :mod:`~fxst.bench.board.leaderboard` (tables and
+charts),
 :mod:`~fxst.bench.pd_gravity` (the suites' name of the baseline regulator, the built-in
-:mod:`fxst.controllers.pd_gravity`), :mod:`~fxst.bench.tuned` (the tuned track),
-:mod:`~fxst.bench.replay`
+:mod:`fxst.controllers.pd_gravity`), :mod:`~fxst.bench.runs.tuned` (the tuned track),
+:mod:`~fxst.bench.runs.replay`
 (rerun any row of a sweep or bench exactly).
 """
 
-from fxst.bench.runner import BenchOutcome, run_bench
-from fxst.bench.suite import BenchError, Suite, load_suite
+from fxst.bench.runs.runner import BenchOutcome, run_bench
+from fxst.bench.tasks.suite import BenchError, Suite, load_suite
 
 __all__ = ["run_bench", "BenchOutcome", "load_suite", "Suite", "BenchError"]

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from fxst.cli.common import RUN_TIMEOUT_HELP, gain_pair, name_list, positive_int, run_timeout
-from fxst.timeout import RUN_TIMEOUT_S
+from fxst.loop.timeout import RUN_TIMEOUT_S
 
 __all__ = ["add_parser", "bench_command", "check_gains_dir"]
 
@@ -54,7 +54,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
                    help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
                                                 "on --dask"))
-    # the tuned track (fxst.bench.tuned, docs/bench.md "Tuned track")
+    # the tuned track (fxst.bench.runs.tuned, docs/bench.md "Tuned track")
     p.add_argument("--tuned", type=positive_int, metavar="TRIALS", help="add the tuned track: "
                    "every controller, the two references too, tuned per robot with this many "
                    "trials (the board's aggregate, training states and plants disjoint from "
@@ -82,8 +82,8 @@ def _seed(text: str) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from fxst.bench.leaderboard import load_results, write_leaderboard
-    from fxst.bench.suite import BenchError
+    from fxst.bench.board.leaderboard import load_results, write_leaderboard
+    from fxst.bench.tasks.suite import BenchError
 
     if args.tuned is not None or args.gains_dir or args.range:
         raise BenchError("--compare ranks existing folders: --tuned, --gains-dir and --range "
@@ -112,7 +112,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _tuned_options(args: argparse.Namespace) -> dict:
     """``run_bench``'s tuned-track keywords from ``--tuned``, ``--gains-dir``, ``--range``."""
-    from fxst.bench.suite import BenchError
+    from fxst.bench.tasks.suite import BenchError
 
     if args.tuned is None:
         if args.gains_dir or args.range:
@@ -138,7 +138,7 @@ def check_gains_dir(path: str) -> None:
     file, or cannot be created; nothing is written."""
     import os
 
-    from fxst.bench.suite import BenchError
+    from fxst.bench.tasks.suite import BenchError
 
     p = Path(path)
     if not path:
@@ -165,7 +165,7 @@ def bench_command(args: argparse.Namespace) -> int:
     """``fxst bench``."""
     if args.compare:
         return _compare(args)
-    from fxst.bench.runner import run_bench
+    from fxst.bench.runs.runner import run_bench
 
     controllers = [c for group in (args.controller or [["all"]]) for c in group]
     tasks = [t for group in (args.task or []) for t in group] or None

@@ -1,4 +1,4 @@
-"""``fxst check URDF``: check a URDF file before simulating it (see :mod:`fxst.urdf_check`);
+"""``fxst check URDF``: check a URDF file before simulating it (see :mod:`fxst.robots.urdf_check`);
 ``fxst check NAME`` checks the URDF of a robot of the catalogue (``fxst check two_link``).
 
 One line per finding, ``error`` / ``warning`` / ``info``, then a summary. Exit status 0 when fxst
@@ -31,7 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def urdf_of(name_or_path: str) -> tuple[Path, tuple[str, ...]]:
     """The URDF file ``fxst check`` reads and the package folders it adds: an existing path as
-    it is (no folder added); a catalogue name (:func:`fxst.catalog.find_entry`) as the file
+    it is (no folder added); a catalogue name (:func:`fxst.robots.catalog.find_entry`) as the file
     fxst loads for it (fxst's ``robots/``, shipped in the wheel, or example-robot-data's, with
     its share folder); anything else as given (check_urdf says it is not there).
 
@@ -40,9 +40,9 @@ def urdf_of(name_or_path: str) -> tuple[Path, tuple[str, ...]]:
             that is not there and names a robot of the catalogue (the name is the hint), or a
             bare word that is neither a file nor a name.
     """
-    from fxst.catalog import ERD, erd_share, find_entry
     from fxst.errors import RobotError
-    from fxst.robot import robots_dir
+    from fxst.robots.catalog import ERD, erd_share, find_entry
+    from fxst.robots.robot import robots_dir
 
     p = Path(name_or_path)
     entry = None if p.exists() else find_entry(name_or_path)
@@ -51,7 +51,7 @@ def urdf_of(name_or_path: str) -> tuple[Path, tuple[str, ...]]:
             raise RobotError(f"URDF file not found: {name_or_path!r}; fxst ships it: fxst "
                              f"check {p.stem}")
         if not p.exists() and len(p.parts) == 1 and p.suffix.lower() != ".urdf":
-            from fxst.catalog import catalogue
+            from fxst.robots.catalog import catalogue
 
             raise RobotError(f"no URDF file or robot named {name_or_path!r}; give a .urdf "
                              "file or a robot of the catalogue: "
@@ -67,8 +67,8 @@ def urdf_of(name_or_path: str) -> tuple[Path, tuple[str, ...]]:
 
 
 def check_command(args: argparse.Namespace) -> int:
-    """Print the findings of :func:`fxst.urdf_check.check_urdf`; 0 if loadable, else 1."""
-    from fxst.urdf_check import check_urdf  # Pinocchio and yourdfpy: only when checking
+    """Print the findings of :func:`fxst.robots.urdf_check.check_urdf`; 0 if loadable, else 1."""
+    from fxst.robots.urdf_check import check_urdf  # Pinocchio and yourdfpy: only when checking
 
     urdf, dirs = urdf_of(args.urdf)
     report = check_urdf(urdf, package_dirs=tuple(args.package_dir or ()) + dirs)

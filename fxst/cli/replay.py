@@ -1,5 +1,5 @@
 """``fxst replay``: rerun one run of a sweep or bench folder, compare it with its row (exact,
-within tolerance, different: :mod:`fxst.tolerance`), write it as a run folder, show it in
+within tolerance, different: :mod:`fxst.measures.tolerance`), write it as a run folder, show it in
 meshcat."""
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def _shown(x: object) -> str:
 
 def replay_command(args: argparse.Namespace) -> int:
     """``fxst replay``."""
-    from fxst.bench.replay import replay
+    from fxst.bench.runs.replay import replay
     from fxst.rundir import prepare_out_dir, write_run
     from fxst.viewer import check_html_target, write_html
 

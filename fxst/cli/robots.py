@@ -1,13 +1,14 @@
 """``fxst robots``: the robots available by name, with their DOF and source.
 
-Reads the catalogue only (:func:`fxst.catalog.catalogue`): no model is built, so listing is fast.
+Reads the catalogue only (:func:`fxst.robots.catalog.catalogue`): no model is built, so listing is
+fast.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from fxst.catalog import ERD, NOT_ARMS, catalogue, erd_share, erd_version
+from fxst.robots.catalog import ERD, NOT_ARMS, catalogue, erd_share, erd_version
 
 __all__ = ["add_parser", "robots_command"]
 

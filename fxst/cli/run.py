@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fxst.catalog import find_entry, load_robot
 from fxst.cli.common import (
     RUN_TIMEOUT_HELP,
     float_list,
@@ -21,19 +20,20 @@ from fxst.cli.common import (
     run_timeout,
 )
 from fxst.cli.view import add_view_arguments
-from fxst.disturbance import zero as zero_disturbance
 from fxst.errors import ScenarioError, UsageError
-from fxst.joint_limits import reference_violations, with_sinusoids
-from fxst.payload import payload_from_spec
-from fxst.perturbation import NO_PERTURBATION
-from fxst.perturbation import from_spec as perturbation_from_spec
+from fxst.loop.timeout import RunTimeout, time_limit
+from fxst.plants.disturbance import zero as zero_disturbance
+from fxst.plants.payload import payload_from_spec
+from fxst.plants.perturbation import NO_PERTURBATION
+from fxst.plants.perturbation import from_spec as perturbation_from_spec
+from fxst.plants.sensors import SensorModel
 from fxst.reference import Reference
-from fxst.robot import Robot
+from fxst.robots.catalog import find_entry, load_robot
+from fxst.robots.joint_limits import reference_violations, with_sinusoids
+from fxst.robots.robot import Robot
 from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import PLANTS, ResolvedRun, Scenario, resolve, robot_defaults
-from fxst.sensors import SensorModel
 from fxst.simulation import RunResult, simulate
-from fxst.timeout import RunTimeout, time_limit
 
 __all__ = ["add_parser", "scenario_from_args", "print_metrics", "print_figures", "plant_lines",
            "saturates_by_default", "effort_limits_Nm", "PAPER_ARM"]
@@ -259,7 +259,7 @@ def _paper_arm_name(robot: str) -> bool:
     """``robot`` (a Scenario's) names the paper's arm, by name or by its URDF's path."""
     if robot == PAPER_ARM:
         return True
-    from fxst.robot import robots_dir
+    from fxst.robots.robot import robots_dir
 
     paper = robots_dir() / PAPER_ARM / f"{PAPER_ARM}.urdf"
     return Path(robot).suffix == ".urdf" and Path(robot).resolve() == paper.resolve()
@@ -267,7 +267,7 @@ def _paper_arm_name(robot: str) -> bool:
 
 def effort_limits_Nm(robot: Robot) -> np.ndarray:
     """The URDF effort limits of ``robot``'s driven joints, N·m, ``(nv,)``: inf where the URDF
-    sets none (a limit ≤ 0 or not finite, as :class:`fxst.actuator.Saturation` reads it)."""
+    sets none (a limit ≤ 0 or not finite, as :class:`fxst.plants.actuator.Saturation` reads it)."""
     lim = np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv]
     return np.where(np.isfinite(lim) & (lim > 0), lim, np.inf)
 

@@ -30,7 +30,7 @@ from fxst.cli.common import (
     run_timeout,
 )
 from fxst.errors import UsageError
-from fxst.timeout import RUN_TIMEOUT_S
+from fxst.loop.timeout import RUN_TIMEOUT_S
 
 __all__ = ["add_parser", "spec_from_args", "size_note", "RUN_STEP_S", "LONG_SWEEP_S"]
 
@@ -250,10 +250,10 @@ def sweep_command(args: argparse.Namespace) -> int:
     """``fxst sweep``: 0 when every run is ok, 1 when some failed (bad input raises)."""
     import sys
 
+    from fxst.loop.threads import available_cores
     from fxst.sweep.runner import run_sweep
     from fxst.sweep.spec import plan
     from fxst.sweep.store import SweepDir, start_afresh
-    from fxst.threads import available_cores
 
     spec = spec_from_args(args)
     for name in ("workers", "threads", "dask_workers"):

@@ -16,12 +16,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from fxst.catalog import find_entry
 from fxst.cli.common import gain_pair, name_list, positive_float, positive_int
 from fxst.controllers import gain_ranges, get_controller
 from fxst.controllers.params import GainRange, default_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.errors import ControllerError, UsageError
+from fxst.robots.catalog import find_entry
 
 __all__ = ["add_parser", "tune_command", "config_from_args", "describe_objectives",
            "parse_range"]
@@ -29,7 +29,7 @@ __all__ = ["add_parser", "tune_command", "config_from_args", "describe_objective
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``fxst tune``."""
-    from fxst.cost import DEFAULT_EFFORT_WEIGHT
+    from fxst.measures.cost import DEFAULT_EFFORT_WEIGHT
 
     p = sub.add_parser("tune", help="tune a controller's gains (Optuna), judged on held-out "
                        "scenarios", description="Tune the gains of a controller with an Optuna "

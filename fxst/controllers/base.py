@@ -20,8 +20,8 @@ from fxst.controllers.params import (
 )
 from fxst.controllers.protocol import Controller, ControlOutput
 from fxst.controllers.registry import controller_names, get_controller, make_controller, register
-from fxst.dynamics import Dynamics
 from fxst.errors import ControllerError
+from fxst.robots.dynamics import Dynamics
 
 __all__ = ["ControlOutput", "Controller", "ControllerBase", "ControllerError", "register",
            "get_controller", "controller_names", "make_controller", "NoParams", "default_params",

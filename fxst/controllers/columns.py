@@ -1,6 +1,6 @@
 """Gains per column: ``K`` gain sets of one controller as one ``Params`` whose differing gains
 are ``(nv, N)`` arrays, so ``K`` trials of a study step as one batch (the tuned track,
-:mod:`fxst.bench.tuned`).
+:mod:`fxst.bench.runs.tuned`).
 
 Column ``j`` of such a gain holds the value of the gain set that owns column ``j``; a
 controller reads it through :meth:`fxst.controllers.base.ControllerBase.gain`, which gives
@@ -12,7 +12,7 @@ with a declared range may differ between the sets; every other field must be equ
 
 A law that raises on some columns is called again on subsets of the columns
 (:mod:`fxst.controllers.protocol`), where per-column gains no longer line up: a caller that
-needs each set's own numbers reruns such a batch set by set (:mod:`fxst.bench.tuned` does).
+needs each set's own numbers reruns such a batch set by set (:mod:`fxst.bench.runs.tuned` does).
 """
 
 from __future__ import annotations

@@ -18,11 +18,11 @@ from typing import ClassVar
 
 import numpy as np
 
+from fxst.blocks.sliding import sig
 from fxst.controllers.base import ControllerBase, ControlOutput, register
 from fxst.controllers.params import Gain, check_positive, tunable
-from fxst.dynamics import Dynamics
 from fxst.errors import ControllerError
-from fxst.sliding import sig
+from fxst.robots.dynamics import Dynamics
 
 __all__ = ["FiniteTC", "FiniteTCParams"]
 

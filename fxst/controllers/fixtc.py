@@ -17,13 +17,13 @@ from typing import ClassVar
 
 import numpy as np
 
+from fxst.blocks.observer import IIObserver
+from fxst.blocks.sliding import surface_and_psi, surface_exponents
+from fxst.blocks.super_twisting import GeneralizedSuperTwisting
 from fxst.controllers.base import ControllerBase, ControlOutput, register
 from fxst.controllers.params import Gain, check_positive, tunable
-from fxst.dynamics import Dynamics
 from fxst.errors import ControllerError
-from fxst.observer import IIObserver
-from fxst.sliding import surface_and_psi, surface_exponents
-from fxst.super_twisting import GeneralizedSuperTwisting
+from fxst.robots.dynamics import Dynamics
 
 __all__ = ["FixTC", "FixTCParams"]
 

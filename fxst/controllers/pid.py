@@ -15,7 +15,7 @@ import numpy as np
 
 from fxst.controllers.base import ControllerBase, ControlOutput, register
 from fxst.controllers.params import Gain, check_nonnegative, tunable
-from fxst.dynamics import Dynamics
+from fxst.robots.dynamics import Dynamics
 
 __all__ = ["PID", "PIDParams"]
 

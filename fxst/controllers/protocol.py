@@ -1,6 +1,6 @@
 """The controller protocol and its output (a leaf of :mod:`fxst.controllers`).
 
-A controller sees only the *nominal* model (a :class:`fxst.dynamics.Dynamics`), the measured
+A controller sees only the *nominal* model (a :class:`fxst.robots.dynamics.Dynamics`), the measured
 state and the reference. The loop calls, with every array column-batched (``(nv, N)``):
 
 0. before ``reset``, it sets the attribute ``effort_limit_Nm``: the torque limits the
@@ -14,7 +14,7 @@ state and the reference. The loop calls, with every array column-batched (``(nv,
    a controller cannot know; the loop advances ``x ← x + T_c ẋ`` on the control clock
    (zero-order hold).
 
-What the controller sees is the *measured* state (:mod:`fxst.sensors`). Here
+What the controller sees is the *measured* state (:mod:`fxst.plants.sensors`). Here
 ``e = q ⊖ q_ref`` (rad, via ``pin.difference``), ``de = v − v_ref`` (rad/s), ``a_ref`` is the
 reference acceleration (rad/s², ``(nv, 1)``), ``t`` in s and torques in N·m.
 
@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 if TYPE_CHECKING:
-    from fxst.dynamics import Dynamics
+    from fxst.robots.dynamics import Dynamics
 
 __all__ = ["ControlOutput", "Controller", "PROTOCOL_METHODS"]
 

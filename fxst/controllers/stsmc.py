@@ -24,10 +24,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from fxst.blocks.sliding import sig
 from fxst.controllers.base import ControllerBase, ControlOutput, register
 from fxst.controllers.params import Gain, check_positive, tunable
-from fxst.dynamics import Dynamics
-from fxst.sliding import sig
+from fxst.robots.dynamics import Dynamics
 
 __all__ = ["STSMC", "STSMCParams"]
 

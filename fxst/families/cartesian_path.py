@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import MissingExtraError, ScenarioError
-from fxst.payload import end_effector_frame
+from fxst.plants.payload import end_effector_frame
 
 __all__ = ["JointSpline", "CartesianPath", "path_reference", "path_geometry", "KIND", "SHAPES",
            "GRID_S", "RAMP_S", "INWARD_FRACTION", "ik_knots"]

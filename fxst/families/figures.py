@@ -8,7 +8,7 @@ nominal model (for a Cartesian path, the path itself within the IK's error: see
 - ``point_to_point``: ``ee_overshoot_mm`` (the largest over the moves, each measured from its
   end to the next move's start), ``ee_settling_time_s`` (from the last move's end, band
   :data:`BAND_MM`), the final pose error and its offset ``ee_final_d{x,y,z}_mm`` (for the ISO
-  pose accuracy and repeatability over a task's states, :mod:`fxst.bench.families_board`).
+  pose accuracy and repeatability over a task's states, :mod:`fxst.bench.board.families`).
 - ``cartesian_path``: ``path_accuracy_mm`` (over the path's time), ``path_velocity_error_mm_s``
   (over its cruise), ``corner_overshoot_mm`` (the line's stop; a circle has no corner: NaN).
 - ``pick``: ``pick_deviation_mm`` and ``pick_recovery_time_s`` (from the pick); ``push``:
@@ -31,7 +31,7 @@ import pinocchio as pin
 from fxst.families import ee_figures as ee
 from fxst.families.cartesian_path import CartesianPath, JointSpline
 from fxst.families.point_to_point import PointToPoint
-from fxst.payload import end_effector_frame
+from fxst.plants.payload import end_effector_frame
 
 if TYPE_CHECKING:
     from fxst.scenario import Scenario

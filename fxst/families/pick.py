@@ -2,7 +2,7 @@
 
 The reference is one rest-to-rest minimum-jerk move (:class:`fxst.families.point_to_point.
 PointToPoint`) of :data:`MOVE_DISTANCE_RAD` over :data:`MOVE_S`, then a hold; the plant's
-payload (:class:`fxst.payload.Payload`, a point mass of :data:`MASS_FRACTION` of the arm's
+payload (:class:`fxst.plants.payload.Payload`, a point mass of :data:`MASS_FRACTION` of the arm's
 mass at the end-effector frame, never known to the controller) appears as a step at the
 move's mid-point. Its figures (:mod:`fxst.families.ee_figures`): the largest end-effector
 deviation after the pick and the time to return within the band.
@@ -14,8 +14,8 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.families.point_to_point import PointToPoint
-from fxst.joint_limits import tangent_limits
-from fxst.payload import Payload
+from fxst.plants.payload import Payload
+from fxst.robots.joint_limits import tangent_limits
 
 __all__ = ["pick_reference", "pick_payload", "MOVE_DISTANCE_RAD", "MOVE_S", "REST_BEFORE_S",
            "HOLD_S", "MASS_FRACTION", "pick_duration_s"]

@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import ScenarioError
-from fxst.joint_limits import tangent_limits
+from fxst.robots.joint_limits import tangent_limits
 
 __all__ = ["PointToPoint", "minimum_jerk", "point_to_point_reference", "KIND",
            "MOVE_DISTANCES_RAD", "MOVE_DURATIONS_S", "LAST_MOVE_TORQUE_FRACTION",

@@ -6,8 +6,8 @@ the plant (never the controller).
     F(t) = F_peak sin(π (t − t0) / T)   for t ∈ [t0, t0 + T], 0 elsewhere,
 
 with ``F_peak = π J / (2 T)`` so that its impulse ``∫ F dt`` is ``impulse_Ns`` (N·s). It acts at
-the origin of a frame (default: the end-effector, :func:`fxst.payload.end_effector_frame`) and
-enters the plant's forward dynamics as the joint torque ``τ_ext = J(q)ᵀ F`` (``J`` the frame's
+the origin of a frame (default: the end-effector, :func:`fxst.plants.payload.end_effector_frame`)
+and enters the plant's forward dynamics as the joint torque ``τ_ext = J(q)ᵀ F`` (``J`` the frame's
 linear Jacobian in the world's axes, ``LOCAL_WORLD_ALIGNED``), evaluated per column at every
 RK4 stage (:class:`PushTorque`): a column gets the same bits alone or in a batch.
 
@@ -25,7 +25,7 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import ScenarioError
-from fxst.payload import end_effector_frame
+from fxst.plants.payload import end_effector_frame
 
 __all__ = ["Push", "PushTorque", "push_for", "effective_mass_kg", "VELOCITY_CHANGE_M_S",
            "PULSE_S"]

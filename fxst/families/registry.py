@@ -25,7 +25,7 @@ from fxst.families import cartesian_path, pick, point_to_point, push, speed
 from fxst.families.cartesian_path import JointSpline
 from fxst.families.point_to_point import PointToPoint
 from fxst.reference import Reference
-from fxst.robot import Robot
+from fxst.robots.robot import Robot
 
 __all__ = ["FAMILIES", "FAMILY_TASKS", "FamilyTask", "TRACKING", "family_task",
            "family_changes", "reference_from_dict", "AnyReference", "REFERENCE_KINDS",

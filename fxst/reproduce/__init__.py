@@ -16,17 +16,17 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from fxst.catalog import load_robot
-from fxst.metrics import convergence_time
+from fxst.blocks.sliding import lemma3_bound, simulate_surface
+from fxst.measures.metrics import convergence_time
 from fxst.reproduce import analysis, figures, plants_study, studies
 from fxst.reproduce.paper import FIGURES, INITIAL_STATES, PEAK_TORQUE_NM, TABLE3
 from fxst.reproduce.report import write_report
 from fxst.reproduce.runs import run_many
 from fxst.reproduce.table3 import table3_rows, write_table3
+from fxst.robots.catalog import load_robot
 from fxst.rundir import atomic_write_text, prepare_out_dir, versions
 from fxst.scenario import Scenario
 from fxst.simulation import RunResult
-from fxst.sliding import lemma3_bound, simulate_surface
 
 __all__ = ["reproduce", "PAPER_FILES", "STUDY_FILES", "ACCURACY_STEPS"]
 

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from fxst.clock import control_ticks
+from fxst.blocks.sliding import surface_and_psi
 from fxst.controllers import FixTC
-from fxst.dynamics import Dynamics
-from fxst.perturbation import PerturbedModel
-from fxst.robot import Robot
+from fxst.loop.clock import control_ticks
+from fxst.plants.perturbation import PerturbedModel
+from fxst.robots.dynamics import Dynamics
+from fxst.robots.robot import Robot
 from fxst.scenario import Scenario, resolve
 from fxst.simulation import RunResult
-from fxst.sliding import surface_and_psi
 
 __all__ = ["initial_torque", "torque_at_start", "energy_breakdown", "oscillation",
            "extrema_per_second", "step_power_law"]

@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from fxst.catalog import load_robot
-from fxst.payload import Payload
+from fxst.plants.payload import Payload
 from fxst.reproduce.figures import save
 from fxst.reproduce.runs import run_many
+from fxst.robots.catalog import load_robot
 from fxst.scenario import Scenario
 
 __all__ = ["STUDY_FRICTION", "CONTROLLERS", "ROBOTS", "plant_cases", "plants_study",

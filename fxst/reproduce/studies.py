@@ -11,17 +11,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.disturbance import Disturbance, DisturbanceTerm
-from fxst.engine import run_batch
-from fxst.perturbation import NO_PERTURBATION
+from fxst.blocks.sliding import lemma3_bound
+from fxst.loop.engine import run_batch
+from fxst.plants.disturbance import Disturbance, DisturbanceTerm
+from fxst.plants.perturbation import NO_PERTURBATION
+from fxst.plants.schedule import Sinusoid
+from fxst.plants.sensors import SensorModel
 from fxst.reference import Reference
 from fxst.reproduce.runs import run_many
-from fxst.robot import Robot
+from fxst.robots.robot import Robot
 from fxst.scenario import Scenario, resolve
-from fxst.schedule import Sinusoid
-from fxst.sensors import SensorModel
 from fxst.simulation import RunResult
-from fxst.sliding import lemma3_bound
 
 __all__ = ["StudySizes", "ABLATIONS", "ablations", "observer_quality", "fixed_time_claim",
            "step_size_study", "realism", "SENSOR_CASES"]

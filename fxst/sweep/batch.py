@@ -1,8 +1,8 @@
 """The batched engine on scenarios: ``N`` runs that differ only in their initial state and
 their plant (:data:`PLANT_FIELDS`), in lock-step through one call of
-:func:`fxst.engine.run_batch` (plant and nominal dynamics through Pinocchio's ``ModelPool`` batch
-calls; consecutive runs of one plant share it, each plant on its own columns:
-:class:`fxst.plant.PlantStack`), with metrics accumulated online.
+:func:`fxst.loop.engine.run_batch` (plant and nominal dynamics through Pinocchio's ``ModelPool``
+batch calls; consecutive runs of one plant share it, each plant on its own columns:
+:class:`fxst.plants.plant.PlantStack`), with metrics accumulated online.
 
 :func:`simulate_batch` is to a batch what :func:`fxst.simulate` is to one run: each column's
 metrics are those ``simulate`` gives for the same scenario, bit for bit (tested), whatever
@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.engine import run_batch
 from fxst.errors import ScenarioError
-from fxst.metrics import Metrics
-from fxst.robot import Robot
+from fxst.loop.engine import run_batch
+from fxst.measures.metrics import Metrics
+from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 
 __all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key", "PLANT_FIELDS",
@@ -35,7 +35,8 @@ PLANT_FIELDS = ("perturbation", "disturbance", "payload", "armature", "friction"
                 "friction_v_smooth_rad_s")
 _FRICTION_FIELDS = ("friction", "friction_v_smooth_rad_s")
 #: The fields of the actuator before its saturation: runs of a saturated loop differing in them
-#: share the loop too (each block of runs its own actuator, :class:`fxst.actuator.ActuatorStack`).
+#: share the loop too (each block of runs its own actuator,
+#: :class:`fxst.plants.actuator.ActuatorStack`).
 ACTUATOR_FIELDS = ("actuator_delay_ticks", "actuator_bandwidth_hz", "torque_noise")
 
 
@@ -46,7 +47,7 @@ class BatchResult:
     Attributes:
         metrics: per run (online, at every control tick; NaN for a failed run).
         failure: per run, "" or the reason it failed; ``t_fail_s`` its time (s, NaN if none).
-        failure_kind: per run, "" or one of :data:`fxst.failures.FAILURE_KINDS`.
+        failure_kind: per run, "" or one of :data:`fxst.loop.failures.FAILURE_KINDS`.
         e0: initial tracking error ``q0 ⊖ q_ref(0)`` (rad), ``(N, nv)``.
         t: recorded times (s), ``(K,)``; ``trajectory`` the recorded arrays ``(K, n, N)``
             (``q, v, e, u, ...``); both empty unless ``record_every`` was given.
@@ -100,7 +101,7 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
         scenarios: scenarios of ``robot`` (resolved or not: the first is resolved once).
         threads: OpenMP threads of the batch calls (default: the cores this process may use).
         record_every: keep every k-th control tick of the trajectories (None: keep none).
-        backend: as :func:`fxst.engine.run_batch` (``"auto"``: ``ModelPool`` calls for N > 1).
+        backend: as :func:`fxst.loop.engine.run_batch` (``"auto"``: ``ModelPool`` calls for N > 1).
         progress: called now and then with the fraction of the batch done since the last
             call (summing to 1).
 
@@ -144,7 +145,7 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
 def _plant_blocks(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
                   ) -> list[tuple[ResolvedRun, int]] | None:
     """The ``(run, columns)`` of each block of consecutive scenarios with one plant, for
-    :func:`fxst.engine.run_batch` (None: one plant, ``run``'s, for all)."""
+    :func:`fxst.loop.engine.run_batch` (None: one plant, ``run``'s, for all)."""
     keys = [plant_key(s) for s in full]
     if all(k == keys[0] for k in keys):
         return None

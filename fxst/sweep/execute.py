@@ -1,7 +1,7 @@
 """Where the chunks of a sweep run: in this process, in local worker processes, or on a Dask
 distributed cluster (an existing scheduler ``tcp://host:port``, or a ``LocalCluster``).
 
-A task is one chunk: its scenarios and the pickled :class:`fxst.robot.Robot` (with its
+A task is one chunk: its scenarios and the pickled :class:`fxst.robots.robot.Robot` (with its
 ``pin.Model``), so a worker needs no file but fxst itself; it returns the
 :class:`fxst.sweep.batch.BatchResult` and the client writes the output. A chunk's numbers do not
 depend on where it runs, nor on its OpenMP threads (each column is computed by one thread, on its
@@ -25,12 +25,12 @@ RK4 stiffness check) is raised in the parent as it was raised there; any other e
 a chunk is a bug: raised in the parent as :class:`WorkerError` with the worker's traceback.
 
 Run time limit (``run_timeout_s``, :func:`simulate_limited`): a chunk's runs are computed
-together, so the chunk's loop is limited to ``run_timeout_s`` of wall time (:mod:`fxst.timeout`).
-When it passes, every run of the chunk is computed again alone, each limited to
-``run_timeout_s``: a run that passes it alone is failed with kind ``timed_out``, the others get
-the numbers they have alone, which equal their columns' bit for bit. A controller that hangs on
-some states thus fails those runs only, at the cost of ``run_timeout_s`` for the chunk and for
-each hanging run. The limit is enforced where a chunk runs in its process's main thread (here, a
+together, so the chunk's loop is limited to ``run_timeout_s`` of wall time
+(:mod:`fxst.loop.timeout`). When it passes, every run of the chunk is computed again alone, each
+limited to ``run_timeout_s``: a run that passes it alone is failed with kind ``timed_out``, the
+others get the numbers they have alone, which equal their columns' bit for bit. A controller that
+hangs on some states thus fails those runs only, at the cost of ``run_timeout_s`` for the chunk and
+for each hanging run. The limit is enforced where a chunk runs in its process's main thread (here, a
 local worker process, a plug-in's child process). On Dask tasks run in threads: a plug-in's
 chunk runs in a child process of its Dask worker (:func:`dask_task`), where the limit holds; the
 built-ins' chunks (which always return) run in the task's thread, unlimited; on a cluster whose
@@ -41,7 +41,7 @@ parent after :func:`hard_limit_s` and handled as a death: a run killed so each t
 computed alone fails as ``timed_out``. :func:`simulate_chunk` is one batch under these rules,
 for callers outside a sweep.
 
-Threads (:mod:`fxst.threads`): a batch in this process gets the cores not busy with other work
+Threads (:mod:`fxst.loop.threads`): a batch in this process gets the cores not busy with other work
 when it starts, so a busy machine costs a fair share, not a multiple. Threads are never
 oversubscribed: ``workers × threads ≤
 cores`` locally (default: one single-threaded worker process per core when there are at least as
@@ -71,14 +71,20 @@ import numpy as np
 
 from fxst.controllers.plugins import is_spec, plugin_entry_points
 from fxst.controllers.registry import get_controller
-from fxst.dynamics import default_threads
 from fxst.errors import FxstError, MissingExtraError, SweepError
-from fxst.failures import CONTROLLER_ERROR, CRASHED, INFRASTRUCTURE, TIMED_OUT, ControllerRefusal
-from fxst.metrics import Metrics
-from fxst.robot import Robot
+from fxst.loop.failures import (
+    CONTROLLER_ERROR,
+    CRASHED,
+    INFRASTRUCTURE,
+    TIMED_OUT,
+    ControllerRefusal,
+)
+from fxst.loop.timeout import RunTimeout, can_limit, time_limit
+from fxst.measures.metrics import Metrics
+from fxst.robots.dynamics import default_threads
+from fxst.robots.robot import Robot
 from fxst.scenario import Scenario
 from fxst.sweep.batch import BatchResult, simulate_batch
-from fxst.timeout import RunTimeout, can_limit, time_limit
 
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
@@ -101,9 +107,10 @@ _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 class ChunkTask:
     """One chunk to simulate: its id, robot, scenarios, OpenMP threads, trajectory sampling,
     the wall-time limit of a run in s (None: none; see :func:`simulate_limited`), and what a
-    controller refusing every run in ``reset`` gives (:class:`fxst.failures.ControllerRefusal`):
-    raised (``refusal_fails`` False: bad input, ``fxst sweep``), or every run failed with kind
-    ``controller_error`` and its message (True: ``fxst bench``'s "cannot run" rows)."""
+    controller refusing every run in ``reset`` gives
+    (:class:`fxst.loop.failures.ControllerRefusal`): raised (``refusal_fails`` False: bad input,
+    ``fxst sweep``), or every run failed with kind ``controller_error`` and its message (True:
+    ``fxst bench``'s "cannot run" rows)."""
 
     chunk_id: int
     robot: Robot
@@ -192,7 +199,7 @@ def simulate_chunk(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s: f
 
     Args:
         refusal_fails: a controller refusing every run in ``reset`` gives failed runs
-            (``controller_error``) instead of raising :class:`fxst.failures.ControllerRefusal`.
+            (``controller_error``) instead of raising :class:`fxst.loop.failures.ControllerRefusal`.
         progress: the fraction of the batch done since the last call (negative when a child
             process died and its progress was lost).
         on_event: a one-line note when a child process dies (default: printed on stderr).
@@ -236,7 +243,7 @@ def local_layout(n_chunks: int, workers: int | None = None, threads: int | None 
 
     Default: as many single-threaded workers as cores when there are that many chunks; with
     fewer chunks, one worker per chunk and the cores shared among them. ``workers = 1`` runs in
-    this process, with threads ``None``: :func:`fxst.threads.batch_threads` (the cores free of
+    this process, with threads ``None``: :func:`fxst.loop.threads.batch_threads` (the cores free of
     other work, at most one per 128 runs). Values given are kept (``workers × threads`` may
     exceed the cores).
 
@@ -258,7 +265,7 @@ def local_layout(n_chunks: int, workers: int | None = None, threads: int | None 
 # -- failed rows of a lost chunk ---------------------------------------------------------------
 
 def undefined_metrics(nv: int, tol: float, window: float, saturate: bool = False) -> Metrics:
-    """The :class:`fxst.metrics.Metrics` of a run that was never computed: NaN everywhere.
+    """The :class:`fxst.measures.metrics.Metrics` of a run that was never computed: NaN everywhere.
 
     Built from the fields of ``Metrics`` (``Metrics.undefined`` when it has one), so metrics
     added there need no change here: a tuple field is ``nv`` NaNs (``None`` when optional,
@@ -300,7 +307,7 @@ def lost_chunk_result(task: ChunkTask, reason: str) -> BatchResult:
 def crashed_result(task: ChunkTask, exitcode: int | None, times: int) -> BatchResult:
     """The result of a one-run ``task`` whose process died each of the ``times`` times it was
     computed alone (exit code ``exitcode`` the last time): failed with kind ``crashed``
-    (:data:`fxst.failures.CRASHED`, the controller's failure), NaN metrics."""
+    (:data:`fxst.loop.failures.CRASHED`, the controller's failure), NaN metrics."""
     reason = (f"crashed: its process died ({_exit_text(exitcode)}) each of the {times} times "
               "this run was computed alone")
     return dataclasses.replace(lost_chunk_result(task, reason),

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from fxst.robot import Robot
+from fxst.loop.timeout import RUN_TIMEOUT_S
+from fxst.robots.robot import Robot
 from fxst.sweep.execute import (
     ChunkTask,
     DaskConnection,
@@ -29,7 +30,6 @@ from fxst.sweep.execute import (
 from fxst.sweep.report import failure_note, plot_convergence, summary_table
 from fxst.sweep.spec import MAX_RUNS, Plan, SweepSpec, plan
 from fxst.sweep.store import SweepDir, read_runs
-from fxst.timeout import RUN_TIMEOUT_S
 
 __all__ = ["SweepOutcome", "run_sweep"]
 

@@ -66,12 +66,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from fxst.catalog import load_robot
 from fxst.controllers.base import ControllerError, get_controller, set_params
 from fxst.errors import FxstError, SweepError
-from fxst.payload import Payload
-from fxst.recorder import check_memory
-from fxst.robot import Robot
+from fxst.loop.recorder import check_memory
+from fxst.plants.payload import Payload
+from fxst.robots.catalog import load_robot
+from fxst.robots.robot import Robot
 from fxst.scenario import Scenario, robot_defaults
 from fxst.sweep.sampling import SamplingError, StateSet
 

@@ -17,14 +17,14 @@ Layout of ``--out DIR``:
   ``t`` ``(K,)``, ``q, v, e, u`` ``(K, n, N)``, written before the chunk's part.
 
 Row columns: ``run_id``, ``chunk_id``, ``status`` (``ok`` / ``failed``), ``failure_kind``
-(``""`` or one of :data:`fxst.failures.FAILURE_KINDS`), ``failure``, ``t_fail_s``, the run's
+(``""`` or one of :data:`fxst.loop.failures.FAILURE_KINDS`), ``failure``, ``t_fail_s``, the run's
 parameters (``robot``, ``controller``, ``gains`` as JSON, ``gain_<name>`` for every gain the
 spec names, ``dt_s``, ``control_period_s``, ``duration_s``,
 ``perturbation_scale``, ``disturbance_scale``, the plant axes ``payload_kg``, ``friction``,
 ``actuator_delay_ticks``, ``actuator_bandwidth_hz`` (inf: none), ``plant``, ``x0_jI`` rad,
 ``v0_jI`` rad/s), the initial error
 ``e0_jI`` and its norm ``e0_norm_rad``, the maxima over joints ``convergence_time_s_max``,
-``accuracy_rad_max``, then every field of :class:`fxst.metrics.Metrics`, read from the
+``accuracy_rad_max``, then every field of :class:`fxst.measures.metrics.Metrics`, read from the
 dataclass (:func:`metric_fields`; a field added there is a column here with no other change): a
 per-joint tuple as ``<field>_jI`` (``convergence_time_s_jI``, ``accuracy_rad_jI``, …,
 ``saturated_time_s_jI``), a number as ``<field>`` (scalars on the error norm, the tolerance and
@@ -59,7 +59,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fxst.errors import OutDirError
-from fxst.metrics import Metrics
+from fxst.measures.metrics import Metrics
 from fxst.rundir import atomic_write_bytes, atomic_write_text
 from fxst.sweep.batch import BatchResult
 from fxst.sweep.spec import Chunk, Plan
@@ -74,7 +74,7 @@ LOCK_NAME = ".lock"
 
 
 def metric_fields() -> tuple[tuple[str, bool], ...]:
-    """``(name, per_joint)`` for every field of :class:`fxst.metrics.Metrics`, in order:
+    """``(name, per_joint)`` for every field of :class:`fxst.measures.metrics.Metrics`, in order:
     ``per_joint`` for a tuple field (optional or not), else a number."""
     hints = typing.get_type_hints(Metrics)
     out = []

@@ -1,11 +1,11 @@
 """What a tuning study minimises: one number per set of runs, from each run's metrics.
 
 ``bench`` (the default) is the board's own aggregate, shared with ``fxst bench`` and its tuned
-track: per run the :func:`fxst.cost.run_cost` total (tracking + ``w`` × effort, the effort
+track: per run the :func:`fxst.measures.cost.run_cost` total (tracking + ``w`` × effort, the effort
 scaled by the robot's effort limits; ``w`` = ``effort_weight``), a run failed when it diverged,
 its controller failed, or its accuracy over the final window is above ``band_rad`` on a joint
 (cost ``+inf``); each condition of the set is a task, and the objective is ``−``
-:func:`fxst.bench.aggregate.board_score` of the conditions (the mean over them of the task
+:func:`fxst.bench.verdict.aggregate.board_score` of the conditions (the mean over them of the task
 scores, higher is better: :meth:`Objective.aggregate_sets`).
 
 The older objectives, per run ``j`` (with ``‖·‖`` the 2-norm over joints, ``T`` the horizon in
@@ -31,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.cost import DEFAULT_EFFORT_WEIGHT
-from fxst.cost import converged as within_band
 from fxst.errors import UsageError
-from fxst.robot import Robot
+from fxst.measures.cost import DEFAULT_EFFORT_WEIGHT
+from fxst.measures.cost import converged as within_band
+from fxst.robots.robot import Robot
 from fxst.sweep.batch import BatchResult
 
 __all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "DEFAULT_EFFORT_WEIGHT",
@@ -111,10 +111,10 @@ class Objective:
 
     def aggregate_sets(self, costs: Sequence[np.ndarray]) -> float:
         """The objective of the runs of several conditions, ``(m_c,)`` costs each: ``bench``
-        ``−`` :func:`fxst.bench.aggregate.board_score` of the conditions as tasks (NaN =
+        ``−`` :func:`fxst.bench.verdict.aggregate.board_score` of the conditions as tasks (NaN =
         failed, scored as ``+inf``); the others of every run together."""
         if self.name == "bench":
-            from fxst.bench.aggregate import board_score  # not for fxst tune --help
+            from fxst.bench.verdict.aggregate import board_score  # not for fxst tune --help
 
             return -board_score([np.where(np.isnan(c), np.inf, c) for c in
                                  (np.asarray(x, dtype=float) for x in costs)])
@@ -166,7 +166,7 @@ def run_costs(objective: Objective, batch: BatchResult, duration_s: float,
     metrics = batch.metrics
     failed = np.array([bool(f) for f in batch.failure], dtype=np.bool_)
     if objective.name == "bench":
-        from fxst.cost import run_cost
+        from fxst.measures.cost import run_cost
 
         if effort_scale_Nm is None:
             raise ValueError("the bench objective needs the effort scales")

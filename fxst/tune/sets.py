@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst import perturbation as pert_mod
 from fxst.errors import UsageError
+from fxst.plants import perturbation as pert_mod
 from fxst.scenario import ResolvedRun, Scenario, resolve, robot_defaults
 
 __all__ = ["Condition", "EvalSet", "parse_conditions", "initial_errors", "initial_states",

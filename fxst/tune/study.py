@@ -36,9 +36,9 @@ import numpy as np
 
 from fxst.controllers.params import GainRange, default_params, params_to_dict
 from fxst.errors import MissingExtraError, UsageError
+from fxst.loop.timeout import RUN_TIMEOUT_S
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.execute import simulate_limited
-from fxst.timeout import RUN_TIMEOUT_S
 from fxst.tune.objective import Objective, RunCosts, effort_scales, run_costs
 from fxst.tune.sets import EvalSet, check_disjoint_sets, parse_conditions
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fxst.errors import OutDirError
-from fxst.robot import Robot
+from fxst.robots.robot import Robot
 from fxst.simulation import RunResult
 from fxst.viewer.motion import (
     DEFAULT_FPS,

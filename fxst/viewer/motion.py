@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fxst.catalog import load_robot
 from fxst.errors import MotionError
-from fxst.robot import Robot
+from fxst.robots.catalog import load_robot
+from fxst.robots.robot import Robot
 from fxst.rundir import read_run
 from fxst.simulation import RunResult
 

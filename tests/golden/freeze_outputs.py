@@ -8,7 +8,7 @@ paper's reproduction without studies, and writes each command's numbers to ``DIR
 differs, bit for bit, and exits 1 if any does.
 
 Bit for bit holds on the machine and library builds that wrote ``DIR_BEFORE`` only, so this is a
-developer's check, not a test (the tests compare across machines by ``fxst.tolerance``).
+developer's check, not a test (the tests compare across machines by ``fxst.measures.tolerance``).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ controllers and the two references), frozen before fxst's modules became package
 
 ``python tests/golden/make_bench_golden.py`` rewrites it (only when a change is meant to move
 the numbers: say which and why in the commit). ``tests/test_golden_bench.py`` reruns the bench
-and compares each frozen number by the rule of its kind (:mod:`fxst.tolerance`).
+and compares each frozen number by the rule of its kind (:mod:`fxst.measures.tolerance`).
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ EXACT = ("status", "failure_kind", "converged", "saturated", "family")
 
 
 def compared(column: str) -> bool:
-    """Whether a numeric column is frozen: those :mod:`fxst.tolerance` has a rule for
+    """Whether a numeric column is frozen: those :mod:`fxst.measures.tolerance` has a rule for
     by name (not its ``relative`` fallback), the run's cost and its parts among them."""
-    from fxst.tolerance import rule
+    from fxst.measures.tolerance import rule
     return rule(column) != "relative"
 
 

@@ -1,0 +1,238 @@
+"""The one engine entry: a resolved run and ``N`` initial states → the loop's parts → results.
+
+:func:`run_batch` builds the parts of :mod:`fxst.loop.driver` from a
+:class:`fxst.scenario.ResolvedRun` (nominal dynamics, plant, actuator, sensor, clock, recorder,
+metrics) and runs them. A single run (:func:`fxst.simulate`) is a batch of one column; a sweep's
+chunk (:func:`fxst.sweep.batch.simulate_batch`) and the reproduction's studies call the same entry.
+
+Backends: ``"serial"`` (``pin.aba`` / ``pin.rnea`` per column), ``"pool"`` (Pinocchio's
+``ModelPool`` batch calls), ``"auto"``: serial for ``N = 1``, pool for ``N > 1``. A column's
+numbers are the same on either backend and in any batch (tested).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from fxst.controllers.base import Controller
+from fxst.errors import ScenarioError
+from fxst.loop.clock import Clock
+from fxst.loop.driver import run_loop
+from fxst.loop.recorder import Recorder, check_memory
+from fxst.loop.threads import batch_threads
+from fxst.measures.metrics import Metrics
+from fxst.measures.running_metrics import RunningMetrics
+from fxst.plants.actuator import (
+    Actuator,
+    ActuatorStack,
+    FirstOrderLag,
+    Saturation,
+    TorqueNoiseStage,
+    TransportDelay,
+)
+from fxst.plants.joint_friction import JointFriction, NominalWithFriction
+from fxst.plants.plant import PinocchioPlant, Plant, PlantStack
+from fxst.plants.sensors import Sensor
+from fxst.robots.dynamics import Dynamics, PoolDynamics
+from fxst.scenario import ResolvedRun, Scenario
+
+__all__ = ["EngineResult", "run_batch", "BACKENDS"]
+
+BACKENDS = ("auto", "serial", "pool")
+
+
+@dataclass(frozen=True)
+class EngineResult:
+    """``N`` runs of one resolved scenario.
+
+    Attributes:
+        metrics: per column, accumulated online at every control tick (NaN for a failed run).
+        failure: per column, ``""`` or why it failed; ``t_fail_s`` ``(N,)`` when (s, NaN if not).
+        failure_kind: per column, ``""`` or one of :data:`fxst.loop.failures.FAILURE_KINDS`.
+        e0: initial tracking error ``q0 ⊖ q_ref(0)`` (rad), ``(N, nv)``.
+        t: recorded times (s), ``(K,)``; ``arrays`` the recorded signals ``(K, n, N)`` (see
+            :data:`fxst.loop.recorder.RECORDED`), both empty when nothing was recorded.
+        saturated_s: ``(nv, N)`` time each joint was clipped (s), None without saturation.
+    """
+
+    metrics: tuple[Metrics, ...]
+    failure: tuple[str, ...]
+    t_fail_s: np.ndarray
+    e0: np.ndarray
+    t: np.ndarray
+    arrays: dict[str, np.ndarray]
+    saturated_s: np.ndarray | None
+    failure_kind: tuple[str, ...]
+
+
+def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
+              controller: Controller | None = None, record_every: int | None = None,
+              on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
+              backend: str = "auto", threads: int | None = None,
+              plants: Sequence[tuple[ResolvedRun, int]] | None = None) -> EngineResult:
+    """Simulate ``run`` from ``N`` initial states in lock-step.
+
+    Args:
+        run: the resolved scenario (robot, controller, gains, plant, clock).
+        x0: initial tangent coordinates at neutral (rad), ``(nv, N)`` or ``(nv,)``; default the
+            scenario's. A square ``(nv, nv)`` array is ``(nv, N)``: one column per run.
+        v0: initial velocities (rad/s), ``(nv, N)``, ``(nv, 1)`` or ``(nv,)``; default the
+            scenario's.
+        controller: a controller instance to use instead of the scenario's (tests, baselines).
+        record_every: keep every k-th control tick of the trajectory (None: keep none).
+        on_tick: called at every control tick as ``on_tick(k, t, e, u)`` (``(nv, N)`` each).
+        backend: one of :data:`BACKENDS`.
+        threads: OpenMP threads of the pool backend (default: the cores not busy with other
+            work, at most one per 128 columns: :func:`fxst.loop.threads.batch_threads`).
+        plants: the plant of each block of consecutive columns, as ``(run, columns)`` pairs
+            whose columns sum to ``N`` (None: ``run``'s plant for every column). Each block's
+            plant and actuator are built from its own run (:data:`fxst.sweep.batch.PLANT_FIELDS`
+            and ``ACTUATOR_FIELDS``: every other part of the loop is ``run``'s), over its
+            columns only (:class:`fxst.plants.plant.PlantStack`,
+            :class:`fxst.plants.actuator.ActuatorStack`): a column's numbers are those of its
+            block's run alone.
+
+    Raises:
+        ScenarioError: a bad backend, an initial state of another shape (e.g. ``(N, nv)``), or a
+            record that cannot fit in memory.
+    """
+    s, robot = run.scenario, run.robot
+    model, nv = robot.model, robot.nv
+    x0 = _columns("x0", run.x0 if x0 is None else x0, nv, None)
+    n_runs = x0.shape[1]
+    v0 = np.array(np.broadcast_to(_columns("v0", run.v0 if v0 is None else v0, nv, n_runs),
+                                  (nv, n_runs)))
+    if backend not in BACKENDS:
+        raise ScenarioError(f"backend {backend!r} is not one of {', '.join(BACKENDS)}")
+    clock = Clock(s.dt_s, run.steps_per_period, run.n_ticks)
+    check_memory(clock.n_ticks, record_every, model.nq, nv, n_runs, clock.control_period)
+    use_pool = backend == "pool" or (backend == "auto" and n_runs > 1)
+    if use_pool and threads is None:
+        threads = batch_threads(n_runs)  # the cores free now, one per 128 columns at most
+    nominal: Dynamics = PoolDynamics(model, threads) if use_pool else Dynamics(model)
+    friction = run.joint_friction
+    if s.nominal_friction and friction is not None:
+        nominal = NominalWithFriction(nominal, friction)  # type: ignore[assignment]
+    neutral = np.repeat(pin.neutral(model)[:, None], n_runs, axis=1)
+    q0 = nominal.integrate(neutral, x0)
+    if plants is None or len(plants) == 1:
+        plant = _plant(run if plants is None else plants[0][0], clock, n_runs, use_pool,
+                       threads or 1, friction, q0)
+    else:
+        plant = _stack(plants, clock, n_runs, use_pool, threads or 1, q0)
+    actuator, saturation = _actuator(run, clock)
+    if plants is not None and len({_actuator_key(r.scenario) for r, _ in plants}) > 1:
+        try:
+            actuator = ActuatorStack([_actuator(r, clock)[0] for r, _ in plants],
+                                     [c for _, c in plants])
+        except ValueError as exc:
+            raise ScenarioError(f"the blocks of this batch cannot share a loop: {exc}") from None
+    sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
+              else None)
+    recorder = Recorder(model.nq, nv, n_runs, clock.n_ticks, record_every)
+    metrics = RunningMetrics(nv, n_runs, s.duration_s, s.convergence_tol_rad,
+                             s.accuracy_window_fraction)
+    out = run_loop(nominal=nominal, controller=controller or run.make_controller(),
+                   plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
+                   clock=clock, q0=q0, v0=v0, recorder=recorder, metrics=metrics,
+                   v_max=s.v_max_rad_s, on_tick=on_tick,
+                   effort_limit_Nm=None if saturation is None else saturation.limit[:, 0])
+    sat = actuator.saturated_s()
+    per_run = []
+    for j in range(n_runs):
+        if out.failed[j]:
+            per_run.append(Metrics.undefined(nv, s.convergence_tol_rad,
+                                             s.accuracy_window_fraction, sat is not None))
+        else:
+            per_run.append(metrics.metrics(j, sat[:, j] if sat is not None else None))
+    return EngineResult(tuple(per_run), out.failed, out.t_fail, out.e0.T.copy(), recorder.t,
+                        recorder.arrays(), sat, out.kinds)
+
+
+def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,
+             n_runs: int | None) -> np.ndarray:
+    """``value`` as ``(nv, N)`` columns: given as ``(nv, N)``, or ``(nv,)`` for one column;
+    ``n_runs`` (the batch's ``N``, known for ``v0``) also allows ``(nv, 1)``. A square ``(nv,
+    nv)`` array is taken as ``(nv, N)``: columns are states. ScenarioError for another shape."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1 and a.shape[0] == nv:
+        return a.reshape(nv, 1)
+    if a.ndim == 2 and a.shape[0] == nv and a.shape[1] >= 1 and (
+            n_runs is None or a.shape[1] in (1, n_runs)):
+        return a
+    cols = f"({nv}, N)" if n_runs is None else f"({nv}, {n_runs}), ({nv}, 1)"
+    hint = (f"; a ({a.shape[0]}, {nv}) array holds one state per row: pass its transpose"
+            if a.ndim == 2 and a.shape[1] == nv else "")
+    raise ScenarioError(f"{name} has shape {a.shape}; accepted: {cols} (one column per run) "
+                        f"or ({nv},){hint}")
+
+
+def _actuator_key(s: Scenario) -> tuple:
+    """What an actuator is made of (runs with equal keys have equal actuators)."""
+    noise = s.torque_noise.to_dict() if s.torque_noise is not None else None
+    return (s.actuator_delay_ticks, s.actuator_bandwidth_hz, repr(noise))
+
+
+def _actuator(run: ResolvedRun, clock: Clock) -> tuple[Actuator, Saturation | None]:
+    """The run's actuator (delay -> lag -> torque noise -> saturation, :mod:`fxst.plants.actuator`)
+    and its saturation stage (None: the run does not saturate)."""
+    s = run.scenario
+    saturation = (Saturation(run.effort_limit, clock.n_ticks)
+                  if run.effort_limit is not None else None)
+    stages: list = []
+    if s.actuator_delay_ticks:
+        stages.append(TransportDelay(s.actuator_delay_ticks))
+    if s.actuator_bandwidth_hz is not None:
+        stages.append(FirstOrderLag(s.actuator_bandwidth_hz))
+    if s.torque_noise is not None and not s.torque_noise.is_zero:  # ladders (task L)
+        stages.append(TorqueNoiseStage(s.torque_noise))
+    if saturation is not None:
+        stages.append(saturation)
+    return Actuator(stages), saturation
+
+
+def _stack(plants: Sequence[tuple[ResolvedRun, int]], clock: Clock, n_runs: int, pool: bool,
+           threads: int, q0: np.ndarray) -> Plant:
+    """A :class:`fxst.plants.plant.PlantStack` of each block's plant (with its own friction and
+    armature) over its columns of ``q0`` ``(nq, N)``; ScenarioError when the blocks' columns do
+    not sum to ``N``."""
+    counts = [int(c) for _, c in plants]
+    if sum(counts) != n_runs or min(counts) < 1:
+        raise ScenarioError(f"plants cover {sum(counts)} columns in blocks {counts}; the batch "
+                            f"has {n_runs} (each block >= 1 column)")
+    built: list[Plant] = []
+    lo = 0
+    for r, c in plants:
+        built.append(_plant(r, clock, c, pool, threads, r.joint_friction,
+                            np.ascontiguousarray(q0[:, lo:lo + c])))
+        lo += c
+    return PlantStack(built, counts)
+
+
+def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int,
+           friction: JointFriction | None, q0: np.ndarray) -> Plant:
+    """The scenario's plant (``Scenario.plant``) with its friction, armature and payload; its
+    RK4 stiffness check at the initial configurations ``q0`` ``(nq, N)``."""
+    s = run.scenario
+    assert s.perturbation is not None and s.disturbance is not None
+    armature = run.armature_kgm2
+    if s.plant == "pinocchio":
+        external = None
+        if s.push is not None:  # a force pulse at the end-effector: Jᵀ F (fxst.families.push)
+            from fxst.families.push import PushTorque
+
+            external = PushTorque(run.robot.model, s.push)
+        return PinocchioPlant(run.plant_base_model, s.perturbation, s.disturbance, clock,
+                              n_runs=n_runs, pool=pool, threads=threads, friction=friction,
+                              armature_kgm2=armature, payload=s.payload, q0=q0,
+                              external=external)
+    from fxst.plants.mujoco_plant import MujocoPlant
+
+    return MujocoPlant(run.robot, s.perturbation, s.disturbance, clock, n_runs=n_runs,
+                       native=s.plant == "mujoco-native", friction=friction,
+                       armature_kgm2=armature, payload=s.payload, q0=q0,
+                       model=run.plant_base_model)

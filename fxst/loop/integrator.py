@@ -1,0 +1,58 @@
+"""The plant integrator: classical RK4 under a zero-order hold.
+
+Over one control period the torque ``u`` is held while the plant is advanced by ``m`` RK4 steps
+of ``dt``; the acceleration is evaluated at each stage's time (stage index ``h``, see
+:mod:`fxst.loop.clock`) and configurations are advanced with ``integrate`` (``pin.integrate``; plain
+addition on a vector space).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["Accel", "Integrate", "rk4_zoh"]
+
+#: ``accel(h, q, v, tau) -> a``: the plant's acceleration (rad/s², ``(nv, N)``) at stage ``h``.
+Accel = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: ``integrate(q, dv) -> q ⊕ dv``, ``(nq, N)``, ``(nv, N)`` → ``(nq, N)``.
+Integrate = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def rk4_zoh(accel: Accel, integrate: Integrate | None, q: np.ndarray, v: np.ndarray,
+            u: np.ndarray, h0: int, m: int, dt: float, a_first: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Advance ``(q, v)`` by ``m`` RK4 steps of ``dt`` (s) from stage ``h0`` under the held
+    torque ``u`` (N·m, ``(nv, N)``).
+
+    ``integrate`` ``None`` is a vector space (``q ⊕ dv = q + dv``, computed inline: the hot
+    path). ``a_first``, when given, is ``accel(h0, q, v, u)`` already computed by the caller
+    (the loop needs it for the recorded ``η``). Returns the new ``(q, v)``.
+    """
+    h2, h6 = dt / 2.0, dt / 6.0
+    if integrate is None:
+        for j in range(m):
+            h = h0 + 2 * j
+            a1 = a_first if (j == 0 and a_first is not None) else accel(h, q, v, u)
+            v2 = v + h2 * a1
+            a2 = accel(h + 1, q + h2 * v, v2, u)
+            v3 = v + h2 * a2
+            a3 = accel(h + 1, q + h2 * v2, v3, u)
+            v4 = v + dt * a3
+            a4 = accel(h + 2, q + dt * v3, v4, u)
+            q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
+            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        return q, v
+    for j in range(m):
+        h = h0 + 2 * j
+        a1 = a_first if (j == 0 and a_first is not None) else accel(h, q, v, u)
+        v2 = v + h2 * a1
+        a2 = accel(h + 1, integrate(q, h2 * v), v2, u)
+        v3 = v + h2 * a2
+        a3 = accel(h + 1, integrate(q, h2 * v2), v3, u)
+        v4 = v + dt * a3
+        a4 = accel(h + 2, integrate(q, dt * v3), v4, u)
+        q = integrate(q, h6 * (v + 2.0 * (v2 + v3) + v4))
+        v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+    return q, v
