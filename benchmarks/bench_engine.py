@@ -106,15 +106,15 @@ def _timed(fn) -> float:
 
 def memory_child(n: int, duration: float) -> None:
     """Run an ``n``-run sweep (one chunk, this process) and print its peak RSS as JSON."""
-    from fxst.sweep import SweepSpec, run_sweep
+    from fxst.sweep import SweepOptions, SweepSpec, run_sweep
 
     spec = SweepSpec.from_dict({"duration": duration, "chunk_size": n, "x0": {
         "sample": "uniform", "count": n, "low": LOW.tolist(), "high": HIGH.tolist(),
         "seed": 0}})
     with tempfile.TemporaryDirectory() as tmp, open(os.devnull, "w") as quiet:
         t0 = time.perf_counter()
-        run_sweep(spec, os.path.join(tmp, "out"), workers=1, progress=False, plot=False,
-                  stream=quiet)
+        run_sweep(spec, os.path.join(tmp, "out"),
+                  SweepOptions(workers=1, progress=False, plot=False), stream=quiet)
         wall = time.perf_counter() - t0
     rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(json.dumps({"runs": n, "duration_s": duration, "peak_rss_MB": rss_kb / 1024,

@@ -451,6 +451,7 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
     import tomllib
 
     import fxst.sweep.runner
+    from fxst.sweep.options import SweepOptions
     from fxst.sweep.spec import SHIPPED_SPECS, load_spec, spec_path
 
     root = Path(__file__).resolve().parents[1]
@@ -465,8 +466,8 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
         assert include[f"benchmarks/{name}.toml"] == f"fxst/_specs/{name}.toml"
     seen = {}
 
-    def fake_run_sweep(spec, out, **kw):
-        seen["spec"] = spec
+    def fake_run_sweep(spec, out, options):
+        seen["spec"], seen["options"] = spec, options
 
         class Outcome:
             ok = True
@@ -483,6 +484,8 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
     assert m is not None, err
     assert int(m[1]) == round(200 / int(m[2]) / 60) and 1 <= int(m[2]) <= 2
     assert seen["spec"] == load_spec(root / "benchmarks" / "fixed_time_sweep.toml")
+    # the execution flags as run options: --workers 2, the others their defaults
+    assert seen["options"] == SweepOptions(workers=2)
     assert main(["sweep", "fixed_time_sweep", "--out", "ft", "--duration", "0.01"]) == 0
     assert capsys.readouterr().err == ""  # a short sweep: no warning
     assert not (tmp_path / "ft").exists()  # nothing written before the engine

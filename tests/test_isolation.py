@@ -29,7 +29,7 @@ from fxst.bench.runs.store import read_bench_runs
 from fxst.loop.engine import run_batch
 from fxst.loop.failures import CONTROLLER_ERROR, CRASHED, ControllerRefusal
 from fxst.scenario import Scenario, resolve
-from fxst.sweep import SweepSpec, read_runs, run_sweep
+from fxst.sweep import SweepOptions, SweepSpec, read_runs, run_sweep
 from fxst.sweep.execute import isolated, simulate_chunk
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -307,10 +307,10 @@ SWEEP_X0 = [[0.3, 0.1], [-0.2, 0.2], [0.5, -0.1], [-0.4, 0.0], [0.1, 0.3], [-0.1
 def test_an_8_run_sweep_with_a_bad_reset_completes_with_those_runs_failed(laws, monkeypatch):
     monkeypatch.chdir(laws)
     spec = {"duration": 0.05, "dt": 1e-3, "x0": SWEEP_X0}
-    run_sweep(SweepSpec.from_dict({**spec, "controller": ["ctc"]}), laws / "sweep-ctc",
-              workers=1, progress=False, plot=False)
+    quiet = SweepOptions(workers=1, progress=False, plot=False)
+    run_sweep(SweepSpec.from_dict({**spec, "controller": ["ctc"]}), laws / "sweep-ctc", quiet)
     outcome = run_sweep(SweepSpec.from_dict({**spec, "controller": ["./laws.py:BadReset"]}),
-                        laws / "sweep-bad", workers=1, progress=False, plot=False)
+                        laws / "sweep-bad", quiet)
     got = read_runs(laws / "sweep-bad").sort_values("run_id").reset_index(drop=True)
     want = read_runs(laws / "sweep-ctc").sort_values("run_id").reset_index(drop=True)
     refused = got["x0_j1"] > 0  # e[0] = x0[0] - θ_ref,1(0), θ_ref,1(0) = 0 on the paper's arm
@@ -341,7 +341,7 @@ def test_the_sweep_progress_bar_never_goes_back(laws, monkeypatch):
     spec = SweepSpec.from_dict({"duration": 0.05, "dt": 1e-3, "x0": SWEEP_X0[:4] + [
         [-0.2, 0.0], [-0.1, 0.1], [-0.3, 0.2], [-0.4, 0.3]], "chunk_size": 4,
         "controller": ["./laws.py:LateExit"]})
-    outcome = run_sweep(spec, laws / "sweep-progress", workers=2, plot=False)
+    outcome = run_sweep(spec, laws / "sweep-progress", SweepOptions(workers=2, plot=False))
     assert outcome.n_failed == 2  # x0 0.3 and 0.5: crashed
     df = read_runs(laws / "sweep-progress")
     assert sorted(df.loc[df["status"] != "ok", "failure_kind"]) == [CRASHED, CRASHED]

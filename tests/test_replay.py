@@ -13,7 +13,7 @@ import pytest
 from fxst.bench.runs.replay import replay
 from fxst.bench.runs.store import read_bench_runs
 from fxst.cli import main
-from fxst.sweep import SweepSpec, read_runs, run_sweep
+from fxst.sweep import SweepOptions, SweepSpec, read_runs, run_sweep
 
 TINY = Path(__file__).parent / "data" / "bench_tiny_suite.toml"
 
@@ -32,7 +32,7 @@ def sweep_dir(tmp_path_factory):
     spec = SweepSpec.from_dict({"duration": 0.1, "dt": 2e-4, "controller": ["fixtc", "stsmc"],
                                 "x0": {"sample": "uniform", "count": 3, "low": [-1, -1],
                                        "high": [1, 1], "seed": 0}})
-    run_sweep(spec, out, workers=1, progress=False, plot=False)
+    run_sweep(spec, out, SweepOptions(workers=1, progress=False, plot=False))
     return out
 
 

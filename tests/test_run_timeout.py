@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fxst.loop.timeout import RunTimeout, time_limit
-from fxst.sweep import SweepSpec, read_runs, run_sweep
+from fxst.sweep import SweepOptions, SweepSpec, read_runs, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT_S = 120  # the subprocess is killed after this: the limit did not work
@@ -112,7 +112,8 @@ def test_a_hanging_plugin_times_out_its_runs_and_the_others_keep_their_numbers(p
     try:
         spec = SweepSpec.from_dict({"duration": 0.05, "dt": 1e-3,
                                     "controller": ["./laws.py:HangPD"], "x0": list(OK_STATES)})
-        run_sweep(spec, ref_out, workers=1, progress=False, plot=False, run_timeout_s=None)
+        run_sweep(spec, ref_out, SweepOptions(workers=1, progress=False, plot=False,
+                                              run_timeout_s=None))
     finally:
         os.chdir(cwd)
     ref = read_runs(ref_out).sort_values("run_id")

@@ -17,7 +17,15 @@ import pytest
 from fxst import Scenario, simulate
 from fxst.cli import build_parser, main
 from fxst.cli.sweep import spec_from_args
-from fxst.sweep import SweepError, SweepSpec, load_spec, plan, read_runs, run_sweep
+from fxst.sweep import (
+    SweepError,
+    SweepOptions,
+    SweepSpec,
+    load_spec,
+    plan,
+    read_runs,
+    run_sweep,
+)
 from fxst.sweep.sampling import StateSet
 from fxst.sweep.store import METRIC_COLUMNS, METRIC_SCALARS
 
@@ -120,7 +128,7 @@ def test_rows_hold_parameters_metrics_failures_and_trajectories(tmp_path, two_li
         def write(self, s):
             text.append(s)
 
-    outcome = run_sweep(spec, out, workers=1, progress=False, stream=Lines())
+    outcome = run_sweep(spec, out, SweepOptions(workers=1, progress=False), stream=Lines())
     df = read_runs(out)
     assert len(df) == outcome.n_runs == 16 and list(df["run_id"]) == list(range(16))
     for m in METRIC_COLUMNS:

@@ -217,14 +217,14 @@ def test_a_plugin_that_kills_its_process_on_dask_is_crashed_rows(plugins, monkey
     pytest.importorskip("distributed", reason="Dask is the optional extra fxst[dask]")
     import dask
 
-    from fxst.sweep import run_sweep
+    from fxst.sweep import SweepOptions, run_sweep
 
     monkeypatch.chdir(plugins)
     spec = SweepSpec.from_dict({"duration": 0.02, "controller": ["fixtc", "./laws.py:ExitLaw"],
                                 "x0": [[0.2, 0.1]]})
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-        outcome = run_sweep(spec, plugins / "out", dask="local", dask_workers=1,
-                            progress=False, plot=False)
+        outcome = run_sweep(spec, plugins / "out", SweepOptions(
+            dask="local", dask_workers=1, progress=False, plot=False))
     capsys.readouterr()
     df = read_runs(plugins / "out").sort_values("run_id")
     assert list(df["status"]) == ["ok", "failed"] and outcome.n_failed == 1

@@ -32,7 +32,8 @@ from fxst.cli.common import (
 from fxst.errors import UsageError
 from fxst.loop.timeout import RUN_TIMEOUT_S
 
-__all__ = ["add_parser", "spec_from_args", "size_note", "RUN_STEP_S", "LONG_SWEEP_S"]
+__all__ = ["add_parser", "spec_from_args", "options_from_args", "size_note", "RUN_STEP_S",
+           "LONG_SWEEP_S"]
 
 
 def _ranges(text: str) -> tuple[list[float], list[float]]:
@@ -246,6 +247,16 @@ def size_note(spec: Any, cores: int) -> tuple[int, float, str]:
     return n_runs, wall, line
 
 
+def options_from_args(args: argparse.Namespace):  # -> SweepOptions
+    """The run options (:class:`fxst.sweep.options.SweepOptions`) of the execution flags."""
+    from fxst.sweep.options import SweepOptions
+
+    return SweepOptions(workers=args.workers, threads=args.threads, dask=args.dask,
+                        dask_workers=args.dask_workers, dask_timeout_s=args.dask_timeout,
+                        progress=not args.no_progress, plot=not args.no_plot,
+                        run_timeout_s=args.run_timeout)
+
+
 def sweep_command(args: argparse.Namespace) -> int:
     """``fxst sweep``: 0 when every run is ok, 1 when some failed (bad input raises)."""
     import sys
@@ -269,8 +280,5 @@ def sweep_command(args: argparse.Namespace) -> int:
     _, wall, line = size_note(spec, cores)
     if wall >= LONG_SWEEP_S:  # on Dask: the time on one core, over the cluster's cores
         print(f"warning: {line}", file=sys.stderr)
-    outcome = run_sweep(spec, args.out, workers=args.workers, threads=args.threads,
-                        dask=args.dask, dask_workers=args.dask_workers,
-                        progress=not args.no_progress, plot=not args.no_plot,
-                        dask_timeout_s=args.dask_timeout, run_timeout_s=args.run_timeout)
+    outcome = run_sweep(spec, args.out, options_from_args(args))
     return 0 if outcome.ok else 1

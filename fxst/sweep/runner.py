@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
-from fxst.loop.timeout import RUN_TIMEOUT_S
 from fxst.robots.robot import Robot
 from fxst.sweep.execute import (
     ChunkTask,
@@ -27,6 +26,7 @@ from fxst.sweep.execute import (
     run_dask,
     run_local,
 )
+from fxst.sweep.options import SweepOptions
 from fxst.sweep.report import failure_note, plot_convergence, summary_table
 from fxst.sweep.spec import MAX_RUNS, Plan, SweepSpec, plan
 from fxst.sweep.store import SweepDir, read_runs
@@ -63,27 +63,17 @@ def _tasks(p: Plan, chunk_ids: list[int], threads: int | None,
             for c in (p.chunks[i] for i in chunk_ids)]
 
 
-def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
-              threads: int | None = None, dask: str | None = None, dask_workers: int = 2,
-              progress: bool = True, plot: bool = True, robots: dict[str, Robot] | None = None,
-              stream: TextIO | None = None, max_runs: int = MAX_RUNS,
-              dask_timeout_s: float = 10.0,
-              run_timeout_s: float | None = RUN_TIMEOUT_S) -> SweepOutcome:
+def run_sweep(spec: SweepSpec, out: str | Path, options: SweepOptions | None = None, *,
+              robots: dict[str, Robot] | None = None, stream: TextIO | None = None,
+              max_runs: int = MAX_RUNS) -> SweepOutcome:
     """Run (or resume) the sweep ``spec`` into the folder ``out``.
 
     Args:
-        workers, threads: local worker processes and OpenMP threads per worker (default:
-            :func:`fxst.sweep.execute.local_layout`); ignored with ``dask``.
-        dask: ``"local"`` (a ``LocalCluster`` of ``dask_workers`` processes) or a scheduler
-            address ``tcp://host:port`` (given up after ``dask_timeout_s`` s); each task then
-            uses ``threads`` (default 1) threads.
-        progress: show a progress bar (tqdm, on stderr).
-        plot: write ``convergence.png`` at the end.
+        options: how it is run (:class:`fxst.sweep.options.SweepOptions`: local workers and
+            threads or Dask, progress bar, plot, run time limit; None: the defaults).
+        robots: robots already loaded, by the names of ``spec.robot`` (the others are loaded).
         stream: where the summary is printed (default ``sys.stdout``).
         max_runs: refuse a spec with more runs (counted before anything is expanded).
-        run_timeout_s: wall-time limit of a run, s (None: none): a run past it is failed
-            with kind ``timed_out``, the others of its chunk keep their numbers
-            (:func:`fxst.sweep.execute.simulate_limited`; not enforced on Dask).
 
     Bad input (spec values, an output folder of a different spec or not writable, another
     sweep holding the folder, an unreachable scheduler) raises a
@@ -92,15 +82,17 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     before kept. Failed runs do not raise: see :attr:`SweepOutcome.n_failed`.
     """
     t_start = time.perf_counter()
+    opts = options if options is not None else SweepOptions()
     stream = stream if stream is not None else sys.stdout
-    if dask is not None:
-        check_dask_address(dask)
+    if opts.dask is not None:
+        check_dask_address(opts.dask)
     else:
-        local_layout(1, workers, threads)  # checks the values before anything is written
+        local_layout(1, opts.workers, opts.threads)  # checks the values before any write
     p = plan(spec, robots, max_runs=max_runs)
     SweepDir.check(out, p)
-    conn: DaskConnection | None = connect_dask(dask, dask_workers, timeout_s=dask_timeout_s) \
-        if dask is not None else None
+    conn: DaskConnection | None = connect_dask(opts.dask, opts.dask_workers,
+                                               timeout_s=opts.dask_timeout_s) \
+        if opts.dask is not None else None
     try:
         sdir = SweepDir.open(out, p)
     except BaseException:
@@ -108,8 +100,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
             conn.close()
         raise
     try:
-        return _run(p, sdir, conn, t_start, stream, workers=workers, threads=threads,
-                    progress=progress, plot=plot, run_timeout_s=run_timeout_s)
+        return _run(p, sdir, conn, t_start, stream, opts)
     finally:
         sdir.close()
         if conn is not None:
@@ -117,8 +108,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
 
 
 def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
-         stream: TextIO, *, workers: int | None, threads: int | None, progress: bool,
-         plot: bool, run_timeout_s: float | None) -> SweepOutcome:
+         stream: TextIO, opts: SweepOptions) -> SweepOutcome:
     """The sweep once its folder is open (and locked)."""
     from tqdm import tqdm  # not at import: ``import fxst.sweep`` stays light
 
@@ -132,7 +122,7 @@ def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
         prev = read_runs(sdir.path)
         failed = int((prev["status"] != "ok").sum())
     bar = tqdm(total=len(p.runs), initial=n_resumed, unit="run", desc="sweep",
-               disable=not progress, dynamic_ncols=True, smoothing=0.1,
+               disable=not opts.progress, dynamic_ncols=True, smoothing=0.1,
                bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} runs [{elapsed}<{remaining}, "
                           "{rate_fmt}{postfix}]")
     bar.set_postfix(failed=failed)
@@ -154,12 +144,12 @@ def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
     computed = 0
     try:
         if conn is not None:
-            results = run_dask(_tasks(p, todo, threads or 1, run_timeout_s), conn.address,
-                               connection=conn)
+            results = run_dask(_tasks(p, todo, opts.threads or 1, opts.run_timeout_s),
+                               conn.address, connection=conn)
         else:
-            n_workers, n_threads = local_layout(len(todo), workers, threads)
-            results = run_local(_tasks(p, todo, n_threads, run_timeout_s), n_workers, advance,
-                                on_event=event)
+            n_workers, n_threads = local_layout(len(todo), opts.workers, opts.threads)
+            results = run_local(_tasks(p, todo, n_threads, opts.run_timeout_s), n_workers,
+                                advance, on_event=event)
         for cid, result in results:
             chunk = p.chunks[cid]
             sdir.write_chunk(chunk, result)
@@ -184,7 +174,7 @@ def _run(p: Plan, sdir: SweepDir, conn: DaskConnection | None, t_start: float,
     if note := failure_note(df):
         print(note, file=stream)
     png = None
-    if plot and len(df):
+    if opts.plot and len(df):
         png = plot_convergence(df, sdir.path / "convergence.png", p.spec.convergence_tol_rad)
         print(f"wrote {png}", file=stream)
     return SweepOutcome(len(p.runs), n_resumed, computed, failed, sdir.path, png, wall)
