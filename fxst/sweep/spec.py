@@ -66,6 +66,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from fxst.controllers.base import ControllerError, get_controller, set_params
 from fxst.errors import FxstError, SweepError
 from fxst.loop.recorder import check_memory
@@ -198,100 +200,15 @@ class SweepSpec:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SweepSpec:
-        """From a TOML table (or :meth:`to_dict`); unknown keys and bad values are refused."""
-        if not isinstance(d, dict):
-            raise SweepError("a sweep spec is a table of keys")
-        unknown = sorted(set(d) - set(_KEYS))
-        if unknown:
-            raise SweepError(f"unknown sweep key{'s' if len(unknown) > 1 else ''} "
-                             f"{', '.join(map(repr, unknown))} (not an axis or a setting); "
-                             f"accepted: {', '.join(_KEYS)}")
+        """From a TOML table (or :meth:`to_dict`); unknown keys and bad values are refused
+        (checked in the order of the steps below: the first bad key is the one named)."""
+        _check_keys(d)
         kw: dict[str, Any] = {}
-        if "description" in d:
-            if not isinstance(d["description"], str):
-                raise SweepError(f"description={d['description']!r} must be a string")
-            kw["description"] = d["description"]
-        if "duration" in d:
-            kw["duration_s"] = _number("duration", d["duration"])
-        if "dt" in d:
-            kw["dt_s"] = _number_axis("dt", d["dt"])
-        if d.get("control_period") is not None:
-            kw["control_period_s"] = _number("control_period", d["control_period"])
-        for key in ("robot", "controller"):
-            if key in d:
-                kw[key] = _str_axis(key, d[key])
-        for key in ("perturbation_scale", "disturbance_scale"):
-            if key in d:
-                kw[key] = _number_axis(key, d[key], nonneg=True)
-        if "gains" in d:
-            table = d["gains"]
-            if not isinstance(table, dict):
-                raise SweepError("gains must be a table of name = value(s)")
-            shared = {k: v for k, v in table.items() if not isinstance(v, dict)}
-            per = {k: v for k, v in table.items() if isinstance(v, dict)}
-            kw["gains"] = _gain_axes("gains", shared)
-            kw["controller_gains"] = {c: _gain_axes(f"gains.{c}", t) for c, t in per.items()}
-        try:
-            for key in ("x0", "v0"):
-                if d.get(key) is not None:
-                    kw[key] = StateSet.from_spec(key, d[key])
-        except SamplingError as exc:
-            raise SweepError(str(exc)) from None
-        if "combine" in d:
-            if d["combine"] not in COMBINE:
-                raise SweepError(f"combine={d['combine']!r} is not one of {', '.join(COMBINE)}")
-            kw["combine"] = d["combine"]
-        if "saturate" in d:
-            if not isinstance(d["saturate"], bool):
-                raise SweepError(f"saturate={d['saturate']!r} must be true or false")
-            kw["saturate"] = d["saturate"]
-        if "convergence_tol" in d:
-            kw["convergence_tol_rad"] = _number("convergence_tol", d["convergence_tol"])
-        if "accuracy_window" in d:
-            w = _number("accuracy_window", d["accuracy_window"])
-            if not w <= 1:
-                raise SweepError(f"accuracy_window={w!r} must be a fraction in (0, 1]")
-            kw["accuracy_window_fraction"] = w
-        if "v_max" in d:
-            kw["v_max_rad_s"] = _number("v_max", d["v_max"])
-        if "trajectory_every" in d:
-            kw["trajectory_every"] = _int("trajectory_every", d["trajectory_every"], 0)
-        if "chunk_size" in d:
-            kw["chunk_size"] = _int("chunk_size", d["chunk_size"], 1)
-        if "package_dirs" in d:
-            dirs = _axis("package_dirs", d["package_dirs"]) if d["package_dirs"] else ()
-            if not all(isinstance(x, str) for x in dirs):
-                raise SweepError(f"package_dirs={d['package_dirs']!r} must be folder paths")
-            kw["package_dirs"] = tuple(dirs)
-        if "payload" in d:
-            kw["payload_kg"] = _number_axis("payload", d["payload"], nonneg=True)
-        for key in ("friction", "plant"):
-            if key in d:
-                kw[PLANT_AXES[key]] = _str_axis(key, d[key])
-        if "actuator_delay" in d:
-            kw["actuator_delay_ticks"] = tuple(_int("actuator_delay", x, 0)
-                                               for x in _axis("actuator_delay",
-                                                              d["actuator_delay"]))
-        if "actuator_bandwidth" in d:
-            kw["actuator_bandwidth_hz"] = tuple(
-                math.inf if x is None or x == "none" or x == math.inf
-                else _number("actuator_bandwidth", x)
-                for x in _axis("actuator_bandwidth", d["actuator_bandwidth"]))
-        if "family" in d:
-            from fxst.families.registry import family_task
-
-            if not isinstance(d["family"], str):
-                raise SweepError(f"family={d['family']!r} must be a family or task name")
-            try:
-                family_task(d["family"])
-            except FxstError as exc:
-                raise SweepError(str(exc)) from None
-            kw["family"] = d["family"]
+        for step in (_time_fields, _axis_fields, _gain_fields, _state_fields, _setting_fields,
+                     _plant_fields, _family_field):
+            kw.update(step(d))
         spec = cls(**kw)
-        for c in spec.controller_gains:
-            if c not in spec.controller:
-                raise SweepError(f"[gains.{c}] names controller {c!r}, which is not in the "
-                                 f"sweep's controller axis {list(spec.controller)}")
+        _check_controller_gains(spec)
         return spec
 
     def to_dict(self) -> dict[str, Any]:
@@ -326,6 +243,149 @@ class SweepSpec:
     def canonical_json(self) -> str:
         """:meth:`to_dict` as sorted JSON: equal strings ⇔ the same sweep."""
         return json.dumps(self.to_dict(), sort_keys=True)
+
+
+# -- from_dict's steps: each reads some keys of the table into SweepSpec fields ------------
+
+def _check_keys(d: Any) -> None:
+    """``d`` is a table of known keys."""
+    if not isinstance(d, dict):
+        raise SweepError("a sweep spec is a table of keys")
+    unknown = sorted(set(d) - set(_KEYS))
+    if unknown:
+        raise SweepError(f"unknown sweep key{'s' if len(unknown) > 1 else ''} "
+                         f"{', '.join(map(repr, unknown))} (not an axis or a setting); "
+                         f"accepted: {', '.join(_KEYS)}")
+
+
+def _time_fields(d: dict[str, Any]) -> dict[str, Any]:
+    """``description``, ``duration`` (s), ``dt`` (s, an axis), ``control_period`` (s)."""
+    kw: dict[str, Any] = {}
+    if "description" in d:
+        if not isinstance(d["description"], str):
+            raise SweepError(f"description={d['description']!r} must be a string")
+        kw["description"] = d["description"]
+    if "duration" in d:
+        kw["duration_s"] = _number("duration", d["duration"])
+    if "dt" in d:
+        kw["dt_s"] = _number_axis("dt", d["dt"])
+    if d.get("control_period") is not None:
+        kw["control_period_s"] = _number("control_period", d["control_period"])
+    return kw
+
+
+def _axis_fields(d: dict[str, Any]) -> dict[str, Any]:
+    """The axes ``robot``, ``controller`` (names) and the two scales (factors >= 0)."""
+    kw: dict[str, Any] = {}
+    for key in ("robot", "controller"):
+        if key in d:
+            kw[key] = _str_axis(key, d[key])
+    for key in ("perturbation_scale", "disturbance_scale"):
+        if key in d:
+            kw[key] = _number_axis(key, d[key], nonneg=True)
+    return kw
+
+
+def _gain_fields(d: dict[str, Any]) -> dict[str, Any]:
+    """``[gains]``: the shared gain axes and the ``[gains.<controller>]`` tables."""
+    if "gains" not in d:
+        return {}
+    table = d["gains"]
+    if not isinstance(table, dict):
+        raise SweepError("gains must be a table of name = value(s)")
+    shared = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    per = {k: v for k, v in table.items() if isinstance(v, dict)}
+    return {"gains": _gain_axes("gains", shared),
+            "controller_gains": {c: _gain_axes(f"gains.{c}", t) for c, t in per.items()}}
+
+
+def _state_fields(d: dict[str, Any]) -> dict[str, Any]:
+    """``[x0]``, ``[v0]``: the initial states (rad, rad/s)."""
+    kw: dict[str, Any] = {}
+    try:
+        for key in ("x0", "v0"):
+            if d.get(key) is not None:
+                kw[key] = StateSet.from_spec(key, d[key])
+    except SamplingError as exc:
+        raise SweepError(str(exc)) from None
+    return kw
+
+
+def _setting_fields(d: dict[str, Any]) -> dict[str, Any]:
+    """The settings that are not axes: ``combine``, ``saturate``, the metrics' tolerances,
+    ``trajectory_every``, ``chunk_size``, ``package_dirs``."""
+    kw: dict[str, Any] = {}
+    if "combine" in d:
+        if d["combine"] not in COMBINE:
+            raise SweepError(f"combine={d['combine']!r} is not one of {', '.join(COMBINE)}")
+        kw["combine"] = d["combine"]
+    if "saturate" in d:
+        if not isinstance(d["saturate"], bool):
+            raise SweepError(f"saturate={d['saturate']!r} must be true or false")
+        kw["saturate"] = d["saturate"]
+    if "convergence_tol" in d:
+        kw["convergence_tol_rad"] = _number("convergence_tol", d["convergence_tol"])
+    if "accuracy_window" in d:
+        w = _number("accuracy_window", d["accuracy_window"])
+        if not w <= 1:
+            raise SweepError(f"accuracy_window={w!r} must be a fraction in (0, 1]")
+        kw["accuracy_window_fraction"] = w
+    if "v_max" in d:
+        kw["v_max_rad_s"] = _number("v_max", d["v_max"])
+    if "trajectory_every" in d:
+        kw["trajectory_every"] = _int("trajectory_every", d["trajectory_every"], 0)
+    if "chunk_size" in d:
+        kw["chunk_size"] = _int("chunk_size", d["chunk_size"], 1)
+    if "package_dirs" in d:
+        dirs = _axis("package_dirs", d["package_dirs"]) if d["package_dirs"] else ()
+        if not all(isinstance(x, str) for x in dirs):
+            raise SweepError(f"package_dirs={d['package_dirs']!r} must be folder paths")
+        kw["package_dirs"] = tuple(dirs)
+    return kw
+
+
+def _plant_fields(d: dict[str, Any]) -> dict[str, Any]:
+    """The plant axes (:data:`PLANT_AXES`): payload (kg), friction, plant, actuator delay
+    (ticks) and bandwidth (Hz; ``inf`` or ``"none"``: none)."""
+    kw: dict[str, Any] = {}
+    if "payload" in d:
+        kw["payload_kg"] = _number_axis("payload", d["payload"], nonneg=True)
+    for key in ("friction", "plant"):
+        if key in d:
+            kw[PLANT_AXES[key]] = _str_axis(key, d[key])
+    if "actuator_delay" in d:
+        kw["actuator_delay_ticks"] = tuple(_int("actuator_delay", x, 0)
+                                           for x in _axis("actuator_delay",
+                                                          d["actuator_delay"]))
+    if "actuator_bandwidth" in d:
+        kw["actuator_bandwidth_hz"] = tuple(
+            math.inf if x is None or x == "none" or x == math.inf
+            else _number("actuator_bandwidth", x)
+            for x in _axis("actuator_bandwidth", d["actuator_bandwidth"]))
+    return kw
+
+
+def _family_field(d: dict[str, Any]) -> dict[str, Any]:
+    """``family``: a task family's (or task's) name, checked against the registry."""
+    if "family" not in d:
+        return {}
+    from fxst.families.registry import family_task
+
+    if not isinstance(d["family"], str):
+        raise SweepError(f"family={d['family']!r} must be a family or task name")
+    try:
+        family_task(d["family"])
+    except FxstError as exc:
+        raise SweepError(str(exc)) from None
+    return {"family": d["family"]}
+
+
+def _check_controller_gains(spec: SweepSpec) -> None:
+    """Every ``[gains.<controller>]`` names a controller of the sweep's axis."""
+    for c in spec.controller_gains:
+        if c not in spec.controller:
+            raise SweepError(f"[gains.{c}] names controller {c!r}, which is not in the "
+                             f"sweep's controller axis {list(spec.controller)}")
 
 
 #: the sweep specs shipped with fxst, by name (``fxst sweep fixed_time_sweep``): the files
@@ -496,14 +556,34 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
         SweepError: an axis or value that is not accepted (the message names it), or more than
             ``max_runs`` runs (counted before anything is expanded).
     """
-    from fxst.scenario import ScenarioError, resolve
+    n_runs = _check_size(spec, max_runs)
+    _check_gains(spec)
+    robots = _load_robots(spec, robots)
+    _check_state_sizes(spec, robots)
+    x0s = spec.x0.points() if spec.x0 else None
+    v0s = spec.v0.points() if spec.v0 else None
+    combos = _product_combos(spec, x0s, v0s) if spec.combine == "product" \
+        else _zip_combos(spec, x0s, v0s)
+    runs = _run_points(spec, robots, combos, n_runs)
+    nv_max = max(robots[r].nv for r in spec.robot)
+    return Plan(spec, runs, _chunks(spec, runs), {r: robots[r] for r in spec.robot},
+                _gain_names(spec), nv_max)
 
+
+# -- plan's steps --------------------------------------------------------------------------
+
+def _check_size(spec: SweepSpec, max_runs: int) -> int:
+    """The number of runs of ``spec``, refused above ``max_runs`` (naming the axes' sizes)."""
     n_runs, sizes = count_runs(spec)
     if n_runs > max_runs:
         listed = ", ".join(f"{k} {v}" for k, v in sizes.items() if v != "1")
         raise SweepError(f"the sweep has {n_runs} runs, more than the {max_runs} accepted "
                          f"(axes: {listed}); make an axis smaller or split the sweep")
-    _check_gains(spec)
+    return n_runs
+
+
+def _load_robots(spec: SweepSpec, robots: dict[str, Robot] | None) -> dict[str, Robot]:
+    """``robots`` and every other robot of ``spec.robot``, loaded (by name or URDF path)."""
     robots = dict(robots or {})
     for r in spec.robot:
         if r not in robots:
@@ -511,108 +591,159 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
                 robots[r] = load_robot(r, spec.package_dirs)
             except ValueError as exc:
                 raise SweepError(str(exc)) from None
+    return robots
+
+
+def _check_state_sizes(spec: SweepSpec, robots: dict[str, Robot]) -> None:
+    """The x0 and v0 vectors have one value per joint of every robot."""
     for state_key in ("x0", "v0"):
         states = getattr(spec, state_key)
         for r in spec.robot:
             if states is not None and states.dim != robots[r].nv:
                 raise SweepError(f"{state_key} vectors have {states.dim} values; robot {r!r} has "
                                  f"{robots[r].nv} joints")
-    x0s = spec.x0.points() if spec.x0 else None
-    v0s = spec.v0.points() if spec.v0 else None
-    gain_names = tuple(dict.fromkeys([*spec.gains, *(n for t in spec.controller_gains.values()
-                                                      for n in t)]))
 
-    def rows_for(robot: str, ctrl: str) -> dict[str, tuple]:
-        """Every axis as an ordered dict name → values, for one robot and controller."""
-        axes: dict[str, tuple] = {"dt_s": spec.dt_s,
-                                  "perturbation_scale": spec.perturbation_scale,
-                                  "disturbance_scale": spec.disturbance_scale,
-                                  **{name: getattr(spec, name) for name in PLANT_AXES.values()}}
-        table = {**spec.gains, **spec.controller_gains.get(ctrl, {})}
-        for name in sorted(table):
-            axes[f"gain_{name}"] = table[name]
-        axes["v0"] = tuple(map(tuple, v0s)) if v0s is not None else (None,)
-        axes["x0"] = tuple(map(tuple, x0s)) if x0s is not None else (None,)
-        return axes
+
+def _gain_names(spec: SweepSpec) -> tuple[str, ...]:
+    """Every gain of the sweep (shared, then per controller), once each, in order."""
+    return tuple(dict.fromkeys([*spec.gains, *(n for t in spec.controller_gains.values()
+                                               for n in t)]))
+
+
+def _axes(spec: SweepSpec, ctrl: str, x0s: np.ndarray | None,
+          v0s: np.ndarray | None) -> dict[str, tuple]:
+    """Every axis as an ordered dict name → values, for one controller (x0 fastest)."""
+    axes: dict[str, tuple] = {"dt_s": spec.dt_s,
+                              "perturbation_scale": spec.perturbation_scale,
+                              "disturbance_scale": spec.disturbance_scale,
+                              **{name: getattr(spec, name) for name in PLANT_AXES.values()}}
+    table = {**spec.gains, **spec.controller_gains.get(ctrl, {})}
+    for name in sorted(table):
+        axes[f"gain_{name}"] = table[name]
+    axes["v0"] = tuple(map(tuple, v0s)) if v0s is not None else (None,)
+    axes["x0"] = tuple(map(tuple, x0s)) if x0s is not None else (None,)
+    return axes
+
+
+def _product_combos(spec: SweepSpec, x0s: np.ndarray | None,
+                    v0s: np.ndarray | None) -> list[dict[str, Any]]:
+    """The axis values of every run of ``combine = "product"``, in run-id order."""
+    combos: list[dict[str, Any]] = []
+    for r, c in itertools.product(spec.robot, spec.controller):
+        axes = _axes(spec, c, x0s, v0s)
+        for vals in itertools.product(*axes.values()):
+            combos.append({"robot": r, "controller": c, **dict(zip(axes, vals, strict=True))})
+    return combos
+
+
+def _zip_combos(spec: SweepSpec, x0s: np.ndarray | None,
+                v0s: np.ndarray | None) -> list[dict[str, Any]]:
+    """The axis values of every run of ``combine = "zip"``: the i-th value of every axis (of
+    one length, or of length 1: its one value)."""
+    lengths = {"robot": len(spec.robot), "controller": len(spec.controller),
+               "dt": len(spec.dt_s), "perturbation_scale": len(spec.perturbation_scale),
+               "disturbance_scale": len(spec.disturbance_scale),
+               **{k: len(getattr(spec, n)) for k, n in PLANT_AXES.items()},
+               "x0": len(x0s) if x0s is not None else 1,
+               "v0": len(v0s) if v0s is not None else 1}
+    lengths.update({f"gains.{n}": len(v) for n, v in spec.gains.items()})
+    lengths.update({f"gains.{c}.{n}": len(v) for c, t in spec.controller_gains.items()
+                    for n, v in t.items()})
+    n = max(lengths.values())
+    bad = {k: m for k, m in lengths.items() if m not in (1, n)}
+    if bad:
+        raise SweepError(f"combine = 'zip' needs axes of one length ({n}) or of length 1; "
+                         f"these differ: {', '.join(f'{k} ({m})' for k, m in bad.items())}")
+
+    def at(values: tuple, i: int) -> Any:
+        return values[0] if len(values) == 1 else values[i]
 
     combos: list[dict[str, Any]] = []
-    if spec.combine == "product":
-        for r, c in itertools.product(spec.robot, spec.controller):
-            axes = rows_for(r, c)
-            for vals in itertools.product(*axes.values()):
-                combos.append({"robot": r, "controller": c, **dict(zip(axes, vals, strict=True))})
-    else:
-        lengths = {"robot": len(spec.robot), "controller": len(spec.controller),
-                   "dt": len(spec.dt_s), "perturbation_scale": len(spec.perturbation_scale),
-                   "disturbance_scale": len(spec.disturbance_scale),
-                   **{k: len(getattr(spec, n)) for k, n in PLANT_AXES.items()},
-                   "x0": len(x0s) if x0s is not None else 1,
-                   "v0": len(v0s) if v0s is not None else 1}
-        lengths.update({f"gains.{n}": len(v) for n, v in spec.gains.items()})
-        lengths.update({f"gains.{c}.{n}": len(v) for c, t in spec.controller_gains.items()
-                        for n, v in t.items()})
-        n = max(lengths.values())
-        bad = {k: m for k, m in lengths.items() if m not in (1, n)}
-        if bad:
-            raise SweepError(f"combine = 'zip' needs axes of one length ({n}) or of length 1; "
-                             f"these differ: {', '.join(f'{k} ({m})' for k, m in bad.items())}")
+    for i in range(n):
+        r, c = at(spec.robot, i), at(spec.controller, i)
+        axes = _axes(spec, c, x0s, v0s)
+        combos.append({"robot": r, "controller": c, **{k: at(v, i) for k, v in axes.items()}})
+    return combos
 
-        def at(values: tuple, i: int) -> Any:
-            return values[0] if len(values) == 1 else values[i]
 
-        for i in range(n):
-            r, c = at(spec.robot, i), at(spec.controller, i)
-            axes = rows_for(r, c)
-            combos.append({"robot": r, "controller": c,
-                           **{k: at(v, i) for k, v in axes.items()}})
+def _combo_gains(combo: dict[str, Any]) -> dict[str, Any]:
+    """The gains of one run's axis values (``gain_<name>`` → ``name``)."""
+    return {k[5:]: v for k, v in combo.items() if k.startswith("gain_")}
 
+
+def _batch_key(combo: dict[str, Any]) -> tuple:
+    """What a run shares with the others of its batch: every axis value but the initial
+    state."""
+    return (combo["robot"], combo["controller"], combo["dt_s"], combo["perturbation_scale"],
+            combo["disturbance_scale"], tuple(sorted(_combo_gains(combo).items())),
+            *(combo[n] for n in PLANT_AXES.values()))
+
+
+def _scenario(spec: SweepSpec, robot: Robot, combo: dict[str, Any]) -> Scenario:
+    """The scenario of one run's axis values (before :func:`fxst.scenario.resolve`)."""
+    defaults = robot_defaults(robot)
+    dt = combo["dt_s"]
+    s = Scenario(robot=combo["robot"], controller=combo["controller"],
+                 gains=_combo_gains(combo), duration_s=spec.duration_s,
+                 dt_s=dt, control_period_s=spec.control_period_s or dt,
+                 perturbation=_default_scaled(defaults, "perturbation",
+                                              combo["perturbation_scale"]),
+                 disturbance=_default_scaled(defaults, "disturbance",
+                                             combo["disturbance_scale"]),
+                 package_dirs=spec.package_dirs,
+                 convergence_tol_rad=spec.convergence_tol_rad,
+                 accuracy_window_fraction=spec.accuracy_window_fraction,
+                 v_max_rad_s=spec.v_max_rad_s, saturate=spec.saturate,
+                 payload=Payload(combo["payload_kg"]) if combo["payload_kg"] else None,
+                 friction=combo["friction"],
+                 actuator_delay_ticks=combo["actuator_delay_ticks"],
+                 actuator_bandwidth_hz=(None if combo["actuator_bandwidth_hz"] == math.inf
+                                        else combo["actuator_bandwidth_hz"]),
+                 plant=combo["plant"])
+    if spec.family != "tracking":  # a task family (fxst.families): its fields
+        s = _with_family(s, robot, spec.family)
+    return s
+
+
+def _resolved(spec: SweepSpec, robot: Robot, combo: dict[str, Any], n_runs: int) -> Scenario:
+    """The resolved scenario of one batch's axis values, and the memory its trajectories
+    need checked; a value that is refused is a :class:`SweepError` naming the batch."""
+    from fxst.scenario import ScenarioError, resolve
+
+    s = _scenario(spec, robot, combo)  # its own errors are not wrapped
+    try:
+        resolved_run = resolve(s, robot, check_record=False)
+        if spec.trajectory_every:  # one chunk's trajectories at a time
+            check_memory(resolved_run.n_ticks, spec.trajectory_every, robot.model.nq,
+                         robot.nv, min(spec.chunk_size, n_runs),
+                         resolved_run.control_period_s,
+                         option="trajectory_every (--trajectory-every)")
+    except (ScenarioError, ControllerError, FxstError, ValueError) as exc:
+        raise SweepError(f"runs with robot={combo['robot']!r}, controller="
+                         f"{combo['controller']!r}, dt={combo['dt_s']:g}: {exc}") from None
+    return resolved_run.scenario
+
+
+def _run_points(spec: SweepSpec, robots: dict[str, Robot], combos: list[dict[str, Any]],
+                n_runs: int) -> tuple[RunPoint, ...]:
+    """Every run: its batch's scenario (resolved once per batch) at the run's initial state
+    (the scenario's where the sweep gives none)."""
     runs: list[RunPoint] = []
     resolved: dict[tuple, Scenario] = {}
     for run_id, combo in enumerate(combos):
-        r, c = combo["robot"], combo["controller"]
-        gains = {k[5:]: v for k, v in combo.items() if k.startswith("gain_")}
-        key = (r, c, combo["dt_s"], combo["perturbation_scale"], combo["disturbance_scale"],
-               tuple(sorted(gains.items())), *(combo[n] for n in PLANT_AXES.values()))
+        key = _batch_key(combo)
         base = resolved.get(key)
         if base is None:
-            robot = robots[r]
-            defaults = robot_defaults(robot)
-            dt = combo["dt_s"]
-            s = Scenario(robot=r, controller=c, gains=gains, duration_s=spec.duration_s,
-                         dt_s=dt, control_period_s=spec.control_period_s or dt,
-                         perturbation=_default_scaled(defaults, "perturbation",
-                                                      combo["perturbation_scale"]),
-                         disturbance=_default_scaled(defaults, "disturbance",
-                                                     combo["disturbance_scale"]),
-                         package_dirs=spec.package_dirs,
-                         convergence_tol_rad=spec.convergence_tol_rad,
-                         accuracy_window_fraction=spec.accuracy_window_fraction,
-                         v_max_rad_s=spec.v_max_rad_s, saturate=spec.saturate,
-                         payload=Payload(combo["payload_kg"]) if combo["payload_kg"] else None,
-                         friction=combo["friction"],
-                         actuator_delay_ticks=combo["actuator_delay_ticks"],
-                         actuator_bandwidth_hz=(None if combo["actuator_bandwidth_hz"] == math.inf
-                                                else combo["actuator_bandwidth_hz"]),
-                         plant=combo["plant"])
-            if spec.family != "tracking":  # a task family (fxst.families): its fields
-                s = _with_family(s, robot, spec.family)
-            try:
-                resolved_run = resolve(s, robot, check_record=False)
-                base = resolved_run.scenario
-                if spec.trajectory_every:  # one chunk's trajectories at a time
-                    check_memory(resolved_run.n_ticks, spec.trajectory_every, robot.model.nq,
-                                 robot.nv, min(spec.chunk_size, count_runs(spec)[0]),
-                                 resolved_run.control_period_s,
-                                 option="trajectory_every (--trajectory-every)")
-            except (ScenarioError, ControllerError, FxstError, ValueError) as exc:
-                raise SweepError(f"runs with robot={r!r}, controller={c!r}, dt={dt:g}: "
-                                 f"{exc}") from None
-            resolved[key] = base
+            base = resolved[key] = _resolved(spec, robots[combo["robot"]], combo, n_runs)
         x0 = combo["x0"] if combo["x0"] is not None else (base.x0 or ())  # resolved: set
         v0 = combo["v0"] if combo["v0"] is not None else (base.v0 or ())
         combo["x0"], combo["v0"] = tuple(float(x) for x in x0), tuple(float(x) for x in v0)
         runs.append(RunPoint(run_id, base.replace(x0=combo["x0"], v0=combo["v0"]), combo, key))
+    return tuple(runs)
 
+
+def _chunks(spec: SweepSpec, runs: tuple[RunPoint, ...]) -> tuple[Chunk, ...]:
+    """The runs of each batch key (in id order), ``spec.chunk_size`` at a time."""
     groups: dict[tuple, list[int]] = {}
     for run in runs:
         groups.setdefault(run.key, []).append(run.run_id)
@@ -620,9 +751,7 @@ def plan(spec: SweepSpec, robots: dict[str, Robot] | None = None, *,
     for key, ids in groups.items():
         for i in range(0, len(ids), spec.chunk_size):
             chunks.append(Chunk(len(chunks), tuple(ids[i:i + spec.chunk_size]), key[0]))
-    nv_max = max(robots[r].nv for r in spec.robot)
-    return Plan(spec, tuple(runs), tuple(chunks), {r: robots[r] for r in spec.robot},
-                gain_names, nv_max)
+    return tuple(chunks)
 
 
 def _with_family(s: Scenario, robot: Robot, name: str) -> Scenario:
