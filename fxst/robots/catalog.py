@@ -359,39 +359,73 @@ def load_path(path: str | Path, name: str | None = None, package_dirs: tuple[str
     where = f"robot {name!r}" if name else f"URDF {str(path)!r}"
     dirs = tuple(package_dirs) + (str(path.resolve().parent),)
     info = inspect_urdf(path, dirs)
-    floating = [j for j in info.joints if j.type in ("floating", "planar")]
-    if floating:
-        fj = floating[0]
-        raise RobotError(f"{where} has a {fj.type} joint {fj.name!r}: a floating-base or mobile "
-                         f"robot; fxst drives fixed-base arms only; {_arms_hint()}")
+    _check_fixed_base(info, where)
     full = build_model_quietly(path, where)
     unlimited_where_unset(full)
     movable = list(full.names[1:])
     if not movable:
         raise RobotError(f"{where} has no moving joint")
-
     if joints is not None:
-        check_joint_names(joints)
-        driven = list(joints)
-        if not driven:
-            raise RobotError(f"--joints is empty; {where} has joints {', '.join(movable)}")
-        for j in driven:
-            if j not in movable:
-                ju = info.joint(j)
-                why = (f"is a {ju.type} joint" if ju is not None else "does not exist")
-                close = difflib.get_close_matches(j, movable, n=3, cutoff=0.5)
-                hint = f" (did you mean {', '.join(close)}?)" if close else ""
-                raise RobotError(f"joint {j!r} {why} in {where}{hint}; joints that can be "
-                                 f"driven: {', '.join(movable)}")
-        lock = tuple(j for j in movable if j not in driven)
+        lock, driven = _lock_all_but(info, movable, joints, where)
     else:
-        lock = tuple(locked) if locked is not None else auto_locked_joints(info, movable)
-        unknown = [j for j in lock if j not in movable]
-        if unknown:
-            raise RobotError(f"{where}: the catalogue locks joint(s) {', '.join(unknown)}, "
-                             "which the URDF does not have")
-        lock = tuple(j for j in movable if j in lock)  # model order
-        driven = [j for j in movable if j not in lock]
+        lock, driven = _lock_these(info, movable, locked, where)
+    _check_no_wheels(info, driven, where)
+    q_full = _home_configuration(full, srdf, posture)
+    _follow_mimic_masters(full, info, lock, q_full)
+    model = reduce_model(full, lock, q_full) if lock else full
+    kept = [full.joints[full.getJointId(n)] for n in model.names[1:]]
+    q_home = np.concatenate([q_full[j.idx_q:j.idx_q + j.nq] for j in kept])
+    check_dynamics(model, q_home, where)
+    return Robot(name=name or str(path), urdf_path=path.resolve(), model=model,
+                 package_dirs=dirs, locked_joints=lock, q_locked=tuple(map(float, q_full)),
+                 q_home=tuple(map(float, q_home)), missing_meshes=info.missing_meshes)
+
+
+# -- load_path's steps ---------------------------------------------------------------------
+
+def _check_fixed_base(info: UrdfInfo, where: str) -> None:
+    """Refuse a ``floating`` or ``planar`` joint (a floating-base or mobile robot)."""
+    floating = [j for j in info.joints if j.type in ("floating", "planar")]
+    if floating:
+        fj = floating[0]
+        raise RobotError(f"{where} has a {fj.type} joint {fj.name!r}: a floating-base or mobile "
+                         f"robot; fxst drives fixed-base arms only; {_arms_hint()}")
+
+
+def _lock_all_but(info: UrdfInfo, movable: list[str], joints: tuple[str, ...],
+                  where: str) -> tuple[tuple[str, ...], list[str]]:
+    """The joints locked and driven when ``joints`` names the driven ones (each a movable
+    joint of the URDF, named once)."""
+    check_joint_names(joints)
+    driven = list(joints)
+    if not driven:
+        raise RobotError(f"--joints is empty; {where} has joints {', '.join(movable)}")
+    for j in driven:
+        if j not in movable:
+            ju = info.joint(j)
+            why = (f"is a {ju.type} joint" if ju is not None else "does not exist")
+            close = difflib.get_close_matches(j, movable, n=3, cutoff=0.5)
+            hint = f" (did you mean {', '.join(close)}?)" if close else ""
+            raise RobotError(f"joint {j!r} {why} in {where}{hint}; joints that can be "
+                             f"driven: {', '.join(movable)}")
+    return tuple(j for j in movable if j not in driven), driven
+
+
+def _lock_these(info: UrdfInfo, movable: list[str], locked: tuple[str, ...] | None,
+                where: str) -> tuple[tuple[str, ...], list[str]]:
+    """The joints locked (in model order) and driven: ``locked`` (a catalogue entry's), or
+    the automatic rule (:func:`auto_locked_joints`) when None."""
+    lock = tuple(locked) if locked is not None else auto_locked_joints(info, movable)
+    unknown = [j for j in lock if j not in movable]
+    if unknown:
+        raise RobotError(f"{where}: the catalogue locks joint(s) {', '.join(unknown)}, "
+                         "which the URDF does not have")
+    lock = tuple(j for j in movable if j in lock)  # model order
+    return lock, [j for j in movable if j not in lock]
+
+
+def _check_no_wheels(info: UrdfInfo, driven: list[str], where: str) -> None:
+    """Refuse driven wheel joints (a joint or child link named like :data:`WHEEL_PATTERN`)."""
     wheels = [j.name for j in info.joints if j.name in driven
               and (WHEEL_PATTERN.search(j.name) or WHEEL_PATTERN.search(j.child))]
     if wheels:
@@ -399,14 +433,24 @@ def load_path(path: str | Path, name: str | None = None, package_dirs: tuple[str
                          "drives fixed-base arms only (--joints lists the arm joints to drive, "
                          f"locking the wheels); {_arms_hint()}")
 
+
+def _home_configuration(full: pin.Model, srdf: Path | None, posture: str) -> np.ndarray:
+    """The full model's home configuration, shape ``(nq,)``: the SRDF's ``posture`` if given,
+    else mid-range; fitted into the position limits (:func:`_fit_into_limits`)."""
     q_full = mid_range_configuration(full)
     if srdf is not None and posture:
         pin.loadReferenceConfigurations(full, str(srdf), False)
         if posture not in full.referenceConfigurations:
             raise RobotError(f"SRDF {str(srdf)!r} has no group_state {posture!r}")
         q_full = np.array(full.referenceConfigurations[posture], dtype=float)
-    q_full = _fit_into_limits(full, q_full)
-    for name_j in lock:  # a locked mimic joint follows its (locked or driven) master
+    return _fit_into_limits(full, q_full)
+
+
+def _follow_mimic_masters(full: pin.Model, info: UrdfInfo, lock: tuple[str, ...],
+                          q_full: np.ndarray) -> None:
+    """Set, in place in ``q_full``, each locked 1-DOF mimic joint at ``multiplier · q_master +
+    offset`` of its (locked or driven) master, clipped into its limits."""
+    for name_j in lock:
         uj = info.joint(name_j)
         if uj is None or not uj.mimic or not full.existJointName(uj.mimic):
             continue
@@ -415,17 +459,6 @@ def load_path(path: str | Path, name: str | None = None, package_dirs: tuple[str
             i = jm.idx_q
             val = uj.mimic_multiplier * q_full[mm.idx_q] + uj.mimic_offset
             q_full[i] = np.clip(val, full.lowerPositionLimit[i], full.upperPositionLimit[i])
-
-    if lock:
-        model = reduce_model(full, lock, q_full)
-    else:
-        model = full
-    kept = [full.joints[full.getJointId(n)] for n in model.names[1:]]
-    q_home = np.concatenate([q_full[j.idx_q:j.idx_q + j.nq] for j in kept])
-    check_dynamics(model, q_home, where)
-    return Robot(name=name or str(path), urdf_path=path.resolve(), model=model,
-                 package_dirs=dirs, locked_joints=lock, q_locked=tuple(map(float, q_full)),
-                 q_home=tuple(map(float, q_home)), missing_meshes=info.missing_meshes)
 
 
 def load_urdf(path: str | Path, name: str | None = None,
