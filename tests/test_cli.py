@@ -385,6 +385,36 @@ def test_the_parser_imports_no_heavy_module():
     assert out.stdout.strip() == "", f"building the parser imported {out.stdout.strip()}"
 
 
+#: flags declared once (fxst.cli.common) and the commands that have them, alike in each
+SHARED_FLAGS = {"--dask": ("bench", "sweep"), "--dask-workers": ("bench", "sweep"),
+                "--no-progress": ("bench", "sweep"), "--run-timeout": ("bench", "sweep"),
+                "--speed": ("view", "replay"), "--port": ("view", "replay", "run"),
+                "--open": ("view", "replay", "run")}
+
+
+def test_shared_flags_are_alike_in_every_command_that_has_them():
+    """Each shared flag has one default, metavar and dest in all its commands; its help
+    differs at most in the words the command passes (--dask: what runs on the cluster); its
+    type only where the command checks the value (sweep's --dask-workers 0: a usage error)."""
+    import argparse
+
+    from fxst.cli import build_parser
+    from fxst.loop.timeout import RUN_TIMEOUT_S
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for flag, commands in SHARED_FLAGS.items():
+        found = [next(a for a in sub.choices[c]._actions if flag in a.option_strings)
+                 for c in commands]
+        assert len({(a.default, a.metavar, a.dest) for a in found}) == 1, flag
+        if flag != "--dask-workers":
+            assert len({a.type for a in found}) == 1, flag
+        if flag != "--dask":
+            assert len({a.help for a in found}) == 1, flag
+    timeout = next(a for a in sub.choices["sweep"]._actions if "--run-timeout" in a.option_strings)
+    assert timeout.default == RUN_TIMEOUT_S
+    assert timeout.help.endswith(f"(default {RUN_TIMEOUT_S:g}; not enforced on --dask)")
+
+
 def test_tune_help_lists_the_objectives(capsys):
     from fxst.tune import OBJECTIVES
 

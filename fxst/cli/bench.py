@@ -6,8 +6,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from fxst.cli.common import RUN_TIMEOUT_HELP, gain_pair, name_list, positive_int, run_timeout
-from fxst.loop.timeout import RUN_TIMEOUT_S
+from fxst.cli.common import (
+    add_dask_arguments,
+    add_force_argument,
+    add_no_progress_argument,
+    add_run_timeout_argument,
+    add_workers_argument,
+    gain_pair,
+    name_list,
+    positive_int,
+)
 
 __all__ = ["add_parser", "bench_command", "check_gains_dir"]
 
@@ -38,22 +46,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    "point_to_point, cartesian_path, pick, push, speed (docs/families.md)")
     p.add_argument("--compare", nargs="+", metavar="DIR", help="rank these bench folders "
                    "together (same suite version) into --out; nothing is simulated")
-    p.add_argument("--workers", type=positive_int, help="local worker processes (default: one "
-                   "per core; 1: this process)")
-    p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster: tcp://host:8786, "
-                   "or 'local' for a LocalCluster")
-    p.add_argument("--dask-workers", type=positive_int, default=2,
-                   help="worker processes of --dask local (default 2)")
-    p.add_argument("--force", action="store_true", help="start a folder holding another bench "
-                   "(or a leaderboard, with --compare) afresh; resume one computed with other "
-                   "library versions")
+    add_workers_argument(p, "")
+    add_dask_arguments(p, "run")
+    add_force_argument(p, "start a folder holding another bench (or a leaderboard, with "
+                       "--compare) afresh; resume one computed with other library versions")
     p.add_argument("--seed", type=_seed, metavar="N", help="the suite's draws: initial "
                    "states, random plants, sensor noise (default: the suite's seed); recorded "
                    "in bench.json and every row; a folder of another seed is not resumed")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
-                   help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
-                                                "on --dask"))
+    add_no_progress_argument(p)
+    add_run_timeout_argument(p)
     # the tuned track (fxst.bench.runs.tuned, docs/bench.md "Tuned track")
     p.add_argument("--tuned", type=positive_int, metavar="TRIALS", help="add the tuned track: "
                    "every controller, the two references too, tuned per robot with this many "

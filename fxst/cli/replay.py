@@ -7,8 +7,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fxst.cli.common import nonnegative_int
-from fxst.cli.view import add_view_arguments
+from fxst.cli.common import (
+    add_force_argument,
+    add_html_argument,
+    add_view_argument,
+    add_view_arguments,
+    nonnegative_int,
+)
 
 __all__ = ["add_parser", "replay_command"]
 
@@ -28,10 +33,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="the run's run_id")
     p.add_argument("--out", metavar="RUNDIR", help="write trajectory.npz, metrics.json, "
                    "config.json here (as fxst run --out)")
-    p.add_argument("--view", action="store_true", help="play the run live in meshcat")
-    p.add_argument("--html", metavar="FILE", help="write the run as a self-contained HTML "
-                   "animation")
-    p.add_argument("--force", action="store_true", help="overwrite --out / --html if they exist")
+    add_view_argument(p, "play the run live in meshcat")
+    add_html_argument(p, "write the run as a self-contained HTML animation")
+    add_force_argument(p, "overwrite --out / --html if they exist")
     add_view_arguments(p)
     p.set_defaults(func=replay_command)
 

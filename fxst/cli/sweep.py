@@ -22,15 +22,17 @@ from pathlib import Path
 from typing import Any
 
 from fxst.cli.common import (
-    RUN_TIMEOUT_HELP,
+    add_dask_arguments,
+    add_force_argument,
+    add_no_progress_argument,
+    add_run_timeout_argument,
+    add_workers_argument,
     float_list,
     name_list,
     nonnegative_int,
     positive_float,
-    run_timeout,
 )
 from fxst.errors import UsageError
-from fxst.loop.timeout import RUN_TIMEOUT_S
 
 __all__ = ["add_parser", "spec_from_args", "options_from_args", "size_note", "RUN_STEP_S",
            "LONG_SWEEP_S"]
@@ -128,23 +130,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--package-dir", action="append", metavar="DIR",
                    help="folder for package:// meshes (repeatable)")
     e = p.add_argument_group("execution (does not change the results)")
-    e.add_argument("--workers", type=nonnegative_int, help="local worker processes (default: one "
-                   "per core, fewer if there are fewer chunks; 1: this process)")
+    add_workers_argument(e, ", fewer if there are fewer chunks", nonnegative_int)
     e.add_argument("--threads", type=nonnegative_int, help="OpenMP threads per worker (default: "
                    "cores / workers locally, 1 on Dask)")
-    e.add_argument("--dask", metavar="ADDRESS", help="run the chunks on a Dask cluster: "
-                   "tcp://host:8786, or 'local' for a LocalCluster")
-    e.add_argument("--dask-workers", type=nonnegative_int, default=2,
-                   help="worker processes of --dask local (default 2)")
+    add_dask_arguments(e, "run the chunks", nonnegative_int)
     e.add_argument("--dask-timeout", type=positive_float, default=10.0, metavar="S",
                    help="give up connecting to the --dask scheduler after S seconds (default 10)")
-    e.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
-                   help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
-                                                "on --dask"))
-    e.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_run_timeout_argument(e)
+    add_no_progress_argument(e)
     e.add_argument("--no-plot", action="store_true", help="do not write convergence.png")
-    e.add_argument("--force", action="store_true", help="start afresh a folder holding a "
-                   "sweep of another format (an older fxst): its rows are removed")
+    add_force_argument(e, "start afresh a folder holding a sweep of another format (an older "
+                       "fxst): its rows are removed")
     p.set_defaults(func=sweep_command)
 
 

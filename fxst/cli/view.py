@@ -11,9 +11,15 @@ import warnings
 import webbrowser
 from collections.abc import Iterator
 
-from fxst.cli.common import positive_float
+from fxst.cli.common import (
+    add_force_argument,
+    add_html_argument,
+    add_view_arguments,
+    port_number,
+)
 from fxst.errors import UsageError
 
+#: ``add_view_arguments`` and ``port_number`` live in :mod:`fxst.cli.common` (named here too)
 __all__ = ["add_parser", "add_view_arguments", "port_number", "play_live", "one_line_warnings"]
 
 
@@ -37,19 +43,6 @@ def one_line_warnings(prog: str, file=None) -> Iterator[None]:
                     print(f"{prog}: warning: {msg}", file=out, flush=True)
 
 
-def port_number(text: str) -> int:
-    """A TCP port, 0 to 65535 (0: any free port)."""
-    try:
-        val = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (0 to 65535; 0 picks "
-                                         "a free one)") from None
-    if not 0 <= val <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a port number (0 to 65535; 0 picks "
-                                         "a free one)")
-    return val
-
-
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``fxst view``."""
     p = sub.add_parser("view", help="see a run in the browser (meshcat), live or as an HTML file",
@@ -60,23 +53,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "HTML file (opens offline) and exits.")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (trajectory.npz, "
                    "config.json), e.g. written by `fxst run --out`")
-    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML animation to "
-                   "FILE instead of serving")
-    p.add_argument("--force", action="store_true", help="overwrite --html FILE if it exists")
+    add_html_argument(p, "write a self-contained HTML animation to FILE instead of serving")
+    add_force_argument(p, "overwrite --html FILE if it exists")
     add_view_arguments(p)
     p.set_defaults(func=view_command)
-
-
-def add_view_arguments(p: argparse.ArgumentParser, speed_default: float | None = 1.0) -> None:
-    """The playback options (shared with ``fxst run --view``, which leaves ``speed`` ``None``
-    when not given, to refuse it without ``--view``)."""
-    p.add_argument("--speed", type=positive_float, default=speed_default,
-                   help="playback speed, × real time (default 1)")
-    p.add_argument("--port", type=port_number, default=None,
-                   help="web port of the live viewer on 127.0.0.1 (default: first free from "
-                   "7000; 0: any free port)")
-    p.add_argument("--open", action="store_true", help="open the live viewer in the default "
-                   "web browser")
 
 
 def play_live(source, port: int | None, speed: float, open_browser: bool = False,
