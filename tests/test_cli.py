@@ -385,6 +385,36 @@ def test_the_parser_imports_no_heavy_module():
     assert out.stdout.strip() == "", f"building the parser imported {out.stdout.strip()}"
 
 
+#: flags declared once (fxst.cli.common) and the commands that have them, alike in each
+SHARED_FLAGS = {"--dask": ("bench", "sweep"), "--dask-workers": ("bench", "sweep"),
+                "--no-progress": ("bench", "sweep"), "--run-timeout": ("bench", "sweep"),
+                "--speed": ("view", "replay"), "--port": ("view", "replay", "run"),
+                "--open": ("view", "replay", "run")}
+
+
+def test_shared_flags_are_alike_in_every_command_that_has_them():
+    """Each shared flag has one default, metavar and dest in all its commands; its help
+    differs at most in the words the command passes (--dask: what runs on the cluster); its
+    type only where the command checks the value (sweep's --dask-workers 0: a usage error)."""
+    import argparse
+
+    from fxst.cli import build_parser
+    from fxst.loop.timeout import RUN_TIMEOUT_S
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for flag, commands in SHARED_FLAGS.items():
+        found = [next(a for a in sub.choices[c]._actions if flag in a.option_strings)
+                 for c in commands]
+        assert len({(a.default, a.metavar, a.dest) for a in found}) == 1, flag
+        if flag != "--dask-workers":
+            assert len({a.type for a in found}) == 1, flag
+        if flag != "--dask":
+            assert len({a.help for a in found}) == 1, flag
+    timeout = next(a for a in sub.choices["sweep"]._actions if "--run-timeout" in a.option_strings)
+    assert timeout.default == RUN_TIMEOUT_S
+    assert timeout.help.endswith(f"(default {RUN_TIMEOUT_S:g}; not enforced on --dask)")
+
+
 def test_tune_help_lists_the_objectives(capsys):
     from fxst.tune import OBJECTIVES
 
@@ -451,6 +481,7 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
     import tomllib
 
     import fxst.sweep.runner
+    from fxst.sweep.options import SweepOptions
     from fxst.sweep.spec import SHIPPED_SPECS, load_spec, spec_path
 
     root = Path(__file__).resolve().parents[1]
@@ -465,8 +496,8 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
         assert include[f"benchmarks/{name}.toml"] == f"fxst/_specs/{name}.toml"
     seen = {}
 
-    def fake_run_sweep(spec, out, **kw):
-        seen["spec"] = spec
+    def fake_run_sweep(spec, out, options):
+        seen["spec"], seen["options"] = spec, options
 
         class Outcome:
             ok = True
@@ -483,6 +514,8 @@ def test_shipped_sweep_spec_by_name_and_its_size_warning(tmp_path, capsys, monke
     assert m is not None, err
     assert int(m[1]) == round(200 / int(m[2]) / 60) and 1 <= int(m[2]) <= 2
     assert seen["spec"] == load_spec(root / "benchmarks" / "fixed_time_sweep.toml")
+    # the execution flags as run options: --workers 2, the others their defaults
+    assert seen["options"] == SweepOptions(workers=2)
     assert main(["sweep", "fixed_time_sweep", "--out", "ft", "--duration", "0.01"]) == 0
     assert capsys.readouterr().err == ""  # a short sweep: no warning
     assert not (tmp_path / "ft").exists()  # nothing written before the engine

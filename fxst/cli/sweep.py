@@ -22,17 +22,20 @@ from pathlib import Path
 from typing import Any
 
 from fxst.cli.common import (
-    RUN_TIMEOUT_HELP,
+    add_dask_arguments,
+    add_force_argument,
+    add_no_progress_argument,
+    add_run_timeout_argument,
+    add_workers_argument,
     float_list,
     name_list,
     nonnegative_int,
     positive_float,
-    run_timeout,
 )
 from fxst.errors import UsageError
-from fxst.loop.timeout import RUN_TIMEOUT_S
 
-__all__ = ["add_parser", "spec_from_args", "size_note", "RUN_STEP_S", "LONG_SWEEP_S"]
+__all__ = ["add_parser", "spec_from_args", "options_from_args", "size_note", "RUN_STEP_S",
+           "LONG_SWEEP_S"]
 
 
 def _ranges(text: str) -> tuple[list[float], list[float]]:
@@ -127,23 +130,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--package-dir", action="append", metavar="DIR",
                    help="folder for package:// meshes (repeatable)")
     e = p.add_argument_group("execution (does not change the results)")
-    e.add_argument("--workers", type=nonnegative_int, help="local worker processes (default: one "
-                   "per core, fewer if there are fewer chunks; 1: this process)")
+    add_workers_argument(e, ", fewer if there are fewer chunks", nonnegative_int)
     e.add_argument("--threads", type=nonnegative_int, help="OpenMP threads per worker (default: "
                    "cores / workers locally, 1 on Dask)")
-    e.add_argument("--dask", metavar="ADDRESS", help="run the chunks on a Dask cluster: "
-                   "tcp://host:8786, or 'local' for a LocalCluster")
-    e.add_argument("--dask-workers", type=nonnegative_int, default=2,
-                   help="worker processes of --dask local (default 2)")
+    add_dask_arguments(e, "run the chunks", nonnegative_int)
     e.add_argument("--dask-timeout", type=positive_float, default=10.0, metavar="S",
                    help="give up connecting to the --dask scheduler after S seconds (default 10)")
-    e.add_argument("--run-timeout", type=run_timeout, default=RUN_TIMEOUT_S, metavar="S",
-                   help=RUN_TIMEOUT_HELP.format(default=f"{RUN_TIMEOUT_S:g}; not enforced "
-                                                "on --dask"))
-    e.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_run_timeout_argument(e)
+    add_no_progress_argument(e)
     e.add_argument("--no-plot", action="store_true", help="do not write convergence.png")
-    e.add_argument("--force", action="store_true", help="start afresh a folder holding a "
-                   "sweep of another format (an older fxst): its rows are removed")
+    add_force_argument(e, "start afresh a folder holding a sweep of another format (an older "
+                       "fxst): its rows are removed")
     p.set_defaults(func=sweep_command)
 
 
@@ -246,6 +243,16 @@ def size_note(spec: Any, cores: int) -> tuple[int, float, str]:
     return n_runs, wall, line
 
 
+def options_from_args(args: argparse.Namespace):  # -> SweepOptions
+    """The run options (:class:`fxst.sweep.options.SweepOptions`) of the execution flags."""
+    from fxst.sweep.options import SweepOptions
+
+    return SweepOptions(workers=args.workers, threads=args.threads, dask=args.dask,
+                        dask_workers=args.dask_workers, dask_timeout_s=args.dask_timeout,
+                        progress=not args.no_progress, plot=not args.no_plot,
+                        run_timeout_s=args.run_timeout)
+
+
 def sweep_command(args: argparse.Namespace) -> int:
     """``fxst sweep``: 0 when every run is ok, 1 when some failed (bad input raises)."""
     import sys
@@ -269,8 +276,5 @@ def sweep_command(args: argparse.Namespace) -> int:
     _, wall, line = size_note(spec, cores)
     if wall >= LONG_SWEEP_S:  # on Dask: the time on one core, over the cluster's cores
         print(f"warning: {line}", file=sys.stderr)
-    outcome = run_sweep(spec, args.out, workers=args.workers, threads=args.threads,
-                        dask=args.dask, dask_workers=args.dask_workers,
-                        progress=not args.no_progress, plot=not args.no_plot,
-                        dask_timeout_s=args.dask_timeout, run_timeout_s=args.run_timeout)
+    outcome = run_sweep(spec, args.out, options_from_args(args))
     return 0 if outcome.ok else 1
