@@ -487,3 +487,28 @@ def test_view_missing_mesh_warning_is_one_line(tmp_path, capsys):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("fxst view: warning: ")
     assert "1 mesh file(s) not found" in lines[0] and "RobotWarning" not in err
+
+
+def test_effort_limits_one_reader_three_readings():
+    """fxst.robots.robot.effort_limits is the model's limits as they are (a copy); fxst run's
+    effort_limits_Nm keeps inf where there is none, the tuner's effort_scales fills it with the
+    largest other limit (1 N·m when no joint has one)."""
+    import dataclasses
+
+    from fxst.bench.tasks.suite import effort_limits as suite_effort_limits
+    from fxst.cli.run import effort_limits_Nm
+    from fxst.robots.robot import effort_limits
+    from fxst.tune.objective import effort_scales
+
+    base = load_robot("two_link")
+    robot = dataclasses.replace(base, model=pin.Model(base.model))
+    robot.model.effortLimit = np.array([50.0, np.inf])
+    lim = effort_limits(robot)
+    assert lim.tolist() == [50.0, np.inf] and suite_effort_limits is effort_limits
+    lim[0] = 1.0  # a copy: the model keeps its limits
+    assert robot.model.effortLimit.tolist() == [50.0, np.inf]
+    assert effort_limits_Nm(robot).tolist() == [50.0, np.inf]
+    assert effort_scales(robot).tolist() == [50.0, 50.0]
+    robot.model.effortLimit = np.array([np.inf, np.inf])
+    assert effort_scales(robot).tolist() == [1.0, 1.0]
+    assert base.model.effortLimit.tolist() != [np.inf, np.inf]  # the catalogue's is untouched

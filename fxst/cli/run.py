@@ -30,7 +30,7 @@ from fxst.plants.sensors import SensorModel
 from fxst.reference import Reference
 from fxst.robots.catalog import find_entry, load_robot
 from fxst.robots.joint_limits import reference_violations, with_sinusoids
-from fxst.robots.robot import Robot
+from fxst.robots.robot import Robot, effort_limits
 from fxst.rundir import metrics_json, prepare_out_dir, read_config, write_run
 from fxst.scenario import PLANTS, ResolvedRun, Scenario, resolve, robot_defaults
 from fxst.simulation import RunResult, simulate
@@ -268,7 +268,7 @@ def _paper_arm_name(robot: str) -> bool:
 def effort_limits_Nm(robot: Robot) -> np.ndarray:
     """The URDF effort limits of ``robot``'s driven joints, N·m, ``(nv,)``: inf where the URDF
     sets none (a limit ≤ 0 or not finite, as :class:`fxst.plants.actuator.Saturation` reads it)."""
-    lim = np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv]
+    lim = effort_limits(robot)
     return np.where(np.isfinite(lim) & (lim > 0), lim, np.inf)
 
 

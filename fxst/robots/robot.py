@@ -38,7 +38,7 @@ from fxst.errors import RobotError
 
 __all__ = ["Robot", "RobotError", "RobotWarning", "UrdfJoint", "UrdfInfo", "robots_dir",
            "inspect_urdf", "read_urdf_root", "resolve_mesh", "check_dynamics", "reduce_model",
-           "mid_range_configuration", "unlimited_where_unset",
+           "mid_range_configuration", "unlimited_where_unset", "effort_limits",
            "parser_messages", "build_model_quietly"]
 
 T = TypeVar("T")
@@ -392,6 +392,12 @@ def unlimited_where_unset(model: pin.Model) -> None:
     vel[~(vel > 0)] = np.inf
     eff[~(eff > 0)] = np.inf
     model.velocityLimit, model.effortLimit = vel, eff
+
+
+def effort_limits(robot: Robot) -> np.ndarray:
+    """The URDF effort limits of ``robot``'s driven joints as the model holds them (N·m,
+    ``(nv,)``, a copy; inf where none, :func:`unlimited_where_unset`)."""
+    return np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv].copy()
 
 
 def reduce_model(full: pin.Model, locked: tuple[str, ...] | list[str], q_locked: np.ndarray,

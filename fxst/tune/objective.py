@@ -34,7 +34,7 @@ import numpy as np
 from fxst.errors import UsageError
 from fxst.measures.cost import DEFAULT_EFFORT_WEIGHT
 from fxst.measures.cost import converged as within_band
-from fxst.robots.robot import Robot
+from fxst.robots.robot import Robot, effort_limits
 from fxst.sweep.batch import BatchResult
 
 __all__ = ["OBJECTIVES", "Objective", "RunCosts", "run_costs", "DEFAULT_EFFORT_WEIGHT",
@@ -45,7 +45,7 @@ def effort_scales(robot: Robot) -> np.ndarray:
     """``τ_max,i`` (N·m) ``(nv,)``, the run cost's effort scales: the robot's effort limits (a
     joint without a finite, positive limit is scaled by the largest limit of the others, else
     by 1 N·m)."""
-    lim = np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv].copy()
+    lim = effort_limits(robot)
     ok = np.isfinite(lim) & (lim > 0)
     lim[~ok] = float(lim[ok].max()) if ok.any() else 1.0
     return lim

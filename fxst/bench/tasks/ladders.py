@@ -50,6 +50,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from fxst.bench.tasks.tables import table_value
 from fxst.errors import FxstError
 from fxst.plants.actuator import TorqueNoise
 from fxst.plants.perturbation import NO_PERTURBATION, LinkPerturbation, Perturbation
@@ -137,17 +138,7 @@ class Rung:
 
 def _get(table: dict, key: str, typ: type | tuple[type, ...], where: str, default: Any = ...
          ) -> Any:
-    if key not in table:
-        if default is ...:
-            raise LadderError(f"suite {where}: missing key {key!r}")
-        return default
-    val = table[key]
-    if typ is float and isinstance(val, int) and not isinstance(val, bool):
-        val = float(val)
-    if not isinstance(val, typ) or (isinstance(val, bool) and typ is not bool):
-        name = typ.__name__ if isinstance(typ, type) else "/".join(t.__name__ for t in typ)
-        raise LadderError(f"suite {where}: {key} = {val!r} must be a {name}")
-    return val
+    return table_value(table, key, typ, where, default, error=LadderError)
 
 
 def _rungs(values: list, kind: str, where: str) -> tuple[float, ...]:

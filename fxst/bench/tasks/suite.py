@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 
 from fxst.bench.tasks.ladders import Ladders, Rung, apply_rung, ladder_tasks, parse_ladders
+from fxst.bench.tasks.tables import table_value
 from fxst.errors import FxstError
 from fxst.families.registry import FAMILIES, FAMILY_TASKS, TRACKING, family_changes, family_task
 from fxst.measures.cost import DEFAULT_EFFORT_WEIGHT
@@ -62,7 +63,7 @@ from fxst.plants import disturbance as dist_mod
 from fxst.plants import perturbation as pert_mod
 from fxst.plants.sensors import SensorModel
 from fxst.robots.joint_limits import tangent_limits
-from fxst.robots.robot import Robot
+from fxst.robots.robot import Robot, effort_limits
 from fxst.scenario import Scenario, robot_defaults
 
 if sys.version_info >= (3, 11):
@@ -254,17 +255,7 @@ def scenario_fields() -> set[str]:
 
 def _get(table: dict, key: str, typ: type | tuple[type, ...], where: str, default: Any = ...
          ) -> Any:
-    if key not in table:
-        if default is ...:
-            raise BenchError(f"suite {where}: missing key {key!r}")
-        return default
-    val = table[key]
-    if typ is float and isinstance(val, int) and not isinstance(val, bool):
-        val = float(val)
-    if not isinstance(val, typ) or isinstance(val, bool) and typ is not bool:
-        name = typ.__name__ if isinstance(typ, type) else "/".join(t.__name__ for t in typ)
-        raise BenchError(f"suite {where}: {key} = {val!r} must be a {name}")
-    return val
+    return table_value(table, key, typ, where, default, error=BenchError)
 
 
 def _positive(val: float, key: str) -> float:
@@ -306,6 +297,8 @@ def _check_keys(data: dict, source: str) -> None:
 
 
 def _parse(data: dict, source: str, digest: str) -> Suite:
+    """The suite of the TOML ``data`` read from ``source`` (its hash ``digest``), every table
+    checked in a fixed order (the first bad key is the one named)."""
     _check_keys(data, source)
     s = data.get("suite")
     if not isinstance(s, dict):
@@ -313,6 +306,28 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
     per_draw = _get(s, "states_per_plant_draw", int, "[suite]", 4)
     if per_draw < 1:
         raise BenchError(f"suite [suite]: states_per_plant_draw = {per_draw} must be >= 1")
+    modes = _parse_modes(data, source, per_draw)
+    robots = [_parse_robot(r) for r in data.get("robots", [])]
+    conditions = [_parse_condition(c) for c in data.get("conditions", [])]
+    _check_entries(robots, conditions, source)
+    margin = _parse_margin(data["margin"], robots) if "margin" in data else None
+    robot_names = tuple(r.name for r in robots)
+    condition_names = tuple(c.name for c in conditions)
+    suite = Suite(
+        **_suite_table(s), states_per_plant_draw=per_draw,
+        modes=modes, robots=tuple(robots), conditions=tuple(conditions), margin=margin,
+        source=source, hash=digest,
+        ladders=parse_ladders(data.get("ladders"), source, robot_names,
+                              condition_names),  # [ladders] (task L)
+        families=parse_families(data.get("families", []), source, robot_names,
+                                condition_names))
+    _check_suite(suite)
+    return suite
+
+
+def _parse_modes(data: dict, source: str, per_draw: int) -> dict[str, Mode]:
+    """The ``[modes.full]`` and ``[modes.quick]`` tables; the quick mode's states must be among
+    the full mode's (``per_draw``: the suite's ``states_per_plant_draw``)."""
     modes: dict[str, Mode] = {}
     for mode in ("full", "quick"):
         m = data.get("modes", {}).get(mode)
@@ -331,49 +346,61 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
     if not set(mode_state_ids(q, per_draw)) <= set(mode_state_ids(f, per_draw)):
         raise BenchError(f"suite [modes.quick]: its states {mode_state_ids(q, per_draw)} must "
                          f"be among the full mode's {mode_state_ids(f, per_draw)}")
-    robots = []
-    for r in data.get("robots", []):
-        name = _get(r, "name", str, "[[robots]]")
-        band = _get(r, "band_rad", float, f"[[robots]] {name}", None)
-        dur = _get(r, "duration_s", float, f"[[robots]] {name}", None)
-        robots.append(RobotEntry(name, band, None if dur is None else
-                                 _positive(dur, f"[[robots]] {name} duration_s")))
-    conditions = []
-    for c in data.get("conditions", []):
-        name = _get(c, "name", str, "[[conditions]]")
-        where = f"[[conditions]] {name}"
-        sensors = _get(c, "sensors", dict, where, None)
-        if sensors is not None:
-            allowed = {f.name for f in dataclasses.fields(SensorModel)} - {"seed"}
-            bad = set(sensors) - allowed
-            if bad:
-                raise BenchError(f"suite {where}: sensors key(s) {', '.join(sorted(bad))}; "
-                                 f"accepted: {', '.join(sorted(allowed))}")
-        dist = _get(c, "disturbance", str, where, "default")
-        if dist not in ("default", "none"):
-            raise BenchError(f"suite {where}: disturbance = {dist!r}; accepted: default, none")
-        unknown = set(c) - _CONDITION_KEYS
-        if unknown:
-            raise BenchError(f"suite {where}: unknown key(s) {', '.join(sorted(unknown))}; "
-                             f"accepted: {', '.join(sorted(_CONDITION_KEYS))}")
-        req = _get(c, "requires", (str, list), where, [])
-        req = [req] if isinstance(req, str) else req
-        fields = _get(c, "scenario", dict, where, {})
-        about = _get(c, "about", str, where, "")
-        saturate = _get(c, "saturate", bool, where, True)
-        if not saturate and not (UNLIMITED in name and UNLIMITED in about):
-            raise BenchError(f"suite {where}: saturate = false (torques not clipped at the "
-                             f"effort limits) is accepted only in a condition whose name and "
-                             f"about say {UNLIMITED!r}")
-        if "saturate" in fields:
-            raise BenchError(f"suite {where}: set saturate as the condition's own key, not in "
-                             "its scenario table")
-        conditions.append(Condition(
-            name, about, _get(c, "perturbation", str, where, "default"), dist,
-            tuple(sorted(sensors.items())) if sensors is not None else None,
-            saturate, tuple(str(x) for x in req), json.dumps(fields, sort_keys=True),
-            _get(c, "quick", bool, where, True),
-            tuple(str(x) for x in _get(c, "robots", list, where, []))))
+    return modes
+
+
+def _parse_robot(r: dict) -> RobotEntry:
+    """One ``[[robots]]`` table (its duration, when given, > 0 s)."""
+    name = _get(r, "name", str, "[[robots]]")
+    band = _get(r, "band_rad", float, f"[[robots]] {name}", None)
+    dur = _get(r, "duration_s", float, f"[[robots]] {name}", None)
+    return RobotEntry(name, band, None if dur is None else
+                      _positive(dur, f"[[robots]] {name} duration_s"))
+
+
+def _parse_condition(c: dict) -> Condition:
+    """One ``[[conditions]]`` table: its sensors keys, disturbance, keys, and ``saturate``
+    (false only in an ``unlimited`` condition, never in its scenario table) checked."""
+    name = _get(c, "name", str, "[[conditions]]")
+    where = f"[[conditions]] {name}"
+    sensors = _get(c, "sensors", dict, where, None)
+    if sensors is not None:
+        allowed = {f.name for f in dataclasses.fields(SensorModel)} - {"seed"}
+        bad = set(sensors) - allowed
+        if bad:
+            raise BenchError(f"suite {where}: sensors key(s) {', '.join(sorted(bad))}; "
+                             f"accepted: {', '.join(sorted(allowed))}")
+    dist = _get(c, "disturbance", str, where, "default")
+    if dist not in ("default", "none"):
+        raise BenchError(f"suite {where}: disturbance = {dist!r}; accepted: default, none")
+    unknown = set(c) - _CONDITION_KEYS
+    if unknown:
+        raise BenchError(f"suite {where}: unknown key(s) {', '.join(sorted(unknown))}; "
+                         f"accepted: {', '.join(sorted(_CONDITION_KEYS))}")
+    req = _get(c, "requires", (str, list), where, [])
+    req = [req] if isinstance(req, str) else req
+    fields = _get(c, "scenario", dict, where, {})
+    about = _get(c, "about", str, where, "")
+    saturate = _get(c, "saturate", bool, where, True)
+    if not saturate and not (UNLIMITED in name and UNLIMITED in about):
+        raise BenchError(f"suite {where}: saturate = false (torques not clipped at the "
+                         f"effort limits) is accepted only in a condition whose name and "
+                         f"about say {UNLIMITED!r}")
+    if "saturate" in fields:
+        raise BenchError(f"suite {where}: set saturate as the condition's own key, not in "
+                         "its scenario table")
+    return Condition(
+        name, about, _get(c, "perturbation", str, where, "default"), dist,
+        tuple(sorted(sensors.items())) if sensors is not None else None,
+        saturate, tuple(str(x) for x in req), json.dumps(fields, sort_keys=True),
+        _get(c, "quick", bool, where, True),
+        tuple(str(x) for x in _get(c, "robots", list, where, [])))
+
+
+def _check_entries(robots: Sequence[RobotEntry], conditions: Sequence[Condition],
+                   source: str) -> None:
+    """At least one robot and one condition, none given twice, and a condition's ``robots``
+    among the suite's."""
     if not robots or not conditions:
         raise BenchError(f"suite {source!r} needs at least one [[robots]] and one "
                          "[[conditions]]")
@@ -389,22 +416,30 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
             raise BenchError(f"suite [[conditions]] {cond.name}: robots = {list(cond.robots)} "
                              f"names {strays[0]!r}, not a suite robot; accepted: "
                              f"{', '.join(robot_names)}")
-    margin = None
-    if "margin" in data:
-        m = data["margin"]
-        factors = tuple(float(x) for x in _get(m, "factors", list, "[margin]"))
-        margin = Margin(_get(m, "condition", str, "[margin]"), factors,
-                        _get(m, "converged_fraction", float, "[margin]", 0.95),
-                        tuple(_get(m, "robots", list, "[margin]", [r.name for r in robots])),
-                        tuple(_get(m, "quick_robots", list, "[margin]", [])),
-                        tuple(float(x) for x in _get(m, "quick_factors", list, "[margin]",
-                                                     list(factors))))
-        if not (set(margin.quick_factors) <= set(factors)
-                and set(margin.quick_robots) <= set(margin.robots)):
-            raise BenchError("suite [margin]: quick_factors and quick_robots must be among "
-                             f"factors {list(factors)} and robots {list(margin.robots)} (the "
-                             "quick mode runs a subset of the full one)")
-    suite = Suite(
+
+
+def _parse_margin(m: dict, robots: Sequence[RobotEntry]) -> Margin:
+    """The ``[margin]`` table (its robots default to every suite robot); its quick factors and
+    robots must be among the full mode's."""
+    factors = tuple(float(x) for x in _get(m, "factors", list, "[margin]"))
+    margin = Margin(_get(m, "condition", str, "[margin]"), factors,
+                    _get(m, "converged_fraction", float, "[margin]", 0.95),
+                    tuple(_get(m, "robots", list, "[margin]", [r.name for r in robots])),
+                    tuple(_get(m, "quick_robots", list, "[margin]", [])),
+                    tuple(float(x) for x in _get(m, "quick_factors", list, "[margin]",
+                                                 list(factors))))
+    if not (set(margin.quick_factors) <= set(factors)
+            and set(margin.quick_robots) <= set(margin.robots)):
+        raise BenchError("suite [margin]: quick_factors and quick_robots must be among "
+                         f"factors {list(factors)} and robots {list(margin.robots)} (the "
+                         "quick mode runs a subset of the full one)")
+    return margin
+
+
+def _suite_table(s: dict) -> dict[str, Any]:
+    """The :class:`Suite` fields of the ``[suite]`` table but ``states_per_plant_draw``, in
+    the order they are read (positive where they must be)."""
+    return dict(
         name=_get(s, "name", str, "[suite]"), version=str(_get(s, "version", (str, int),
                                                                "[suite]")),
         seed=_get(s, "seed", int, "[suite]", 0),
@@ -418,23 +453,21 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
                                          "not_converged_band_rad"),
         accuracy_window_fraction=_get(s, "accuracy_window_fraction", float, "[suite]", 0.2),
         effort_weight=_get(s, "effort_weight", float, "[suite]", DEFAULT_EFFORT_WEIGHT),
-        states_per_plant_draw=per_draw,
         primary=_get(s, "primary", str, "[suite]", "iae_norm_rad_s"),
         reference_best=_get(s, "reference_best", str, "[suite]"),
         reference_worst=_get(s, "reference_worst", str, "[suite]"),
-        bootstrap_resamples=_get(s, "bootstrap_resamples", int, "[suite]", 2000),
-        modes=modes, robots=tuple(robots), conditions=tuple(conditions), margin=margin,
-        source=source, hash=digest,
-        ladders=parse_ladders(data.get("ladders"), source, tuple(r.name for r in robots),
-                              tuple(c.name for c in conditions)),  # [ladders] (task L)
-        families=parse_families(data.get("families", []), source,
-                                tuple(r.name for r in robots),
-                                tuple(c.name for c in conditions)))
+        bootstrap_resamples=_get(s, "bootstrap_resamples", int, "[suite]", 2000))
+
+
+def _check_suite(suite: Suite) -> None:
+    """What needs the whole suite: its effort weight and seed, the margin's condition, robots
+    and factors, and the primary cost."""
     if not (math.isfinite(suite.effort_weight) and suite.effort_weight >= 0):
         raise BenchError(f"suite [suite]: effort_weight = {suite.effort_weight!r} must be a "
                          "finite number >= 0")
     if not 0 <= suite.seed < 2**63:
         raise BenchError(f"suite [suite]: seed = {suite.seed} must be in [0, 2**63)")
+    margin = suite.margin
     if margin is not None:
         suite.condition(margin.condition)
         for r in margin.robots + margin.quick_robots:
@@ -446,7 +479,6 @@ def _parse(data: dict, source: str, digest: str) -> Suite:
     if suite.primary not in PRIMARY_COSTS:
         raise BenchError(f"suite [suite]: primary = {suite.primary!r}; accepted: "
                          f"{', '.join(PRIMARY_COSTS)}")
-    return suite
 
 
 _FAMILY_KEYS = {"name", "condition", "band_rad", "robots", "quick", "quick_robots"}
@@ -628,11 +660,6 @@ def _plant_urdf_digests(suite: Suite) -> dict[str, str]:
                 raise BenchError(f"suite condition {cond.name!r}: {exc}") from None
             out[cond.name] = hashlib.sha256(path.read_bytes()).hexdigest()
     return out
-
-
-def effort_limits(robot: Robot) -> np.ndarray:
-    """The URDF effort limits of ``robot``'s joints (N·m, ``(nv,)``; inf where none)."""
-    return np.asarray(robot.model.effortLimit, dtype=float)[:robot.nv].copy()
 
 
 def velocity_limits(robot: Robot) -> np.ndarray:
