@@ -22,7 +22,7 @@ import time
 
 from tabulate import tabulate
 
-from fxst.bench import load_suite, run_bench
+from fxst.bench import BenchOptions, load_suite, run_bench
 from fxst.bench.runs.runner import controller_specs
 from fxst.bench.tasks.suite import plan_tasks
 from fxst.sweep.execute import local_layout
@@ -49,8 +49,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = args.keep or os.path.join(tmp, "bench")
         t0 = time.perf_counter()
-        res = run_bench(out, controllers=names, quick=not args.full, workers=args.workers,
-                        tasks=tasks, progress=False)
+        res = run_bench(None, out, BenchOptions(controllers=tuple(names), quick=not args.full,
+                                                workers=args.workers,
+                                                tasks=tuple(tasks) if tasks else None,
+                                                progress=False))
         wall = time.perf_counter() - t0
     load1 = os.getloadavg()
     workers, _ = local_layout(res.n_runs, args.workers, 1)

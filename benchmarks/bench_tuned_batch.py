@@ -26,6 +26,7 @@ import time
 import numpy as np
 
 from fxst.bench.runs import tuned
+from fxst.bench.runs.options import BenchOptions
 from fxst.bench.runs.runner import controller_label, controller_specs, plan_chunks
 from fxst.bench.tasks.suite import load_suite, plan_tasks
 from fxst.robots.catalog import load_robot
@@ -47,7 +48,8 @@ def main() -> None:
     specs = controller_specs([args.controller], st)
     chunks = plan_chunks(st, specs, tasks, robots, quick=True)
     labels = {s: controller_label(s) for s in specs}
-    plan = tuned.plan_tuning(st, chunks, robots, labels, quick=True, budget=args.trials)
+    plan = tuned.plan_tuning(st, chunks, robots, labels,
+                             BenchOptions(quick=True, tuned=args.trials, run_timeout_s=None))
     (job,) = [j for j in plan.jobs if j.label == args.controller]
     n_runs = sum(len(s) for _, s in job.training)
     print(f"{args.controller} on {args.robot}: {len(job.training)} training tasks, {n_runs} "

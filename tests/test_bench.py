@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fxst.bench import load_suite, run_bench
+from fxst.bench import BenchOptions, load_suite, run_bench
 from fxst.bench.runs.store import read_bench_runs
 from fxst.bench.tasks.suite import BenchError, plan_tasks
 from fxst.bench.verdict.scores import cvar, iqm, margin
@@ -183,7 +183,8 @@ def test_resume_after_kill_9(tmp_path, bench_dir):
     proc.wait()
     n_before = len(list(parts.glob("chunk-*.parquet")))
     assert 2 <= n_before < 6 and not list(parts.glob(".*"))  # only whole parts
-    outcome = run_bench(out, controllers=["fixtc"], suite=TINY, workers=1, progress=False)
+    outcome = run_bench(TINY, out, BenchOptions(controllers=("fixtc",), workers=1,
+                                                progress=False))
     assert outcome.n_resumed == 4 * n_before and outcome.n_computed == 24 - 4 * n_before
     a, b = read_bench_runs(out), read_bench_runs(bench_dir)
     pd.testing.assert_frame_equal(a, b)

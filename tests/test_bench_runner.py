@@ -12,7 +12,7 @@ import pandas
 import pytest
 
 from fxst import load_robot
-from fxst.bench import load_suite, run_bench
+from fxst.bench import BenchOptions, load_suite, run_bench
 from fxst.bench.runs.runner import row_failure_kind, velocity_violation_s
 from fxst.bench.runs.store import BenchDir, read_bench_runs
 from fxst.bench.tasks.suite import (
@@ -33,8 +33,8 @@ SUITE_ROBOTS = ("two_link", "ur5", "panda", "kinova", "xarm7", "so101")
 @pytest.fixture(scope="module")
 def tiny_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("runner") / "b"
-    run_bench(out, controllers=["ctc"], suite=TINY, workers=1, progress=False,
-              leaderboard=False, tasks=["two_link/inertial"])
+    run_bench(TINY, out, BenchOptions(controllers=("ctc",), workers=1, progress=False,
+                                      leaderboard=False, tasks=("two_link/inertial",)))
     return out
 
 
@@ -185,8 +185,8 @@ def test_infrastructure_rows_are_rerun_on_resume(tiny_dir, tmp_path):
         r.update(status="failed", failure_kind="infrastructure", failure="worker died",
                  cost=math.nan)
     bdir.write_chunk(0, rows)
-    outcome = run_bench(out, controllers=["ctc"], suite=TINY, workers=1, progress=False,
-                        leaderboard=False, tasks=["two_link/inertial"])
+    outcome = run_bench(TINY, out, BenchOptions(controllers=("ctc",), workers=1, progress=False,
+                                                leaderboard=False, tasks=("two_link/inertial",)))
     assert outcome.n_computed == len(rows) and outcome.n_resumed == len(before) - len(rows)
     pandas.testing.assert_frame_equal(read_bench_runs(out), before)
 
@@ -271,8 +271,9 @@ def test_quick_rows_are_the_full_rows_first_states(tmp_path):
     rows = {}
     for quick in (True, False):
         out = tmp_path / ("q" if quick else "f")
-        run_bench(out, controllers=["fixtc"], suite=suite, quick=quick, workers=1,
-                  progress=False, leaderboard=False, tasks=["two_link/inertial"])
+        run_bench(suite, out, BenchOptions(controllers=("fixtc",), quick=quick, workers=1,
+                                           progress=False, leaderboard=False,
+                                           tasks=("two_link/inertial",)))
         rows[quick] = read_bench_runs(out).set_index(["controller", "state"]).sort_index()
     q, f = rows[True], rows[False]
     assert len(f) == 2 * len(q) and set(q.index) <= set(f.index)

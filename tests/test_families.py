@@ -435,13 +435,15 @@ def test_family_scores_by_hand():
 def test_bench_family_rows_and_replay(tmp_path):
     """A bench of two family tasks: its rows carry the family and its figures (the tracking
     figures NaN), a row replays bit for bit, and its figures are those of the run alone."""
+    from fxst.bench.runs.options import BenchOptions
     from fxst.bench.runs.replay import replay
     from fxst.bench.runs.runner import record_every, run_bench
     from fxst.bench.runs.store import read_bench_runs
 
-    out = run_bench(tmp_path / "b", controllers=["ctc"], quick=True,
-                    tasks=["two_link/push", "two_link/line", "two_link/nominal"], workers=1,
-                    progress=False, leaderboard=False)
+    out = run_bench(None, tmp_path / "b", BenchOptions(
+        controllers=("ctc",), quick=True,
+        tasks=("two_link/push", "two_link/line", "two_link/nominal"), workers=1,
+        progress=False, leaderboard=False))
     df = read_bench_runs(out.out)
     assert set(df["family"]) == {"push", "cartesian_path", "tracking"}
     track = df[df["family"] == "tracking"]

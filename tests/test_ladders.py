@@ -336,13 +336,14 @@ def test_cli_bad_ladder_is_exit_2(tmp_path, capsys):
 # --- end to end -------------------------------------------------------------------------------
 
 def test_tiny_bench_writes_ladder_rows_and_the_section(tmp_path):
+    from fxst.bench.runs.options import BenchOptions
     from fxst.bench.runs.replay import replay
     from fxst.bench.runs.runner import run_bench
     from fxst.bench.runs.store import read_bench_runs
 
     out = tmp_path / "b"
-    res = run_bench(out, controllers=["ctc"], suite=LADDERS, quick=True, workers=1,
-                    progress=False)
+    res = run_bench(LADDERS, out, BenchOptions(controllers=("ctc",), quick=True, workers=1,
+                                               progress=False))
     df = read_bench_runs(out)
     assert res.n_runs == len(df) == 2 * (4 + 2 * 2 * 2)  # ctc and pd_gravity (reference)
     assert list(df["run_id"]) == list(range(len(df)))
@@ -379,13 +380,33 @@ def test_tiny_bench_writes_ladder_rows_and_the_section(tmp_path):
 def test_bench_with_another_seed_keeps_the_suites_pass_rate(tmp_path):
     """End to end: a bench of a suite with pass_rate 0.5 run with --seed 3 (its hash is not the
     file's own): leaderboard.json's ladders use 0.5, not the 0.75 default."""
+    from fxst.bench.runs.options import BenchOptions
     from fxst.bench.runs.runner import run_bench
 
     path = tmp_path / "s.toml"
     path.write_text(LADDERS.read_text().replace("pass_rate = 0.75", "pass_rate = 0.5"))
     out = tmp_path / "b"
-    run_bench(out, controllers=["ctc"], suite=path, quick=True, workers=1, progress=False,
-              seed=3, tasks=["two_link/ladder:payload@*"])
+    run_bench(path, out, BenchOptions(controllers=("ctc",), quick=True, workers=1,
+                                      progress=False, seed=3,
+                                      tasks=("two_link/ladder:payload@*",)))
     board = json.loads((out / "leaderboard.json").read_text())
     assert board["sections"]["robustness"]["pass_rate"] == 0.5
     assert "≥ 50 % of its runs succeed" in (out / "leaderboard.md").read_text()
+
+
+def test_the_suite_and_its_ladders_read_keys_alike_with_their_own_errors():
+    """One reader of a TOML key (fxst.bench.tasks.tables.table_value) behind the suite's and the
+    ladders' tables: an int is read as a float, a bool is no int, a missing key without a
+    default is named, each in the error class of its table."""
+    from fxst.bench.tasks.suite import BenchError
+    from fxst.bench.tasks.tables import table_value
+
+    assert table_value({"x": 2}, "x", float, "[t]") == 2.0
+    assert isinstance(table_value({"x": 2}, "x", float, "[t]"), float)
+    assert table_value({}, "x", int, "[t]", 7) == 7
+    with pytest.raises(LadderError, match=r"suite \[t\]: x = True must be a int"):
+        table_value({"x": True}, "x", int, "[t]", error=LadderError)
+    with pytest.raises(BenchError, match=r"suite \[t\]: missing key 'x'"):
+        table_value({}, "x", int, "[t]", error=BenchError)
+    with pytest.raises(LadderError, match="must be a str/list"):
+        table_value({"x": 1.5}, "x", (str, list), "[t]", error=LadderError)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from fxst.bench.runs import tuned as tuned_mod
+from fxst.bench.runs.options import BenchOptions
 from fxst.bench.runs.replay import replay
 from fxst.bench.runs.runner import plan_chunks, run_bench
 from fxst.bench.runs.store import read_bench_runs
@@ -138,9 +139,19 @@ def plugin_file(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def tuned_dir(tmp_path_factory, suite_file) -> Path:
     out = tmp_path_factory.mktemp("tuned") / "bench"
-    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
-              leaderboard=False, tuned=4)
+    run_bench(suite_file, out, _options(tuned=4))
     return out
+
+
+def _options(**changes) -> BenchOptions:
+    """The tuned-track tests' bench: pid, one worker, no bar, no leaderboard."""
+    base = {"controllers": ("pid",), "workers": 1, "progress": False, "leaderboard": False}
+    return BenchOptions(**{**base, **changes})
+
+
+def _tuning(budget: int, **changes) -> BenchOptions:
+    """What plan_tuning reads for a full-mode track of ``budget`` trials, no run time limit."""
+    return BenchOptions(tuned=budget, run_timeout_s=None, **changes)
 
 
 def _plan(suite_file: Path, controllers: tuple[str, ...] = ("pid",)):
@@ -162,7 +173,7 @@ def _job(plan, controller: str = "pid"):
 
 def test_training_draws_are_disjoint_from_the_bench(suite_file):
     st, chunks, robots, labels = _plan(suite_file)
-    plan = tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2)
+    plan = tuned_mod.plan_tuning(st, chunks, robots, labels, _tuning(2))
     assert tuned_mod.training_seed(st.seed) != st.seed
     # pid on two_link, and the references too, every one with the same budget
     assert sorted(j.label for j in plan.jobs) == ["ctc", "pd_gravity", "pid"]
@@ -191,7 +202,7 @@ def test_tuned_gains_are_no_worse_than_the_shipped_ones_on_training(tuned_dir, s
     """Trial 0 is the shipped gains, fully evaluated: the kept gains' training objective is at
     most the shipped gains' (recomputed here from the plan, at full fidelity)."""
     st, chunks, robots, labels = _plan(suite_file)
-    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=4))
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, _tuning(4)))
     stored = json.loads((tuned_dir / "gains" / "pid" / "two_link.json").read_text())
     shipped = tuned_mod.evaluate(job, {r.name: r.default for r in job.search})
     assert stored["value"] <= shipped
@@ -204,7 +215,7 @@ def test_multi_fidelity_prunes_on_a_share_of_the_tasks_and_never_reruns(suite_fi
     simulated twice in a trial, and the study is the same when run again (seeded). Trials in
     batches of 3 (one batch of 3 gain sets per task)."""
     st, chunks, robots, labels = _plan(suite_file)
-    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=8,
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, _tuning(8),
                                      trials_per_batch=3))
     job = dataclasses.replace(job, training=(*job.training, ("again", job.training[0][1])))
     assert [tuned_mod.level_tasks(2, lv) for lv in range(3)] == [[0], [1], []]
@@ -279,16 +290,15 @@ def test_stored_gains_are_reused(tuned_dir, suite_file, tmp_path, monkeypatch):
 
     monkeypatch.setattr(tuned_mod, "tune_pair", no_study)
     out = tmp_path / "again"
-    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
-              leaderboard=False, tuned=4, gains_dir=tuned_dir / "gains")
+    run_bench(suite_file, out, _options(tuned=4, gains_dir=tuned_dir / "gains"))
     a = read_bench_runs(tuned_dir)
     b = read_bench_runs(out)
     cols = ["run_id", "track", "iae_norm_rad_s", "cost", "scenario"]
     assert a[cols].equals(b[cols])
     # another budget is another study
     with pytest.raises(AssertionError, match="tuned pid again"):
-        run_bench(tmp_path / "other", controllers=["pid"], suite=suite_file, workers=1,
-                  progress=False, leaderboard=False, tuned=5, gains_dir=tuned_dir / "gains")
+        run_bench(suite_file, tmp_path / "other",
+                  _options(tuned=5, gains_dir=tuned_dir / "gains"))
 
 
 def test_plugins_with_ranges_are_tuned_without_are_refused(suite_file, plugin_file, tmp_path,
@@ -346,8 +356,7 @@ def test_search_ranges_refuses_a_controller_without_ranges(plugin_file):
 def test_dask_rows_equal_local_rows(tuned_dir, suite_file, tmp_path):
     pytest.importorskip("distributed")
     out = tmp_path / "dask"
-    run_bench(out, controllers=["pid"], suite=suite_file, progress=False, leaderboard=False,
-              tuned=4, dask="local", dask_workers=1)
+    run_bench(suite_file, out, _options(workers=None, tuned=4, dask="local", dask_workers=1))
     a = read_bench_runs(tuned_dir)
     b = read_bench_runs(out)
     cols = ["run_id", "track", "controller", "iae_norm_rad_s", "cost", "scenario"]
@@ -372,7 +381,7 @@ def test_the_objective_is_the_board_score_of_the_training_tasks(suite_file):
     np.testing.assert_array_equal(tuned_mod.board_costs(np.array([0.5, np.nan]),
                                                         np.array([False, True])), [0.5, inf])
     st, chunks, robots, labels = _plan(suite_file)
-    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2))
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, _tuning(2)))
     gains = {r.name: r.default for r in job.search}
     per_task = [tuned_mod.task_costs(job, gains, i) for i in range(len(job.training))]
     want = -board_score([np.where(f, inf, c) for c, f in per_task])
@@ -393,7 +402,7 @@ def test_trials_as_columns_equal_each_trial_alone(tmp_path, controller):
     suite_file.write_text(SUITE.replace("not_converged_band_rad = 0.1",
                                         "not_converged_band_rad = 10.0"))
     st, chunks, robots, labels = _plan(suite_file, (controller,))
-    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2),
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, _tuning(2)),
                controller)
     shipped = {r.name: float(r.default) for r in job.search}
     sets = [shipped, {k: v * 1.5 for k, v in shipped.items()},
@@ -442,9 +451,8 @@ def test_a_resume_with_other_ranges_retunes_and_replaces_the_tuned_rows(tuned_di
     default_ids = set(before[before["track"] == "default"]["chunk_id"])
     parts = out / "runs.parquet"
     stamps = {c: (parts / f"chunk-{c:06d}.parquet").stat().st_mtime_ns for c in default_ids}
-    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
-              leaderboard=False, tuned=4, ranges={"pid": {"kp": tuned_mod.GainRange(
-                  "kp", 20.0, 40.0, False, None)}})
+    run_bench(suite_file, out, _options(tuned=4, ranges={"pid": {"kp": tuned_mod.GainRange(
+        "kp", 20.0, 40.0, False, None)}}))
     after = read_bench_runs(out)
     assert len(after) == len(before)  # replaced, not added
     kp = {json.loads(s)["gains"]["kp"] for s in
@@ -464,14 +472,12 @@ def test_a_resume_with_other_ranges_retunes_and_replaces_the_tuned_rows(tuned_di
     meta["manifest"]["versions"]["numpy"] = "0.0.1"
     (out / "bench.json").write_text(json.dumps(meta))
     with pytest.raises(BenchError, match="numpy 0.0.1"):
-        run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
-                  leaderboard=False, tuned=5)
+        run_bench(suite_file, out, _options(tuned=5))
     assert read_bench_runs(out)[cols].equals(after[cols])  # nothing removed
     meta["manifest"]["versions"]["numpy"] = np.__version__
     (out / "bench.json").write_text(json.dumps(meta))
-    run_bench(out, controllers=["pid"], suite=suite_file, workers=1, progress=False,
-              leaderboard=False, tuned=4, ranges={"pid": {"kp": tuned_mod.GainRange(
-                  "kp", 20.0, 40.0, False, None)}})
+    run_bench(suite_file, out, _options(tuned=4, ranges={"pid": {"kp": tuned_mod.GainRange(
+        "kp", 20.0, 40.0, False, None)}}))
     assert read_bench_runs(out)[cols].equals(after[cols])
 
 
@@ -496,7 +502,7 @@ def test_the_run_time_limit_reaches_the_trials(suite_file, plugin_file):
 
     st, chunks, robots, labels = _plan(suite_file, (f"{plugin_file}:Sleepy",))
     job = dataclasses.replace(_job(tuned_mod.plan_tuning(st, chunks, robots, labels,
-                                                         quick=False, budget=2), "sleepy"),
+                                                         _tuning(2)), "sleepy"),
                               run_timeout_s=0.5)
     t0 = time.perf_counter()
     (c_ok, f_ok), (c_hang, f_hang) = tuned_mod.trial_costs(job, [{"k": 50.0}, {"k": 1500.0}], 0)
@@ -513,11 +519,23 @@ def test_a_range_on_an_undeclared_field_is_tuned_trial_by_trial(suite_file):
     refuse the differing field), and each gives what it gives alone."""
     st, chunks, robots, labels = _plan(suite_file, ("fixtc",))
     ranges = {"fixtc": {"p1": tuned_mod.GainRange("p1", 4.0, 6.0, False, None)}}
-    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, quick=False, budget=2,
-                                     ranges=ranges), "fixtc")
+    job = _job(tuned_mod.plan_tuning(st, chunks, robots, labels, _tuning(2, ranges=ranges)),
+               "fixtc")
     shipped = {r.name: float(r.default) for r in job.search}
     sets = [shipped, {**shipped, "p1": 5.5, "ks1": 800.0}]
     for (c1, f1), g in zip(tuned_mod.trial_costs(job, sets, 1), sets, strict=True):
         c2, f2 = tuned_mod.task_costs(job, g, 1)
         np.testing.assert_array_equal(c1, c2)
         np.testing.assert_array_equal(f1, f2)
+
+
+def test_plan_tuning_reads_its_budget_and_ranges_from_the_bench_options(suite_file):
+    """plan_tuning takes the bench's options: ``tuned`` is every study's budget, ``quick`` its
+    mode, ``run_timeout_s`` each job's limit; options without a tuned track are refused."""
+    st, chunks, robots, labels = _plan(suite_file)
+    plan = tuned_mod.plan_tuning(st, chunks, robots, labels,
+                                 BenchOptions(tuned=3, run_timeout_s=7.0))
+    assert {j.budget for j in plan.jobs} == {3} and {j.run_timeout_s for j in plan.jobs} == {7.0}
+    assert {k["mode"] for k in plan.keys} == {"full"} and plan.identity["budget"] == 3
+    with pytest.raises(ValueError, match="options.tuned"):
+        tuned_mod.plan_tuning(st, chunks, robots, labels, BenchOptions())

@@ -11,7 +11,7 @@ import pandas
 import pytest
 
 from fxst import load_robot
-from fxst.bench import load_suite, run_bench
+from fxst.bench import BenchOptions, load_suite, run_bench
 from fxst.bench.runs.runner import (
     chunk_rows,
     controller_specs,
@@ -81,8 +81,8 @@ def test_bench_rows_equal_each_chunk_alone(wide_suite, tmp_path):
     st, chunks, robots = _plan(wide_suite, ["fixtc"])
     assert any(len(b) >= 4 for b in plan_batches(chunks))  # the bench below does batch wide
     out = tmp_path / "b"
-    run_bench(out, controllers=["fixtc"], suite=wide_suite, workers=1, progress=False,
-              leaderboard=False)
+    run_bench(wide_suite, out, BenchOptions(controllers=("fixtc",), workers=1, progress=False,
+                                            leaderboard=False))
     wide = read_bench_runs(out).sort_values("run_id").reset_index(drop=True)
     rows = []
     for c in chunks:

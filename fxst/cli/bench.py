@@ -111,7 +111,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _tuned_options(args: argparse.Namespace) -> dict:
-    """``run_bench``'s tuned-track keywords from ``--tuned``, ``--gains-dir``, ``--range``."""
+    """BenchOptions' tuned-track fields from ``--tuned``, ``--gains-dir``, ``--range``."""
     from fxst.bench.tasks.suite import BenchError
 
     if args.tuned is None:
@@ -165,16 +165,18 @@ def bench_command(args: argparse.Namespace) -> int:
     """``fxst bench``."""
     if args.compare:
         return _compare(args)
+    from fxst.bench.runs.options import BenchOptions
     from fxst.bench.runs.runner import run_bench
 
-    controllers = [c for group in (args.controller or [["all"]]) for c in group]
-    tasks = [t for group in (args.task or []) for t in group] or None
-    families = [f for group in (args.family or []) for f in group] or None
-    out = run_bench(args.out, controllers=controllers, suite=args.suite, quick=args.quick,
-                    tasks=tasks, workers=args.workers, dask=args.dask,
-                    dask_workers=args.dask_workers, force=args.force,
-                    progress=not args.no_progress, run_timeout_s=args.run_timeout,
-                    seed=args.seed, families=families, **_tuned_options(args))
+    controllers = tuple(c for group in (args.controller or [["all"]]) for c in group)
+    tasks = tuple(t for group in (args.task or []) for t in group) or None
+    families = tuple(f for group in (args.family or []) for f in group) or None
+    options = BenchOptions(controllers=controllers, quick=args.quick, tasks=tasks,
+                           families=families, seed=args.seed, workers=args.workers,
+                           dask=args.dask, dask_workers=args.dask_workers, force=args.force,
+                           progress=not args.no_progress, run_timeout_s=args.run_timeout,
+                           **_tuned_options(args))
+    out = run_bench(args.suite, args.out, options)
     if out.n_failed:
         print(f"{out.n_failed} of {out.n_runs} runs failed (counted and scored as failures)",
               file=sys.stderr)

@@ -28,7 +28,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 import pinocchio as pin
@@ -36,8 +36,10 @@ from tqdm import tqdm
 
 from fxst.bench.tasks.ladders import ladder_columns
 from fxst.bench.verdict.scores import run_scores
+from fxst.bench.runs.options import BenchOptions
 from fxst.bench.runs.store import FORMAT, MAX_JOINTS, BenchDir, read_bench_runs
 from fxst.bench.tasks.suite import (
+    SkippedTask,
     Suite,
     Task,
     check_limits,
@@ -52,7 +54,7 @@ from fxst.bench.tasks.suite import (
 from fxst.robots.catalog import load_robot
 from fxst.controllers.base import controller_names, get_controller
 from fxst.controllers.plugins import canonical_spec, is_spec
-from fxst.measures.cost import converged, run_cost
+from fxst.measures.cost import RunCost, converged, run_cost
 from fxst.robots.dynamics import Dynamics
 from fxst.errors import FxstError
 from fxst.loop.failures import CONTROLLER_ERROR, FAILURE_KINDS, INFRASTRUCTURE
@@ -71,10 +73,12 @@ from fxst.sweep.execute import (
     run_dask,
     run_local,
 )
-from fxst.loop.timeout import RUN_TIMEOUT_S
+
+if TYPE_CHECKING:
+    from fxst.bench.runs.tuned import TuningPlan
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
-           "chunk_rows", "run_bench", "MAX_JOINTS", "NOT_CONVERGED", "ROW_FAILURE_KINDS",
+           "chunk_rows", "run_bench", "BenchOptions", "MAX_JOINTS", "NOT_CONVERGED", "ROW_FAILURE_KINDS",
            "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s", "record_every",
            "plan_batches", "MAX_BATCH_COLUMNS"]
 
@@ -286,77 +290,122 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
     failed), the task's ``family`` and its end-effector figures
     (:data:`fxst.families.figures.FIGURE_COLUMNS`, NaN where they do not apply: every
     ``tracking`` row), ``velocity_limit_violation_s`` and the full ``scenario`` (JSON)."""
-    rows = []
     label = controller_label(chunk.controller)
     robot = robot if robot is not None else load_robot(chunk.task.robot)
     scale = effort_limits(robot)
-    vlim = velocity_limits(robot)
-    n = len(chunk.run_ids)
-    if result is not None and "v" in result.trajectory and len(result.t):
-        t_end = np.where(np.isfinite(result.t_fail_s), result.t_fail_s, np.inf)
-        viol = velocity_violation_s(result.t, result.trajectory["v"], vlim, t_end)
-    else:
-        viol = np.zeros(n)
-    task = chunk.task
-    figures = None  # the end-effector figures of a family's runs (fxst.families.figures)
-    if result is not None and task.family != TRACKING and "q" in result.trajectory \
-            and len(result.t):
-        traj = result.trajectory
-        figures = [run_figures(task.family, chunk.scenarios[j], robot.model, result.t,
-                               traj["q"][:, :, j], traj["q_ref"][:, :, j])
-                   if not result.failure_kind[j] else no_figures() for j in range(n)]
+    viol = _violation_s(result, velocity_limits(robot), len(chunk.run_ids))
+    figures = _chunk_figures(chunk, result, robot)
+    rows = []
     for j, run_id in enumerate(chunk.run_ids):
-        s = chunk.scenarios[j]
-        nv = len(s.x0 or ())
-        if result is None:
-            m = Metrics.undefined(nv, s.convergence_tol_rad, s.accuracy_window_fraction,
-                                  s.saturate)
-            failure, t_fail, e0 = chunk.setup_error, 0.0, np.full(nv, np.nan)
-            kind = CONTROLLER_ERROR
-        else:
-            m, failure = result.metrics[j], result.failure[j]
-            t_fail, e0 = float(result.t_fail_s[j]), result.e0[j]
-            kind = row_failure_kind(result.failure_kind[j], m, suite.not_converged_band_rad)
-        if not np.isfinite(e0).all() and s.reference is not None:  # never simulated
-            e0 = np.array(s.x0) - s.reference(0.0)[0]
-        e0_norm = float(np.linalg.norm(e0))
-        scores = run_scores(m)
-        cost = run_cost(m, failed=bool(kind), e0_norm_rad=e0_norm, duration_s=s.duration_s,
-                        effort_scale_Nm=scale, effort_weight=suite.effort_weight)
-        if kind == NOT_CONVERGED and not failure:
-            failure = (f"not converged: max_i |e_i| over the final "
-                       f"{s.accuracy_window_fraction:g} of the run "
-                       f"{float(np.nanmax(m.accuracy_rad)):.3g} rad > "
-                       f"{suite.not_converged_band_rad:g} rad")
-        row: dict[str, Any] = {
-            "run_id": run_id, "chunk_id": chunk.chunk_id, "suite": suite.name,
-            "suite_version": suite.version, "suite_hash": suite.hash, "seed": suite.seed,
-            "mode": "quick" if quick else "full", "task": task.task_id,
-            "robot": task.robot, "condition": task.condition,
-            "factor": task.factor, "scored": task.scored, "kind_of_task": task.kind_of_task,
-            "controller": label, "controller_spec": chunk.controller, "track": chunk.track,
-            "searched_gains": chunk.searched_gains,
-            "state": chunk.states[j] if chunk.states else j, "plant_draw": chunk.plant_draw,
-            "status": "failed" if kind else "ok", "failure_kind": kind, "failure": failure,
-            "saturated": _saturated(m), "t_fail_s": t_fail, "e0_norm_rad": e0_norm,
-            "converged": bool(not kind and np.isfinite(scores["settling_time_s"])),
-        }
-        for i in range(MAX_JOINTS):
-            row[f"e0_j{i + 1}"] = float(e0[i]) if i < nv else None
-        row.update(ladder_columns(chunk.task.ladder, chunk.task.scored))  # rows.md (task L)
-        row.update(_metric_columns(m, nv))
-        row.update({f"score_{k}": v for k, v in scores.items()})
-        row["cost"], row["cost_tracking"], row["cost_effort"] = (cost.total, cost.tracking,
-                                                                 cost.effort)
-        row["family"] = task.family
+        run = _run_outcome(suite, chunk, result, j, scale)
+        row = _run_columns(suite, chunk, j, run, label, quick)
+        row["family"] = chunk.task.family
         row.update(figures[j] if figures is not None else no_figures())
         row["velocity_limit_violation_s"] = float(viol[j])
         row["not_converged_band_rad"] = suite.not_converged_band_rad
         row["effort_weight"] = suite.effort_weight
         row["primary"] = suite.primary
-        row["scenario"] = json.dumps(s.to_dict(), default=str)
+        row["scenario"] = json.dumps(chunk.scenarios[j].to_dict(), default=str)
         rows.append(row)
     return rows
+
+
+def _violation_s(result: BatchResult | None, limit: np.ndarray, n: int) -> np.ndarray:
+    """:func:`velocity_violation_s` of a chunk's ``n`` runs (zeros when nothing was recorded:
+    the chunk was not simulated, or without ``v`` samples)."""
+    if result is not None and "v" in result.trajectory and len(result.t):
+        t_end = np.where(np.isfinite(result.t_fail_s), result.t_fail_s, np.inf)
+        return velocity_violation_s(result.t, result.trajectory["v"], limit, t_end)
+    return np.zeros(n)
+
+
+def _chunk_figures(chunk: BenchChunk, result: BatchResult | None, robot: Robot
+                   ) -> list[dict[str, float]] | None:
+    """The end-effector figures of a family's runs (:mod:`fxst.families.figures`; a failed
+    run's are :func:`no_figures`); None for a ``tracking`` task or a chunk not simulated."""
+    task = chunk.task
+    if result is None or task.family == TRACKING or "q" not in result.trajectory \
+            or not len(result.t):
+        return None
+    traj = result.trajectory
+    return [run_figures(task.family, chunk.scenarios[j], robot.model, result.t,
+                        traj["q"][:, :, j], traj["q_ref"][:, :, j])
+            if not result.failure_kind[j] else no_figures() for j in range(len(chunk.run_ids))]
+
+
+@dataclass(frozen=True)
+class _RunOutcome:
+    """One run of a chunk as its row reports it: metrics, the failure's message and
+    ``failure_kind`` ("" when ok), failure time (s), initial error ``(nv,)`` rad and its norm,
+    the run scores and the run cost."""
+
+    metrics: Metrics
+    failure: str
+    kind: str
+    t_fail_s: float
+    e0: np.ndarray
+    e0_norm_rad: float
+    scores: dict[str, float]
+    cost: RunCost
+
+
+def _run_outcome(suite: Suite, chunk: BenchChunk, result: BatchResult | None, j: int,
+                 scale: np.ndarray) -> _RunOutcome:
+    """Run ``j`` of ``chunk`` (``result`` None: the chunk could not be set up, every run a
+    ``controller_error``); ``scale``: the effort limits ``(nv,)`` N·m of the run cost."""
+    s = chunk.scenarios[j]
+    nv = len(s.x0 or ())
+    if result is None:
+        m = Metrics.undefined(nv, s.convergence_tol_rad, s.accuracy_window_fraction,
+                              s.saturate)
+        failure, t_fail, e0 = chunk.setup_error, 0.0, np.full(nv, np.nan)
+        kind = CONTROLLER_ERROR
+    else:
+        m, failure = result.metrics[j], result.failure[j]
+        t_fail, e0 = float(result.t_fail_s[j]), result.e0[j]
+        kind = row_failure_kind(result.failure_kind[j], m, suite.not_converged_band_rad)
+    if not np.isfinite(e0).all() and s.reference is not None:  # never simulated
+        e0 = np.array(s.x0) - s.reference(0.0)[0]
+    e0_norm = float(np.linalg.norm(e0))
+    scores = run_scores(m)
+    cost = run_cost(m, failed=bool(kind), e0_norm_rad=e0_norm, duration_s=s.duration_s,
+                    effort_scale_Nm=scale, effort_weight=suite.effort_weight)
+    if kind == NOT_CONVERGED and not failure:
+        failure = (f"not converged: max_i |e_i| over the final "
+                   f"{s.accuracy_window_fraction:g} of the run "
+                   f"{float(np.nanmax(m.accuracy_rad)):.3g} rad > "
+                   f"{suite.not_converged_band_rad:g} rad")
+    return _RunOutcome(m, failure, kind, t_fail, e0, e0_norm, scores, cost)
+
+
+def _run_columns(suite: Suite, chunk: BenchChunk, j: int, run: _RunOutcome, label: str,
+                 quick: bool) -> dict[str, Any]:
+    """A row's columns up to the cost, in the order of the stored rows: ids, suite, task,
+    controller, state, status, initial error, ladder rung, metrics, scores and cost."""
+    task, m = chunk.task, run.metrics
+    nv = len(chunk.scenarios[j].x0 or ())
+    row: dict[str, Any] = {
+        "run_id": chunk.run_ids[j], "chunk_id": chunk.chunk_id, "suite": suite.name,
+        "suite_version": suite.version, "suite_hash": suite.hash, "seed": suite.seed,
+        "mode": "quick" if quick else "full", "task": task.task_id,
+        "robot": task.robot, "condition": task.condition,
+        "factor": task.factor, "scored": task.scored, "kind_of_task": task.kind_of_task,
+        "controller": label, "controller_spec": chunk.controller, "track": chunk.track,
+        "searched_gains": chunk.searched_gains,
+        "state": chunk.states[j] if chunk.states else j, "plant_draw": chunk.plant_draw,
+        "status": "failed" if run.kind else "ok", "failure_kind": run.kind,
+        "failure": run.failure, "saturated": _saturated(m), "t_fail_s": run.t_fail_s,
+        "e0_norm_rad": run.e0_norm_rad,
+        "converged": bool(not run.kind and np.isfinite(run.scores["settling_time_s"])),
+    }
+    for i in range(MAX_JOINTS):
+        row[f"e0_j{i + 1}"] = float(run.e0[i]) if i < nv else None
+    row.update(ladder_columns(task.ladder, task.scored))  # rows.md (task L)
+    row.update(_metric_columns(m, nv))
+    row.update({f"score_{k}": v for k, v in run.scores.items()})
+    row["cost"], row["cost_tracking"], row["cost_effort"] = (run.cost.total, run.cost.tracking,
+                                                             run.cost.effort)
+    return row
 
 
 def _bench_event(message: str) -> None:
@@ -382,125 +431,195 @@ class BenchOutcome:
     batch_wall_s: float
 
 
-def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
-              suite: str | Path | None = None, quick: bool = False,
-              tasks: Sequence[str] | None = None, workers: int | None = None,
-              dask: str | None = None, dask_workers: int = 2, force: bool = False,
-              progress: bool = True, leaderboard: bool = True,
-              stream: TextIO | None = None, seed: int | None = None,
-              run_timeout_s: float | None = RUN_TIMEOUT_S, tuned: int | None = None,
-              gains_dir: str | Path | None = None,
-              ranges: dict[str, dict[str, Any]] | None = None,
-              families: Sequence[str] | None = None) -> BenchOutcome:
-    """Run (or resume) the bench into ``out`` and write its leaderboard.
-
-    Args:
-        controllers: names or plug-in specs, ``"all"`` for every registered controller (the
-            suite's references are always added).
-        suite: a suite file (default: the shipped ``fxst-bench``); ``quick``: its quick mode.
-        tasks: task ids / ``robot/*`` / ``*/condition`` to keep (default: all).
-        families: keep the scored tasks of these task families only
-            (:data:`fxst.families.registry.FAMILIES`; default: every task).
-        workers: local worker processes (default one per core); ``dask``: ``"local"`` or a
-            scheduler address.
-        force: start a folder of another bench afresh; resume one computed with other versions
-            of :data:`fxst.provenance.DECIDING`.
-        seed: the suite's draws (initial states, plants, sensor noise; default the suite's
-            ``seed``); a folder of another seed is not resumed.
-        run_timeout_s: wall-time limit of a run, s (None: none; see
-            :func:`fxst.sweep.execute.simulate_limited`).
-        tuned: the tuned track's budget, trials per (controller, robot) (None: no tuned
-            track; see :mod:`fxst.bench.runs.tuned`); ``gains_dir`` where its gains are kept
-            (default ``out/gains``); ``ranges`` per controller label, gain ranges
-            (:class:`fxst.controllers.params.GainRange` by gain) over the declared ones.
+def run_bench(suite: str | Path | None, out: str | Path,
+              options: BenchOptions = BenchOptions(), *, stream: TextIO | None = None
+              ) -> BenchOutcome:
+    """Run (or resume) the bench of the suite file ``suite`` (None: the shipped
+    ``fxst-bench``) into the folder ``out`` with ``options`` (:class:`BenchOptions`: the
+    controllers, mode, tasks, workers, tuned track, …), write its leaderboard and print a
+    summary to ``stream`` (default stdout).
 
     Bad input (BenchError, ControllerError, …) is raised before anything is written.
     """
     t_start = time.perf_counter()
     stream = stream if stream is not None else sys.stdout
-    st = load_suite(suite, seed=seed)
-    if dask is not None:
-        check_dask_address(dask)
-    specs = controller_specs(controllers, st)
+    plan = _plan_bench(suite, options)
+    bdir = BenchDir.open(out, _bench_meta(plan, options), force=options.force,
+                         deciding=DECIDING)
+    chunks = plan.chunks + _tuned_track(plan, options, bdir)
+    done = bdir.done_chunks({c.chunk_id: c.run_ids for c in chunks})
+    n_resumed = sum(len(chunks[i].run_ids) for i in done)
+    todo = [c for c in chunks if c.chunk_id not in done]
+    for c in todo:
+        if c.setup_error:
+            bdir.write_chunk(c.chunk_id, chunk_rows(plan.suite, c, None, options.quick,
+                                                    plan.robots[c.task.robot]))
+    n_total = sum(len(c.run_ids) for c in chunks)
+    bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
+               disable=not options.progress, dynamic_ncols=True)
+    try:
+        session = _simulate(plan, options, chunks, todo, bdir, bar)
+    finally:
+        bar.close()
+    computed = session.computed + sum(len(c.run_ids) for c in todo if c.setup_error)
+    wall = time.perf_counter() - t_start
+    bdir.write_meta(status="complete", last_session={
+        "computed_runs": computed, "resumed_runs": n_resumed, "wall_time_s": round(wall, 3),
+        "run_steps": session.run_steps, "batch_wall_s": round(session.batch_wall_s, 3)})
+    n_failed = _report(plan, options, bdir, n_resumed, computed, stream)
+    return BenchOutcome(n_total, n_resumed, computed, n_failed,
+                        tuple((s.task_id, s.reason) for s in plan.skipped), bdir.path, wall,
+                        session.run_steps, session.batch_wall_s)
+
+
+@dataclass(frozen=True)
+class _BenchPlan:
+    """A bench checked and planned, nothing written yet: the suite, the controller specs and
+    their labels, the robots by name, the tasks run and skipped, the default track's chunks
+    and the tuned track's plan (None: no tuned track)."""
+
+    suite: Suite
+    specs: tuple[str, ...]
+    labels: dict[str, str]
+    robots: dict[str, Robot]
+    tasks: tuple[Task, ...]
+    skipped: tuple[SkippedTask, ...]
+    chunks: list[BenchChunk]
+    tuning: TuningPlan | None
+
+
+def _plan_bench(suite: str | Path | None, options: BenchOptions) -> _BenchPlan:
+    """Load and check everything the bench needs, in a fixed order (the first bad input is
+    the one named): the suite, the Dask address, the controllers, the robots and their effort
+    limits, the tasks, then the tuned track."""
+    st = load_suite(suite, seed=options.seed)
+    if options.dask is not None:
+        check_dask_address(options.dask)
+    specs = controller_specs(options.controllers, st)
+    robots, todo_tasks, skipped = _plan_robots_and_tasks(st, options)
+    chunks = plan_chunks(st, specs, todo_tasks, robots, quick=options.quick)
+    labels = {s: controller_label(s) for s in specs}
+    tuning = None
+    if options.tuned is not None:  # the tuned track (fxst.bench.runs.tuned): checked before
+        from fxst.bench.runs.tuned import plan_tuning  # any write
+
+        tuning = plan_tuning(st, chunks, robots, labels, options)
+    return _BenchPlan(st, specs, labels, robots, todo_tasks, skipped, chunks, tuning)
+
+
+def _plan_robots_and_tasks(st: Suite, options: BenchOptions
+                           ) -> tuple[dict[str, Robot], tuple[Task, ...],
+                                      tuple[SkippedTask, ...]]:
+    """The robots the kept tasks run on (loaded, their effort limits checked), the tasks to
+    run and those skipped (:func:`fxst.bench.tasks.suite.plan_tasks`)."""
+    tasks, families = options.tasks, options.families
     names = {t.split("/")[0] for t in (tasks or ())}
     robots = {r.name: load_robot(r.name) for r in st.robots
               if not tasks or r.name in names or "*" in names}
-    todo_tasks, skipped = plan_tasks(st, quick=quick, only=tuple(tasks) if tasks else None,
+    todo_tasks, skipped = plan_tasks(st, quick=options.quick,
+                                     only=tuple(tasks) if tasks else None,
                                      families=tuple(families) if families else None)
     for t in todo_tasks:
         if t.robot not in robots:
             robots[t.robot] = load_robot(t.robot)
     for name in sorted({t.robot for t in todo_tasks}):
         check_limits(robots[name])
-    chunks = plan_chunks(st, specs, todo_tasks, robots, quick=quick)
-    labels = {s: controller_label(s) for s in specs}
-    if tuned is not None:  # the tuned track (fxst.bench.runs.tuned): checked before any write
-        from fxst.bench.runs.tuned import plan_tuning, tuned_chunks
+    return robots, todo_tasks, skipped
 
-        tuning = plan_tuning(st, chunks, robots, labels, quick=quick, budget=tuned,
-                             ranges=ranges, run_timeout_s=run_timeout_s)
+
+def _bench_meta(plan: _BenchPlan, options: BenchOptions) -> dict[str, Any]:
+    """What ``bench.json`` records of the bench (:class:`fxst.bench.runs.store.BenchDir`): the
+    suite, mode, controllers, tasks, skipped tasks, the manifest and the tuned track."""
+    st = plan.suite
     meta = {"format": FORMAT, "suite": st.name, "suite_version": st.version,
             "suite_hash": st.hash, "suite_source": st.source, "seed": st.seed,
             "effort_weight": st.effort_weight,
             "not_converged_band_rad": st.not_converged_band_rad,
-            "mode": "quick" if quick else "full", "controllers": list(specs),
-            "labels": labels,
+            "mode": options.mode, "controllers": list(plan.specs),
+            "labels": plan.labels,
             "reference_best": canonical_spec(st.reference_best),
             "reference_worst": canonical_spec(st.reference_worst),
-            "tasks": [t.task_id for t in todo_tasks],
-            "skipped": [{"task": s.task_id, "reason": s.reason} for s in skipped],
+            "tasks": [t.task_id for t in plan.tasks],
+            "skipped": [{"task": s.task_id, "reason": s.reason} for s in plan.skipped],
             "manifest": manifest()}
-    if tuned is not None:
-        meta["tuned"] = tuning.identity
-    bdir = BenchDir.open(out, meta, force=force, deciding=DECIDING)
-    if tuned is not None:  # its studies (or stored gains), then its chunks
-        chunks += tuned_chunks(tuning, len(chunks), sum(len(c.run_ids) for c in chunks),
-                               Path(gains_dir or bdir.path / "gains"), workers=workers,
-                               dask=dask, dask_workers=dask_workers)
-    done = bdir.done_chunks({c.chunk_id: c.run_ids for c in chunks})
-    n_resumed = sum(len(chunks[i].run_ids) for i in done)
-    todo = [c for c in chunks if c.chunk_id not in done]
-    for c in todo:
-        if c.setup_error:
-            bdir.write_chunk(c.chunk_id, chunk_rows(st, c, None, quick, robots[c.task.robot]))
-    batches = {b[0]: b for b in plan_batches(todo)}  # by the id of the batch's first chunk
-    task_list = []
+    if plan.tuning is not None:
+        meta["tuned"] = plan.tuning.identity
+    return meta
+
+
+def _tuned_track(plan: _BenchPlan, options: BenchOptions, bdir: BenchDir) -> list[BenchChunk]:
+    """The tuned track's chunks, numbered after the default track's (its studies run, or
+    their stored gains read, in ``options.gains_dir``, default ``OUT/gains``); none without a
+    tuned track."""
+    if plan.tuning is None:
+        return []
+    from fxst.bench.runs.tuned import tuned_chunks
+
+    chunks = plan.chunks
+    return tuned_chunks(plan.tuning, len(chunks), sum(len(c.run_ids) for c in chunks),
+                        Path(options.gains_dir or bdir.path / "gains"),
+                        workers=options.workers, dask=options.dask,
+                        dask_workers=options.dask_workers)
+
+
+@dataclass(frozen=True)
+class _Session:
+    """What this session simulated: runs computed, plant steps × runs, and the simulation wall
+    time summed over chunks (s)."""
+
+    computed: int = 0
+    run_steps: int = 0
+    batch_wall_s: float = 0.0
+
+
+def _chunk_tasks(plan: _BenchPlan, chunks: Sequence[BenchChunk],
+                 batches: dict[int, tuple[int, ...]], run_timeout_s: float | None
+                 ) -> list[ChunkTask]:
+    """One :class:`fxst.sweep.execute.ChunkTask` per batch (by the id of its first chunk):
+    the batch's scenarios in chunk order, ``v`` recorded for the velocity-limit check."""
+    out = []
     for first, ids in batches.items():
         c = chunks[first]
-        task_list.append(ChunkTask(first, robots[c.task.robot],
-                                   tuple(s for i in ids for s in chunks[i].scenarios), 1,
-                                   record_every(c.scenarios[0].control_period_s or st.dt_s),
-                                   run_timeout_s, refusal_fails=True))
-    n_total = sum(len(c.run_ids) for c in chunks)
-    bar = tqdm(total=n_total, initial=n_resumed, unit="run", desc="bench",
-               disable=not progress, dynamic_ncols=True)
+        out.append(ChunkTask(first, plan.robots[c.task.robot],
+                             tuple(s for i in ids for s in chunks[i].scenarios), 1,
+                             record_every(c.scenarios[0].control_period_s or plan.suite.dt_s),
+                             run_timeout_s, refusal_fails=True))
+    return out
+
+
+def _simulate(plan: _BenchPlan, options: BenchOptions, chunks: Sequence[BenchChunk],
+              todo: Sequence[BenchChunk], bdir: BenchDir, bar: tqdm) -> _Session:
+    """Simulate the ``todo`` chunks that could be set up, batched (:func:`plan_batches`), here,
+    in local workers or on Dask, each chunk's rows written as its batch finishes."""
+    batches = {b[0]: b for b in plan_batches(todo)}  # by the id of the batch's first chunk
+    task_list = _chunk_tasks(plan, chunks, batches, options.run_timeout_s)
+    if options.dask is not None:
+        results = run_dask(task_list, options.dask, options.dask_workers)
+    else:
+        n_workers, _ = local_layout(len(task_list), options.workers, 1)
+        results = run_local(task_list, n_workers, on_event=_bench_event) \
+            if task_list else iter(())
     run_steps, batch_wall, computed = 0, 0.0, 0
-    try:
-        if dask is not None:
-            results = run_dask(task_list, dask, dask_workers)
-        else:
-            n_workers, _ = local_layout(len(task_list), workers, 1)
-            results = run_local(task_list, n_workers, on_event=_bench_event) \
-                if task_list else iter(())
-        for first, batch_result in results:
-            ids = batches[first]
-            parts = split_result(batch_result, [len(chunks[i].run_ids) for i in ids])
-            for cid, result in zip(ids, parts, strict=True):
-                chunk = chunks[cid]
-                bdir.write_chunk(cid, chunk_rows(st, chunk, result, quick,
-                                                 robots[chunk.task.robot]))
-                s0 = chunk.scenarios[0]
-                run_steps += len(chunk.run_ids) * round(s0.duration_s / s0.dt_s)
-                batch_wall += result.wall_time_s
-                computed += len(chunk.run_ids)
-                bar.update(len(chunk.run_ids))
-    finally:
-        bar.close()
-    computed += sum(len(c.run_ids) for c in todo if c.setup_error)
-    wall = time.perf_counter() - t_start
-    bdir.write_meta(status="complete", last_session={
-        "computed_runs": computed, "resumed_runs": n_resumed, "wall_time_s": round(wall, 3),
-        "run_steps": run_steps, "batch_wall_s": round(batch_wall, 3)})
+    for first, batch_result in results:
+        ids = batches[first]
+        parts = split_result(batch_result, [len(chunks[i].run_ids) for i in ids])
+        for cid, result in zip(ids, parts, strict=True):
+            chunk = chunks[cid]
+            bdir.write_chunk(cid, chunk_rows(plan.suite, chunk, result, options.quick,
+                                             plan.robots[chunk.task.robot]))
+            s0 = chunk.scenarios[0]
+            run_steps += len(chunk.run_ids) * round(s0.duration_s / s0.dt_s)
+            batch_wall += result.wall_time_s
+            computed += len(chunk.run_ids)
+            bar.update(len(chunk.run_ids))
+    return _Session(computed, run_steps, batch_wall)
+
+
+def _report(plan: _BenchPlan, options: BenchOptions, bdir: BenchDir, n_resumed: int,
+            computed: int, stream: TextIO) -> int:
+    """Print the bench's summary and notes to ``stream``, write its leaderboard (unless
+    ``options.leaderboard`` is off) and return the controllers' failed runs (``infrastructure``
+    rows are not counted)."""
     df = read_bench_runs(bdir.path)
     n_infra = int((df["failure_kind"] == INFRASTRUCTURE).sum()) if len(df) else 0
     n_failed = int((df["status"] != "ok").sum()) - n_infra if len(df) else 0
@@ -509,15 +628,11 @@ def run_bench(out: str | Path, *, controllers: Sequence[str] = ("all",),
     if n_infra:
         print(f"note: {n_infra} runs could not be computed (infrastructure: a worker or task "
               "was lost); rerun the same command to compute them", file=stream)
-    for s in skipped:
+    for s in plan.skipped:
         print(f"note: {s.task_id}: {s.reason}", file=stream)
-    if leaderboard and len(df):
+    if options.leaderboard and len(df):
         from fxst.bench.board.leaderboard import write_leaderboard
 
         paths = write_leaderboard([bdir.path], bdir.path)
         print(f"wrote {', '.join(str(p) for p in paths)}", file=stream)
-    return BenchOutcome(n_total, n_resumed, computed, n_failed,
-                        tuple((s.task_id, s.reason) for s in skipped), bdir.path, wall,
-                        run_steps, batch_wall)
-
-
+    return n_failed

@@ -52,6 +52,7 @@ from typing import Any
 
 import numpy as np
 
+from fxst.bench.runs.options import BenchOptions
 from fxst.bench.verdict.aggregate import board_score
 from fxst.controllers.base import get_controller
 from fxst.controllers.columns import column_params, supports_column_gains
@@ -558,9 +559,7 @@ def track_identity(budget: int, searches: dict[str, tuple[GainRange, ...]],
 
 
 def plan_tuning(suite: Any, chunks: Sequence[Any], robots: dict[str, Robot],
-                labels: dict[str, str], *, quick: bool, budget: int,
-                ranges: dict[str, dict[str, GainRange]] | None = None,
-                run_timeout_s: float | None = None,
+                labels: dict[str, str], options: BenchOptions,
                 trials_per_batch: int = TRIALS_PER_BATCH) -> TuningPlan:
     """Plan the tuned track (nothing simulated or written): every controller of ``chunks``,
     the suite's two references included, is tuned per robot, on that robot's scored tasks drawn
@@ -569,15 +568,21 @@ def plan_tuning(suite: Any, chunks: Sequence[Any], robots: dict[str, Robot],
     Args:
         chunks: the default track's :class:`fxst.bench.runs.runner.BenchChunk` list, in order.
         labels: controller spec → display name.
-        budget: trials per (controller, robot), the same for every controller.
-        ranges: per controller label, gain ranges given on the command line (``--range``).
-        run_timeout_s: the wall-time limit of a batch of a trial's runs (s; None: none).
+        options: the bench's options; read here: ``quick`` (the mode), ``tuned`` (the budget:
+            trials per (controller, robot), the same for every controller), ``ranges`` (per
+            controller label, gain ranges given on the command line, ``--range``) and
+            ``run_timeout_s`` (the wall-time limit of a batch of a trial's runs, s; None: none).
         trials_per_batch: trials evaluated together (:func:`trial_costs`).
     Raises:
         ControllerError: a controller to tune has no gain range (the message names --range).
+        ValueError: ``options.tuned`` is None (no tuned track to plan).
     """
     from fxst.bench.tasks.suite import task_scenarios
 
+    if options.tuned is None:
+        raise ValueError("plan_tuning needs options.tuned, the tuned track's budget")
+    quick, budget, ranges = options.quick, options.tuned, options.ranges
+    run_timeout_s = options.run_timeout_s
     train_suite = training_suite(suite)
     pairs: dict[tuple[str, str], list[Any]] = {}
     for c in chunks:
