@@ -9,6 +9,10 @@ torque "controller", which no controller can beat). Target for FixTC: ≤ 60 µs
 armature, payload, delay, lag, the MuJoCo plant) beside the plain plant, one run and per
 run-step in a ``--batch``-run batch (targets: friction, armature, payload ≤ +10 %; delay and
 lag nothing measurable).
+
+``--cpp``: after the table, FixTC's single run beside the same run in C++ on Pinocchio's C++ API
+(``benchmarks/cpp/fixtc_loop.cpp``, built once by ``benchmarks/cpp_loop.py``), both timed in
+this run, and the two runs' states compared tick by tick (target: fxst ≤ 8× the C++ loop).
 """
 
 from __future__ import annotations
@@ -90,12 +94,72 @@ def plants_table(duration: float, repeat: int, batch: int) -> None:
                    floatfmt=(".0f", ".1f", "+.0%", ".2f", "+.0%")))
 
 
+def cpp_section(duration: float, repeat: int) -> None:
+    """Print FixTC's single run (``simulate``) in µs per plant step beside the C++ loop's and
+    its ratio, both timed in this process's run: ``repeat`` rounds, each one C++ call (best of
+    ``repeat`` runs inside it) then one fxst run, the best of each kept (a burst of load falls
+    on both). Then the two runs compared: final q, v and the largest difference of q, v, u over
+    every control tick (verdicts of :func:`fxst.measures.tolerance.compare`). No compiler or
+    headers: one line on stderr, exit status 2."""
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    import cpp_loop  # benchmarks/cpp_loop.py, beside this script
+    import pinocchio as pin
+
+    from fxst.measures.tolerance import compare
+
+    try:
+        exe = cpp_loop.build(cpp_loop.find_toolchain())
+    except cpp_loop.CppLoopUnavailable as exc:
+        print(f"bench_loop.py --cpp: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
+    robot = load_robot("two_link")
+    sc = Scenario(duration_s=duration)
+    run = resolve(sc, robot)
+    steps = run.n_ticks * run.steps_per_period
+    c_best = f_best = float("inf")
+    with tempfile.TemporaryDirectory(prefix="fxst-bench-cpp-") as tmp:
+        scenario_file = Path(tmp) / "scenario.txt"
+        cpp_loop.write_scenario(run, scenario_file)
+        ref = cpp_loop.run_cpp(exe, scenario_file, 1, robot.nv, trajectory=True)
+        for _ in range(repeat):
+            c_best = min(c_best, cpp_loop.run_cpp(exe, scenario_file, repeat, robot.nv).wall_s)
+            f_best = min(f_best, best_time(lambda: simulate(sc, robot), 1))
+    tr = simulate(sc, robot).trajectory
+    rows = [["C++ loop (fixtc_loop.cpp)", c_best / steps * 1e6, c_best, 1.0],
+            ["fxst simulate, FixTC", f_best / steps * 1e6, f_best, f_best / c_best]]
+    print()
+    print(f"C++ loop: {' '.join(cpp_loop.CXXFLAGS)}, Pinocchio {pin.__version__}; two_link "
+          f"FixTC, section 5.1, {duration:g} s at dt = 1e-4 s ({steps} plant steps), best of "
+          f"{repeat} rounds (the C++ loop best of {repeat} runs in each)")
+    print(tabulate(rows, headers=["loop", "µs / plant step", "wall time (s)", "× C++ loop"],
+                   floatfmt=("", ".2f", ".3f", ".2f")))
+    ratio = rows[1][3]
+    print(f"FixTC single run: {ratio:.1f} × the C++ loop (target ≤ 8): "
+          f"{'met' if ratio <= 8 else 'NOT met'}")
+    assert ref.trajectory is not None
+    gaps = {name: float(np.abs(ref.trajectory[:, i] - want).max()) for i, (name, want) in
+            enumerate((("q", tr.q), ("v", tr.v), ("u", tr.u)))}
+    same = all(g == 0.0 for g in gaps.values())
+    print(f"same run: final q C++ {np.array2string(ref.q, precision=12)} fxst "
+          f"{np.array2string(tr.q[-1], precision=12)} ({compare('q_final', ref.q, tr.q[-1])}); "
+          f"final v C++ {np.array2string(ref.v, precision=9)} fxst "
+          f"{np.array2string(tr.v[-1], precision=9)} ({compare('v_final', ref.v, tr.v[-1])})")
+    print(f"largest difference over the {len(tr.t)} control ticks: q {gaps['q']:.3g} rad, "
+          f"v {gaps['v']:.3g} rad/s, u {gaps['u']:.3g} N·m"
+          + (" (bit for bit)" if same else ""))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--duration", type=float, default=5.0)
     ap.add_argument("--plants", action="store_true", help="the plant-parts table instead")
     ap.add_argument("--batch", type=int, default=256, help="runs per batch of --plants")
+    ap.add_argument("--cpp", action="store_true",
+                    help="then FixTC's single run against the C++ loop (benchmarks/cpp/)")
     args = ap.parse_args()
     if args.plants:
         plants_table(args.duration, args.repeat, args.batch)
@@ -120,6 +184,8 @@ def main() -> None:
                                   "× plant only"], floatfmt=".2f"))
     fix = rows[1][1]
     print(f"FixTC: {fix:.1f} µs per step (target ≤ 60): {'met' if fix <= 60 else 'NOT met'}")
+    if args.cpp:
+        cpp_section(args.duration, args.repeat)
 
 
 if __name__ == "__main__":
