@@ -96,13 +96,14 @@ def plants_table(duration: float, repeat: int, batch: int) -> None:
 
 def cpp_section(duration: float, repeat: int) -> None:
     """Print FixTC's single run (``simulate``) in µs per plant step beside the C++ loop's and
-    its ratio, both timed in this process's run: ``repeat`` rounds, each one C++ call (best of
+    their ratio, both timed in this run: ``repeat`` rounds, each one C++ call (best of
     ``repeat`` runs inside it) then one fxst run, the best of each kept (a burst of load falls
-    on both). Then the two runs compared: final q, v and the largest difference of q, v, u over
-    every control tick (verdicts of :func:`fxst.measures.tolerance.compare`). No compiler or
-    headers: one line on stderr, exit status 2."""
+    on both), in wall time and in process CPU time. Then the two runs compared: final q, v
+    (verdicts of :func:`fxst.measures.tolerance.compare`) and the largest difference of q, v, u
+    over every control tick. No compiler or headers: one line on stderr, exit status 2."""
     import sys
     import tempfile
+    import time
     from pathlib import Path
 
     import cpp_loop  # benchmarks/cpp_loop.py, beside this script
@@ -119,37 +120,42 @@ def cpp_section(duration: float, repeat: int) -> None:
     sc = Scenario(duration_s=duration)
     run = resolve(sc, robot)
     steps = run.n_ticks * run.steps_per_period
-    c_best = f_best = float("inf")
+    c_wall = c_cpu = f_wall = f_cpu = float("inf")
     with tempfile.TemporaryDirectory(prefix="fxst-bench-cpp-") as tmp:
         scenario_file = Path(tmp) / "scenario.txt"
         cpp_loop.write_scenario(run, scenario_file)
         ref = cpp_loop.run_cpp(exe, scenario_file, 1, robot.nv, trajectory=True)
         for _ in range(repeat):
-            c_best = min(c_best, cpp_loop.run_cpp(exe, scenario_file, repeat, robot.nv).wall_s)
-            f_best = min(f_best, best_time(lambda: simulate(sc, robot), 1))
-    tr = simulate(sc, robot).trajectory
-    rows = [["C++ loop (fixtc_loop.cpp)", c_best / steps * 1e6, c_best, 1.0],
-            ["fxst simulate, FixTC", f_best / steps * 1e6, f_best, f_best / c_best]]
+            c = cpp_loop.run_cpp(exe, scenario_file, repeat, robot.nv)
+            c_wall, c_cpu = min(c_wall, c.wall_s), min(c_cpu, c.cpu_s)
+            w0, p0 = time.perf_counter(), time.process_time()
+            tr = simulate(sc, robot).trajectory
+            f_wall = min(f_wall, time.perf_counter() - w0)
+            f_cpu = min(f_cpu, time.process_time() - p0)
+    us = 1e6 / steps
+    rows = [["C++ loop (fixtc_loop.cpp)", c_wall * us, c_cpu * us, c_wall, 1.0, 1.0],
+            ["fxst simulate, FixTC", f_wall * us, f_cpu * us, f_wall, f_wall / c_wall,
+             f_cpu / c_cpu]]
     print()
     print(f"C++ loop: {' '.join(cpp_loop.CXXFLAGS)}, Pinocchio {pin.__version__}; two_link "
           f"FixTC, section 5.1, {duration:g} s at dt = 1e-4 s ({steps} plant steps), best of "
           f"{repeat} rounds (the C++ loop best of {repeat} runs in each)")
-    print(tabulate(rows, headers=["loop", "µs / plant step", "wall time (s)", "× C++ loop"],
-                   floatfmt=("", ".2f", ".3f", ".2f")))
-    ratio = rows[1][3]
+    print(tabulate(rows, headers=["loop", "µs / plant step", "CPU µs / step", "wall time (s)",
+                                  "× C++ loop", "× C++ (CPU)"],
+                   floatfmt=("", ".2f", ".2f", ".3f", ".2f", ".2f")))
+    ratio = rows[1][4]
     print(f"FixTC single run: {ratio:.1f} × the C++ loop (target ≤ 8): "
           f"{'met' if ratio <= 8 else 'NOT met'}")
     assert ref.trajectory is not None
     gaps = {name: float(np.abs(ref.trajectory[:, i] - want).max()) for i, (name, want) in
             enumerate((("q", tr.q), ("v", tr.v), ("u", tr.u)))}
-    same = all(g == 0.0 for g in gaps.values())
     print(f"same run: final q C++ {np.array2string(ref.q, precision=12)} fxst "
           f"{np.array2string(tr.q[-1], precision=12)} ({compare('q_final', ref.q, tr.q[-1])}); "
           f"final v C++ {np.array2string(ref.v, precision=9)} fxst "
           f"{np.array2string(tr.v[-1], precision=9)} ({compare('v_final', ref.v, tr.v[-1])})")
     print(f"largest difference over the {len(tr.t)} control ticks: q {gaps['q']:.3g} rad, "
           f"v {gaps['v']:.3g} rad/s, u {gaps['u']:.3g} N·m"
-          + (" (bit for bit)" if same else ""))
+          + (" (bit for bit)" if not any(gaps.values()) else ""))
 
 
 def main() -> None:

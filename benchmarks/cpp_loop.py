@@ -75,6 +75,7 @@ class CppRun:
     Attributes:
         us_per_step: best wall time of its ``repeats`` runs per plant step (µs).
         wall_s: that best run's wall time (s).
+        cpu_s: the best run's process CPU time (s; less sensitive to a loaded machine).
         repeats: runs timed.
         q, v: final state (rad, rad/s), ``(nv,)``.
         trajectory: ``(ticks + 1, 3, nv)``: q (rad), v (rad/s), u (N·m) at every control tick
@@ -85,6 +86,7 @@ class CppRun:
 
     us_per_step: float
     wall_s: float
+    cpu_s: float
     repeats: int
     q: np.ndarray
     v: np.ndarray
@@ -247,6 +249,6 @@ def run_cpp(exe: Path, scenario_file: Path, repeats: int, nv: int,
         traj = (np.fromfile(traj_path, dtype=np.float64).reshape(-1, 3, nv)
                 if trajectory else None)
     return CppRun(float(out["us_per_step"][0]), float(out["wall_s"][0]),
-                  int(out["repeats"][0]), np.array(out["q"], dtype=float),
+                  float(out["cpu_s"][0]), int(out["repeats"][0]), np.array(out["q"], dtype=float),
                   np.array(out["v"], dtype=float), traj, out["repeats_identical"] == ["1"],
                   out["diverged"] == ["1"])

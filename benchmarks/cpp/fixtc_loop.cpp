@@ -18,7 +18,8 @@
 //
 // Usage: fixtc_loop PARAMS_FILE REPEATS [TRAJECTORY_FILE]
 // Prints, one "key values..." a line: the best wall time of REPEATS runs as us_per_step and
-// wall_s, the final q and v (%.17g), and whether every repeat ended in the same state.
+// wall_s, the best process CPU time as cpu_s, the final q and v (%.17g), and whether every
+// repeat ended in the same state.
 // Every run records (q, v, u) at every control tick (as fxst's simulate does, in memory);
 // TRAJECTORY_FILE gets the last run's, raw float64, (ticks + 1) x 3 nv, row by row.
 
@@ -32,6 +33,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -372,21 +374,24 @@ int main(int argc, char **argv) {
     pinocchio::Model nominal;
     pinocchio::urdf::buildModel(s.urdf, nominal);
     std::vector<double> trajectory;  // recorded at every tick, as fxst's simulate records
-    double best = std::numeric_limits<double>::infinity();
+    double best = std::numeric_limits<double>::infinity(), best_cpu = best;
     RunResult first, last;
     bool same = true;
     for (int r = 0; r < repeats; ++r) {
       const auto t0 = std::chrono::steady_clock::now();
+      const std::clock_t c0 = std::clock();
       trajectory.clear();
       trajectory.reserve(static_cast<size_t>(s.n_ticks + 1) * 3 * nominal.nv);
       last = run(nominal, s, trajectory);
       const std::chrono::duration<double> wall = std::chrono::steady_clock::now() - t0;
       best = std::min(best, wall.count());
+      best_cpu = std::min(best_cpu, static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
       if (r == 0) first = last;
       same = same && first.q == last.q && first.v == last.v;
     }
     const double steps = static_cast<double>(s.n_ticks) * s.steps_per_period;
-    std::printf("us_per_step %.6g\nwall_s %.6g\nrepeats %d\n", best / steps * 1e6, best, repeats);
+    std::printf("us_per_step %.6g\nwall_s %.6g\ncpu_s %.6g\nrepeats %d\n", best / steps * 1e6, best,
+                best_cpu, repeats);
     print_vector("q", last.q);
     print_vector("v", last.v);
     std::printf("diverged %d\nrepeats_identical %d\n", last.diverged ? 1 : 0, same ? 1 : 0);
