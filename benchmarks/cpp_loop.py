@@ -29,6 +29,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -104,6 +105,7 @@ def _first_dir(candidates: list[Path | None], marker: str) -> Path | None:
 
 
 def _env_path(name: str) -> Path | None:
+    """The folder an environment variable names (None: unset or empty)."""
     value = os.environ.get(name)
     return Path(value) if value else None
 
@@ -158,7 +160,8 @@ def _command(tc: Toolchain, out: Path) -> list[str]:
             f"-L{lib}", "-lpinocchio_parsers", "-lpinocchio_default", f"-Wl,-rpath,{lib}"]
 
 
-def build(tc: Toolchain, cache: Path | None = None, log=print) -> Path:
+def build(tc: Toolchain, cache: Path | None = None,
+          log: Callable[[str], object] = print) -> Path:
     """The C++ loop's executable, compiled once into ``cache`` (default
     ``<temp dir>/fxst-cpp-loop``) under a key of its source and command; ``log`` is told when
     it compiles (a minute or more: Pinocchio's headers are heavy)."""

@@ -22,6 +22,9 @@
 // repeat ended in the same state.
 // Every run records (q, v, u) at every control tick (as fxst's simulate does, in memory);
 // TRAJECTORY_FILE gets the last run's, raw float64, (ticks + 1) x 3 nv, row by row.
+//
+// Built by benchmarks/cpp_loop.py (g++ -O2, see there why not -march=native). aba and rnea are
+// called on Eigen::Ref arguments: the instantiations compiled into libpinocchio_default.so.
 
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
@@ -50,7 +53,9 @@ using ConstRef = Eigen::Ref<const Vector>;
 // offset + amplitude sin(frequency t + phase) (fxst/plants/schedule.py, Sinusoid.sample)
 struct Sinusoid {
   double amplitude = 0.0, frequency_rad_s = 1.0, phase_rad = 0.0, offset = 0.0;
-  double at(double t) const { return offset + amplitude * std::sin(frequency_rad_s * t + phase_rad); }
+  double at(double t) const {
+    return offset + amplitude * std::sin(frequency_rad_s * t + phase_rad);
+  }
 };
 
 // one joint's d_i(t) (N m), fxst/plants/disturbance.py
@@ -109,7 +114,8 @@ Lines read_lines(const std::string &path) {
 
 std::vector<double> numbers(const std::vector<std::string> &words, size_t from = 0) {
   std::vector<double> out;
-  for (size_t i = from; i < words.size(); ++i) out.push_back(std::strtod(words[i].c_str(), nullptr));
+  for (size_t i = from; i < words.size(); ++i)
+    out.push_back(std::strtod(words[i].c_str(), nullptr));
   return out;
 }
 
@@ -341,7 +347,8 @@ RunResult run(const pinocchio::Model &nominal, const Scenario &s, std::vector<do
     if (k == 0) fixtc.reset(v);
     u = fixtc.law(q, v, e, de, ar);
     a1 = plant.accel(h0, q, v, u);
-    for (const Vector *x : {&q, &v, &u}) trajectory.insert(trajectory.end(), x->data(), x->data() + nv);
+    for (const Vector *x : {&q, &v, &u})
+      trajectory.insert(trajectory.end(), x->data(), x->data() + nv);
     if (k == s.n_ticks) break;
     fixtc.step(period);
     plant.advance(q, v, u, h0, m, a1);
