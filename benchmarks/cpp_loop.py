@@ -13,10 +13,10 @@ as the baseline of fxst's single-run µs per plant step.
   is missing and how to get it.
 - :func:`build`: ``g++ -O2`` once into ``<temp dir>/fxst-cpp-loop/<key>/`` (the key hashes the
   source, the flags and the toolchain's paths: a changed source is rebuilt, an unchanged one
-  never). ``-O2`` without ``-march=native``: the compiler may then emit no fused multiply-add
-  (baseline x86-64 has none), the same instructions' class that numpy's and Pinocchio's
-  wheels were built for, so the two loops round alike and the comparison is of loops, not of
-  instruction sets.
+  never). ``-O2`` without ``-march=native``: baseline x86-64 has no fused multiply-add, so the
+  compiler fuses none and every operation rounds as numpy's elementwise one does (the two
+  loops give the same bits); ``-march=native`` would fuse and vectorise for this CPU only, and
+  the ratio would compare instruction sets, not loops.
 - :func:`write_scenario`: the scenario file the C++ loop reads, from fxst's own resolved run
   (reference, ``d(t)``, perturbation, FixTC's gains, ``x0``, ``v0``, clock).
 - :func:`run_cpp`: runs it, best of ``repeats`` runs in its process, → :class:`CppRun`.
