@@ -399,8 +399,8 @@ def test_cli_bad_family_is_one_line_exit_2():
 # --- the board per family -------------------------------------------------------------------
 
 def test_family_scores_by_hand():
-    from fxst.bench.board.families import family_scores, pose_accuracy_rows, task_families
     from fxst.bench.verdict.aggregate import BootstrapScores
+    from fxst.bench.verdict.families import family_scores, pose_accuracy_rows, task_families
 
     # 2 entries x 3 tasks (two tracking, one point_to_point), 4 bootstrap samples
     task = np.array([[1.0, 3.0, -2.0], [0.0, 0.5, 4.0]])
@@ -429,6 +429,37 @@ def test_family_scores_by_hand():
     (row,) = pose_accuracy_rows(rows)
     assert row["pose_accuracy_mm"] == pytest.approx(2.0)
     assert row["pose_repeatability_mm"] == pytest.approx(1.0)
+
+
+def test_family_figure_medians_and_highest_scores_by_hand():
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    from fxst.bench.verdict.data import Entry, Interval
+    from fxst.bench.verdict.families import family_figure_medians, highest_family_scores
+
+    a, b = (Entry(k, k, k, "default", "s") for k in "ab")
+    nan = math.nan
+    rows = pd.DataFrame({"task": ["r/line"] * 4 + ["r/nominal"],
+                         "family": ["cartesian_path"] * 4 + ["tracking"],
+                         "controller_spec": ["a", "a", "a", "b", "a"], "track": "default",
+                         "source": "s", "status": ["ok", "ok", "ok", "failed", "ok"],
+                         "kind_of_task": "scored", "path_accuracy_mm": [1.0, 5.0, 2.0, 9.0, nan],
+                         "ee_final_dx_mm": 7.0})
+    board = SimpleNamespace(ranking=[SimpleNamespace(entry=e) for e in (b, a)],
+                            families=(("tracking", ("r/nominal",), {}),
+                                      ("cartesian_path", ("r/line",), {})))
+    (fig,) = family_figure_medians(board, rows)  # type: ignore[arg-type]
+    assert fig.family == "cartesian_path" and (fig.n_runs, fig.n_tasks) == (3, 1)
+    assert fig.columns == ("path_accuracy_mm",)  # no final pose offsets, no empty figure
+    assert fig.medians == (("a", (2.0,)),)        # median of 1, 5, 2; b's only run failed
+    assert family_figure_medians(board, rows.drop(columns="family")) == ()  # type: ignore[arg-type]
+    fams = (("f1", (), {"a": Interval(0.5, 0, 1), "b": Interval(0.5, 0, 1),
+                        "c": Interval(nan, nan, nan)}),
+            ("f2", (), {"a": Interval(nan, nan, nan)}),
+            ("f3", (), {"a": Interval(-1.0, -2, 0), "b": Interval(0.25, 0, 1)}))
+    assert highest_family_scores(fams) == (("f1", "a", 0.5), ("f3", "b", 0.25))
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 """Robustness ladders: the suite's ``[ladders]`` table → unscored rung tasks → per-rung
-scenarios (fxst.bench.tasks.ladders), their aggregation (fxst.bench.board.robustness) on rows whose
-answer is known, and a tiny bench end to end."""
+scenarios (fxst.bench.tasks.ladders), their aggregation (fxst.bench.verdict.ladders) and section
+(fxst.bench.board.robustness) on rows whose answer is known, and a tiny bench end to end."""
 
 from __future__ import annotations
 
@@ -12,16 +12,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fxst.bench.board.robustness import (
+from fxst.bench.board.robustness import robustness_figure, robustness_json, robustness_section
+from fxst.bench.tasks.ladders import LadderError, apply_rung, ladder_columns, ladder_tasks
+from fxst.bench.tasks.suite import load_suite, plan_tasks, task_scenarios
+from fxst.bench.verdict.ladders import (
+    ladder_infrastructure_runs,
     ladder_scores,
-    robustness_figure,
-    robustness_json,
-    robustness_section,
     rung_stats,
     wilson_interval,
 )
-from fxst.bench.tasks.ladders import LadderError, apply_rung, ladder_columns, ladder_tasks
-from fxst.bench.tasks.suite import load_suite, plan_tasks, task_scenarios
 from fxst.bench.verdict.scores import iqm
 
 DATA = Path(__file__).parent / "data"
@@ -91,6 +90,8 @@ def test_rung_success_ci_iqm_and_infrastructure_rows_left_out():
     assert st[1].cost_low <= st[1].iqm_cost <= st[1].cost_high
     assert 1.0 <= st[1].cost_low < st[1].cost_high <= 4.0
     assert robustness_json(df)["n_infrastructure"] == 2
+    assert ladder_infrastructure_runs(df) == 2
+    assert ladder_infrastructure_runs(df.drop(columns="ladder")) == 0
     # Wilson on the edges, and its known values
     assert all(math.isnan(x) for x in wilson_interval(0, 0))
     lo, hi = wilson_interval(0, 4)
