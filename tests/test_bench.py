@@ -394,7 +394,8 @@ def test_leaderboard_html_renders_offline(bench_dir):
 def test_sections_added_by_providers(tmp_path, bench_dir):
     """Another part of fxst (the robustness ladders) adds a section: its Markdown in the .md
     and rendered in the .html, its data under ``sections`` in leaderboard.json."""
-    from fxst.bench.board.leaderboard import BoardSection, write_leaderboard
+    from fxst.bench.board.data import BoardSection
+    from fxst.bench.board.leaderboard import write_leaderboard
 
     seen = []
 

@@ -55,3 +55,22 @@ def test_no_import_cycles():
     proc = subprocess.run([sys.executable, str(CYCLES_TOOL), "fxst"], capture_output=True,
                           text=True, cwd=ROOT)
     assert proc.stdout.strip().splitlines()[-1].startswith("0 "), proc.stdout
+
+
+def test_the_verdict_imports_nothing_of_the_board():
+    """The bench's verdict computes and its board draws: imports point from fxst.bench.board to
+    fxst.bench.verdict, never back (lazy imports inside functions too)."""
+    import ast
+
+    bad = []
+    for path in sorted((ROOT / "fxst" / "bench" / "verdict").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            else:
+                continue
+            if any(n == "fxst.bench.board" or n.startswith("fxst.bench.board.") for n in names):
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert not bad, "the verdict imports the board: " + ", ".join(bad)

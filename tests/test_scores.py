@@ -16,7 +16,7 @@ import pytest
 from scipy import stats
 
 from fxst.bench.board.as_json import board_dict, board_json
-from fxst.bench.board.leaderboard import build_board, html_page, markdown
+from fxst.bench.board.leaderboard import html_page, markdown
 from fxst.bench.board.markup import inline_html, markdown_html
 from fxst.bench.verdict.aggregate import (
     bootstrap_scores,
@@ -25,6 +25,7 @@ from fxst.bench.verdict.aggregate import (
     resampling_units,
     unit_indices,
 )
+from fxst.bench.verdict.board import BoardSettings, build_board, split_rows, suite_settings
 from fxst.bench.verdict.pairwise import holm_ranks, probability_of_improvement, rank_labels
 from fxst.bench.verdict.scores import CLIP_L, FAIL_SCORE, iqm, run_log_scores, task_score
 
@@ -238,6 +239,33 @@ def test_probability_of_improvement_by_hand():
     p = probability_of_improvement([t1, t2])
     assert p[0, 1] == pytest.approx((3.5 / 4 + 1 / 4) / 2)
     assert p[1, 0] == pytest.approx(1 - p[0, 1]) and p[0, 0] == 0.5
+
+
+def test_split_rows_ranks_a_repeated_reference_once_and_indexes_its_costs():
+    """Two folders that both ran the reference: it is scored in each (its own cost row) but
+    ranked once, and each entry's row of the task's cost matrix is its own."""
+    a = rows({"ctc": {"r/n": [1.0, 2.0]}, "x": {"r/n": [4.0, F]}}, source="A")
+    b = rows({"ctc": {"r/n": [1.0, 2.0]}, "y": {"r/n": [0.5, 0.25]}}, source="B", start=4)
+    split = split_rows(pd.concat([a, b], ignore_index=True))
+    assert [e.key for e in split.entries] == ["ctc", "x", "y"]
+    assert [e.source for e in split.entries] == ["A", "A", "B"]
+    assert split.n_combinations == 4 and split.entry_index.tolist() == [0, 1, 3]
+    (c,) = split.costs
+    assert c.shape == (4, 2)
+    assert c[1].tolist() == [4.0, np.inf] and c[3].tolist() == [0.5, 0.25]
+    assert split.tasks == ("r/n",) and split.notes == ()
+
+
+def test_suite_settings_from_the_suite_file_else_the_defaults():
+    from pathlib import Path
+
+    from fxst.bench.tasks.suite import load_suite
+
+    path = Path(__file__).parent / "data" / "bench_tiny_suite.toml"
+    meta = {"suite_source": str(path), "suite_hash": load_suite(path).hash}
+    assert suite_settings(meta) == BoardSettings(200, "iae_norm_rad_s", 0.95)
+    assert suite_settings({**meta, "suite_hash": "another"}) == BoardSettings()
+    assert BoardSettings().resamples == 2000
 
 
 def test_ranks_tie_unless_holm_significant():

@@ -6,29 +6,32 @@ and requests nothing) and the machine-readable ``leaderboard.json``
 Entries are (folder, track, controller): the same controller with tuned gains (track
 ``"tuned"``) is its own entry, shown beside its default-gains one. No entry's score depends on
 another entry's runs (a fixed cost scale); the suite's ``reference_best`` is only the entry the
-headline paired difference "Δ vs" is shown against. The definitions are those of
-:mod:`fxst.bench.verdict.scores` (task score), :mod:`fxst.bench.verdict.aggregate` (suite score,
-intervals, leave-one-task-out) and :mod:`fxst.bench.verdict.pairwise` (verdicts, Holm ranks);
-docs/bench.md states them. Other parts of fxst add sections through :data:`SECTION_PROVIDERS`.
+headline paired difference "Δ vs" is shown against. Every number shown is the verdict's: the
+rows are read by :func:`fxst.bench.verdict.rows.load_results` and the
+:class:`~fxst.bench.verdict.data.Board` built by :func:`fxst.bench.verdict.board.build_board`
+(both importable here too, as they were before the verdict and the board were apart); this
+module only draws it. docs/bench.md states the definitions. Other parts of fxst add sections
+through :data:`SECTION_PROVIDERS`.
 """
 
 from __future__ import annotations
 
 import base64
-import dataclasses
 import importlib
 import importlib.util
 import io
 import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, TextIO
 
 import numpy as np
 
-from fxst.bench.board.data import (
+from fxst.bench.board.data import BoardSection
+from fxst.bench.board.markup import markdown_html, md_table
+from fxst.bench.verdict.aggregate import CONFIDENCE
+from fxst.bench.verdict.board import build_board, suite_settings
+from fxst.bench.verdict.data import (
     Board,
-    BoardSection,
     Entry,
     EntryScore,
     Interval,
@@ -36,28 +39,9 @@ from fxst.bench.board.data import (
     ParetoPoint,
     TaskCell,
 )
-from fxst.bench.board.families import family_scores, task_families
-from fxst.bench.board.markup import markdown_html, md_table
-from fxst.bench.runs.store import read_bench_folders
-from fxst.bench.tasks.suite import BenchError
-from fxst.bench.verdict.aggregate import (
-    CONFIDENCE,
-    BootstrapScores,
-    bootstrap_scores,
-    leave_one_task_out,
-    percentile_interval,
-)
-from fxst.bench.verdict.pairwise import (
-    ALPHA,
-    holm_ranks,
-    paired_differences,
-    probability_of_improvement,
-    rank_labels,
-    rank_rule,
-    significantly_better,
-)
-from fxst.bench.verdict.scores import CLIP_L, FAIL_SCORE, SCORING_VERSION, margin, run_log_scores
-from fxst.loop.failures import INFRASTRUCTURE
+from fxst.bench.verdict.pairwise import ALPHA, rank_rule
+from fxst.bench.verdict.rows import board_rows, load_results
+from fxst.bench.verdict.scores import CLIP_L, FAIL_SCORE
 from fxst.rundir import atomic_write_text
 
 __all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "ParetoPoint",
@@ -69,286 +53,6 @@ __all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "Pareto
 #: section); :func:`write_leaderboard` also takes more.
 SECTION_PROVIDERS: tuple[str, ...] = ("fxst.bench.board.families:leaderboard_section",
                                       "fxst.bench.board.robustness:leaderboard_section")
-
-
-def load_results(dirs: Sequence[str | Path], *, stream: TextIO | None = None
-                 ):  # -> tuple[pandas.DataFrame, dict]
-    """The rows of every folder, concatenated with a ``source`` column (the folder), and the
-    first folder's ``bench.json``. A controller (and track) present in several folders is
-    taken from the first. Folders of another suite hash or mode are refused, and other
-    library versions warned about on ``stream`` (:func:`fxst.bench.runs.store.read_bench_folders`);
-    folders of other task sets are refused too (BenchError naming both)."""
-    import pandas as pd
-
-    rows, metas = read_bench_folders(dirs, stream=stream)
-    first_dir, first = str(dirs[0]), metas[0]
-    for d, m in zip(map(str, dirs[1:]), metas[1:], strict=True):
-        if m.get("tasks") != first.get("tasks"):
-            only = sorted(set(m.get("tasks", [])) ^ set(first.get("tasks", [])))
-            raise BenchError(f"{d!r} and {first_dir!r} ran different tasks of the same suite "
-                             f"({', '.join(only[:4])}{' ...' if len(only) > 4 else ''} in one "
-                             "only: --task, or a condition this fxst skipped); their suite "
-                             "scores cannot be ranked together")
-    frames: list = []
-    seen: set[tuple[str, str]] = set()
-    for d in map(str, dirs):
-        df = rows[rows["source"] == d]
-        if not len(df):
-            continue
-        df = board_rows(df)
-        pairs = list(zip(df["controller_spec"], df["track"], strict=True))
-        dup = np.array([k in seen for k in pairs], dtype=bool)
-        df = df[~dup].copy()
-        seen |= set(pairs)
-        df["source"] = d
-        frames.append(df)
-    if not frames:
-        raise BenchError(f"no finished runs in {', '.join(map(str, dirs))}")
-    return pd.concat(frames, ignore_index=True), first
-
-
-def board_rows(df):  # (pandas.DataFrame) -> pandas.DataFrame
-    """The rows with the columns the board reads, defaults filled in for rows written before
-    them: ``source`` "", ``track`` "default", ``plant_draw`` 0, ``kind_of_task`` from
-    ``scored`` ("scored"/"margin"), ``cost_tracking``/``cost_effort`` NaN, ``converged``
-    (succeeded and settled)."""
-    df = df.copy()
-    defaults: dict[str, Any] = {"source": "", "track": "default", "plant_draw": 0,
-                                "cost_tracking": math.nan, "cost_effort": math.nan,
-                                "score_total_variation_Nm": math.nan, "failure_kind": ""}
-    for col, val in defaults.items():
-        if col not in df.columns:
-            df[col] = val
-    if "kind_of_task" not in df.columns:
-        df["kind_of_task"] = np.where(df["scored"].astype(bool), "scored", "margin")
-    if "converged" not in df.columns:
-        df["converged"] = (df["status"] == "ok") & np.isfinite(
-            df.get("score_settling_time_s", math.nan))
-    df["failure_kind"] = df["failure_kind"].fillna("").astype(str)
-    df["plant_draw"] = df["plant_draw"].fillna(0).astype(np.int64)
-    df["track"] = df["track"].fillna("default").astype(str)
-    df["source"] = df["source"].fillna("").astype(str)
-    return df
-
-
-def _entries(df) -> tuple[list[tuple[str, str, str]], list[Entry]]:
-    """Every (folder, track, spec) of the rows in row order, and the ranked entries with
-    unique keys: a combination whose (track, spec) an earlier folder already has (a reference
-    controller, which every folder keeps) is scored but not ranked again."""
-    combos = list(dict.fromkeys(zip(df["source"], df["track"], df["controller_spec"],
-                                    df["controller"], strict=True)))
-    out: list[tuple[str, str, str, str]] = []
-    seen: set[tuple[str, str]] = set()
-    for src, track, spec, label in combos:
-        if (track, spec) not in seen:
-            out.append((src, track, spec, label))
-        seen.add((track, spec))
-    names = [lb + (" (tuned)" if tr == "tuned" else "") for _, tr, _, lb in out]
-    searched: dict[tuple[str, str, str], int] = {}
-    if "searched_gains" in df.columns:
-        tuned = df[(df["track"] == "tuned") & df["searched_gains"].notna()]
-        for k, g in tuned.groupby(["source", "track", "controller_spec"], sort=False):
-            searched[k] = int(g["searched_gains"].max())
-    entries = []
-    for (src, track, spec, label), name in zip(out, names, strict=True):
-        key = name if names.count(name) == 1 else f"{name} [{Path(src).name or src}]"
-        entries.append(Entry(key, label, spec, track, src, searched.get((src, track, spec))))
-    return [c[:3] for c in combos], entries
-
-
-def build_board(df, meta: dict[str, Any], sources: Sequence[str], *, resamples: int = 2000,
-                primary: str = "iae_norm_rad_s", converged_needed: float = 0.95,
-                seed: int = 0) -> Board:
-    """Compute the leaderboard from the rows ``df`` (the row contract of docs/bench.md; columns
-    written before it get the defaults of :func:`board_rows`).
-
-    Args:
-        meta: the first folder's ``bench.json`` (suite, hash, mode, ``reference_best``).
-        sources: the folders, as shown.
-        resamples: bootstrap resamples ``B``; seed: the bootstrap's seed.
-        converged_needed: the converged fraction a margin factor needs.
-    """
-    rows = board_rows(df)
-    reference = meta["reference_best"]
-    infra_mask = (rows["failure_kind"] == INFRASTRUCTURE).to_numpy()
-    infra = rows[infra_mask]
-    rows = rows[~infra_mask]
-    notes: list[str] = []
-    all_keys, entries = _entries(rows)
-    full_index = {k: i for i, k in enumerate(all_keys)}
-    n_all = len(all_keys)
-    scored = rows[rows["kind_of_task"] == "scored"]
-    tasks = tuple(sorted(dict.fromkeys(scored["task"])))
-    costs, groups = [], []
-    ent = np.array([full_index[k] for k in zip(
-        scored["source"], scored["track"], scored["controller_spec"], strict=True)])
-    cost_val = np.where(scored["status"].to_numpy() == "ok",
-                        scored["cost"].to_numpy(float), np.inf)
-    task_col = scored["task"].to_numpy()
-    draw_col = scored["plant_draw"].to_numpy(np.int64)
-    state_col = scored["state"].to_numpy(np.int64)
-    for t in tasks:
-        sel = np.flatnonzero(task_col == t)
-        units = sorted(set(zip(draw_col[sel], state_col[sel], strict=True)))
-        slot = {u: j for j, u in enumerate(units)}
-        c = np.full((n_all, len(units)), np.nan)
-        for r in sel:
-            c[ent[r], slot[draw_col[r], state_col[r]]] = cost_val[r]
-        costs.append(c)
-        groups.append(np.array([u[0] for u in units], dtype=np.int64))
-        if (np.isnan(scored["cost"].to_numpy(float)[sel])
-                & (scored["status"].to_numpy()[sel] == "ok")).any():
-            notes.append(f"{t}: successful runs without a cost are left out")
-    bs = bootstrap_scores(costs, groups, resamples=resamples, seed=seed, n_entries=n_all)
-    sel_e = np.array([full_index[e.source, e.track, e.spec] for e in entries], dtype=np.int64)
-    bs = BootstrapScores(*(getattr(bs, f.name)[sel_e] if f.name != "n_units" else bs.n_units
-                           for f in dataclasses.fields(bs)))
-    return _assemble(meta, sources, rows, scored, infra, entries, tasks, costs, bs,
-                     sel_e, resamples, seed, primary, converged_needed, reference, notes)
-
-
-def _assemble(meta: dict[str, Any], sources: Sequence[str], rows, scored, infra,
-              entries: list[Entry], tasks: tuple[str, ...], costs: list[np.ndarray],
-              bs: BootstrapScores, sel_e: np.ndarray, resamples: int, seed: int,
-              primary: str, converged_needed: float, reference: str,
-              notes: list[str]) -> Board:
-    task_s, suite_pt, suite_samples = bs.task, bs.suite, bs.suite_samples
-    s_lo, s_hi = percentile_interval(suite_samples)
-    t_lo, t_hi = percentile_interval(bs.task_samples)
-    g_lo, g_hi = percentile_interval(bs.gm_cost_samples)
-    d, d_lo, d_hi = paired_differences(suite_pt, suite_samples)
-    p_imp = probability_of_improvement([c[sel_e] for c in costs]) if costs else \
-        np.full((len(sel_e), len(sel_e)), np.nan)
-    better, p_val = significantly_better(suite_samples)
-    order, rank = holm_ranks(suite_pt, better)
-    ref_e = next((e for e, en in enumerate(entries)
-                  if en.spec == reference and en.track == "default"), None)
-    labels = rank_labels(rank)
-    loto, loto_which = leave_one_task_out(task_s) if tasks else (
-        np.zeros(len(sel_e)), np.full(len(sel_e), -1))
-    kinds_by = _failure_kinds(scored)
-    cells: dict[tuple[str, str], TaskCell] = {}
-    for e, en in enumerate(entries):
-        for j, t in enumerate(tasks):
-            if bs.n_runs[e, j] == 0:
-                continue
-            cells[en.key, t] = TaskCell(
-                Interval(float(task_s[e, j]), float(t_lo[e, j]), float(t_hi[e, j])),
-                Interval(float(bs.gm_cost[e, j]), float(g_lo[e, j]), float(g_hi[e, j])),
-                float(bs.success[e, j]), int(bs.n_runs[e, j]),
-                kinds_by.get((en.source, en.track, en.spec, t), {}))
-        missing = [t for j, t in enumerate(tasks) if bs.n_runs[e, j] == 0]
-        if missing:
-            notes.append(f"{en.key}: no scored run of {', '.join(missing[:4])}"
-                         f"{' ...' if len(missing) > 4 else ''} (its suite score is over the "
-                         "other tasks)")
-    ranking = []
-    for e in order:
-        en = entries[e]
-        mine = scored[(scored["source"] == en.source) & (scored["track"] == en.track)
-                      & (scored["controller_spec"] == en.spec)]
-        succ = float((mine["status"] == "ok").mean()) if len(mine) else math.nan
-        ranking.append(EntryScore(
-            en, Interval(float(suite_pt[e]), float(s_lo[e]), float(s_hi[e])), int(rank[e]),
-            labels[e], succ, int(np.sum(bs.n_runs[e] > 0)), float(loto[e]),
-            tasks[loto_which[e]] if loto_which[e] >= 0 else "",
-            _margins(rows, en, converged_needed),
-            Interval(float(d[e, ref_e]), float(d_lo[e, ref_e]), float(d_hi[e, ref_e]))
-            if ref_e is not None else Interval(math.nan, math.nan, math.nan)))
-    for line in ranking:
-        if line.loto_max_change > line.suite.half_width:
-            notes.append(f"{line.entry.key}: leaving out {line.loto_task} moves its suite "
-                         f"score by {line.loto_max_change:.3f}, more than its interval's "
-                         f"half-width {line.suite.half_width:.3f}")
-    pairs = {}
-    for x, ex in enumerate(entries):
-        for y, ey in enumerate(entries):
-            if x != y:
-                iv = Interval(float(d[x, y]), float(d_lo[x, y]), float(d_hi[x, y]))
-                verdict = "better" if better[x, y] else "worse" if better[y, x] else "tie"
-                pairs[ex.key, ey.key] = PairVerdict(float(p_imp[x, y]), iv,
-                                                    float(p_val[x, y]), verdict)
-    tracks: dict[str, dict[str, Interval]] = {}
-    if {"default", "tuned"} <= {en.track for en in entries}:
-        for e, en in enumerate(entries):
-            name = en.label if len(sources) < 2 else f"{en.label} [{Path(en.source).name}]"
-            tracks.setdefault(name, {})[en.track] = Interval(
-                float(suite_pt[e]), float(s_lo[e]), float(s_hi[e]))
-        for e, en in enumerate(entries):
-            if en.track != "tuned":
-                continue
-            base = [k for k, o in enumerate(entries) if o.track == "default"
-                    and o.spec == en.spec and o.source == en.source]
-            if base:
-                name = en.label if len(sources) < 2 else f"{en.label} [{Path(en.source).name}]"
-                b = base[0]
-                tracks[name]["tuned − default"] = Interval(
-                    float(d[e, b]), float(d_lo[e, b]), float(d_hi[e, b]))
-    run_sc: dict[str, np.ndarray] = {}
-    for e, en in enumerate(entries):
-        parts = [run_log_scores(c[sel_e[e]]) for c in costs]
-        allr = np.concatenate(parts) if parts else np.zeros(0)
-        run_sc[en.key] = allr[~np.isnan(allr)]
-    infra_list = tuple(
-        {"run_id": int(r.run_id), "source": str(r.source), "controller": str(r.controller),
-         "track": str(r.track), "task": str(r.task), "state": int(r.state),
-         "failure": str(r.failure)} for r in infra.itertuples())
-    skipped = tuple((s["task"], s["reason"]) for s in meta.get("skipped", []))
-    fams = tuple(
-        (f.family, f.tasks, {en.key: Interval(float(f.score[e]), float(f.low[e]),
-                                              float(f.high[e])) for e, en in enumerate(entries)})
-        for f in family_scores(bs, tasks, task_families(scored))) if tasks else ()
-    return Board(meta.get("suite", "?"), str(meta.get("suite_version", "?")),
-                 meta.get("suite_hash", "?"), meta.get("mode", "?"), SCORING_VERSION,
-                 reference, resamples, seed, tuple(ranking), tasks, cells, pairs, tracks,
-                 _pareto(scored, entries), infra_list, skipped, tuple(map(str, sources)),
-                 primary, tuple(dict.fromkeys(notes)), run_sc,
-                 str(meta.get("suite_source", "")), fams)
-
-
-def _failure_kinds(scored) -> dict[tuple[str, str, str, str], dict[str, int]]:
-    failed = scored[scored["status"] != "ok"]
-    out: dict[tuple[str, str, str, str], dict[str, int]] = {}
-    for (src, track, spec, task, kind), g in failed.groupby(
-            ["source", "track", "controller_spec", "task", "failure_kind"], sort=True):
-        out.setdefault((src, track, spec, task), {})[kind or "failed"] = len(g)
-    return out
-
-
-def _margins(rows, en: Entry, needed: float) -> dict[str, float]:
-    import pandas as pd
-
-    if "factor" not in rows.columns:
-        return {}
-    mine = rows[(rows["source"] == en.source) & (rows["track"] == en.track)
-                & (rows["controller_spec"] == en.spec)]
-    out: dict[str, float] = {}
-    for robot, g in mine[mine["kind_of_task"] == "margin"].groupby("robot", sort=False):
-        base = mine[(mine["kind_of_task"] == "scored") & (mine["robot"] == robot)
-                    & (mine["condition"] == g["condition"].iloc[0])]
-        both = pd.concat([p for p in (base, g) if len(p)])
-        rates = both.groupby("factor")["converged"].mean()
-        out[str(robot)] = margin(list(rates.index), list(rates.values), needed)
-    return out
-
-
-def _pareto(scored, entries: list[Entry]) -> tuple[ParetoPoint, ...]:
-    from fxst.bench.verdict.scores import iqm
-
-    ok = scored[scored["status"] == "ok"]
-    out = []
-    for robot in sorted(dict.fromkeys(ok["robot"])):
-        r = ok[ok["robot"] == robot]
-        for en in entries:
-            g = r[(r["source"] == en.source) & (r["track"] == en.track)
-                  & (r["controller_spec"] == en.spec)]
-            if not len(g):
-                continue
-            vals = [float(iqm(g[c].to_numpy(float))) for c in
-                    ("cost_tracking", "cost_effort", "score_total_variation_Nm")]
-            if np.isfinite(vals[:2]).any():  # rows without the cost components: no point
-                out.append(ParetoPoint(str(robot), en.key, *vals))
-    return tuple(out)
 
 
 # --- text -----------------------------------------------------------------------------------
@@ -641,18 +345,11 @@ def write_leaderboard(dirs: Sequence[str | Path], out: str | Path, *,
             those of :data:`SECTION_PROVIDERS`.
     """
     from fxst.bench.board.as_json import board_json
-    from fxst.bench.tasks.suite import suite_of
 
     df, meta = load_results(dirs)
-    resamples, primary, needed = 2000, "iae_norm_rad_s", 0.95
-    seed = meta.get("seed")
-    st = suite_of(meta.get("suite_source"), str(meta.get("suite_hash")),
-                  [int(seed)] if seed is not None else [])
-    if st is not None:  # else the suite file moved: the defaults above
-        resamples, primary = st.bootstrap_resamples, st.primary
-        needed = st.margin.converged_fraction if st.margin else needed
-    board = build_board(df, meta, [str(d) for d in dirs], resamples=resamples,
-                        primary=primary, converged_needed=needed)
+    settings = suite_settings(meta)  # the defaults when the suite file moved
+    board = build_board(df, meta, [str(d) for d in dirs], resamples=settings.resamples,
+                        primary=settings.primary, converged_needed=settings.converged_needed)
     secs = [s for s in (f(board, df) for f in _providers(sections)) if s is not None]
     p = Path(out)
     md, page, js = p / "leaderboard.md", p / "leaderboard.html", p / "leaderboard.json"
