@@ -22,6 +22,7 @@ from fxst.bench.verdict.aggregate import (
     bootstrap_scores,
     leave_one_task_out,
     percentile_interval,
+    performance_profile,
     resampling_units,
     unit_indices,
 )
@@ -239,6 +240,13 @@ def test_probability_of_improvement_by_hand():
     p = probability_of_improvement([t1, t2])
     assert p[0, 1] == pytest.approx((3.5 / 4 + 1 / 4) / 2)
     assert p[1, 0] == pytest.approx(1 - p[0, 1]) and p[0, 0] == 0.5
+
+
+def test_performance_profile_by_hand():
+    """The fraction of the runs scoring above each threshold (a failed run at −2L)."""
+    r = np.array([1.0, FAIL_SCORE, 3.0])
+    got = performance_profile(r, np.array([FAIL_SCORE - 0.5, FAIL_SCORE, 0.0, 3.0]))
+    assert got.tolist() == [1.0, 2 / 3, 2 / 3, 0.0]
 
 
 def test_split_rows_ranks_a_repeated_reference_once_and_indexes_its_costs():

@@ -28,7 +28,7 @@ import numpy as np
 
 from fxst.bench.board.data import BoardSection
 from fxst.bench.board.markup import markdown_html, md_table
-from fxst.bench.verdict.aggregate import CONFIDENCE
+from fxst.bench.verdict.aggregate import CONFIDENCE, performance_profile
 from fxst.bench.verdict.board import build_board, suite_settings
 from fxst.bench.verdict.data import (
     Board,
@@ -40,7 +40,7 @@ from fxst.bench.verdict.data import (
     TaskCell,
 )
 from fxst.bench.verdict.pairwise import ALPHA, rank_rule
-from fxst.bench.verdict.rows import board_rows, load_results
+from fxst.bench.verdict.rows import board_rows, entry_rows, load_results
 from fxst.bench.verdict.scores import CLIP_L, FAIL_SCORE
 from fxst.rundir import atomic_write_text
 
@@ -198,14 +198,23 @@ def _png(fig) -> str:
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def _charts(board: Board, df) -> list[tuple[str, str]]:
+def _pyplot():  # -> the module matplotlib.pyplot, on the Agg backend
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    out = []
-    colors = [plt.get_cmap("tab20")(i) for i in range(20)]
+    return plt
+
+
+def _colors(plt) -> list[tuple[float, float, float, float]]:
+    """The 20 colours of the entries, by rank (``tab20``)."""
+    return [plt.get_cmap("tab20")(i) for i in range(20)]
+
+
+def _suite_chart(board: Board) -> str:
+    """Suite scores with their intervals, a bar per entry (best on top)."""
+    plt = _pyplot()
     keys = [r.entry.key for r in board.ranking]
     fig, ax = plt.subplots(figsize=(7, 0.4 * len(keys) + 1.2))
     y = np.arange(len(keys))[::-1]
@@ -219,16 +228,22 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
     ax.set_yticks(y, [f"{r.rank_label}  {r.entry.key}" for r in board.ranking])
     ax.axvline(0, color="grey", lw=0.8)
     ax.set_xlabel(f"suite score ({100 * CONFIDENCE:g} % CI; 0 = the no-progress cost)")
-    out.append(("Suite score", _png(fig)))
+    png = _png(fig)
     plt.close(fig)
+    return png
 
+
+def _profile_chart(board: Board) -> str:
+    """Performance profiles: per entry the fraction of its scored runs above each score."""
+    plt = _pyplot()
+    colors = _colors(plt)
     fig, ax = plt.subplots(figsize=(7, 4))
     tau = np.linspace(FAIL_SCORE - 0.5, CLIP_L + 0.5, 400)
     drawn = 0
-    for i, k in enumerate(keys):
+    for i, k in enumerate(r.entry.key for r in board.ranking):
         r = board.run_scores.get(k, np.zeros(0))
         if len(r):
-            ax.step(tau, [(r > x).mean() for x in tau], where="post", label=k,
+            ax.step(tau, performance_profile(r, tau), where="post", label=k,
                     color=colors[i % len(colors)], ls=("-", "--", ":")[(i // len(colors)) % 3])
             drawn += 1
     ax.axvline(0, color="grey", lw=0.8)
@@ -237,46 +252,61 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
     ax.set_ylim(0, 1.02)
     if drawn:
         ax.legend(fontsize=7, ncol=2)
-    out.append(("Performance profiles (score distributions over every scored run)", _png(fig)))
+    png = _png(fig)
     plt.close(fig)
+    return png
 
+
+def _pareto_chart(board: Board) -> str | None:
+    """Tracking against effort, a panel per robot (marker area: the torque's total
+    variation); None without Pareto points."""
     robots = list(dict.fromkeys(p.robot for p in board.pareto))
-    if robots:
-        ncol = min(3, len(robots))
-        nrow = math.ceil(len(robots) / ncol)
-        fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
-        tv = np.array([p.total_variation_Nm for p in board.pareto], dtype=float)
-        for a, robot in zip(axes.flat, robots, strict=False):
-            pts = [p for p in board.pareto if p.robot == robot]
-            rtv = np.array([p.total_variation_Nm for p in pts], dtype=float)
-            top = np.nanmax(rtv) if np.isfinite(rtv).any() else 1.0
-            for p in pts:
-                i = keys.index(p.key) if p.key in keys else 0
-                size = 20 + 180 * (p.total_variation_Nm / top if np.isfinite(
-                    p.total_variation_Nm) and top > 0 else 0.0)
-                a.scatter([p.effort], [p.tracking], s=size, color=colors[i % len(colors)],
-                          label=p.key, alpha=0.8)
-            a.set_title(robot)
-            a.set_xlabel("effort (IQM)")
-            a.set_ylabel("tracking (IQM)")
-        for a in list(axes.flat)[len(robots):]:
-            a.axis("off")
-        if np.isfinite(tv).any():
-            axes.flat[0].legend(fontsize=6)
-        fig.tight_layout()
-        out.append(("Tracking against effort per robot (marker area: total variation of the "
-                    "torque)", _png(fig)))
-        plt.close(fig)
+    if not robots:
+        return None
+    plt = _pyplot()
+    colors = _colors(plt)
+    keys = [r.entry.key for r in board.ranking]
+    ncol = min(3, len(robots))
+    nrow = math.ceil(len(robots) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
+    tv = np.array([p.total_variation_Nm for p in board.pareto], dtype=float)
+    for a, robot in zip(axes.flat, robots, strict=False):
+        pts = [p for p in board.pareto if p.robot == robot]
+        rtv = np.array([p.total_variation_Nm for p in pts], dtype=float)
+        top = np.nanmax(rtv) if np.isfinite(rtv).any() else 1.0
+        for p in pts:
+            i = keys.index(p.key) if p.key in keys else 0
+            size = 20 + 180 * (p.total_variation_Nm / top if np.isfinite(
+                p.total_variation_Nm) and top > 0 else 0.0)
+            a.scatter([p.effort], [p.tracking], s=size, color=colors[i % len(colors)],
+                      label=p.key, alpha=0.8)
+        a.set_title(robot)
+        a.set_xlabel("effort (IQM)")
+        a.set_ylabel("tracking (IQM)")
+    for a in list(axes.flat)[len(robots):]:
+        a.axis("off")
+    if np.isfinite(tv).any():
+        axes.flat[0].legend(fontsize=6)
+    fig.tight_layout()
+    png = _png(fig)
+    plt.close(fig)
+    return png
 
+
+def _settling_chart(board: Board, rows) -> str:
+    """Settling time against the initial error, a point per settled scored run (``rows``:
+    the bench rows with the columns of :func:`board_rows`)."""
+    plt = _pyplot()
+    colors = _colors(plt)
     fig, ax = plt.subplots(figsize=(7, 4))
-    sd = df[df["kind_of_task"] == "scored"] if "kind_of_task" in df else df[df["scored"]]
+    sd = rows[rows["kind_of_task"] == "scored"] if "kind_of_task" in rows else \
+        rows[rows["scored"]]
     plotted = 0
     for i, line in enumerate(board.ranking):
-        en = line.entry
-        g = sd[(sd["controller_spec"] == en.spec) & (sd["track"] == en.track)
-               & (sd["source"] == en.source) & np.isfinite(sd["score_settling_time_s"])]
+        g = entry_rows(sd, line.entry)
+        g = g[np.isfinite(g["score_settling_time_s"])]
         if len(g):
-            ax.scatter(g["e0_norm_rad"], g["score_settling_time_s"], s=8, label=en.key,
+            ax.scatter(g["e0_norm_rad"], g["score_settling_time_s"], s=8, label=line.entry.key,
                        alpha=0.7, color=colors[i % len(colors)],
                        marker="os^v"[(i // len(colors)) % 4])
             plotted += 1
@@ -286,8 +316,22 @@ def _charts(board: Board, df) -> list[tuple[str, str]]:
         ax.legend(fontsize=7, ncol=2, markerscale=2)
     else:
         ax.text(0.5, 0.5, "no run settled into the band", ha="center", transform=ax.transAxes)
-    out.append(("Settling time against initial error (settled runs)", _png(fig)))
+    png = _png(fig)
     plt.close(fig)
+    return png
+
+
+def _charts(board: Board, rows) -> list[tuple[str, str]]:
+    """The page's charts, (caption, PNG data URI) each, in order."""
+    out = [("Suite score", _suite_chart(board)),
+           ("Performance profiles (score distributions over every scored run)",
+            _profile_chart(board))]
+    pareto = _pareto_chart(board)
+    if pareto is not None:
+        out.append(("Tracking against effort per robot (marker area: total variation of the "
+                    "torque)", pareto))
+    out.append(("Settling time against initial error (settled runs)",
+                _settling_chart(board, rows)))
     return out
 
 

@@ -16,7 +16,8 @@ controllers of the board) and bootstrap resamples.
   ``sqrt(n_t / (n_t − 1))`` (``n_t`` units; 0 with one unit), the bootstrap's small-sample bias
   of the variance undone, before the suite sample ``S* = S + mean_t(deviation)`` is formed;
 - percentile 95 % intervals (:func:`percentile_interval`: ``low ≤ high`` always);
-- each task's influence: :func:`leave_one_task_out`.
+- each task's influence: :func:`leave_one_task_out`;
+- the distribution of an entry's run scores: :func:`performance_profile`.
 
 Costs are unit-free (:func:`fxst.measures.cost.run_cost`), ``+inf`` for a failed run and NaN for a
 run that is missing (not run, or an infrastructure failure: never scored).
@@ -34,7 +35,7 @@ from fxst.bench.verdict.scores import COST_FLOOR, run_log_scores, task_score
 
 __all__ = ["CONFIDENCE", "BootstrapScores", "resampling_units", "unit_indices",
            "suite_scores", "board_score", "percentile_interval", "leave_one_task_out",
-           "bootstrap_scores"]
+           "performance_profile", "bootstrap_scores"]
 
 #: the confidence level of every interval on the board
 CONFIDENCE = 0.95
@@ -129,6 +130,13 @@ def leave_one_task_out(task_scores: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     which = np.argmax(change, axis=1)
     best = change[np.arange(n_e), which]
     return np.where(np.isfinite(best), best, 0.0), np.where(np.isfinite(best), which, -1)
+
+
+def performance_profile(run_scores: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """The performance profile of one entry's run scores: for each threshold of ``tau``
+    ``(K,)`` the fraction of its runs ``run_scores`` ``(N,)`` (scores ``r``, failed runs at
+    ``−2L``; ``N ≥ 1``) that score above it, ``(K,)``."""
+    return np.array([(run_scores > x).mean() for x in tau])
 
 
 @dataclass(frozen=True)
