@@ -82,8 +82,9 @@ def _seed(text: str) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from fxst.bench.board.leaderboard import load_results, write_leaderboard
+    from fxst.bench.board.leaderboard import write_leaderboard
     from fxst.bench.tasks.suite import BenchError
+    from fxst.bench.verdict.rows import load_results
 
     if args.tuned is not None or args.gains_dir or args.range:
         raise BenchError("--compare ranks existing folders: --tuned, --gains-dir and --range "
