@@ -349,8 +349,9 @@ def _ranking(reference: str, split: BoardRows, bs: BootstrapScores, st: BoardSta
 
 
 def _margins(rows, en: Entry, needed: float) -> dict[str, float]:
-    """Per robot the entry's margin: the largest factor of the margin condition with at least
-    ``needed`` of its runs converged (the scored runs of that condition as factor 1)."""
+    """Per robot the entry's margin (:func:`fxst.bench.verdict.scores.margin`) over the
+    factors of its margin runs and the scored runs of the same condition, each factor's
+    converged fraction against ``needed``; empty without a ``factor`` column."""
     import pandas as pd
 
     if "factor" not in rows.columns:
