@@ -73,10 +73,10 @@ MOVED: dict[str, str] = {
     "fxst.bench.families_board": "fxst.bench.board.families",
 }
 
-#: an old module that is now a package → the module that holds what it held
-PACKAGES: dict[str, str] = {
-    "fxst.loop": "fxst.loop.driver",
-    "fxst.bench.board": "fxst.bench.board.data",
+#: an old module that is now a package → the modules that hold what it held
+PACKAGES: dict[str, tuple[str, ...]] = {
+    "fxst.loop": ("fxst.loop.driver",),
+    "fxst.bench.board": ("fxst.bench.verdict.data", "fxst.bench.board.data"),
 }
 
 
@@ -107,8 +107,7 @@ def install() -> None:
 def moved_attribute(package: str, name: str) -> NoReturn:
     """Raise the ``AttributeError`` of ``package.name``, naming ``name``'s new module if it is
     one that lived in the module ``package`` replaced (``PACKAGES``)."""
-    holder = PACKAGES.get(package)
-    if holder is not None and not name.startswith("__"):
+    for holder in PACKAGES.get(package, ()) if not name.startswith("__") else ():
         if hasattr(importlib.import_module(holder), name):
             raise AttributeError(f"{package}.{name} is now {holder}.{name}")
     raise AttributeError(f"module {package!r} has no attribute {name!r}")

@@ -21,8 +21,9 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
-from fxst.bench.board.data import Board, BoardSection, Interval
+from fxst.bench.board.data import BoardSection
 from fxst.bench.verdict.aggregate import CONFIDENCE
+from fxst.bench.verdict.data import Board, Interval
 from fxst.bench.verdict.pairwise import ALPHA, rank_rule
 
 __all__ = ["JSON_FORMAT", "DEFINITIONS", "board_dict", "board_json"]

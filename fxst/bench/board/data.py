@@ -8,18 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from fxst.bench.verdict.data import (
-    Board,
-    Entry,
-    EntryScore,
-    Interval,
-    PairVerdict,
-    ParetoPoint,
-    TaskCell,
-)
-
-__all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "ParetoPoint",
-           "BoardSection", "Board"]
+__all__ = ["BoardSection"]
 
 
 @dataclass(frozen=True)

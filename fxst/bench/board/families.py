@@ -16,16 +16,12 @@ from fxst.bench.board.markup import md_table
 from fxst.bench.verdict.aggregate import CONFIDENCE
 from fxst.bench.verdict.data import Board
 from fxst.bench.verdict.families import (
-    FamilyScores,
     family_figure_medians,
-    family_scores,
     highest_family_scores,
     pose_accuracy_rows,
-    task_families,
 )
 
-__all__ = ["FamilyScores", "task_families", "family_scores", "pose_accuracy_rows",
-           "leaderboard_section"]
+__all__ = ["leaderboard_section"]
 
 
 def _iv_text(point: float, low: float, high: float) -> str:

@@ -33,20 +33,14 @@ from fxst.bench.verdict.board import build_board, suite_settings
 from fxst.bench.verdict.data import (
     Board,
     Entry,
-    EntryScore,
     Interval,
-    PairVerdict,
-    ParetoPoint,
-    TaskCell,
 )
 from fxst.bench.verdict.pairwise import ALPHA, rank_rule
 from fxst.bench.verdict.rows import board_rows, entry_rows, load_results
 from fxst.bench.verdict.scores import CLIP_L, FAIL_SCORE
 from fxst.rundir import atomic_write_text
 
-__all__ = ["Interval", "Entry", "EntryScore", "TaskCell", "PairVerdict", "ParetoPoint",
-           "BoardSection", "Board", "SECTION_PROVIDERS", "load_results", "board_rows",
-           "build_board", "markdown", "html_page", "write_leaderboard"]
+__all__ = ["SECTION_PROVIDERS", "markdown", "html_page", "write_leaderboard"]
 
 #: ``"module:function"`` of the functions that add a section to the board, each called as
 #: ``f(board, rows) -> BoardSection | None`` when its module exists (the robustness ladders'

@@ -19,18 +19,13 @@ from fxst.bench.board.markup import md_table
 from fxst.bench.tasks.ladders import DEFAULT_PASS_RATE, UNITS
 from fxst.bench.verdict.data import Board
 from fxst.bench.verdict.ladders import (
-    LadderScore,
-    RungStats,
     ladder_infrastructure_runs,
-    ladder_rows,
     ladder_scores,
     rung_stats,
-    wilson_interval,
 )
 
-__all__ = ["RungStats", "LadderScore", "ladder_rows", "wilson_interval",
-           "rung_stats", "ladder_scores", "robustness_json", "robustness_figure",
-           "robustness_section", "leaderboard_section", "suite_pass_rate"]
+__all__ = ["robustness_json", "robustness_figure", "robustness_section", "leaderboard_section",
+           "suite_pass_rate"]
 
 
 def _unit(ladder: str) -> str:

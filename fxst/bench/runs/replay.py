@@ -1,16 +1,16 @@
 """Replay any run of a sweep or bench folder exactly, from the full scenario its row carries.
 
 The run is simulated again with :func:`fxst.simulate` (every control tick recorded); its
-metrics are accumulated tick by tick as in the batch (:class:`fxst.measures.running_metrics.RunningMetrics`)
-and a batch column and the same run alone are the same computation (:mod:`fxst.loop.engine`; sensor
-noise is one draw per tick shared by a batch's columns), so they equal the row's bit for bit;
-for a bench row the scores, the failure kind, the cost and the velocity-limit violation time
-are recomputed too.
+metrics are accumulated tick by tick as in the batch
+(:class:`fxst.measures.running_metrics.RunningMetrics`) and a batch column and the same run alone
+are the same computation (:mod:`fxst.loop.engine`; sensor noise is one draw per tick shared by a
+batch's columns), so they equal the row's bit for bit; for a bench row the scores, the failure kind,
+the cost and the velocity-limit violation time are recomputed too.
 
 On the machine that wrote the folder a replay is ``"exact"``. A folder written on another
-machine (another CPU, other builds of numpy / Pinocchio) is judged by :func:`fxst.measures.tolerance.compare`
-per value: ``"close"`` when every value that is not bit for bit equal is within its tolerance,
-``"different"`` otherwise (docs/bench.md "Replay").
+machine (another CPU, other builds of numpy / Pinocchio) is judged by
+:func:`fxst.measures.tolerance.compare` per value: ``"close"`` when every value that is not bit for
+bit equal is within its tolerance, ``"different"`` otherwise (docs/bench.md "Replay").
 """
 
 from __future__ import annotations
@@ -27,17 +27,17 @@ from typing import Any
 import numpy as np
 
 from fxst.bench.runs.runner import record_every, row_failure_kind, velocity_violation_s
-from fxst.bench.verdict.scores import run_scores
 from fxst.bench.runs.store import is_bench_dir, read_bench_runs
 from fxst.bench.tasks.suite import effort_limits, velocity_limits
-from fxst.robots.catalog import load_robot
-from fxst.measures.cost import run_cost
-from fxst.loop.engine import run_batch
+from fxst.bench.verdict.scores import run_scores
 from fxst.errors import UsageError
+from fxst.loop.engine import run_batch
+from fxst.measures.cost import run_cost
 from fxst.measures.metrics import Metrics
+from fxst.measures.tolerance import Verdict, compare, relative_difference, worst
+from fxst.robots.catalog import load_robot
 from fxst.scenario import Scenario, resolve
 from fxst.simulation import RunResult, Trajectory
-from fxst.measures.tolerance import Verdict, compare, relative_difference, worst
 
 __all__ = ["Replay", "find_row", "replay", "same"]
 

@@ -15,8 +15,8 @@ reason. A plug-in runs in a child process, also with one worker
 written, and their chunk is computed again on the next resume.
 
 Velocity-limit violations: the engine has no per-joint velocity counter, so the runner records
-``v`` every :data:`VELOCITY_SAMPLE_S` (the recorder of :func:`fxst.loop.engine.run_batch`, which does
-not change the numbers) and counts the samples with any ``|v_i|`` above the URDF limit.
+``v`` every :data:`VELOCITY_SAMPLE_S` (the recorder of :func:`fxst.loop.engine.run_batch`, which
+does not change the numbers) and counts the samples with any ``|v_i|`` above the URDF limit.
 """
 
 from __future__ import annotations
@@ -34,10 +34,9 @@ import numpy as np
 import pinocchio as pin
 from tqdm import tqdm
 
-from fxst.bench.tasks.ladders import ladder_columns
-from fxst.bench.verdict.scores import run_scores
 from fxst.bench.runs.options import BenchOptions
 from fxst.bench.runs.store import FORMAT, MAX_JOINTS, BenchDir, read_bench_runs
+from fxst.bench.tasks.ladders import ladder_columns
 from fxst.bench.tasks.suite import (
     SkippedTask,
     Suite,
@@ -51,17 +50,18 @@ from fxst.bench.tasks.suite import (
     task_scenarios,
     velocity_limits,
 )
-from fxst.robots.catalog import load_robot
+from fxst.bench.verdict.scores import run_scores
 from fxst.controllers.base import controller_names, get_controller
 from fxst.controllers.plugins import canonical_spec, is_spec
-from fxst.measures.cost import RunCost, converged, run_cost
-from fxst.robots.dynamics import Dynamics
 from fxst.errors import FxstError
-from fxst.loop.failures import CONTROLLER_ERROR, FAILURE_KINDS, INFRASTRUCTURE
 from fxst.families.figures import no_figures, run_figures
 from fxst.families.registry import TRACKING
+from fxst.loop.failures import CONTROLLER_ERROR, FAILURE_KINDS, INFRASTRUCTURE
+from fxst.measures.cost import RunCost, converged, run_cost
 from fxst.measures.metrics import Metrics
 from fxst.provenance import DECIDING, manifest
+from fxst.robots.catalog import load_robot
+from fxst.robots.dynamics import Dynamics
 from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult, loop_key, split_result
@@ -78,9 +78,9 @@ if TYPE_CHECKING:
     from fxst.bench.runs.tuned import TuningPlan
 
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
-           "chunk_rows", "run_bench", "BenchOptions", "MAX_JOINTS", "NOT_CONVERGED", "ROW_FAILURE_KINDS",
-           "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s", "record_every",
-           "plan_batches", "MAX_BATCH_COLUMNS"]
+           "chunk_rows", "run_bench", "BenchOptions", "MAX_JOINTS", "NOT_CONVERGED",
+           "ROW_FAILURE_KINDS", "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s",
+           "record_every", "plan_batches", "MAX_BATCH_COLUMNS"]
 
 #: a run that ended with ``max_i`` accuracy over the final window above the suite's band
 NOT_CONVERGED = "not_converged"
@@ -296,7 +296,7 @@ def chunk_rows(suite: Suite, chunk: BenchChunk, result: BatchResult | None,
     viol = _violation_s(result, velocity_limits(robot), len(chunk.run_ids))
     figures = _chunk_figures(chunk, result, robot)
     rows = []
-    for j, run_id in enumerate(chunk.run_ids):
+    for j in range(len(chunk.run_ids)):
         run = _run_outcome(suite, chunk, result, j, scale)
         row = _run_columns(suite, chunk, j, run, label, quick)
         row["family"] = chunk.task.family
@@ -432,17 +432,18 @@ class BenchOutcome:
 
 
 def run_bench(suite: str | Path | None, out: str | Path,
-              options: BenchOptions = BenchOptions(), *, stream: TextIO | None = None
+              options: BenchOptions | None = None, *, stream: TextIO | None = None
               ) -> BenchOutcome:
     """Run (or resume) the bench of the suite file ``suite`` (None: the shipped
-    ``fxst-bench``) into the folder ``out`` with ``options`` (:class:`BenchOptions`: the
-    controllers, mode, tasks, workers, tuned track, …), write its leaderboard and print a
-    summary to ``stream`` (default stdout).
+    ``fxst-bench``) into the folder ``out`` with ``options`` (None: the defaults;
+    :class:`BenchOptions`: the controllers, mode, tasks, workers, tuned track, …), write its
+    leaderboard and print a summary to ``stream`` (default stdout).
 
     Bad input (BenchError, ControllerError, …) is raised before anything is written.
     """
     t_start = time.perf_counter()
     stream = stream if stream is not None else sys.stdout
+    options = BenchOptions() if options is None else options
     plan = _plan_bench(suite, options)
     bdir = BenchDir.open(out, _bench_meta(plan, options), force=options.force,
                          deciding=DECIDING)

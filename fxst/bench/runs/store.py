@@ -31,8 +31,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fxst.bench.tasks.suite import BenchError
-from fxst.loop.failures import INFRASTRUCTURE
 from fxst.families.figures import FIGURE_COLUMNS
+from fxst.loop.failures import INFRASTRUCTURE
 from fxst.provenance import DECIDING, manifest
 from fxst.rundir import atomic_write_bytes, atomic_write_text
 from fxst.sweep.store import metric_fields

@@ -18,8 +18,8 @@ Dask; seeded, in batches of a fixed size, so its gains are the same wherever it 
   batch in which a controller call raised or a run timed out is rerun trial by trial; a
   controller that does not take gains per column is evaluated trial by trial);
 - **objective**: the board's own aggregate, :func:`fxst.bench.verdict.aggregate.board_score` of the
-  trial's runs over the training tasks (per run the :func:`fxst.measures.cost.run_cost` total, effort
-  scaled by the robot's effort limits; a run failed, cost ``+inf``, when it diverged, its
+  trial's runs over the training tasks (per run the :func:`fxst.measures.cost.run_cost` total,
+  effort scaled by the robot's effort limits; a run failed, cost ``+inf``, when it diverged, its
   controller failed or its final-window accuracy is above the suite's band); Optuna minimises
   ``−score``;
 - **multi-fidelity**: each trial is evaluated on a third of the training tasks (every third
@@ -57,17 +57,17 @@ from fxst.bench.verdict.aggregate import board_score
 from fxst.controllers.base import get_controller
 from fxst.controllers.columns import column_params, supports_column_gains
 from fxst.controllers.params import GainRange, default_params, gain_ranges
-from fxst.measures.cost import converged, run_cost
-from fxst.loop.engine import EngineResult, run_batch
 from fxst.errors import ControllerError
+from fxst.loop.engine import EngineResult, run_batch
 from fxst.loop.failures import CONTROLLER_ERROR, TIMED_OUT
+from fxst.loop.timeout import RunTimeout, time_limit
+from fxst.measures.cost import converged, run_cost
 from fxst.measures.metrics import Metrics
 from fxst.robots.robot import Robot
 from fxst.rundir import atomic_write_text
 from fxst.scenario import ResolvedRun, Scenario, resolve
 from fxst.sweep.batch import BatchResult, batch_key, simulate_batch
 from fxst.sweep.execute import isolated, simulate_chunk
-from fxst.loop.timeout import RunTimeout, time_limit
 from fxst.tune.objective import effort_scales
 
 __all__ = ["FIDELITIES", "TunedGains", "TuningJob", "training_seed", "training_suite",
@@ -134,8 +134,8 @@ def run_failed(failure: str, metrics: Metrics, band_rad: float) -> bool:
 
 def batch_costs(result: BatchResult | EngineResult, scenarios: Sequence[Scenario], robot: Robot,
                 band_rad: float, effort_weight: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per run of a batch: the :func:`fxst.measures.cost.run_cost` total (NaN when failed) and whether
-    it failed, ``(N,)`` each."""
+    """Per run of a batch: the :func:`fxst.measures.cost.run_cost` total (NaN when failed) and
+    whether it failed, ``(N,)`` each."""
     scale = effort_scales(robot)
     cost, failed = [], []
     for j, s in enumerate(scenarios):
@@ -332,8 +332,9 @@ def board_costs(cost: np.ndarray, failed: np.ndarray) -> np.ndarray:
 
 
 def trial_values(costs: Sequence[np.ndarray]) -> float:
-    """A trial's objective from its runs so far: ``−`` :func:`fxst.bench.verdict.aggregate.board_score`
-    (per task ``(m_t,)`` board costs, :func:`board_costs`); lower is better."""
+    """A trial's objective from its runs so far: ``−``
+    :func:`fxst.bench.verdict.aggregate.board_score` (per task ``(m_t,)`` board costs,
+    :func:`board_costs`); lower is better."""
     return -board_score(list(costs))
 
 
