@@ -40,14 +40,19 @@ def _figures_section() -> list[str]:
 
 
 def _disagreements(s: dict) -> list[str]:
+    """The section on where this reproduction and the paper differ, one subsection each."""
     d = s["disagreements"]
-    runs = s["runs"]
-    pk = d["peak_torque"]
-    t2 = pk["table2"]
-    lines = ["## Where this reproduction and the paper differ", ""]
-    # convergence times: agreement first
-    fix = runs["fixtc"]
-    lines += [
+    return (["## Where this reproduction and the paper differ", ""]
+            + _agreement_lines(s["runs"]["fixtc"])
+            + _peak_torque_lines(d["peak_torque"])
+            + _energy_lines(d["energy"], s["table3"])
+            + _oscillation_lines(d["oscillation"])
+            + _accuracy_floor_lines(d))
+
+
+def _agreement_lines(fix: dict) -> list[str]:
+    """Convergence times and accuracy: where the paper and this reproduction agree first."""
+    return [
         "### Convergence times and accuracy: agree in kind",
         "",
         f"FixTC converges (|e| < {fix['convergence_tol_rad']:g} rad for good) at "
@@ -57,7 +62,12 @@ def _disagreements(s: dict) -> list[str]:
         "The accuracy floor depends on the time step, not on the method alone (see below).",
         "",
     ]
-    lines += [
+
+
+def _peak_torque_lines(pk: dict) -> list[str]:
+    """The peak torque at t = 0 (N·m), the control law (22) evaluated term by term."""
+    t2 = pk["table2"]
+    return [
         "### Peak torque: Table 2's gains give ~10⁵ N·m at t = 0, not 584 N·m",
         "",
         f"The paper reports u1 ≈ {g(pk['paper_Nm'][0])} N·m and u2 ≈ {g(pk['paper_Nm'][1])} N·m "
@@ -76,28 +86,30 @@ def _disagreements(s: dict) -> list[str]:
         "initial state. We report the torque the stated law gives.",
         "",
     ]
-    en = d["energy"]
+
+
+def _energy_lines(en: dict, table3: list) -> list[str]:
+    """∫u² dt (N²·m²·s) split at t = 0.5 s, beside exact tracking and the paper's Table 3."""
+    rows = []
+    for name, e in en.items():
+        paper = table3[["fixtc", "pid", "finitetc"].index(name)]
+        rows.append([CONTROLLERS[name], g(e["total"]), g(e["first_part"]), g(e["after"]),
+                     g(e["after_smoothed_1ms"]), g(e["exact_tracking_after"]),
+                     g(e["exact_tracking_total"]),
+                     g([paper["energy_N2m2s_paper_j1"], paper["energy_N2m2s_paper_j2"]])])
     e_f = en["fixtc"]
-    lines += [
+    return [
         "### Energy: the initial spike dominates ∫u² dt",
         "",
         "Experiment: split ∫u² dt of each run at t = 0.5 s, smooth the torque over 1 ms, and "
         "compute the torque that follows the reference exactly on the true plant "
         "(rnea_true(xd, ẋd, ẍd) − d), the least any exact tracker needs.",
         "",
-    ]
-    rows = []
-    for name, e in en.items():
-        paper = s["table3"][["fixtc", "pid", "finitetc"].index(name)]
-        rows.append([CONTROLLERS[name], g(e["total"]), g(e["first_part"]), g(e["after"]),
-                     g(e["after_smoothed_1ms"]), g(e["exact_tracking_after"]),
-                     g(e["exact_tracking_total"]),
-                     g([paper["energy_N2m2s_paper_j1"], paper["energy_N2m2s_paper_j2"]])])
-    lines += [tabulate(rows, headers=["controller", "total (u1, u2)", "t ≤ 0.5 s", "t ≥ 0.5 s",
-                                      "t ≥ 0.5 s, 1-ms mean", "exact tracking, t ≥ 0.5 s",
-                                      "exact tracking, whole run", "paper"],
-                       tablefmt="github"), ""]
-    lines += [
+        tabulate(rows, headers=["controller", "total (u1, u2)", "t ≤ 0.5 s", "t ≥ 0.5 s",
+                                "t ≥ 0.5 s, 1-ms mean", "exact tracking, t ≥ 0.5 s",
+                                "exact tracking, whole run", "paper"],
+                 tablefmt="github"),
+        "",
         f"For FixTC {g(e_f['first_part'][0])} of the {g(e_f['total'][0])} N²·m²·s of joint 1 "
         "come from the first 0.5 s, i.e. from the 10⁵-N·m transient of the previous section. "
         f"After it, FixTC spends {g(e_f['after'])} against {g(e_f['exact_tracking_after'])} "
@@ -108,20 +120,22 @@ def _disagreements(s: dict) -> list[str]:
         "run whose initial transient was hundreds of N·m, not 10⁵.",
         "",
     ]
-    osc = d["oscillation"]
-    lines += [
+
+
+def _oscillation_lines(osc: dict) -> list[str]:
+    """Extrema of u per second and the chattering index (N·m) over each run's final 20 %."""
+    rows = [[k, g(v["control_period_s"]), g(v["extrema_per_s"]), g(v["chattering_index_Nm"])]
+            for k, v in osc.items()]
+    return [
         "### \"No oscillations\": in a sampled loop the FixTC torque chatters at the sampling rate",
         "",
         "Experiment: count the local extrema of u per second and the RMS second difference of u "
         "(chattering index) over the final 20 % of each run. A torque that follows the 3 rad/s "
         "reference smoothly has a handful of extrema per second.",
         "",
-    ]
-    rows = [[k, g(v["control_period_s"]), g(v["extrema_per_s"]), g(v["chattering_index_Nm"])]
-            for k, v in osc.items()]
-    lines += [tabulate(rows, headers=["run", "control period (s)", "extrema per s (u1, u2)",
-                                      "chattering index (N·m)"], tablefmt="github"), ""]
-    lines += [
+        tabulate(rows, headers=["run", "control period (s)", "extrema per s (u1, u2)",
+                                "chattering index (N·m)"], tablefmt="github"),
+        "",
         "With a control period of 1e-4 s the FixTC torque changes direction at every sample "
         "(≈ 1/T_c extrema per second): the discrete-time super-twisting limit cycle, whose "
         "amplitude shrinks with the control period (the rows at smaller periods). The paper's "
@@ -130,10 +144,14 @@ def _disagreements(s: dict) -> list[str]:
         "(Figure 5), so the tracking error is not affected much.",
         "",
     ]
+
+
+def _accuracy_floor_lines(d: dict) -> list[str]:
+    """The accuracy (rad) against the step (s), its power-law fit, and the 1-ms control period."""
     fl = d["accuracy_floor"]
     rows = [[g(r["dt_s"]), g(r["accuracy_rad"]), g(r["chattering_index_Nm"])] for r in fl]
     coarse = d["control_period_1ms"]
-    lines += [
+    return [
         "### The accuracy floor is set by the time step",
         "",
         f"Experiment: FixTC on the paper scenario for {g(fl[0]['duration_s'])} s with the plant "
@@ -153,19 +171,31 @@ def _disagreements(s: dict) -> list[str]:
         "rad/s), so Table 2's gains need a control rate of a few kHz.",
         "",
     ]
-    return lines
 
 
 def _studies(s: dict) -> list[str]:
+    """The section beyond the paper: one subsection per study that ran."""
     st = s.get("studies")
     if not st:
         return ["## Beyond the paper", "", "Not run (`--no-studies`).", ""]
-    lines = ["## Beyond the paper", ""]
-    ab = st["ablations"]
+    lines = (["## Beyond the paper", ""]
+             + _ablation_lines(st["ablations"])
+             + _observer_lines(st["observer"])
+             + _fixed_time_lines(st["fixed_time"])
+             + _step_size_lines(st["step_size"])
+             + _realism_lines(st["realism"]))
+    if "plants" in st:
+        lines += ["#" + x if x.startswith("## ") else x
+                  for x in plants_section(st["plants"], "fig_plants.png")]
+    return lines
+
+
+def _ablation_lines(ab: dict) -> list[str]:
+    """The ablations' table, then what removing each contribution does (when all four ran)."""
     rows = [[v["label"], g(v["convergence_time_s"]), g(v["accuracy_rad"]),
              g(v["peak_torque_Nm"]), g(v["chattering_index_Nm"]),
              "ok" if v["ok"] else v["failure"]] for v in ab.values()]
-    lines += [
+    lines = [
         "### Ablations: each contribution removed in turn",
         "",
         "![ablations](fig_ablations.png)",
@@ -175,25 +205,34 @@ def _studies(s: dict) -> list[str]:
         "",
     ]
     if all(k in ab for k in ("fixtc", "fixtc_no_observer", "fixtc_linear_st", "fixtc_sign")):
-        full = _worst(ab["fixtc"]["accuracy_rad"])
-        no_obs = _worst(ab["fixtc_no_observer"]["accuracy_rad"])
-        ratio = no_obs / full if full and no_obs else float("nan")
-        effect = ("changes it little: at Table 2's gains the super-twisting integral χ absorbs η "
-                  "by itself, and the observer's contribution does not show in this scenario"
-                  if 0.5 < ratio < 2 else f"changes it by a factor {g(ratio)}")
-        lin, sgn = ab["fixtc_linear_st"], ab["fixtc_sign"]
-        lines += [
-            f"Removing the observer (accuracy {g(no_obs)} rad against {g(full)} rad) {effect}. "
-            "Replacing the fixed-time surface and the generalized f1, f2 by a linear surface and "
-            f"conventional super-twisting gives {g(_worst(lin['accuracy_rad']))} rad, converged at "
-            f"{g(_worst(lin['convergence_time_s']))} s: the surface and the reaching law carry the "
-            "accuracy and the speed. The sign reaching law on the fixed-time surface reaches "
-            f"{g(_worst(sgn['accuracy_rad']))} rad with a chattering index of "
-            f"{g(_worst(sgn['chattering_index_Nm']))} N·m against FixTC's "
-            f"{g(_worst(ab['fixtc']['chattering_index_Nm']))}: the super-twisting integral is what "
-            "keeps the torque continuous.", ""]
-    ob = st["observer"]
-    lines += [
+        lines += _ablation_reading(ab)
+    return lines
+
+
+def _ablation_reading(ab: dict) -> list[str]:
+    """The paragraph that reads the four ablations' worst-joint accuracy (rad) and chattering."""
+    full = _worst(ab["fixtc"]["accuracy_rad"])
+    no_obs = _worst(ab["fixtc_no_observer"]["accuracy_rad"])
+    ratio = no_obs / full if full and no_obs else float("nan")
+    effect = ("changes it little: at Table 2's gains the super-twisting integral χ absorbs η "
+              "by itself, and the observer's contribution does not show in this scenario"
+              if 0.5 < ratio < 2 else f"changes it by a factor {g(ratio)}")
+    lin, sgn = ab["fixtc_linear_st"], ab["fixtc_sign"]
+    return [
+        f"Removing the observer (accuracy {g(no_obs)} rad against {g(full)} rad) {effect}. "
+        "Replacing the fixed-time surface and the generalized f1, f2 by a linear surface and "
+        f"conventional super-twisting gives {g(_worst(lin['accuracy_rad']))} rad, converged at "
+        f"{g(_worst(lin['convergence_time_s']))} s: the surface and the reaching law carry the "
+        "accuracy and the speed. The sign reaching law on the fixed-time surface reaches "
+        f"{g(_worst(sgn['accuracy_rad']))} rad with a chattering index of "
+        f"{g(_worst(sgn['chattering_index_Nm']))} N·m against FixTC's "
+        f"{g(_worst(ab['fixtc']['chattering_index_Nm']))}: the super-twisting integral is what "
+        "keeps the torque continuous.", ""]
+
+
+def _observer_lines(ob: dict) -> list[str]:
+    """The observer's estimation error (rad/s²) in the paper scenario and its fitted decay."""
+    return [
         "### Observer quality",
         "",
         "![observer](fig_observer.png)",
@@ -211,13 +250,22 @@ def _studies(s: dict) -> list[str]:
         "discretisation of the observer.",
         "",
     ]
-    ft = st["fixed_time"]
-    lines += ["### The fixed-time claim", "", "![fixed time](fig_fixed_time.png)", "",
-              "Convergence time (|e_i| < 1e-3 rad on both joints, at every control tick) of "
-              f"{len(ft['initial_error_norm_rad'])} initial states, x0 = x_d(0) + r (cos φ, "
-              "sin φ), r log-uniform in [0.01, 5] rad, φ uniform (seeded), v0 = [0.1, 0.1] rad/s; "
-              "fastest – slowest per range of the initial error:", ""]
+
+
+def _fixed_time_lines(ft: dict) -> list[str]:
+    """The convergence times (s) of the initial-state sweep by range of the initial error."""
+    lines = ["### The fixed-time claim", "", "![fixed time](fig_fixed_time.png)", "",
+             "Convergence time (|e_i| < 1e-3 rad on both joints, at every control tick) of "
+             f"{len(ft['initial_error_norm_rad'])} initial states, x0 = x_d(0) + r (cos φ, "
+             "sin φ), r log-uniform in [0.01, 5] rad, φ uniform (seeded), v0 = [0.1, 0.1] rad/s; "
+             "fastest – slowest per range of the initial error:", ""]
     headers = ["initial error (rad)"] + [CONTROLLERS[n] for n in ft["controllers"]]
+    lines += [tabulate(_fixed_time_rows(ft), headers=headers, tablefmt="github"), ""]
+    return lines + _fixed_time_reading(ft)
+
+
+def _fixed_time_rows(ft: dict) -> list[list[str]]:
+    """One row per range of the initial error (rad): fastest – slowest (s) per controller."""
     rows = []
     names = list(ft["controllers"])
     for k, b in enumerate(ft["controllers"][names[0]]["by_initial_error"]):
@@ -228,10 +276,14 @@ def _studies(s: dict) -> list[str]:
             cells.append(f"{g(bb['min_s'])} – {g(bb['max_s'])} s ({bb['states']} states)"
                          if bb["states"] else "—")
         rows.append(cells)
+    return rows
+
+
+def _fixed_time_reading(ft: dict) -> list[str]:
+    """The failed runs, the Lemma 3 bound (s) and FixTC's slowest initial state."""
     fails = {n: sum(1 for f in d["failed"] if f) for n, d in ft["controllers"].items()}
     slow = ft["controllers"]["fixtc"]["slowest"]
-    lines += [tabulate(rows, headers=headers, tablefmt="github"), ""]
-    lines += [
+    return [
         f"Failed runs: {', '.join(f'{CONTROLLERS[n]} {k}' for n, k in fails.items())}. "
         f"The Lemma 3 bound ({g(ft['lemma3_bound_s'])} s) covers the sliding phase on S = 0 only; "
         "the reaching phase adds to it, and no bound on the whole is stated for the discrete "
@@ -247,15 +299,19 @@ def _studies(s: dict) -> list[str]:
            if slow else ""),
         "",
     ]
-    ss = st["step_size"]
-    rows = [[g(h), "ok" if r["ok"] else "failed", g(r["accuracy_rad"]),
-             g(r["chattering_index_Nm"])]
-            for h, r in zip(ss["plant_step"]["dt_s"], ss["plant_step"]["runs"], strict=True)]
-    rows_b = [[g(h), "ok" if r["ok"] else "failed", g(r["accuracy_rad"]),
-               g(r["chattering_index_Nm"])]
-              for h, r in zip(ss["control_period"]["control_period_s"],
-                              ss["control_period"]["runs"], strict=True)]
-    lines += [
+
+
+def _step_rows(steps: list, runs: list) -> list[list[str]]:
+    """One row per step (s): status, accuracy (rad), chattering (N·m)."""
+    return [[g(h), "ok" if r["ok"] else "failed", g(r["accuracy_rad"]),
+             g(r["chattering_index_Nm"])] for h, r in zip(steps, runs, strict=True)]
+
+
+def _step_size_lines(ss: dict) -> list[str]:
+    """The step-size study: the plant step = control period, then the control period alone."""
+    rows = _step_rows(ss["plant_step"]["dt_s"], ss["plant_step"]["runs"])
+    rows_b = _step_rows(ss["control_period"]["control_period_s"], ss["control_period"]["runs"])
+    return [
         "### Step-size study",
         "",
         "![step size](fig_step_size.png)",
@@ -274,14 +330,17 @@ def _studies(s: dict) -> list[str]:
         "period is a result, not an error.",
         "",
     ]
-    re_ = st["realism"]
+
+
+def _realism_lines(re_: dict) -> list[str]:
+    """FixTC with encoder quantisation (rad) and measurement noise: one row per sensor case."""
     rows = []
     for name, v in re_.items():
         sm = v["sensors"] or {}
         rows.append([name, g(sm.get("resolution_rad")), g(sm.get("q_noise_rad")),
                      g(sm.get("v_noise_rad_s")), g(v["accuracy_rad"]),
                      g(v["chattering_index_Nm"])])
-    lines += [
+    return [
         "### Realism: encoders and noise",
         "",
         "![realism](fig_realism.png)",
@@ -293,10 +352,6 @@ def _studies(s: dict) -> list[str]:
         "the paper's 2e-10 is five orders of magnitude below what such a sensor resolves.",
         "",
     ]
-    if "plants" in st:
-        lines += ["#" + x if x.startswith("## ") else x
-                  for x in plants_section(st["plants"], "fig_plants.png")]
-    return lines
 
 
 def report_text(s: dict) -> str:
