@@ -62,6 +62,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     """The options that define a scenario (shared with commands that simulate)."""
+    _add_robot_arguments(p)
+    _add_controller_arguments(p)
+    _add_task_arguments(p)
+    _add_plant_model_arguments(p)
+    _add_sensor_arguments(p)
+    _add_metric_arguments(p)
+    _add_plant_part_arguments(p)
+
+
+def _add_robot_arguments(p: argparse.ArgumentParser) -> None:
+    """--config, --robot, --package-dir, --joints."""
     p.add_argument("--config", metavar="FILE", help="start from a run's config.json (or its "
                    "folder); the options below override it")
     p.add_argument("--robot", help="robot name or URDF path (default two_link)")
@@ -70,11 +81,19 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--joints", type=name_list, metavar="J1,J2,...",
                    help="the joints to drive, comma-separated; the others are locked at the "
                    "home configuration (default: all but gripper, finger and mimic joints)")
+
+
+def _add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    """--controller, --gain, --gains-file."""
     p.add_argument("--controller", help="controller name (see `fxst controllers`; default "
                    "fixtc), or your own: package.module:Class or path/to/file.py:Class")
     p.add_argument("--gain", action="append", type=gain_pair, default=None, metavar="NAME=VALUE",
                    help="override a gain or option, e.g. ks1=300 or ks1=300,400 (repeatable)")
     p.add_argument("--gains-file", metavar="FILE", help="JSON object of gains")
+
+
+def _add_task_arguments(p: argparse.ArgumentParser) -> None:
+    """--family, the initial state, the horizon, the plant step and the control period."""
     p.add_argument("--family", metavar="NAME", help="a task family's reference, duration, "
                    "payload or push on this robot (docs/families.md): tracking, point_to_point, "
                    "cartesian_path (= line), circle, pick, push, speed (= speed2x), speed0.5x; "
@@ -87,6 +106,10 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="control period, s, a whole multiple of --dt (default: equal to --dt, "
                    "as in fxst sweep; with --config, the file's unless it equals the file's "
                    "step and --dt changes that)")
+
+
+def _add_plant_model_arguments(p: argparse.ArgumentParser) -> None:
+    """The perturbation, the reference's sinusoids, the disturbance and the torque limit."""
     p.add_argument("--no-perturbation", action="store_true", help="true plant = nominal model")
     p.add_argument("--perturbation", metavar="SPEC",
                    help="link mass/inertia schedule of the true plant: none, table1, "
@@ -105,6 +128,10 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                      "paper's two_link (the paper's unlimited regime)")
     sat.add_argument("--no-saturate", dest="saturate", action="store_false", default=None,
                      help="no torque limit, whatever the URDF says")
+
+
+def _add_sensor_arguments(p: argparse.ArgumentParser) -> None:
+    """What the controller measures: encoder counts, noise on q and v, the noise's seed."""
     p.add_argument("--encoder-counts", type=int, metavar="COUNTS",
                    help="the controller sees q quantised to 2π/COUNTS rad (e.g. 65536)")
     p.add_argument("--q-noise", type=positive_float, metavar="RAD",
@@ -112,11 +139,20 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--v-noise", type=positive_float, metavar="RAD_S",
                    help="white noise on the measured v, standard deviation in rad/s")
     p.add_argument("--sensor-seed", type=int, default=0, help="seed of the noise (default 0)")
+
+
+def _add_metric_arguments(p: argparse.ArgumentParser) -> None:
+    """--convergence-tol, --record-every."""
     p.add_argument("--convergence-tol", type=positive_float,
                    help="tolerance of the convergence time, rad (default 1e-3)")
     p.add_argument("--record-every", type=positive_int, metavar="K",
                    help="keep every K-th control tick of the trajectory (default 1); the "
                    "metrics are taken at every tick whatever K is")
+
+
+def _add_plant_part_arguments(p: argparse.ArgumentParser) -> None:
+    """The plant's own parts, in their own group of the help: friction, armature, payload,
+    the actuator's delay and lag, the plant's dynamics and its URDF."""
     g = p.add_argument_group("the plant's own parts (the controller's model knows none of them; "
                              "docs/plants.md)")
     g.add_argument("--friction", metavar="SPEC",
@@ -147,10 +183,45 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                         "2019); the controller keeps --robot's; default: --robot's")
 
 
+#: The initial state, timing, tolerance and recording options copied to a Scenario field as
+#: given: (argparse destination, Scenario field).
+SCENARIO_OPTION_FIELDS = (("x0", "x0"), ("v0", "v0"), ("duration", "duration_s"),
+                          ("dt", "dt_s"), ("control_period", "control_period_s"),
+                          ("convergence_tol", "convergence_tol_rad"),
+                          ("record_every", "record_every"))
+#: The plant's own parts copied as given: (argparse destination, Scenario field).
+PLANT_PART_FIELDS = (("friction", "friction"), ("friction_smoothing", "friction_v_smooth_rad_s"),
+                     ("armature", "armature"), ("delay", "actuator_delay_ticks"),
+                     ("actuator_bandwidth", "actuator_bandwidth_hz"), ("plant", "plant"),
+                     ("nominal_friction", "nominal_friction"), ("plant_urdf", "plant_urdf"))
+#: The Scenario fields that belong to one robot: reset when the robot (or its joints) changes.
+ROBOT_FIELDS = ("x0", "v0", "reference", "perturbation", "disturbance")
+
+
 def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None]:
     """The scenario the options describe (not yet resolved), and the robot when an option
     needed it loaded (else ``None``: :func:`fxst.scenario.resolve` loads it)."""
     s = read_config(args.config) if args.config is not None else Scenario()
+    changes, new_robot = _robot_changes(args, s)
+    changes.update(_controller_changes(args, s))
+    changes.update(_option_changes(args, s))
+    changes.update(_plant_changes(args))
+    s = s.replace(**changes)
+    robot: Robot | None = None  # loaded once, only when an option needs it before resolve
+    if args.perturbation is not None or args.ref_amplitude or args.ref_frequency \
+            or args.no_disturbance or args.family is not None:
+        robot = load_robot(s.robot, s.package_dirs, s.joints)
+        s = _with_robot_options(s, robot, args)
+    if args.saturate is None and new_robot and not _paper_arm_name(s.robot):
+        robot = robot or load_robot(s.robot, s.package_dirs, s.joints)
+        s = s.replace(saturate=saturates_by_default(robot))
+    return s, robot
+
+
+def _robot_changes(args: argparse.Namespace, s: Scenario) -> tuple[dict, bool]:
+    """The changes of --robot, --joints, --package-dir to ``s`` (the robot's own fields reset
+    when the robot or its joints change), and whether the robot is new (not ``s``'s, so the
+    saturation default applies to it)."""
     changes: dict = {}
     new_robot = args.config is None  # the saturation default applies to a robot not from --config
     if args.robot is not None:
@@ -160,55 +231,69 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
         changes["robot"] = robot_arg
         new_robot = new_robot or robot_arg != s.robot
         if args.config is None or robot_arg != s.robot:
-            changes.update(x0=None, v0=None, reference=None, perturbation=None,
-                           disturbance=None, joints=None)
+            changes.update(dict.fromkeys(ROBOT_FIELDS + ("joints",)))
     if args.joints is not None:
         changes["joints"] = args.joints
         new_robot = new_robot or args.joints != s.joints
         if args.config is not None and args.joints != s.joints:
-            changes.update(x0=None, v0=None, reference=None, perturbation=None,
-                           disturbance=None)
+            changes.update(dict.fromkeys(ROBOT_FIELDS))
     if args.package_dir:
         changes["package_dirs"] = tuple(str(Path(d).resolve()) for d in args.package_dir)
+    return changes, new_robot
+
+
+def _controller_changes(args: argparse.Namespace, s: Scenario) -> dict:
+    """The changes of --controller, --gains-file, --gain to ``s`` (a new controller starts from
+    no gains): the gains file's, then each --gain, over ``s``'s."""
+    changes: dict = {}
     if args.controller is not None:
         changes["controller"] = args.controller
         if args.config is not None and args.controller != s.controller:
             changes["gains"] = {}
     gains = dict(changes.get("gains", s.gains))
     if args.gains_file:
-        try:
-            data = json.loads(Path(args.gains_file).read_text())
-        except FileNotFoundError:
-            raise UsageError(f"--gains-file {args.gains_file!r} not found") from None
-        except IsADirectoryError:
-            raise UsageError(f"--gains-file {args.gains_file!r} is a folder, not a JSON file") \
-                from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise UsageError(f"--gains-file {args.gains_file!r} is not JSON: {exc}") from None
-        if not isinstance(data, dict):
-            raise UsageError(f"--gains-file {args.gains_file!r} must hold a JSON object of "
-                             'gains, e.g. {"ks1": 300}')
-        gains.update(data)
+        gains.update(_read_gains_file(args.gains_file))
     for name, value in args.gain or ():
         gains[name] = value
     changes["gains"] = gains
-    for opt, field in (("x0", "x0"), ("v0", "v0"), ("duration", "duration_s"), ("dt", "dt_s"),
-                       ("control_period", "control_period_s"),
-                       ("convergence_tol", "convergence_tol_rad"),
-                       ("record_every", "record_every")):
-        if getattr(args, opt) is not None:
-            changes[field] = getattr(args, opt)
+    return changes
+
+
+def _read_gains_file(path: str) -> dict:
+    """The JSON object of gains in ``path`` (UsageError, one line, for anything else)."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise UsageError(f"--gains-file {path!r} not found") from None
+    except IsADirectoryError:
+        raise UsageError(f"--gains-file {path!r} is a folder, not a JSON file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(f"--gains-file {path!r} is not JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise UsageError(f"--gains-file {path!r} must hold a JSON object of "
+                         'gains, e.g. {"ks1": 300}')
+    return data
+
+
+def _option_changes(args: argparse.Namespace, s: Scenario) -> dict:
+    """The changes of the initial state, horizon (s), step (s), control period (s), convergence
+    tolerance (rad) and recording; a --config file's period that was its step follows --dt."""
+    changes = {field: getattr(args, opt) for opt, field in SCENARIO_OPTION_FIELDS
+               if getattr(args, opt) is not None}
     if args.dt is not None and args.control_period is None and args.config is not None \
             and s.control_period_s in (None, s.dt_s):
         changes["control_period_s"] = None  # the file's period was its step: follow --dt
+    return changes
+
+
+def _plant_changes(args: argparse.Namespace) -> dict:
+    """The changes of the torque limit, the plant's own parts, the payload, the sensors and
+    --no-perturbation (UsageError for a bad encoder count or a contradiction)."""
+    changes: dict = {}
     if args.saturate is not None:
         changes["saturate"] = args.saturate
-    for opt, field in (("friction", "friction"), ("friction_smoothing", "friction_v_smooth_rad_s"),
-                       ("armature", "armature"), ("delay", "actuator_delay_ticks"),
-                       ("actuator_bandwidth", "actuator_bandwidth_hz"), ("plant", "plant"),
-                       ("nominal_friction", "nominal_friction"), ("plant_urdf", "plant_urdf")):
-        if getattr(args, opt) is not None:
-            changes[field] = getattr(args, opt)
+    changes.update({field: getattr(args, opt) for opt, field in PLANT_PART_FIELDS
+                    if getattr(args, opt) is not None})
     if args.payload is not None:
         changes["payload"] = payload_from_spec(args.payload)
     if args.encoder_counts is not None or args.q_noise or args.v_noise:
@@ -221,34 +306,36 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Scenario, Robot | None
         if args.perturbation is not None:
             raise UsageError("give --no-perturbation or --perturbation, not both")
         changes["perturbation"] = NO_PERTURBATION
-    s = s.replace(**changes)
-    robot: Robot | None = None  # loaded once, only when an option needs it before resolve
-    if args.perturbation is not None or args.ref_amplitude or args.ref_frequency \
-            or args.no_disturbance or args.family is not None:
-        robot = load_robot(s.robot, s.package_dirs, s.joints)
-    if args.family is not None and robot is not None:
+    return changes
+
+
+def _with_robot_options(s: Scenario, robot: Robot, args: argparse.Namespace) -> Scenario:
+    """``s`` with the options that need the robot loaded: --family, --perturbation, the
+    reference's sinusoids, --no-disturbance."""
+    if args.family is not None:
         s = _with_family(s, robot, args)
-    if robot is not None and (args.perturbation is not None or args.ref_amplitude
-                              or args.ref_frequency):
-        if args.perturbation is not None:
-            s = s.replace(perturbation=perturbation_from_spec(args.perturbation,
-                                                              robot.joint_names))
-        if args.ref_amplitude or args.ref_frequency:
-            base = s.reference or robot_defaults(robot)["reference"]
-            if not isinstance(base, Reference):
-                raise UsageError("--ref-amplitude and --ref-frequency change the sinusoid "
-                                 "reference; this scenario's is of another kind (--family or "
-                                 "--config): drop them")
-            reference = with_sinusoids(base, args.ref_amplitude, args.ref_frequency)
-            s = s.replace(reference=reference)
-            for msg in reference_violations(reference, robot.model, s.duration_s):
-                sys.stderr.write(f"fxst run: warning: {msg}\n")
-    if robot is not None and args.no_disturbance:
+    if args.perturbation is not None:
+        s = s.replace(perturbation=perturbation_from_spec(args.perturbation, robot.joint_names))
+    if args.ref_amplitude or args.ref_frequency:
+        s = _with_sinusoids(s, robot, args)
+    if args.no_disturbance:
         s = s.replace(disturbance=zero_disturbance(robot.nv))
-    if args.saturate is None and new_robot and not _paper_arm_name(s.robot):
-        robot = robot or load_robot(s.robot, s.package_dirs, s.joints)
-        s = s.replace(saturate=saturates_by_default(robot))
-    return s, robot
+    return s
+
+
+def _with_sinusoids(s: Scenario, robot: Robot, args: argparse.Namespace) -> Scenario:
+    """``s`` with its sinusoid reference's amplitudes (rad) and frequencies (rad/s) changed
+    (UsageError for a reference of another kind); a warning for each joint limit it passes."""
+    base = s.reference or robot_defaults(robot)["reference"]
+    if not isinstance(base, Reference):
+        raise UsageError("--ref-amplitude and --ref-frequency change the sinusoid "
+                         "reference; this scenario's is of another kind (--family or "
+                         "--config): drop them")
+    reference = with_sinusoids(base, args.ref_amplitude, args.ref_frequency)
+    s = s.replace(reference=reference)
+    for msg in reference_violations(reference, robot.model, s.duration_s):
+        sys.stderr.write(f"fxst run: warning: {msg}\n")
+    return s
 
 
 #: the paper's arm: no torque limit unless asked (its URDF's limits are fxst's, not the paper's)
