@@ -55,11 +55,12 @@ def paper_runs(duration_s: float, workers: int | None, progress: bool) -> PaperR
                   for h in ACCURACY_STEPS]
     coarse = Scenario(duration_s=floor_dur, control_period_s=1e-3)
     results = run_many(scen + ic_scen + floor_scen + [coarse], workers, "paper runs", progress)
-    paper = dict(zip(PAPER_CONTROLLERS, results[:3], strict=True))
-    ic_runs = results[3:3 + len(ic_scen)]
+    n_paper, n_ic = len(scen), len(ic_scen)
+    paper = dict(zip(PAPER_CONTROLLERS, results[:n_paper], strict=True))
+    ic_runs = results[n_paper:n_paper + n_ic]
     return PaperRuns(base=base, paper=paper,
                      by_initial_state=_by_initial_state(paper, ic_runs, len(others)),
-                     accuracy_floor=results[3 + len(ic_scen):-1],
+                     accuracy_floor=results[n_paper + n_ic:-1],
                      control_period_1ms=results[-1])
 
 
