@@ -55,13 +55,56 @@ from fxst.plants.sensors import Sensor
 from fxst.reference import JointReference
 from fxst.robots.dynamics import Dynamics
 
-__all__ = ["LoopOutcome", "run_loop", "REFERENCE_BLOCK_TICKS"]
+__all__ = ["LoopParts", "LoopOutcome", "run_loop", "REFERENCE_BLOCK_TICKS", "ALL_COLUMNS",
+           "Columns", "OnTick"]
 
 #: Control ticks of the reference sampled at once.
 REFERENCE_BLOCK_TICKS = 2048
+#: Every column of the batch, the one value that means it (``a[:, ALL_COLUMNS]`` is all of
+#: ``a``; the loop passes ``a`` itself).
+ALL_COLUMNS = slice(None)
+#: Columns of a batch: an int index array, or :data:`ALL_COLUMNS`.
+Columns = np.ndarray | slice
+#: ``on_tick(k, t, e, u)``: tick ``k`` at ``t`` (s), the true error ``e`` (rad) and the applied
+#: torque ``u`` (N·m), ``(nv, N)`` each.
+OnTick = Callable[[int, float, np.ndarray, np.ndarray], None]
+#: The columns a controller call raised on alone, each with its exception.
+Raising = tuple[tuple[int, BaseException], ...]
 _NO_COLUMN = np.zeros(1, dtype=bool)  # the mask of no column (a finite torque sum)
 
 R = TypeVar("R")
+#: A guarded controller call (:func:`_call_guarded`): ``(value, columns, raising)``, its result
+#: on ``columns`` (None: on no column) and the columns on which it raised alone. A plain tuple:
+#: two are built at every tick of the hot path.
+Guarded = tuple[R | None, Columns, Raising]
+
+
+@dataclass(frozen=True)
+class LoopParts:
+    """The parts of a closed loop of ``N`` columns (the module docstring), built from a
+    scenario by :func:`fxst.loop.engine.run_batch`.
+
+    Attributes:
+        nominal: the controller's model (what ``controller.reset`` is given).
+        controller: the controller (:mod:`fxst.controllers`).
+        plant: the true plant (:class:`fxst.plants.plant.Plant`).
+        actuator: the command → the applied torque (:class:`fxst.plants.actuator.Actuator`).
+        sensor: the true state → the measured one (None: the controller sees the true state).
+        reference: the reference trajectory.
+        clock: the run's clock (ticks and stages).
+        recorder: the trajectory record, filled in place.
+        metrics: the running metrics, updated in place at every tick.
+    """
+
+    nominal: Dynamics
+    controller: Controller
+    plant: Plant
+    actuator: Actuator
+    sensor: Sensor | None
+    reference: JointReference
+    clock: Clock
+    recorder: Recorder
+    metrics: RunningMetrics
 
 
 @dataclass(frozen=True)
@@ -78,6 +121,34 @@ class LoopOutcome:
     t_fail: np.ndarray
     e0: np.ndarray
     kinds: tuple[str, ...]
+
+
+
+def run_loop(parts: LoopParts, q0: np.ndarray, v0: np.ndarray, *, v_max: float,
+             on_tick: OnTick | None = None, effort_limit_Nm: np.ndarray | None = None
+             ) -> LoopOutcome:
+    """Simulate ``N`` closed-loop runs of ``parts`` in lock-step from ``(q0, v0)`` (``(nq, N)``,
+    ``(nv, N)``).
+
+    Args:
+        parts: the loop's parts (:class:`LoopParts`); its recorder and metrics are filled in
+            place (the metrics at every tick).
+        q0, v0: the initial states (rad, rad/s).
+        v_max: a column with ``max |v|`` above this (rad/s) is marked diverged.
+        on_tick: called at every tick ``k`` (time ``t`` s) as ``on_tick(k, t, e, u)``, with the
+            true error ``e`` (rad) and the applied torque ``u`` (N·m), ``(nv, N)`` each.
+        effort_limit_Nm: ``(nv,)`` the torque limits the controller is told (N·m, ``inf`` for
+            a joint without one; None: the run does not saturate). Set as the controller's
+            ``effort_limit_Nm`` before ``reset``; its ``derivative`` gets its command clipped at
+            them. The actuator applies its own saturation to the plant's torque.
+
+    Raises:
+        ControllerRefusal: the controller's ``reset`` raised an FxstError on every initial state
+            alone (a setting it rejects: bad input, not failed runs). A ``reset`` that raises on
+            some states only fails those runs (``controller_error``, at ``t = 0``).
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _Loop(parts, v0.shape, v_max, effort_limit_Nm).run(q0, v0, on_tick)
 
 
 class _ReferenceSamples:
@@ -103,34 +174,211 @@ class _ReferenceSamples:
         return self.q[i], self.v[i], self.a[i]
 
 
-def run_loop(*, nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actuator,
-             sensor: Sensor | None, reference: JointReference, clock: Clock, q0: np.ndarray,
-             v0: np.ndarray, recorder: Recorder, metrics: RunningMetrics, v_max: float,
-             on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
-             effort_limit_Nm: np.ndarray | None = None) -> LoopOutcome:
-    """Simulate ``N`` closed-loop runs in lock-step from ``(q0, v0)`` (``(nq, N)``, ``(nv, N)``).
+class _Loop:
+    """``N`` runs of :class:`LoopParts` (:func:`run_loop`): what is fixed over the runs, the
+    driver (:meth:`run`) and the steps of a tick."""
 
-    Args:
-        nominal: the controller's model (what ``controller.reset`` is given).
-        controller, plant, actuator, sensor: the parts (see the module docstring).
-        reference, clock: the reference trajectory and the run's clock.
-        recorder, metrics: filled in place (the metrics at every tick).
-        v_max: a column with ``max |v|`` above this (rad/s) is marked diverged.
-        on_tick: called at every tick ``k`` (time ``t`` s) as ``on_tick(k, t, e, u)``, with the
-            true error ``e`` (rad) and the applied torque ``u`` (N·m), ``(nv, N)`` each.
-        effort_limit_Nm: ``(nv,)`` the torque limits the controller is told (N·m, ``inf`` for
-            a joint without one; None: the run does not saturate). Set as the controller's
-            ``effort_limit_Nm`` before ``reset``; its ``derivative`` gets its command clipped at
-            them. The actuator applies its own saturation to the plant's torque.
+    def __init__(self, parts: LoopParts, shape: tuple[int, int], v_max: float,
+                 effort_limit_Nm: np.ndarray | None) -> None:
+        nv, n_runs = shape
+        self.parts, self.n_runs, self.v_max = parts, n_runs, v_max
+        self.reference = _ReferenceSamples(parts.reference, parts.clock, parts.nominal)
+        self.failures = FailureTracker(n_runs)
+        self.name = getattr(parts.controller, "name", type(parts.controller).__name__)
+        self.zeros = np.zeros((nv, n_runs))  # the torque of a failed law; the signal a law lacks
+        self.zeros.setflags(write=False)
+        actuator = parts.actuator
+        self.ideal, self.clip_cols = actuator.ideal, actuator.clip_columns
+        actuator.reset(nv, n_runs, parts.clock.control_period)
+        limit = _tell_limits(parts.controller, effort_limit_Nm, nv)
+        clip = actuator.clip_limit  # the applied torque is the command as told (clipped at limit)
+        told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
+        self.calls = _ControllerCalls(parts.controller, nv, n_runs, limit, told_is_applied)
+        self.e0 = np.full((nv, n_runs), np.nan)
 
-    Raises:
-        ControllerRefusal: the controller's ``reset`` raised an FxstError on every initial state
-            alone (a setting it rejects: bad input, not failed runs). A ``reset`` that raises on
-            some states only fails those runs (``controller_error``, at ``t = 0``).
-    """
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        return _run(nominal, controller, plant, actuator, sensor, reference, clock, q0, v0,
-                    recorder, metrics, v_max, on_tick, effort_limit_Nm)
+    def run(self, q: np.ndarray, v: np.ndarray, on_tick: OnTick | None) -> LoopOutcome:
+        """The driver: from ``(q, v)``, the steps of each tick in the module docstring's order."""
+        p, calls, failures = self.parts, self.calls, self.failures
+        plant, metrics, recorder = p.plant, p.metrics, p.recorder
+        m, n_ticks, period = p.clock.m, p.clock.n_ticks, p.clock.control_period
+        half_dt, observe, apply, advance = p.clock.dt / 2.0, self.observe, self.apply, self.advance
+        # the columns the controller is called on: all but those whose call raised (a frozen
+        # column's law is computed, on its frozen state, and not used)
+        running: Columns = ALL_COLUMNS
+        x = self.zeros
+        for k in range(n_ticks + 1):
+            h0 = 2 * k * m              # clock.tick_stage(k)
+            t = h0 * half_dt            # clock.stage_time(h0)
+            ref, e, measured = observe(k, q, v)
+            if k == 0:
+                x, running = self.reset(t, q, v, e, measured)
+                if not failures.alive.any():
+                    return self.outcome()
+            law = calls.law_on(running, t, measured, ref[2], x)
+            out, _, raising = law
+            if raising:
+                running = self.fail_raising(raising, running, t, q, v)
+            u, bad = apply(k, t, q, v, law)
+            a1 = plant.accel(h0, q, v, u)
+            metrics.update(k, t, e, u)
+            if on_tick is not None:
+                on_tick(k, t, e, u)
+            if recorder.wants(k):
+                self.record(t, q, v, ref, e, u, law, a1)
+            if k == n_ticks:
+                break
+            if out is not None:
+                x_dot, stepped, raising = calls.derivative_on(law, u, bad)
+                if raising:
+                    running = self.fail_raising(raising, running, t, q, v)
+                if x_dot is not None:  # explicit Euler on the columns it was computed on
+                    x = (x + period * x_dot if stepped is ALL_COLUMNS
+                         else _put(x, stepped, x[:, stepped] + period * x_dot))
+            q, v = advance(q, v, u, h0, a1, t)
+            if failures.any_failed:
+                failures.restore(q, v)  # every failed column back to its frozen state
+                if not failures.alive.any():
+                    break  # every column failed: keep what was recorded so far
+        metrics.finish()
+        return self.outcome()
+
+    def observe(self, k: int, q: np.ndarray, v: np.ndarray) -> tuple[
+            tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray, tuple[np.ndarray, ...]]:
+        """Tick ``k``'s reference ``(q_ref, v_ref, a_ref)``, the true error ``e = q ⊖ q_ref``
+        (rad, ``(nv, N)``) and the measured ``(q, v, e, ė)`` the controller sees (the true ones
+        without a sensor)."""
+        ref = self.reference.at(k)
+        qr, vr, _ = ref
+        difference = self.parts.nominal.difference
+        e = difference(qr, q)
+        de = v - vr
+        sensor = self.parts.sensor
+        if sensor is None:
+            return ref, e, (q, v, e, de)
+        qm, vm = sensor.measure(q, v)
+        return ref, e, (qm, vm, difference(qr, qm), vm - vr)
+
+    def reset(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray,
+              measured: tuple[np.ndarray, ...]) -> tuple[np.ndarray, Columns]:
+        """Tick 0: keep the initial true error ``e``; the controller's ``reset`` on the measured
+        states (:func:`_reset`): its state ``x`` ``(m, N)`` and the columns it is called on from
+        then on (a column whose reset raised fails, frozen at ``(q, v)``)."""
+        self.e0 = e.copy()
+        x, raising = _reset(self.parts.controller, self.parts.nominal, measured, self.name)
+        if not raising:
+            return x, ALL_COLUMNS
+        return x, self.fail_raising(raising, ALL_COLUMNS, t, q, v, " in reset")
+
+    def fail_raising(self, raising: Raising, running: Columns, t: float, q: np.ndarray,
+                     v: np.ndarray, where: str = "") -> Columns:
+        """Fail each column of ``raising`` at ``t`` (s), frozen at ``(q, v)``; the columns of
+        ``running`` left."""
+        keep = np.zeros(self.n_runs, dtype=bool)
+        keep[running] = True
+        for j, exc in raising:
+            col = np.zeros(self.n_runs, dtype=bool)
+            col[j] = True
+            keep[j] = False
+            self.failures.fail(col, f"controller {self.name!r} raised {type(exc).__name__}"
+                               f"{where}: {exc}", t, q, v, CONTROLLER_ERROR)
+        return np.flatnonzero(keep)
+
+    def apply(self, k: int, t: float, q: np.ndarray, v: np.ndarray,
+              law: Guarded[ControlOutput]) -> tuple[np.ndarray, np.ndarray | None]:
+        """The torque applied at tick ``k`` (N·m, ``(nv, N)``: zero where the law was not
+        computed) and the ``(1, N)`` mask of the columns whose command was not finite (None:
+        none, or an ideal actuator); those fail, frozen at ``(q, v)``, their command zeroed
+        (an actuator would hide it)."""
+        out, cols, _ = law
+        u_law = (self.zeros if out is None else out.u if cols is ALL_COLUMNS
+                 else _put(self.zeros, cols, out.u))
+        if self.ideal:
+            return u_law, None
+        # a finite sum: every torque is finite (the mask only when it is not)
+        bad = (_NO_COLUMN if isfinite(np.add.reduce(u_law, axis=None))
+               else np.asarray(~np.isfinite(u_law).all(axis=0)))
+        if not bad.any():
+            return self.parts.actuator(k, u_law), None
+        self.failures.fail(bad, f"controller {self.name!r} returned a non-finite torque", t, q,
+                           v, CONTROLLER_ERROR)
+        return self.parts.actuator(k, np.where(bad, 0.0, u_law)), bad[None]
+
+    def record(self, t: float, q: np.ndarray, v: np.ndarray,
+               ref: tuple[np.ndarray, np.ndarray, np.ndarray], e: np.ndarray, u: np.ndarray,
+               law: Guarded[ControlOutput], a1: np.ndarray) -> None:
+        """Keep the tick at ``t`` (s): the law's ``s`` and ``η̂`` (zero where it gives none or
+        was not computed) and ``η = a1 − a_nominal`` at the true state (``a1`` the plant's)."""
+        (out, cols, _), zeros = law, self.zeros
+        s_rec = eta_rec = zeros
+        a_nom = None
+        if out is not None:
+            s_rec, eta_rec = _put(zeros, cols, out.s), _put(zeros, cols, out.eta_hat)
+            if cols is ALL_COLUMNS and self.parts.sensor is None:
+                a_nom = self.commanded_accel(q, v, u, out)
+        if a_nom is None:
+            a_nom = self.parts.nominal.aba(q, v, u)
+        qr, vr, _ = ref
+        self.parts.recorder.record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
+
+    def commanded_accel(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, out: ControlOutput
+                        ) -> np.ndarray | None:
+        """``aba_nominal(q, v, u)`` (rad/s²) from the law's ``a_cmd`` where it is that (``u =
+        rnea_nominal(q, v, a_cmd)`` at the true state): every column when ``u`` is the command,
+        per column, as alone, where a saturation left it as is; None: not known."""
+        if u is out.u:
+            return out.a_cmd
+        if self.clip_cols is not None and out.a_cmd is not None:
+            return np.where((u == out.u).all(axis=0) & self.clip_cols, out.a_cmd,
+                            self.parts.nominal.aba(q, v, u))
+        return None
+
+    def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, a1: np.ndarray,
+                t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The plant over one period from stage ``h0`` under the held torque ``u`` (``a1`` its
+        first acceleration): the new ``(q, v)``; a column that diverged fails, frozen at
+        ``(q, v)`` (time ``t``)."""
+        q_new, v_new = self.parts.plant.advance(q, v, u, h0, self.parts.clock.m, a1)
+        if not np.abs(v_new).max() < self.v_max:
+            self.fail_diverged(t, q, v, v_new, u)
+        return q_new, v_new
+
+    def fail_diverged(self, t: float, q: np.ndarray, v: np.ndarray, v_new: np.ndarray,
+                      u: np.ndarray) -> None:
+        """Fail the running columns whose new velocity ``v_new`` left ``v_max`` or is not finite
+        (``controller_error`` first when their torque ``u`` was not finite), frozen at ``(q, v)``,
+        the state at ``t`` (s)."""
+        failures, v_max = self.failures, self.v_max
+        diverged = ~(np.abs(v_new).max(axis=0) < v_max) & failures.alive
+        if not diverged.any():
+            return
+        bad_u = diverged & ~np.isfinite(u).all(axis=0)
+        if bad_u.any():
+            failures.fail(bad_u, f"controller {self.name!r} returned a non-finite torque", t,
+                          q, v, CONTROLLER_ERROR)
+        failures.fail(diverged, f"state diverged (|v| > {v_max:g} rad/s or not finite)", t, q,
+                      v, DIVERGED)
+
+    def outcome(self) -> LoopOutcome:
+        """The runs' failures and initial errors."""
+        f = self.failures
+        return LoopOutcome(tuple(f.reasons), f.t_fail, self.e0, tuple(f.kinds))
+
+
+def _tell_limits(controller: Controller, effort_limit_Nm: np.ndarray | None, nv: int
+                 ) -> np.ndarray | None:
+    """Set the controller's ``effort_limit_Nm`` (``(nv,)`` N·m, read-only; None: no limit)
+    before its reset (a plug-in that takes no attribute is told nothing); the ``(nv, 1)``
+    limit its command is clipped at when told (None: none)."""
+    told = limit = None
+    if effort_limit_Nm is not None:
+        told = np.array(effort_limit_Nm, dtype=float).reshape(nv)
+        told.setflags(write=False)
+        limit = told.reshape(nv, 1)
+    try:
+        controller.effort_limit_Nm = told  # type: ignore[attr-defined]
+    except AttributeError:  # a plug-in object that takes no attribute (slots, frozen)
+        pass
+    return limit
 
 
 def _columns_that_raise(call: Callable[[np.ndarray], object], cols: np.ndarray,
@@ -150,99 +398,117 @@ def _columns_that_raise(call: Callable[[np.ndarray], object], cols: np.ndarray,
     return found
 
 
-def _guarded(call: Callable[[np.ndarray | None], R], cols: np.ndarray | None, n_runs: int
-             ) -> tuple[R | None, np.ndarray | None, list[tuple[int, BaseException]]]:
-    """``call(cols)``, a controller call on the columns ``cols`` (an int index array; None: all
-    ``n_runs``), as ``(result, columns computed, raising)``. On an exception: the columns that
-    raise alone (:func:`_columns_that_raise`) with their exceptions, and the result of ``call``
-    on the others (none when the calls are not column-wise and the others raise too)."""
+def _call_guarded(call: Callable[[Columns], R], cols: Columns, n_runs: int) -> Guarded[R]:
+    """``call(cols)``, a controller call on the columns ``cols`` of ``n_runs``, guarded. On an
+    exception: the columns that raise alone (:func:`_columns_that_raise`) with their
+    exceptions, and the result of ``call`` on the others (none when the calls are not
+    column-wise and the others raise too)."""
     try:
-        return call(cols), cols, []
+        return call(cols), cols, ()
     except (Exception, SystemExit) as exc:  # user code may raise anything
         return _after_raise(call, cols, n_runs, exc)
 
 
-def _after_raise(call: Callable[[np.ndarray | None], R], cols: np.ndarray | None, n_runs: int,
-                 first: BaseException
-                 ) -> tuple[R | None, np.ndarray | None, list[tuple[int, BaseException]]]:
-    """What :func:`_guarded` gives once ``call(cols)`` has raised ``first``."""
-    cand = np.arange(n_runs) if cols is None else cols
+def _after_raise(call: Callable[[Columns], R], cols: Columns, n_runs: int,
+                 first: BaseException) -> Guarded[R]:
+    """What :func:`_call_guarded` gives once ``call(cols)`` has raised ``first``."""
+    cand = cols if isinstance(cols, np.ndarray) else np.arange(n_runs)
     raising = _columns_that_raise(call, cand, first)
     good = np.setdiff1d(cand, np.array([j for j, _ in raising], dtype=int))
     if good.size:
         try:
-            return call(good), good, raising
+            return call(good), good, tuple(raising)
         except (Exception, SystemExit) as exc:  # not column-wise: every column fails
             raising += [(int(j), exc) for j in good]
-    return None, good[:0], raising
+    return None, good[:0], tuple(raising)
 
 
-def _reset(controller: Controller, nominal: Dynamics, q: np.ndarray, v: np.ndarray,
-           e: np.ndarray, de: np.ndarray, name: str
-           ) -> tuple[np.ndarray, list[tuple[int, BaseException]]]:
-    """The controller's ``reset`` on the ``N`` measured initial states (``(nq, N)``, ``(nv, N)``):
-    ``(x, raising)``, its state ``x`` ``(m, N)`` (zero in the columns that raised) and the
-    columns on which it raises alone, each with its exception, found by bisection as for
-    ``law`` (any exception, :class:`fxst.errors.FxstError` included: one bad state fails its
-    run only).
+def _reset(controller: Controller, nominal: Dynamics, measured: tuple[np.ndarray, ...],
+           name: str) -> tuple[np.ndarray, Raising]:
+    """The controller's ``reset`` on the ``N`` measured initial states ``(q, v, e, ė)``
+    (``(nq, N)``, ``(nv, N)``...): ``(x, raising)``, its state ``x`` ``(m, N)`` (zero in the
+    columns that raised) and the columns on which it raises alone, each with its exception,
+    found by bisection as for ``law`` (any exception, :class:`fxst.errors.FxstError` included:
+    one bad state fails its run only).
 
     Raises:
         ControllerRefusal: every column alone raised an FxstError (the controller refuses this
             robot or setting: bad input, one line).
     """
-    n_runs = v.shape[1]
+    n_runs = measured[1].shape[1]
 
-    def call(cols: np.ndarray | None) -> np.ndarray:
-        return np.asarray(controller.reset(nominal, _take(q, cols), _take(v, cols),
-                                           _take(e, cols), _take(de, cols)))
+    def call(cols: Columns) -> np.ndarray:
+        return np.asarray(controller.reset(nominal, *_take_each(measured, cols)))
 
-    x, done, raising = _guarded(call, None, n_runs)
+    x, done, raising = _call_guarded(call, ALL_COLUMNS, n_runs)
     if not raising:
         assert x is not None
         return x, raising
     if len(raising) == n_runs and all(isinstance(exc, FxstError) for _, exc in raising):
         first = raising[0][1]
         raise ControllerRefusal(f"controller {name!r} cannot run: {first}") from first
-    if x is None or done is None or not done.size:
+    if x is None or not isinstance(done, np.ndarray) or not done.size:
         return np.zeros((0, n_runs)), raising
     return _put(np.zeros((x.shape[0], n_runs)), done, x), raising
 
 
 class _ControllerCalls:
-    """The controller's ``law`` and ``derivative`` at one tick (set by :meth:`at`), on any
-    columns ``cols`` (an int index array; None: all ``n_runs``), their outputs checked."""
+    """The controller's ``law`` and ``derivative`` at one tick, on any :data:`Columns`, their
+    outputs checked and every call guarded (:func:`_call_guarded`)."""
 
-    def __init__(self, controller: Controller, nv: int, n_runs: int,
-                 limit: np.ndarray | None) -> None:
+    def __init__(self, controller: Controller, nv: int, n_runs: int, limit: np.ndarray | None,
+                 told_is_applied: bool) -> None:
         self.controller, self.nv, self.n_runs, self.limit = controller, nv, n_runs, limit
+        self.told_is_applied = told_is_applied  # the applied torque is the command as told
+        self.measured: tuple[np.ndarray, ...] = ()
         self.out: ControlOutput | None = None   # the law's output on the columns `called`
-        self.called: np.ndarray | None = None
+        self.called: Columns = ALL_COLUMNS
+        self.u = np.zeros((nv, n_runs))        # the applied torque (N·m, (nv, N))
         self.bad: np.ndarray | None = None      # (1, N): the columns whose torque was not finite
 
-    def at(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray, de: np.ndarray,
-           a_ref: np.ndarray, x: np.ndarray, out: ControlOutput | None = None,
-           called: np.ndarray | None = None, bad: np.ndarray | None = None) -> None:
-        """The tick's arguments (the measured state, ``(nq, N)`` / ``(nv, N)``), and once the
-        law has run its output on the columns ``called`` and the ``(1, N)`` mask ``bad``."""
-        self.t, self.q, self.v, self.e, self.de, self.a_ref, self.x = t, q, v, e, de, a_ref, x
-        self.out, self.called, self.bad = out, called, bad
+    def law_on(self, cols: Columns, t: float, measured: tuple[np.ndarray, ...],
+               a_ref: np.ndarray, x: np.ndarray) -> Guarded[ControlOutput]:
+        """``law`` at ``t`` (s) on the columns ``cols`` of the tick's measured ``(q, v, e, ė)``
+        (``(nq, N)``, ``(nv, N)``...), ``a_ref`` (rad/s²) and the state ``x`` ``(m, N)``."""
+        self.t, self.measured, self.a_ref, self.x = t, measured, a_ref, x
+        return _call_guarded(self.law, cols, self.n_runs)
 
-    def law(self, cols: np.ndarray | None) -> ControlOutput:
+    def derivative_on(self, law: Guarded[ControlOutput], u: np.ndarray, bad: np.ndarray | None
+                      ) -> Guarded[np.ndarray]:
+        """``derivative`` on the columns of ``law`` (the tick's, :meth:`law_on`), told the
+        command: ``u`` the applied torque (N·m, ``(nv, N)``), ``bad`` the ``(1, N)`` mask of
+        the columns whose command was not finite (None: none)."""
+        self.out, self.called, _ = law
+        self.u, self.bad = u, bad
+        return _call_guarded(self.derivative, self.called, self.n_runs)
+
+    def law(self, cols: Columns) -> ControlOutput:
         """``law`` on the columns ``cols``; ValueError for a torque of another shape."""
-        out = self.controller.law(self.t, _take(self.q, cols), _take(self.v, cols),
-                                  _take(self.e, cols), _take(self.de, cols), self.a_ref,
-                                  _take(self.x, cols))
-        _check_torque(out, self.nv, self.n_runs if cols is None else len(cols))
+        if cols is ALL_COLUMNS:  # the hot path: the arrays themselves
+            q, v, e, de = self.measured
+            out = self.controller.law(self.t, q, v, e, de, self.a_ref, self.x)
+            _check_torque(out, self.nv, self.n_runs)
+            return out
+        assert isinstance(cols, np.ndarray)
+        q, v, e, de = (a[:, cols] for a in self.measured)
+        out = self.controller.law(self.t, q, v, e, de, self.a_ref, self.x[:, cols])
+        _check_torque(out, self.nv, len(cols))
         return out
 
-    def derivative(self, cols: np.ndarray | None) -> np.ndarray:
+    def derivative(self, cols: Columns) -> np.ndarray:
         """``derivative`` on the columns ``cols`` (the law is called again on another set of
         columns than the tick's); ValueError for an ``ẋ`` of another shape than ``x``."""
         o = self.out if cols is self.called and self.out is not None else self.law(cols)
-        x = _take(self.x, cols)
-        x_dot = self.controller.derivative(self.t, _take(self.q, cols), _take(self.v, cols),
-                                           _take(self.e, cols), _take(self.de, cols),
-                                           _told(o.u, cols, self.bad, self.limit), x, o)
+        if cols is ALL_COLUMNS:  # the hot path: the arrays themselves
+            q, v, e, de = self.measured
+            x = self.x
+            told = (o.u if self.limit is None and self.bad is None
+                    else self.u if self.told_is_applied else _told(o.u, cols, self.bad, self.limit))
+        else:
+            q, v, e, de = (a[:, cols] for a in self.measured)
+            x = self.x[:, cols]
+            told = _told(o.u, cols, self.bad, self.limit)
+        x_dot = self.controller.derivative(self.t, q, v, e, de, told, x, o)
         _check_x_dot(x_dot, x)
         return x_dot
 
@@ -261,8 +527,8 @@ def _check_x_dot(x_dot: np.ndarray, x: np.ndarray) -> None:
                          f"{x.shape}")
 
 
-def _told(u: np.ndarray, cols: np.ndarray | None, bad: np.ndarray | None,
-          limit: np.ndarray | None) -> np.ndarray:
+def _told(u: np.ndarray, cols: Columns, bad: np.ndarray | None, limit: np.ndarray | None
+          ) -> np.ndarray:
     """The command ``u`` (N·m) of the columns ``cols`` as the controller may know it: zero in
     the columns of the ``(1, N)`` mask ``bad`` (not finite), clipped at the ``(nv, 1)`` limits
     it was told; ``u`` itself if neither changes it."""
@@ -273,183 +539,20 @@ def _told(u: np.ndarray, cols: np.ndarray | None, bad: np.ndarray | None,
     return u
 
 
-def _take(a: np.ndarray, cols: np.ndarray | None) -> np.ndarray:
-    """The columns ``cols`` of ``a`` (all of them for None: ``a`` itself)."""
-    return a if cols is None else a[:, cols]
+def _take(a: np.ndarray, cols: Columns) -> np.ndarray:
+    """The columns ``cols`` of ``a`` (``a`` itself for :data:`ALL_COLUMNS`)."""
+    return a if cols is ALL_COLUMNS else a[:, cols]
 
 
-def _put(full: np.ndarray, cols: np.ndarray | None, part: np.ndarray | None) -> np.ndarray:
+def _take_each(arrays: tuple[np.ndarray, ...], cols: Columns) -> tuple[np.ndarray, ...]:
+    """The columns ``cols`` of each of ``arrays`` (``arrays`` itself for :data:`ALL_COLUMNS`)."""
+    return arrays if cols is ALL_COLUMNS else tuple(a[:, cols] for a in arrays)
+
+
+def _put(full: np.ndarray, cols: Columns, part: np.ndarray | None) -> np.ndarray:
     """``full`` (not changed) with its columns ``cols`` replaced by ``part`` (None: zeros)."""
-    if cols is None:
+    if cols is ALL_COLUMNS:
         return full if part is None else part
     out = np.array(full)
     out[:, cols] = 0.0 if part is None else part
     return out
-
-
-def _run(nominal: Dynamics, controller: Controller, plant: Plant, actuator: Actuator,
-         sensor: Sensor | None, reference: JointReference, clock: Clock, q: np.ndarray,
-         v: np.ndarray, recorder: Recorder, metrics: RunningMetrics, v_max: float,
-         on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None,
-         effort_limit_Nm: np.ndarray | None) -> LoopOutcome:
-    nv, n_runs = v.shape
-    m, n_ticks, period = clock.m, clock.n_ticks, clock.control_period
-    ref = _ReferenceSamples(reference, clock, nominal)
-    failures = FailureTracker(n_runs)
-    name = getattr(controller, "name", type(controller).__name__)
-    zeros = np.zeros((nv, n_runs))  # the torque of a failed law; the signal a law lacks
-    zeros.setflags(write=False)
-    ideal, clip_cols = actuator.ideal, actuator.clip_columns
-    actuator.reset(nv, n_runs, period)
-    limit = None
-    if effort_limit_Nm is not None:
-        told = np.array(effort_limit_Nm, dtype=float).reshape(nv)
-        told.setflags(write=False)
-        limit = told.reshape(nv, 1)
-    else:
-        told = None
-    clip = actuator.clip_limit  # the applied torque is the command as told (clipped at limit)
-    told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
-    try:  # what the controller is told before its reset
-        controller.effort_limit_Nm = told  # type: ignore[attr-defined]
-    except AttributeError:  # a plug-in object that takes no attribute (slots, frozen)
-        pass
-    difference = nominal.difference
-    e0 = np.full((nv, n_runs), np.nan)
-    x = zeros
-    half_dt, ref_at, record = clock.dt / 2.0, ref.at, recorder.record
-    add_reduce = np.add.reduce
-    calls = _ControllerCalls(controller, nv, n_runs, limit)
-
-    raised = np.zeros(n_runs, dtype=bool)  # the columns whose controller call raised
-    # the columns the controller is called on (None: all of them): all but those whose call
-    # raised (a frozen column's law is computed, on its frozen state, and not used)
-    running: np.ndarray | None = None
-    out: ControlOutput | None        # the law's output on the columns `called` (None: all)
-    x_dot: np.ndarray | None         # the derivative's on the columns `stepped` (None: all)
-    called: np.ndarray | None
-    stepped: np.ndarray | None
-    raising: list[tuple[int, BaseException]]
-
-    def fail_each(raising: list[tuple[int, BaseException]], t: float, q: np.ndarray,
-                  v: np.ndarray) -> None:
-        for j, exc in raising:
-            col = np.zeros(n_runs, dtype=bool)
-            col[j] = raised[j] = True
-            failures.fail(col, f"controller {name!r} raised {type(exc).__name__}: "
-                          f"{exc}", t, q, v, CONTROLLER_ERROR)
-
-    for k in range(n_ticks + 1):
-        h0 = 2 * k * m              # clock.tick_stage(k)
-        t = h0 * half_dt            # clock.stage_time(h0)
-        qr, vr, ar = ref_at(k)
-        e = difference(qr, q)
-        de = v - vr
-        if sensor is None:
-            qm, vm, em, dem = q, v, e, de
-        else:
-            qm, vm = sensor.measure(q, v)
-            em, dem = difference(qr, qm), vm - vr
-        if k == 0:
-            e0 = e.copy()
-            x, raising = _reset(controller, nominal, qm, vm, em, dem, name)
-            if raising:
-                for j, exc in raising:
-                    raised[j] = True
-                    failures.fail(np.arange(n_runs) == j, f"controller {name!r} raised "
-                                  f"{type(exc).__name__} in reset: {exc}", t, q, v,
-                                  CONTROLLER_ERROR)
-                if not failures.alive.any():
-                    return LoopOutcome(tuple(failures.reasons), failures.t_fail, e0,
-                                       tuple(failures.kinds))
-                running = np.flatnonzero(~raised)
-        bad_cols = None  # (1, N): the columns whose torque was not finite
-        if running is None:  # every column: one call (the hot path)
-            try:
-                out = controller.law(t, qm, vm, em, dem, ar, x)
-                _check_torque(out, nv, n_runs)
-                called, raising = None, []
-            except (Exception, SystemExit) as exc:  # user code may raise anything
-                calls.at(t, qm, vm, em, dem, ar, x)
-                out, called, raising = _after_raise(calls.law, None, n_runs, exc)
-        else:
-            calls.at(t, qm, vm, em, dem, ar, x)
-            out, called, raising = _guarded(calls.law, running, n_runs)
-        if raising:
-            fail_each(raising, t, q, v)
-            running = np.flatnonzero(~raised)
-        u_law = zeros if out is None else out.u if called is None else _put(zeros, called,
-                                                                           out.u)
-        if not ideal:
-            # a finite sum: every torque is finite (the mask only when it is not)
-            bad = (_NO_COLUMN if isfinite(add_reduce(u_law, axis=None))
-                   else np.asarray(~np.isfinite(u_law).all(axis=0)))
-            if bad.any():  # an actuator would hide it: a non-finite torque fails its column
-                failures.fail(bad, f"controller {name!r} returned a non-finite torque", t,
-                              q, v, CONTROLLER_ERROR)
-                u_law = np.where(bad, 0.0, u_law)
-                bad_cols = bad[None]
-            u = actuator(k, u_law)
-        else:
-            u = u_law
-        a1 = plant.accel(h0, q, v, u)
-        metrics.update(k, t, e, u)
-        if on_tick is not None:
-            on_tick(k, t, e, u)
-        if recorder.wants(k):
-            s_rec = eta_rec = zeros
-            a_nom = None
-            if out is not None and called is None:
-                s_rec = zeros if out.s is None else out.s
-                eta_rec = zeros if out.eta_hat is None else out.eta_hat
-                if sensor is None and u is out.u:
-                    a_nom = out.a_cmd  # u = rnea_nominal(q, v, a_cmd) at the true state
-                elif sensor is None and clip_cols is not None and out.a_cmd is not None:
-                    # per column, as alone: a_cmd where the saturation left the command as is
-                    a_nom = np.where((u == out.u).all(axis=0) & clip_cols, out.a_cmd,
-                                     nominal.aba(q, v, u))
-            elif out is not None:
-                s_rec = _put(zeros, called, out.s)
-                eta_rec = _put(zeros, called, out.eta_hat)
-            if a_nom is None:
-                a_nom = nominal.aba(q, v, u)
-            record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
-        if k == n_ticks:
-            break
-        if out is not None:
-            if called is None:  # every column: one call (the hot path)
-                try:
-                    x_dot = controller.derivative(
-                        t, qm, vm, em, dem, out.u if limit is None and bad_cols is None
-                        else u if told_is_applied else _told(out.u, None, bad_cols, limit),
-                        x, out)
-                    _check_x_dot(x_dot, x)
-                    stepped, raising = None, []
-                except (Exception, SystemExit) as exc:  # user code may raise anything
-                    calls.at(t, qm, vm, em, dem, ar, x, out, None, bad_cols)
-                    x_dot, stepped, raising = _after_raise(calls.derivative, None, n_runs, exc)
-            else:
-                calls.at(t, qm, vm, em, dem, ar, x, out, called, bad_cols)
-                x_dot, stepped, raising = _guarded(calls.derivative, called, n_runs)
-            if raising:
-                fail_each(raising, t, q, v)
-                running = np.flatnonzero(~raised)
-            if x_dot is not None:
-                x = x + period * x_dot if stepped is None else _put(
-                    x, stepped, _take(x, stepped) + period * x_dot)
-        q_prev, v_prev = q, v
-        q, v = plant.advance(q, v, u, h0, m, a1)
-        if not np.abs(v).max() < v_max and (
-                diverged := ~(np.abs(v).max(axis=0) < v_max) & failures.alive).any():
-            bad_u = diverged & ~np.isfinite(u).all(axis=0)
-            if bad_u.any():
-                failures.fail(bad_u, f"controller {name!r} returned a non-finite torque", t,
-                              q_prev, v_prev, CONTROLLER_ERROR)
-            failures.fail(diverged, f"state diverged (|v| > {v_max:g} rad/s or not finite)",
-                          t, q_prev, v_prev, DIVERGED)
-        if failures.any_failed:
-            failures.restore(q, v)
-            if not failures.alive.any():
-                break  # every column failed: keep what was recorded so far
-    metrics.finish()
-    return LoopOutcome(tuple(failures.reasons), failures.t_fail, e0, tuple(failures.kinds))

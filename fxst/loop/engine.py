@@ -21,7 +21,7 @@ import pinocchio as pin
 from fxst.controllers.base import Controller
 from fxst.errors import ScenarioError
 from fxst.loop.clock import Clock
-from fxst.loop.driver import run_loop
+from fxst.loop.driver import LoopParts, run_loop
 from fxst.loop.recorder import Recorder, check_memory
 from fxst.loop.threads import batch_threads
 from fxst.measures.metrics import Metrics
@@ -136,10 +136,10 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     recorder = Recorder(model.nq, nv, n_runs, clock.n_ticks, record_every)
     metrics = RunningMetrics(nv, n_runs, s.duration_s, s.convergence_tol_rad,
                              s.accuracy_window_fraction)
-    out = run_loop(nominal=nominal, controller=controller or run.make_controller(),
-                   plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
-                   clock=clock, q0=q0, v0=v0, recorder=recorder, metrics=metrics,
-                   v_max=s.v_max_rad_s, on_tick=on_tick,
+    parts = LoopParts(nominal=nominal, controller=controller or run.make_controller(),
+                      plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
+                      clock=clock, recorder=recorder, metrics=metrics)
+    out = run_loop(parts, q0, v0, v_max=s.v_max_rad_s, on_tick=on_tick,
                    effort_limit_Nm=None if saturation is None else saturation.limit[:, 0])
     sat = actuator.saturated_s()
     per_run = []
