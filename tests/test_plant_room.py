@@ -125,7 +125,7 @@ def test_the_plants_apply_one_friction_law(two_link):
     """The single-run closure, the serial and the pool backend give the same bits for the
     same columns (the applied torque ``τ + d + τ_f`` computed by one expression)."""
     from fxst.plants.disturbance import Disturbance
-    from fxst.plants.plant import PinocchioPlant
+    from fxst.plants.plant import PinocchioPlant, PlantParts
 
     clock = Clock(1e-4, 10, 10)
     fr = JointFriction.of(5.0, 2.0, 2, v_smooth_rad_s=0.05)
@@ -138,10 +138,10 @@ def test_the_plants_apply_one_friction_law(two_link):
     v = rng.normal(scale=0.05, size=(2, n))
     tau = rng.normal(size=(2, n))
     assert isinstance(dist, Disturbance)
-    batch = {pool: PinocchioPlant(two_link.model, table1(), dist, clock, n_runs=n, pool=pool,
-                                  friction=fr).accel(3, q, v, tau) for pool in (False, True)}
-    one = PinocchioPlant(two_link.model, table1(), dist, clock, n_runs=1, pool=False,
-                         friction=fr)
+    parts = PlantParts(table1(), dist, friction=fr)
+    batch = {pool: PinocchioPlant(two_link.model, parts, clock, n_runs=n, pool=pool
+                                  ).accel(3, q, v, tau) for pool in (False, True)}
+    one = PinocchioPlant(two_link.model, parts, clock, n_runs=1, pool=False)
     cols = np.hstack([one.accel(3, q[:, j:j + 1], v[:, j:j + 1], tau[:, j:j + 1])
                       for j in range(n)])
     assert np.array_equal(batch[False], cols) and np.array_equal(batch[True], cols)

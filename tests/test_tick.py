@@ -10,7 +10,7 @@ from fxst import load_robot
 from fxst.loop.clock import Clock
 from fxst.plants.disturbance import zero as zero_disturbance
 from fxst.plants.perturbation import PerturbedModel, from_spec
-from fxst.plants.plant import PinocchioPlant
+from fxst.plants.plant import PinocchioPlant, PlantParts
 from fxst.robots.dynamics import ABA_CONVENTION
 
 
@@ -41,8 +41,8 @@ def test_a_constant_perturbation_is_set_once_with_the_bits_of_its_schedule():
     tau = rng.uniform(-20, 20, (6, 3))
     for p, constant in ((pert, True), (varying, False)):
         for pool in (False, True):
-            plant = PinocchioPlant(robot.model, p, zero_disturbance(6), clock, n_runs=3,
-                                   pool=pool)
+            plant = PinocchioPlant(robot.model, PlantParts(p, zero_disturbance(6)), clock,
+                                   n_runs=3, pool=pool)
             assert (plant.schedule.inertials is None) == constant
             ref = PerturbedModel(robot.model, p)
             for h in (0, 1, 5):

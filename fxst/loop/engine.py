@@ -35,7 +35,7 @@ from fxst.plants.actuator import (
     TransportDelay,
 )
 from fxst.plants.joint_friction import JointFriction, NominalWithFriction
-from fxst.plants.plant import PinocchioPlant, Plant, PlantStack
+from fxst.plants.plant import PinocchioPlant, Plant, PlantParts, PlantStack
 from fxst.plants.sensors import Sensor
 from fxst.robots.dynamics import Dynamics, PoolDynamics
 from fxst.scenario import ResolvedRun, Scenario
@@ -226,13 +226,13 @@ def _plant(run: ResolvedRun, clock: Clock, n_runs: int, pool: bool, threads: int
             from fxst.families.push import PushTorque
 
             external = PushTorque(run.robot.model, s.push)
-        return PinocchioPlant(run.plant_base_model, s.perturbation, s.disturbance, clock,
-                              n_runs=n_runs, pool=pool, threads=threads, friction=friction,
-                              armature_kgm2=armature, payload=s.payload, q0=q0,
-                              external=external)
+        parts = PlantParts(s.perturbation, s.disturbance, friction=friction,
+                           armature_kgm2=armature, payload=s.payload, external=external)
+        return PinocchioPlant(run.plant_base_model, parts, clock, n_runs=n_runs, pool=pool,
+                              threads=threads, q0=q0)
     from fxst.plants.mujoco_plant import MujocoPlant
 
-    return MujocoPlant(run.robot, s.perturbation, s.disturbance, clock, n_runs=n_runs,
-                       native=s.plant == "mujoco-native", friction=friction,
-                       armature_kgm2=armature, payload=s.payload, q0=q0,
-                       model=run.plant_base_model)
+    parts = PlantParts(s.perturbation, s.disturbance, friction=friction,
+                       armature_kgm2=armature, payload=s.payload)
+    return MujocoPlant(run.robot, parts, clock, n_runs=n_runs,
+                       native=s.plant == "mujoco-native", q0=q0, model=run.plant_base_model)

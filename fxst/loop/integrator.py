@@ -9,10 +9,11 @@ addition on a vector space).
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Accel", "Integrate", "rk4_zoh"]
+__all__ = ["Accel", "Integrate", "RK4Plant", "rk4_zoh"]
 
 #: ``accel(h, q, v, tau) -> a``: the plant's acceleration (rad/s², ``(nv, N)``) at stage ``h``.
 Accel = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
@@ -20,16 +21,31 @@ Accel = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 Integrate = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def rk4_zoh(accel: Accel, integrate: Integrate | None, q: np.ndarray, v: np.ndarray,
-            u: np.ndarray, h0: int, m: int, dt: float, a_first: np.ndarray | None = None
-            ) -> tuple[np.ndarray, np.ndarray]:
-    """Advance ``(q, v)`` by ``m`` RK4 steps of ``dt`` (s) from stage ``h0`` under the held
-    torque ``u`` (N·m, ``(nv, N)``).
+@dataclass(frozen=True)
+class RK4Plant:
+    """A plant as :func:`rk4_zoh` integrates it, built once per plant.
 
-    ``integrate`` ``None`` is a vector space (``q ⊕ dv = q + dv``, computed inline: the hot
-    path). ``a_first``, when given, is ``accel(h0, q, v, u)`` already computed by the caller
+    Attributes:
+        accel: the acceleration at a stage (:data:`Accel`).
+        integrate: ``q ⊕ dv`` on its configuration space (:data:`Integrate`); None: a vector
+            space (``q ⊕ dv = q + dv``, computed inline: the hot path).
+        dt: the RK4 step (s).
+    """
+
+    accel: Accel
+    integrate: Integrate | None
+    dt: float
+
+
+def rk4_zoh(plant: RK4Plant, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
+            a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Advance ``(q, v)`` (``(nq, N)``, ``(nv, N)``) by ``m`` RK4 steps of ``plant.dt`` (s) from
+    stage ``h0`` under the held torque ``u`` (N·m, ``(nv, N)``).
+
+    ``a_first``, when given, is ``plant.accel(h0, q, v, u)`` already computed by the caller
     (the loop needs it for the recorded ``η``). Returns the new ``(q, v)``.
     """
+    accel, integrate, dt = plant.accel, plant.integrate, plant.dt
     h2, h6 = dt / 2.0, dt / 6.0
     if integrate is None:
         for j in range(m):

@@ -43,12 +43,15 @@ import pinocchio as pin
 
 from fxst.errors import MissingExtraError, RobotError
 from fxst.loop.clock import Clock
-from fxst.loop.integrator import Accel, rk4_zoh
-from fxst.plants.disturbance import Disturbance
-from fxst.plants.joint_friction import JointFriction, with_armature
-from fxst.plants.payload import Payload
-from fxst.plants.perturbation import Perturbation
-from fxst.plants.plant import PlantSchedule, check_friction_step, plant_inertials, staged_accel
+from fxst.loop.integrator import Accel, RK4Plant, rk4_zoh
+from fxst.plants.joint_friction import with_armature
+from fxst.plants.plant import (
+    PlantParts,
+    PlantSchedule,
+    check_friction_step,
+    plant_inertials,
+    staged_accel,
+)
 from fxst.robots.dynamics import Dynamics
 from fxst.robots.robot import Robot
 
@@ -379,11 +382,13 @@ class MujocoPlant:
 
     Args:
         robot: the fxst robot; its nominal model is the base of the plant's inertials.
-        perturbation, disturbance, clock: as :class:`fxst.plants.plant.PinocchioPlant`.
+        parts: what the plant adds to the model (:class:`fxst.plants.plant.PlantParts`; no
+            ``external`` torque: ValueError).
+        clock: the run's clock (stage times).
         n_runs: columns ``N``.
         native: MuJoCo's own integrator (see above).
-        friction, armature_kgm2, payload, q0: as :class:`fxst.plants.plant.PinocchioPlant` (the RK4
-            stiffness check only without ``native``).
+        q0: as :class:`fxst.plants.plant.PinocchioPlant` (the RK4 stiffness check only without
+            ``native``).
         model: the Pinocchio model the plant's inertials start from, of ``robot``'s kinematic
             tree (``--plant-urdf``; None: ``robot.model``).
 
@@ -392,18 +397,19 @@ class MujocoPlant:
             ``native=False`` integrates.
     """
 
-    def __init__(self, robot: Robot, perturbation: Perturbation, disturbance: Disturbance,
-                 clock: Clock, *, n_runs: int, native: bool = False,
-                 friction: JointFriction | None = None, armature_kgm2: np.ndarray | None = None,
-                 payload: Payload | None = None, q0: np.ndarray | None = None,
+    def __init__(self, robot: Robot, parts: PlantParts, clock: Clock, *, n_runs: int,
+                 native: bool = False, q0: np.ndarray | None = None,
                  model: pin.Model | None = None) -> None:
+        if parts.external is not None:
+            raise ValueError("the MuJoCo plant takes no external torque (the Pinocchio plant's)")
         model = robot.model if model is None else model
         self.nq, self.nv, self.clock, self.native = model.nq, model.nv, clock, native
-        self.friction = friction if friction is not None and not friction.is_zero else None
+        self.friction = parts.acting_friction
+        armature_kgm2 = parts.armature_kgm2
         # the armature goes to MuJoCo's dof_armature; on the Pinocchio copy for the check only
         inertial_model, inertials = plant_inertials(
             with_armature(model, armature_kgm2) if armature_kgm2 is not None else model,
-            perturbation, payload)
+            parts.perturbation, parts.payload)
         if self.friction is not None and q0 is not None and not native:
             check_friction_step(inertial_model, inertials, self.friction, q0, clock.dt)
         if inertials is not None:
@@ -420,10 +426,11 @@ class MujocoPlant:
 
             def sync() -> None:
                 mm.set_inertials(inertial_model, ids)
-        self.schedule = PlantSchedule(clock, disturbance, self.nv, inertials, sync)
+        self.schedule = PlantSchedule(clock, parts.disturbance, self.nv, inertials, sync)
         self._dynamics = Dynamics(model)  # q ⊕ dv
         self.stage_accel: Accel = staged_accel(
             self.schedule, self.mujoco_model.aba, None if native else self.friction)
+        self._rk4 = RK4Plant(self.stage_accel, self.integrate, clock.dt)
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` under the applied ``tau``."""
@@ -437,8 +444,7 @@ class MujocoPlant:
                 a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``m`` plant steps from stage ``h0`` under the held torque ``u`` (N·m)."""
         if not self.native:
-            return rk4_zoh(self.stage_accel, self.integrate, q, v, u, h0, m, self.clock.dt,
-                           a_first)
+            return rk4_zoh(self._rk4, q, v, u, h0, m, a_first)
         schedule, stage, step = self.schedule, self.schedule.stage, self.mujoco_model.step
         for j in range(m):
             i = stage(h0 + 2 * j)

@@ -31,6 +31,7 @@ batch.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -38,14 +39,14 @@ import pinocchio as pin
 
 from fxst.errors import ScenarioError
 from fxst.loop.clock import Clock
-from fxst.loop.integrator import Accel, rk4_zoh
+from fxst.loop.integrator import Accel, RK4Plant, rk4_zoh
 from fxst.plants.disturbance import Disturbance
 from fxst.plants.joint_friction import JointFriction, check_rk4_step, with_armature
 from fxst.plants.payload import Payload, ScheduledInertials
 from fxst.plants.perturbation import Perturbation, PerturbedModel
 from fxst.robots.dynamics import ABA_CONVENTION, Dynamics, PoolDynamics
 
-__all__ = ["Plant", "PinocchioPlant", "PlantStack", "PlantSchedule", "BLOCK_STAGES",
+__all__ = ["Plant", "PlantParts", "PinocchioPlant", "PlantStack", "PlantSchedule", "BLOCK_STAGES",
            "plant_inertials", "check_friction_step", "staged_accel", "ForwardDynamics",
            "ExternalTorque"]
 
@@ -214,42 +215,62 @@ def staged_accel(schedule: PlantSchedule, forward: ForwardDynamics,
     return accel
 
 
+@dataclass(frozen=True)
+class PlantParts:
+    """What makes a plant differ from its model (``docs/plants.md``), the same for
+    :class:`PinocchioPlant` and :class:`fxst.plants.mujoco_plant.MujocoPlant`.
+
+    Attributes:
+        perturbation: link inertial schedules (:class:`fxst.plants.perturbation.Perturbation`).
+        disturbance: ``d(t)`` (N·m), one term per joint.
+        friction: joint friction ``τ_f(v)`` added to the applied torque (None: none).
+        armature_kgm2: rotor inertia per joint ``(nv,)`` (kg·m², None: the model's).
+        payload: a payload on the plant (None: none).
+        external: an external joint torque ``τ_ext(t, q)`` (:class:`ExternalTorque`, e.g. a
+            push at the end-effector; the Pinocchio plant only), None: none.
+    """
+
+    perturbation: Perturbation
+    disturbance: Disturbance
+    friction: JointFriction | None = None
+    armature_kgm2: np.ndarray | None = None
+    payload: Payload | None = None
+    external: ExternalTorque | None = None
+
+    @property
+    def acting_friction(self) -> JointFriction | None:
+        """:attr:`friction`, None when it is zero."""
+        f = self.friction
+        return f if f is not None and not f.is_zero else None
+
+
 class PinocchioPlant:
     """The nominal Pinocchio model with its inertials perturbed and the disturbance added.
 
     Args:
-        model: the nominal model (copied; the copy's inertials follow ``perturbation``).
-        perturbation: link inertial schedules (:class:`fxst.plants.perturbation.Perturbation`).
-        disturbance: ``d(t)`` (N·m), one term per joint.
+        model: the nominal model (copied; the copy's inertials follow ``parts.perturbation``).
+        parts: what the plant adds to the model (:class:`PlantParts`).
         clock: the run's clock (stage times).
         n_runs: columns ``N``.
         pool: True for the ``ModelPool`` backend (``N > 1``), False for ``pin.aba`` per column.
         threads: OpenMP threads of the pool backend.
-        friction: joint friction ``τ_f(v)`` added to the applied torque (None: none).
-        armature_kgm2: rotor inertia per joint ``(nv,)`` (kg·m², None: the model's).
-        payload: a payload on the plant (None: none).
         q0: the initial configurations ``(nq, N)``; with a friction, the RK4 stiffness check
             (:func:`check_friction_step`) runs at them (None: no check).
-        external: an external joint torque ``τ_ext(t, q)`` (:class:`ExternalTorque`, e.g. a
-            push at the end-effector), None: none.
 
     Attributes:
         stage_accel: the backend's :data:`fxst.loop.integrator.Accel`, chosen once here; what
             :meth:`accel` calls and :meth:`advance` integrates.
+        rk4: what :meth:`advance` integrates (:class:`fxst.loop.integrator.RK4Plant`).
     """
 
-    def __init__(self, model: pin.Model, perturbation: Perturbation, disturbance: Disturbance,
-                 clock: Clock, *, n_runs: int, pool: bool, threads: int = 1,
-                 friction: JointFriction | None = None,
-                 armature_kgm2: np.ndarray | None = None,
-                 payload: Payload | None = None, q0: np.ndarray | None = None,
-                 external: ExternalTorque | None = None) -> None:
+    def __init__(self, model: pin.Model, parts: PlantParts, clock: Clock, *, n_runs: int,
+                 pool: bool, threads: int = 1, q0: np.ndarray | None = None) -> None:
         nv = model.nv
         self.nq, self.nv, self.clock = model.nq, nv, clock
-        if armature_kgm2 is not None:
-            model = with_armature(model, armature_kgm2)
-        self.model, inertials = plant_inertials(model, perturbation, payload)
-        self.friction = friction if friction is not None and not friction.is_zero else None
+        if parts.armature_kgm2 is not None:
+            model = with_armature(model, parts.armature_kgm2)
+        self.model, inertials = plant_inertials(model, parts.perturbation, parts.payload)
+        self.friction = parts.acting_friction
         if self.friction is not None and q0 is not None:
             check_friction_step(self.model, inertials, self.friction, q0, clock.dt)
         self.dynamics: Dynamics = (PoolDynamics(self.model, threads) if pool
@@ -261,9 +282,12 @@ class PinocchioPlant:
 
             def sync() -> None:
                 dynamics.sync_inertias(ids)  # type: ignore[attr-defined]
-        self.schedule = PlantSchedule(clock, disturbance, nv, inertials, sync)
+        self.schedule = PlantSchedule(clock, parts.disturbance, nv, inertials, sync)
         forward = self._forward_one() if n_runs == 1 and not pool else self.dynamics.aba
-        self.stage_accel: Accel = staged_accel(self.schedule, forward, self.friction, external)
+        self.stage_accel: Accel = staged_accel(self.schedule, forward, self.friction,
+                                               parts.external)
+        self.rk4 = RK4Plant(self.stage_accel, None if self.euclidean else self.dynamics.integrate,
+                            clock.dt)
 
     def _forward_one(self) -> ForwardDynamics:
         """The hot path of one run: ``pin.aba`` on the ``(nv, 1)`` column with everything it
@@ -287,8 +311,7 @@ class PinocchioPlant:
     def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
                 a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``m`` RK4 steps from stage ``h0`` under the held torque ``u`` (N·m)."""
-        integrate = None if self.euclidean else self.dynamics.integrate
-        return rk4_zoh(self.stage_accel, integrate, q, v, u, h0, m, self.clock.dt, a_first)
+        return rk4_zoh(self.rk4, q, v, u, h0, m, a_first)
 
 
 class PlantStack:
@@ -321,7 +344,6 @@ class PlantStack:
         if self._one_rk4:
             first = pin_plants[0]
             self.clock = first.clock
-            self._integrate = None if first.euclidean else first.dynamics.integrate
             pairs = list(zip((p.stage_accel for p in pin_plants), self.blocks, strict=True))
             nv, n = self.nv, self.n_runs
             contiguous = np.ascontiguousarray
@@ -334,6 +356,7 @@ class PlantStack:
                 return out
 
             self.stage_accel: Accel = accel
+            self._rk4 = RK4Plant(accel, first.rk4.integrate, first.clock.dt)
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h``, each block by its plant."""
@@ -350,8 +373,7 @@ class PlantStack:
         """``m`` plant steps from stage ``h0`` under the held torque ``u`` (N·m), every block
         by its plant."""
         if self._one_rk4:
-            return rk4_zoh(self.stage_accel, self._integrate, q, v, u, h0, m, self.clock.dt,
-                           a_first)
+            return rk4_zoh(self._rk4, q, v, u, h0, m, a_first)
         q_out, v_out = np.empty_like(q), np.empty_like(v)
         c = np.ascontiguousarray
         for p, b in zip(self.plants, self.blocks, strict=True):
