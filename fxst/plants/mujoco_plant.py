@@ -149,6 +149,17 @@ def check_compiles(robot: Robot) -> None:
         raise RobotError(_COMPILED[key])
 
 
+def _compile(mujoco: Any, robot: Robot) -> Any:
+    """The robot's ``MjModel`` from :func:`urdf_for_mujoco`; RobotError with MuJoCo's reason
+    (its first line) when it cannot compile."""
+    try:
+        spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot))
+        return spec.compile()
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RobotError(f"MuJoCo cannot compile robot {robot.name!r}: {first}") from None
+
+
 class MujocoModel:
     """A robot compiled by MuJoCo, its joints in fxst's order (module docstring).
 
@@ -175,15 +186,34 @@ class MujocoModel:
         self.robot = robot
         pmodel = robot.model
         self.nv = pmodel.nv
-        try:
-            spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot))
-            self.model = spec.compile()
-        except ValueError as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotError(f"MuJoCo cannot compile robot {robot.name!r}: {first}") from None
+        self.model = _compile(mujoco, robot)
         m = self.model
         self.data = mujoco.MjData(m)
-        # joints by name, in fxst's (Pinocchio's) order
+        self._map_joints(pmodel)
+        self._set_joint_dynamics(armature_kgm2, damping_Nms_rad, frictionloss_Nm, timestep_s)
+        self._set_options(pmodel, timestep_s)
+        self._const_data = mujoco.MjData(m)  # mj_setConst's scratch
+        self._bad_state = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                                 mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                 mujoco.mjtWarning.mjWARN_BADQACC))
+        self._clear_compiled_inertials()
+        self.set_inertials(inertials if inertials is not None else pmodel)
+        self._all_flags = int(m.opt.disableflags)
+        self._datas: list = []
+        self._warnings: list[np.ndarray] = []
+        self._warned: list[int] = []
+        self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
+        self._euclidean = pmodel.nq == pmodel.nv
+        order = np.arange(self.nv)
+        self._identity = bool(np.array_equal(self.qpos_adr, order)
+                              and np.array_equal(self.dof_adr, order) and m.nq == self.nv)
+
+    def _map_joints(self, pmodel: pin.Model) -> None:
+        """Map MuJoCo's joints by name onto fxst's (Pinocchio's) order: :attr:`qpos_adr`,
+        :attr:`dof_adr` ``(nv,)``, :attr:`angle` (Pinocchio's ``(cos, sin)`` joints) and
+        :attr:`body_of_joint`; RobotError for a joint MuJoCo lacks, one it cannot map, or one
+        fxst does not drive."""
+        mujoco, m, robot = self.mujoco, self.model, self.robot
         self.qpos_adr = np.zeros(self.nv, dtype=int)
         self.dof_adr = np.zeros(self.nv, dtype=int)
         self.angle = np.zeros(self.nv, dtype=bool)  # Pinocchio's (cos, sin) joints
@@ -209,6 +239,14 @@ class MujocoModel:
                      if i not in mapped]
             raise RobotError(f"MuJoCo's model of robot {robot.name!r} has joints fxst does not "
                              f"drive: {', '.join(map(str, extra))}")
+
+    def _set_joint_dynamics(self, armature_kgm2: np.ndarray | None,
+                            damping_Nms_rad: np.ndarray | None,
+                            frictionloss_Nm: np.ndarray | None, timestep_s: float) -> None:
+        """Joint limits off; armature (kg·m²), damping (N·m·s/rad) and friction loss (N·m) the
+        given ones, ``(nv,)`` each (None: zero); the friction loss's soft constraint as hard as
+        the timestep ``timestep_s`` (s) allows."""
+        m = self.model
         m.jnt_limited[:] = 0
         m.dof_armature[:] = 0.0
         m.dof_damping[:] = 0.0
@@ -222,16 +260,22 @@ class MujocoModel:
         # defaults 0.02 s, 0.9-0.95)
         m.dof_solref[:] = (2.0 * float(timestep_s), 1.0)
         m.dof_solimp[:] = FRICTION_SOLIMP
+
+    def _set_options(self, pmodel: pin.Model, timestep_s: float) -> None:
+        """Pinocchio's gravity, the timestep ``timestep_s`` (s), the native integrator; no
+        contacts and no auto-reset."""
+        mujoco, m = self.mujoco, self.model
         m.opt.gravity[:] = pmodel.gravity.linear
         m.opt.timestep = float(timestep_s)
         m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{NATIVE_INTEGRATOR.upper()}")
         # no contacts; no silent reset of an MjData whose state went bad (step() fails it)
         m.opt.disableflags |= (int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
                                | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET))
-        self._const_data = mujoco.MjData(m)  # mj_setConst's scratch
-        self._bad_state = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
-                                                 mujoco.mjtWarning.mjWARN_BADQVEL,
-                                                 mujoco.mjtWarning.mjWARN_BADQACC))
+
+    def _clear_compiled_inertials(self) -> None:
+        """No mass on a body without a mapped joint, and none of the compiler's shortcuts that
+        assume the inertials it saw (before :meth:`set_inertials`)."""
+        m = self.model
         # bodies without a mapped joint (the world, static bodies fusestatic kept) carry no mass
         moving = set(self.body_of_joint.values())
         for b in range(m.nbody):
@@ -243,16 +287,6 @@ class MujocoModel:
         m.body_sameframe[:] = 0
         m.body_simple[:] = 0
         m.dof_simplenum[:] = 0
-        self.set_inertials(inertials if inertials is not None else pmodel)
-        self._all_flags = int(m.opt.disableflags)
-        self._datas: list = []
-        self._warnings: list[np.ndarray] = []
-        self._warned: list[int] = []
-        self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
-        self._euclidean = pmodel.nq == pmodel.nv
-        order = np.arange(self.nv)
-        self._identity = bool(np.array_equal(self.qpos_adr, order)
-                              and np.array_equal(self.dof_adr, order) and m.nq == self.nv)
 
     def set_inertials(self, model: pin.Model, joint_ids: tuple[int, ...] | None = None) -> None:
         """Copy the link inertials of the Pinocchio ``model`` (joints ``joint_ids``, default
