@@ -36,7 +36,7 @@ import numpy as np
 from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
-from fxst.loop.engine import run_batch
+from fxst.loop.engine import Backend, run_batch
 from fxst.robots.dynamics import default_threads
 from fxst.scenario import resolve
 
@@ -50,7 +50,7 @@ def time_batch(robot, s: Scenario, n: int, threads: int, repeat: int) -> float:
     run = resolve(s, robot)
     for _ in range(repeat):
         t0 = time.perf_counter()
-        run_batch(run, x0=x0, backend="pool", threads=threads)  # online metrics, no record
+        run_batch(run, x0=x0, backend=Backend("pool", threads))  # online metrics, no record
         best = min(best, time.perf_counter() - t0)
     return best
 

@@ -15,7 +15,7 @@ from fxst import Scenario, simulate
 from fxst.cli import main
 from fxst.controllers.base import ControlOutput
 from fxst.errors import ScenarioError
-from fxst.loop.engine import run_batch
+from fxst.loop.engine import Backend, run_batch
 from fxst.loop.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
 from fxst.measures.metrics import compute_metrics
 from fxst.measures.running_metrics import RunningMetrics
@@ -79,7 +79,7 @@ def test_only_the_columns_that_raise_fail(run, mode, why):
     """A LinAlgError (or a NaN torque) in 2 of 6 columns fails those 2 only, as
     controller_error; the other 4 go on and their metrics equal their single runs (==).
     Before, an exception in one column failed the whole batch."""
-    batch = _batch(run, mode, backend="pool", threads=1)
+    batch = _batch(run, mode, backend=Backend("pool", 1))
     for j in range(X0.shape[1]):
         single = run_batch(run, x0=X0[:, j], v0=np.zeros(2), controller=Breaks(mode))
         assert batch.failure[j] == single.failure[0]

@@ -16,7 +16,7 @@ import pytest
 
 from fxst import Scenario, simulate
 from fxst.controllers.base import ControlOutput
-from fxst.loop.engine import run_batch
+from fxst.loop.engine import Backend, run_batch
 from fxst.measures.metrics import Metrics, compute_metrics
 from fxst.measures.running_metrics import RunningMetrics
 from fxst.robots.dynamics import PoolDynamics
@@ -134,7 +134,7 @@ def test_batch_equals_single_runs_under_saturation(two_link):
 
 def test_pool_backend_with_one_run_is_the_serial_path(two_link):
     run = resolve(Scenario(duration_s=0.2), two_link)
-    out = {b: run_batch(run, backend=b, threads=1, record_every=1) for b in ("serial", "pool")}
+    out = {b: run_batch(run, backend=Backend(b, 1), record_every=1) for b in ("serial", "pool")}
     for key in ("q", "v", "u", "eta"):
         np.testing.assert_array_equal(out["pool"].arrays[key], out["serial"].arrays[key])
     assert out["pool"].metrics == out["serial"].metrics
@@ -178,7 +178,7 @@ def test_diverging_runs_are_frozen_and_the_others_go_on(two_link):
     s = base[0]
     raw = run_batch(resolve(s, two_link), controller=NaNAfter(),
                     x0=np.array([x.x0 for x in base]).T, v0=np.array([x.v0 for x in base]).T,
-                    threads=1, record_every=1)
+                    backend=Backend(threads=1), record_every=1)
     assert raw.failure[0] == raw.failure[2] == ""
     assert "non-finite torque" in raw.failure[1] and raw.t_fail_s[1] == pytest.approx(0.05)
     assert raw.t[-1] == pytest.approx(s.duration_s)

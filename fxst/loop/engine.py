@@ -12,7 +12,7 @@ numbers are the same on either backend and in any batch (tested).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +21,7 @@ import pinocchio as pin
 from fxst.controllers.base import Controller
 from fxst.errors import ScenarioError
 from fxst.loop.clock import Clock
-from fxst.loop.driver import LoopParts, run_loop
+from fxst.loop.driver import LoopOutcome, LoopParts, OnTick, run_loop
 from fxst.loop.recorder import Recorder, check_memory
 from fxst.loop.threads import batch_threads
 from fxst.measures.metrics import Metrics
@@ -40,9 +40,25 @@ from fxst.plants.sensors import Sensor
 from fxst.robots.dynamics import Dynamics, PoolDynamics
 from fxst.scenario import ResolvedRun, Scenario
 
-__all__ = ["EngineResult", "run_batch", "BACKENDS"]
+__all__ = ["EngineResult", "Backend", "run_batch", "BACKENDS"]
 
 BACKENDS = ("auto", "serial", "pool")
+
+
+@dataclass(frozen=True)
+class Backend:
+    """How a batch's dynamics are computed.
+
+    Attributes:
+        name: one of :data:`BACKENDS`: ``"serial"`` (``pin.aba`` / ``pin.rnea`` per column),
+            ``"pool"`` (Pinocchio's ``ModelPool`` batch calls), ``"auto"`` (serial for
+            ``N = 1``, pool for ``N > 1``).
+        threads: OpenMP threads of the pool backend (None: the cores not busy with other
+            work, at most one per 128 columns: :func:`fxst.loop.threads.batch_threads`).
+    """
+
+    name: str = "auto"
+    threads: int | None = None
 
 
 @dataclass(frozen=True)
@@ -71,8 +87,7 @@ class EngineResult:
 
 def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
               controller: Controller | None = None, record_every: int | None = None,
-              on_tick: Callable[[int, float, np.ndarray, np.ndarray], None] | None = None,
-              backend: str = "auto", threads: int | None = None,
+              on_tick: OnTick | None = None, backend: Backend | None = None,
               plants: Sequence[tuple[ResolvedRun, int]] | None = None) -> EngineResult:
     """Simulate ``run`` from ``N`` initial states in lock-step.
 
@@ -85,9 +100,8 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
         controller: a controller instance to use instead of the scenario's (tests, baselines).
         record_every: keep every k-th control tick of the trajectory (None: keep none).
         on_tick: called at every control tick as ``on_tick(k, t, e, u)`` (``(nv, N)`` each).
-        backend: one of :data:`BACKENDS`.
-        threads: OpenMP threads of the pool backend (default: the cores not busy with other
-            work, at most one per 128 columns: :func:`fxst.loop.threads.batch_threads`).
+        backend: how the dynamics are computed (:class:`Backend`; None: ``Backend()``, the
+            ``"auto"`` backend).
         plants: the plant of each block of consecutive columns, as ``(run, columns)`` pairs
             whose columns sum to ``N`` (None: ``run``'s plant for every column). Each block's
             plant and actuator are built from its own run (:data:`fxst.sweep.batch.PLANT_FIELDS`
@@ -101,29 +115,74 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             record that cannot fit in memory.
     """
     s, robot = run.scenario, run.robot
-    model, nv = robot.model, robot.nv
+    x0, v0 = _initial_states(run, x0, v0)
+    n_runs = x0.shape[1]
+    backend = Backend() if backend is None else backend
+    if backend.name not in BACKENDS:
+        raise ScenarioError(f"backend {backend.name!r} is not one of {', '.join(BACKENDS)}")
+    clock = Clock(s.dt_s, run.steps_per_period, run.n_ticks)
+    check_memory(clock.n_ticks, record_every, robot.model.nq, robot.nv, n_runs,
+                 clock.control_period)
+    use_pool = backend.name == "pool" or (backend.name == "auto" and n_runs > 1)
+    threads = backend.threads
+    if use_pool and threads is None:
+        threads = batch_threads(n_runs)  # the cores free now, one per 128 columns at most
+    nominal = _nominal(run, use_pool, threads)
+    q0 = nominal.integrate(np.repeat(pin.neutral(robot.model)[:, None], n_runs, axis=1), x0)
+    plant = _batch_plant(run, plants, clock, use_pool, threads or 1, q0)
+    actuator, saturation = _batch_actuator(run, plants, clock)
+    sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
+              else None)
+    recorder = Recorder(robot.model.nq, robot.nv, n_runs, clock.n_ticks, record_every)
+    metrics = RunningMetrics(robot.nv, n_runs, s.duration_s, s.convergence_tol_rad,
+                             s.accuracy_window_fraction)
+    parts = LoopParts(nominal=nominal, controller=controller or run.make_controller(),
+                      plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
+                      clock=clock, recorder=recorder, metrics=metrics)
+    out = run_loop(parts, q0, v0, v_max=s.v_max_rad_s, on_tick=on_tick,
+                   effort_limit_Nm=None if saturation is None else saturation.limit[:, 0])
+    return _result(run, parts, out)
+
+
+def _initial_states(run: ResolvedRun, x0: np.ndarray | None, v0: np.ndarray | None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """``(x0, v0)`` as ``(nv, N)`` columns (rad, rad/s; None: the scenario's), ``v0``
+    broadcast to ``x0``'s ``N``; ScenarioError for another shape (:func:`_columns`)."""
+    nv = run.robot.nv
     x0 = _columns("x0", run.x0 if x0 is None else x0, nv, None)
     n_runs = x0.shape[1]
     v0 = np.array(np.broadcast_to(_columns("v0", run.v0 if v0 is None else v0, nv, n_runs),
                                   (nv, n_runs)))
-    if backend not in BACKENDS:
-        raise ScenarioError(f"backend {backend!r} is not one of {', '.join(BACKENDS)}")
-    clock = Clock(s.dt_s, run.steps_per_period, run.n_ticks)
-    check_memory(clock.n_ticks, record_every, model.nq, nv, n_runs, clock.control_period)
-    use_pool = backend == "pool" or (backend == "auto" and n_runs > 1)
-    if use_pool and threads is None:
-        threads = batch_threads(n_runs)  # the cores free now, one per 128 columns at most
-    nominal: Dynamics = PoolDynamics(model, threads) if use_pool else Dynamics(model)
+    return x0, v0
+
+
+def _nominal(run: ResolvedRun, pool: bool, threads: int | None) -> Dynamics:
+    """The controller's model: the robot's, through a ``ModelPool`` of ``threads`` when
+    ``pool``, with the plant's joint friction when the scenario says the controller knows it
+    (``nominal_friction``)."""
+    model = run.robot.model
+    nominal: Dynamics = PoolDynamics(model, threads) if pool else Dynamics(model)
     friction = run.joint_friction
-    if s.nominal_friction and friction is not None:
+    if run.scenario.nominal_friction and friction is not None:
         nominal = NominalWithFriction(nominal, friction)  # type: ignore[assignment]
-    neutral = np.repeat(pin.neutral(model)[:, None], n_runs, axis=1)
-    q0 = nominal.integrate(neutral, x0)
+    return nominal
+
+
+def _batch_plant(run: ResolvedRun, plants: Sequence[tuple[ResolvedRun, int]] | None,
+                 clock: Clock, pool: bool, threads: int, q0: np.ndarray) -> Plant:
+    """The batch's plant from the initial configurations ``q0`` ``(nq, N)``: ``run``'s (or the
+    one block's), or a stack of the blocks' (:func:`_stack`)."""
+    n_runs = q0.shape[1]
     if plants is None or len(plants) == 1:
-        plant = _plant(run if plants is None else plants[0][0], clock, n_runs, use_pool,
-                       threads or 1, friction, q0)
-    else:
-        plant = _stack(plants, clock, n_runs, use_pool, threads or 1, q0)
+        return _plant(run if plants is None else plants[0][0], clock, n_runs, pool, threads,
+                      run.joint_friction, q0)
+    return _stack(plants, clock, n_runs, pool, threads, q0)
+
+
+def _batch_actuator(run: ResolvedRun, plants: Sequence[tuple[ResolvedRun, int]] | None,
+                    clock: Clock) -> tuple[Actuator, Saturation | None]:
+    """The batch's actuator and ``run``'s saturation stage (:func:`_actuator`): a stack of the
+    blocks' when they differ (ScenarioError when they cannot share a loop)."""
     actuator, saturation = _actuator(run, clock)
     if plants is not None and len({_actuator_key(r.scenario) for r, _ in plants}) > 1:
         try:
@@ -131,26 +190,23 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
                                      [c for _, c in plants])
         except ValueError as exc:
             raise ScenarioError(f"the blocks of this batch cannot share a loop: {exc}") from None
-    sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
-              else None)
-    recorder = Recorder(model.nq, nv, n_runs, clock.n_ticks, record_every)
-    metrics = RunningMetrics(nv, n_runs, s.duration_s, s.convergence_tol_rad,
-                             s.accuracy_window_fraction)
-    parts = LoopParts(nominal=nominal, controller=controller or run.make_controller(),
-                      plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
-                      clock=clock, recorder=recorder, metrics=metrics)
-    out = run_loop(parts, q0, v0, v_max=s.v_max_rad_s, on_tick=on_tick,
-                   effort_limit_Nm=None if saturation is None else saturation.limit[:, 0])
-    sat = actuator.saturated_s()
+    return actuator, saturation
+
+
+def _result(run: ResolvedRun, parts: LoopParts, out: LoopOutcome) -> EngineResult:
+    """The batch's :class:`EngineResult` from the loop's outcome and its parts (the metrics
+    of a failed run undefined)."""
+    s, nv = run.scenario, run.robot.nv
+    sat = parts.actuator.saturated_s()
     per_run = []
-    for j in range(n_runs):
-        if out.failed[j]:
+    for j, failed in enumerate(out.failed):
+        if failed:
             per_run.append(Metrics.undefined(nv, s.convergence_tol_rad,
                                              s.accuracy_window_fraction, sat is not None))
         else:
-            per_run.append(metrics.metrics(j, sat[:, j] if sat is not None else None))
-    return EngineResult(tuple(per_run), out.failed, out.t_fail, out.e0.T.copy(), recorder.t,
-                        recorder.arrays(), sat, out.kinds)
+            per_run.append(parts.metrics.metrics(j, sat[:, j] if sat is not None else None))
+    return EngineResult(tuple(per_run), out.failed, out.t_fail, out.e0.T.copy(),
+                        parts.recorder.t, parts.recorder.arrays(), sat, out.kinds)
 
 
 def _columns(name: str, value: np.ndarray | tuple[float, ...], nv: int,

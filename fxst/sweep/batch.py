@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fxst.errors import ScenarioError
-from fxst.loop.engine import run_batch
+from fxst.loop.engine import Backend, run_batch
 from fxst.measures.metrics import Metrics
 from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
@@ -101,7 +101,8 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
         scenarios: scenarios of ``robot`` (resolved or not: the first is resolved once).
         threads: OpenMP threads of the batch calls (default: the cores this process may use).
         record_every: keep every k-th control tick of the trajectories (None: keep none).
-        backend: as :func:`fxst.loop.engine.run_batch` (``"auto"``: ``ModelPool`` calls for N > 1).
+        backend: the name of a :class:`fxst.loop.engine.Backend` (``"auto"``: ``ModelPool`` calls
+            for N > 1).
         progress: called now and then with the fraction of the batch done since the last
             call (summing to 1).
 
@@ -132,9 +133,9 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
     x0 = np.array([s.x0 for s in full], dtype=float).T
     v0 = np.array([s.v0 for s in full], dtype=float).T
     t0 = time.perf_counter()
-    res = run_batch(run, x0=x0, v0=v0, record_every=record_every, backend=backend,
-                    threads=threads, on_tick=on_tick if progress is not None else None,
-                    plants=plants)
+    res = run_batch(run, x0=x0, v0=v0, record_every=record_every,
+                    backend=Backend(backend, threads),
+                    on_tick=on_tick if progress is not None else None, plants=plants)
     wall = time.perf_counter() - t0
     if progress is not None and done[0] < n_ticks:
         progress((n_ticks - done[0]) / n_ticks)

@@ -57,7 +57,7 @@ from fxst.controllers.base import get_controller
 from fxst.controllers.columns import column_params, supports_column_gains
 from fxst.controllers.params import GainRange, default_params, gain_ranges
 from fxst.measures.cost import converged, run_cost
-from fxst.loop.engine import EngineResult, run_batch
+from fxst.loop.engine import Backend, EngineResult, run_batch
 from fxst.errors import ControllerError
 from fxst.loop.failures import CONTROLLER_ERROR, TIMED_OUT
 from fxst.measures.metrics import Metrics
@@ -272,7 +272,8 @@ def _columns_batch(job: TuningJob, runs: Sequence[Sequence[ResolvedRun]], idx: l
     try:
         with time_limit(job.run_timeout_s):
             res: EngineResult = run_batch(first, x0=x0, v0=v0,
-                                          controller=first.controller_cls(params), threads=1)
+                                          controller=first.controller_cls(params),
+                                          backend=Backend(threads=1))
     except RunTimeout:
         return None
     if {CONTROLLER_ERROR, TIMED_OUT} & set(res.failure_kind):
