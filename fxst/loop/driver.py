@@ -195,13 +195,19 @@ class _Loop:
         told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
         self.calls = _ControllerCalls(parts.controller, nv, n_runs, limit, told_is_applied)
         self.e0 = np.full((nv, n_runs), np.nan)
+        # what the steps of every tick call, bound once
+        self.ref_at, self.sensor = self.reference.at, parts.sensor
+        self.difference, self.nominal_aba = parts.nominal.difference, parts.nominal.aba
+        self.plant_advance = parts.plant.advance
 
     def run(self, q: np.ndarray, v: np.ndarray, on_tick: OnTick | None) -> LoopOutcome:
         """The driver: from ``(q, v)``, the steps of each tick in the module docstring's order."""
         p, calls, failures = self.parts, self.calls, self.failures
         plant, metrics, recorder = p.plant, p.metrics, p.recorder
         m, n_ticks, period = p.clock.m, p.clock.n_ticks, p.clock.control_period
-        half_dt, observe, apply, advance = p.clock.dt / 2.0, self.observe, self.apply, self.advance
+        half_dt, v_max, apply = p.clock.dt / 2.0, self.v_max, self.apply
+        ref_at, difference, sensor, plant_advance = (self.ref_at, self.difference, self.sensor,
+                                                     self.plant_advance)
         # the columns the controller is called on: all but those whose call raised (a frozen
         # column's law is computed, on its frozen state, and not used)
         running: Columns = ALL_COLUMNS
@@ -209,7 +215,9 @@ class _Loop:
         for k in range(n_ticks + 1):
             h0 = 2 * k * m              # clock.tick_stage(k)
             t = h0 * half_dt            # clock.stage_time(h0)
-            ref, e, measured = observe(k, q, v)
+            ref = ref_at(k)             # (q_ref, v_ref, a_ref)(t_k)
+            e = difference(ref[0], q)   # the true error, and what the controller sees
+            measured = (q, v, e, v - ref[1]) if sensor is None else self.measure(ref, q, v)
             if k == 0:
                 x, running = self.reset(t, q, v, e, measured)
                 if not failures.alive.any():
@@ -234,7 +242,10 @@ class _Loop:
                 if x_dot is not None:  # explicit Euler on the columns it was computed on
                     x = (x + period * x_dot if stepped is ALL_COLUMNS
                          else _put(x, stepped, x[:, stepped] + period * x_dot))
-            q, v = advance(q, v, u, h0, a1, t)
+            q_prev, v_prev = q, v
+            q, v = plant_advance(q, v, u, h0, m, a1)  # m RK4 steps under the held torque
+            if not np.abs(v).max() < v_max:
+                self.fail_diverged(t, q_prev, v_prev, v, u)
             if failures.any_failed:
                 failures.restore(q, v)  # every failed column back to its frozen state
                 if not failures.alive.any():
@@ -242,21 +253,15 @@ class _Loop:
         metrics.finish()
         return self.outcome()
 
-    def observe(self, k: int, q: np.ndarray, v: np.ndarray) -> tuple[
-            tuple[np.ndarray, np.ndarray, np.ndarray], np.ndarray, tuple[np.ndarray, ...]]:
-        """Tick ``k``'s reference ``(q_ref, v_ref, a_ref)``, the true error ``e = q ⊖ q_ref``
-        (rad, ``(nv, N)``) and the measured ``(q, v, e, ė)`` the controller sees (the true ones
-        without a sensor)."""
-        ref = self.reference.at(k)
+    def measure(self, ref: tuple[np.ndarray, np.ndarray, np.ndarray], q: np.ndarray,
+                v: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The measured ``(q, v, e, ė)`` the controller sees through the sensor, ``e = q_m ⊖
+        q_ref`` (rad, ``(nv, N)``), from the true ``(q, v)`` and the tick's reference ``ref``
+        ``(q_ref, v_ref, a_ref)``."""
+        assert self.sensor is not None
         qr, vr, _ = ref
-        difference = self.parts.nominal.difference
-        e = difference(qr, q)
-        de = v - vr
-        sensor = self.parts.sensor
-        if sensor is None:
-            return ref, e, (q, v, e, de)
-        qm, vm = sensor.measure(q, v)
-        return ref, e, (qm, vm, difference(qr, qm), vm - vr)
+        qm, vm = self.sensor.measure(q, v)
+        return qm, vm, self.difference(qr, qm), vm - vr
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray,
               measured: tuple[np.ndarray, ...]) -> tuple[np.ndarray, Columns]:
@@ -311,36 +316,27 @@ class _Loop:
         (out, cols, _), zeros = law, self.zeros
         s_rec = eta_rec = zeros
         a_nom = None
-        if out is not None:
+        if out is not None and cols is ALL_COLUMNS:  # the hot path: no copy
+            s_rec = zeros if out.s is None else out.s
+            eta_rec = zeros if out.eta_hat is None else out.eta_hat
+            if self.sensor is None:
+                a_nom = out.a_cmd if u is out.u else self.commanded_accel(q, v, u, out)
+        elif out is not None:
             s_rec, eta_rec = _put(zeros, cols, out.s), _put(zeros, cols, out.eta_hat)
-            if cols is ALL_COLUMNS and self.parts.sensor is None:
-                a_nom = self.commanded_accel(q, v, u, out)
         if a_nom is None:
-            a_nom = self.parts.nominal.aba(q, v, u)
+            a_nom = self.nominal_aba(q, v, u)
         qr, vr, _ = ref
         self.parts.recorder.record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
 
     def commanded_accel(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, out: ControlOutput
                         ) -> np.ndarray | None:
         """``aba_nominal(q, v, u)`` (rad/s²) from the law's ``a_cmd`` where it is that (``u =
-        rnea_nominal(q, v, a_cmd)`` at the true state): every column when ``u`` is the command,
-        per column, as alone, where a saturation left it as is; None: not known."""
-        if u is out.u:
-            return out.a_cmd
+        rnea_nominal(q, v, a_cmd)`` at the true state) and ``u`` is not the command itself:
+        per column, as alone, where a saturation left the command as is; None: not known."""
         if self.clip_cols is not None and out.a_cmd is not None:
             return np.where((u == out.u).all(axis=0) & self.clip_cols, out.a_cmd,
-                            self.parts.nominal.aba(q, v, u))
+                            self.nominal_aba(q, v, u))
         return None
-
-    def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, a1: np.ndarray,
-                t: float) -> tuple[np.ndarray, np.ndarray]:
-        """The plant over one period from stage ``h0`` under the held torque ``u`` (``a1`` its
-        first acceleration): the new ``(q, v)``; a column that diverged fails, frozen at
-        ``(q, v)`` (time ``t``)."""
-        q_new, v_new = self.parts.plant.advance(q, v, u, h0, self.parts.clock.m, a1)
-        if not np.abs(v_new).max() < self.v_max:
-            self.fail_diverged(t, q, v, v_new, u)
-        return q_new, v_new
 
     def fail_diverged(self, t: float, q: np.ndarray, v: np.ndarray, v_new: np.ndarray,
                       u: np.ndarray) -> None:
@@ -471,7 +467,10 @@ class _ControllerCalls:
         """``law`` at ``t`` (s) on the columns ``cols`` of the tick's measured ``(q, v, e, ė)``
         (``(nq, N)``, ``(nv, N)``...), ``a_ref`` (rad/s²) and the state ``x`` ``(m, N)``."""
         self.t, self.measured, self.a_ref, self.x = t, measured, a_ref, x
-        return _call_guarded(self.law, cols, self.n_runs)
+        try:  # _call_guarded, without its frame: the hot path
+            return self.law(cols), cols, ()
+        except (Exception, SystemExit) as exc:  # user code may raise anything
+            return _after_raise(self.law, cols, self.n_runs, exc)
 
     def derivative_on(self, law: Guarded[ControlOutput], u: np.ndarray, bad: np.ndarray | None
                       ) -> Guarded[np.ndarray]:
@@ -480,7 +479,10 @@ class _ControllerCalls:
         the columns whose command was not finite (None: none)."""
         self.out, self.called, _ = law
         self.u, self.bad = u, bad
-        return _call_guarded(self.derivative, self.called, self.n_runs)
+        try:  # _call_guarded, without its frame: the hot path
+            return self.derivative(self.called), self.called, ()
+        except (Exception, SystemExit) as exc:  # user code may raise anything
+            return _after_raise(self.derivative, self.called, self.n_runs, exc)
 
     def law(self, cols: Columns) -> ControlOutput:
         """``law`` on the columns ``cols``; ValueError for a torque of another shape."""
