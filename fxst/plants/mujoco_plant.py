@@ -43,12 +43,15 @@ import pinocchio as pin
 
 from fxst.errors import MissingExtraError, RobotError
 from fxst.loop.clock import Clock
-from fxst.loop.integrator import Accel, rk4_zoh
-from fxst.plants.disturbance import Disturbance
-from fxst.plants.joint_friction import JointFriction, with_armature
-from fxst.plants.payload import Payload
-from fxst.plants.perturbation import Perturbation
-from fxst.plants.plant import PlantSchedule, check_friction_step, plant_inertials, staged_accel
+from fxst.loop.integrator import Accel, RK4Plant, rk4_zoh
+from fxst.plants.joint_friction import with_armature
+from fxst.plants.plant import (
+    PlantParts,
+    PlantSchedule,
+    check_friction_step,
+    plant_inertials,
+    staged_accel,
+)
 from fxst.robots.dynamics import Dynamics
 from fxst.robots.robot import Robot
 
@@ -146,6 +149,17 @@ def check_compiles(robot: Robot) -> None:
         raise RobotError(_COMPILED[key])
 
 
+def _compile(mujoco: Any, robot: Robot) -> Any:
+    """The robot's ``MjModel`` from :func:`urdf_for_mujoco`; RobotError with MuJoCo's reason
+    (its first line) when it cannot compile."""
+    try:
+        spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot))
+        return spec.compile()
+    except ValueError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RobotError(f"MuJoCo cannot compile robot {robot.name!r}: {first}") from None
+
+
 class MujocoModel:
     """A robot compiled by MuJoCo, its joints in fxst's order (module docstring).
 
@@ -172,15 +186,34 @@ class MujocoModel:
         self.robot = robot
         pmodel = robot.model
         self.nv = pmodel.nv
-        try:
-            spec = mujoco.MjSpec.from_string(urdf_for_mujoco(robot))
-            self.model = spec.compile()
-        except ValueError as exc:
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotError(f"MuJoCo cannot compile robot {robot.name!r}: {first}") from None
+        self.model = _compile(mujoco, robot)
         m = self.model
         self.data = mujoco.MjData(m)
-        # joints by name, in fxst's (Pinocchio's) order
+        self._map_joints(pmodel)
+        self._set_joint_dynamics(armature_kgm2, damping_Nms_rad, frictionloss_Nm, timestep_s)
+        self._set_options(pmodel, timestep_s)
+        self._const_data = mujoco.MjData(m)  # mj_setConst's scratch
+        self._bad_state = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
+                                                 mujoco.mjtWarning.mjWARN_BADQVEL,
+                                                 mujoco.mjtWarning.mjWARN_BADQACC))
+        self._clear_compiled_inertials()
+        self.set_inertials(inertials if inertials is not None else pmodel)
+        self._all_flags = int(m.opt.disableflags)
+        self._datas: list = []
+        self._warnings: list[np.ndarray] = []
+        self._warned: list[int] = []
+        self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
+        self._euclidean = pmodel.nq == pmodel.nv
+        order = np.arange(self.nv)
+        self._identity = bool(np.array_equal(self.qpos_adr, order)
+                              and np.array_equal(self.dof_adr, order) and m.nq == self.nv)
+
+    def _map_joints(self, pmodel: pin.Model) -> None:
+        """Map MuJoCo's joints by name onto fxst's (Pinocchio's) order: :attr:`qpos_adr`,
+        :attr:`dof_adr` ``(nv,)``, :attr:`angle` (Pinocchio's ``(cos, sin)`` joints) and
+        :attr:`body_of_joint`; RobotError for a joint MuJoCo lacks, one it cannot map, or one
+        fxst does not drive."""
+        mujoco, m, robot = self.mujoco, self.model, self.robot
         self.qpos_adr = np.zeros(self.nv, dtype=int)
         self.dof_adr = np.zeros(self.nv, dtype=int)
         self.angle = np.zeros(self.nv, dtype=bool)  # Pinocchio's (cos, sin) joints
@@ -206,6 +239,14 @@ class MujocoModel:
                      if i not in mapped]
             raise RobotError(f"MuJoCo's model of robot {robot.name!r} has joints fxst does not "
                              f"drive: {', '.join(map(str, extra))}")
+
+    def _set_joint_dynamics(self, armature_kgm2: np.ndarray | None,
+                            damping_Nms_rad: np.ndarray | None,
+                            frictionloss_Nm: np.ndarray | None, timestep_s: float) -> None:
+        """Joint limits off; armature (kg·m²), damping (N·m·s/rad) and friction loss (N·m) the
+        given ones, ``(nv,)`` each (None: zero); the friction loss's soft constraint as hard as
+        the timestep ``timestep_s`` (s) allows."""
+        m = self.model
         m.jnt_limited[:] = 0
         m.dof_armature[:] = 0.0
         m.dof_damping[:] = 0.0
@@ -219,16 +260,22 @@ class MujocoModel:
         # defaults 0.02 s, 0.9-0.95)
         m.dof_solref[:] = (2.0 * float(timestep_s), 1.0)
         m.dof_solimp[:] = FRICTION_SOLIMP
+
+    def _set_options(self, pmodel: pin.Model, timestep_s: float) -> None:
+        """Pinocchio's gravity, the timestep ``timestep_s`` (s), the native integrator; no
+        contacts and no auto-reset."""
+        mujoco, m = self.mujoco, self.model
         m.opt.gravity[:] = pmodel.gravity.linear
         m.opt.timestep = float(timestep_s)
         m.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{NATIVE_INTEGRATOR.upper()}")
         # no contacts; no silent reset of an MjData whose state went bad (step() fails it)
         m.opt.disableflags |= (int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
                                | int(mujoco.mjtDisableBit.mjDSBL_AUTORESET))
-        self._const_data = mujoco.MjData(m)  # mj_setConst's scratch
-        self._bad_state = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS,
-                                                 mujoco.mjtWarning.mjWARN_BADQVEL,
-                                                 mujoco.mjtWarning.mjWARN_BADQACC))
+
+    def _clear_compiled_inertials(self) -> None:
+        """No mass on a body without a mapped joint, and none of the compiler's shortcuts that
+        assume the inertials it saw (before :meth:`set_inertials`)."""
+        m = self.model
         # bodies without a mapped joint (the world, static bodies fusestatic kept) carry no mass
         moving = set(self.body_of_joint.values())
         for b in range(m.nbody):
@@ -240,16 +287,6 @@ class MujocoModel:
         m.body_sameframe[:] = 0
         m.body_simple[:] = 0
         m.dof_simplenum[:] = 0
-        self.set_inertials(inertials if inertials is not None else pmodel)
-        self._all_flags = int(m.opt.disableflags)
-        self._datas: list = []
-        self._warnings: list[np.ndarray] = []
-        self._warned: list[int] = []
-        self._idx_cos = np.array([pmodel.joints[j].idx_q for j in range(1, pmodel.njoints)])
-        self._euclidean = pmodel.nq == pmodel.nv
-        order = np.arange(self.nv)
-        self._identity = bool(np.array_equal(self.qpos_adr, order)
-                              and np.array_equal(self.dof_adr, order) and m.nq == self.nv)
 
     def set_inertials(self, model: pin.Model, joint_ids: tuple[int, ...] | None = None) -> None:
         """Copy the link inertials of the Pinocchio ``model`` (joints ``joint_ids``, default
@@ -379,11 +416,13 @@ class MujocoPlant:
 
     Args:
         robot: the fxst robot; its nominal model is the base of the plant's inertials.
-        perturbation, disturbance, clock: as :class:`fxst.plants.plant.PinocchioPlant`.
+        parts: what the plant adds to the model (:class:`fxst.plants.plant.PlantParts`; no
+            ``external`` torque: ValueError).
+        clock: the run's clock (stage times).
         n_runs: columns ``N``.
         native: MuJoCo's own integrator (see above).
-        friction, armature_kgm2, payload, q0: as :class:`fxst.plants.plant.PinocchioPlant` (the RK4
-            stiffness check only without ``native``).
+        q0: as :class:`fxst.plants.plant.PinocchioPlant` (the RK4 stiffness check only without
+            ``native``).
         model: the Pinocchio model the plant's inertials start from, of ``robot``'s kinematic
             tree (``--plant-urdf``; None: ``robot.model``).
 
@@ -392,18 +431,19 @@ class MujocoPlant:
             ``native=False`` integrates.
     """
 
-    def __init__(self, robot: Robot, perturbation: Perturbation, disturbance: Disturbance,
-                 clock: Clock, *, n_runs: int, native: bool = False,
-                 friction: JointFriction | None = None, armature_kgm2: np.ndarray | None = None,
-                 payload: Payload | None = None, q0: np.ndarray | None = None,
+    def __init__(self, robot: Robot, parts: PlantParts, clock: Clock, *, n_runs: int,
+                 native: bool = False, q0: np.ndarray | None = None,
                  model: pin.Model | None = None) -> None:
+        if parts.external is not None:
+            raise ValueError("the MuJoCo plant takes no external torque (the Pinocchio plant's)")
         model = robot.model if model is None else model
         self.nq, self.nv, self.clock, self.native = model.nq, model.nv, clock, native
-        self.friction = friction if friction is not None and not friction.is_zero else None
+        self.friction = parts.acting_friction
+        armature_kgm2 = parts.armature_kgm2
         # the armature goes to MuJoCo's dof_armature; on the Pinocchio copy for the check only
         inertial_model, inertials = plant_inertials(
             with_armature(model, armature_kgm2) if armature_kgm2 is not None else model,
-            perturbation, payload)
+            parts.perturbation, parts.payload)
         if self.friction is not None and q0 is not None and not native:
             check_friction_step(inertial_model, inertials, self.friction, q0, clock.dt)
         if inertials is not None:
@@ -420,10 +460,11 @@ class MujocoPlant:
 
             def sync() -> None:
                 mm.set_inertials(inertial_model, ids)
-        self.schedule = PlantSchedule(clock, disturbance, self.nv, inertials, sync)
+        self.schedule = PlantSchedule(clock, parts.disturbance, self.nv, inertials, sync)
         self._dynamics = Dynamics(model)  # q ⊕ dv
         self.stage_accel: Accel = staged_accel(
             self.schedule, self.mujoco_model.aba, None if native else self.friction)
+        self._rk4 = RK4Plant(self.stage_accel, self.integrate, clock.dt)
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` under the applied ``tau``."""
@@ -437,8 +478,7 @@ class MujocoPlant:
                 a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``m`` plant steps from stage ``h0`` under the held torque ``u`` (N·m)."""
         if not self.native:
-            return rk4_zoh(self.stage_accel, self.integrate, q, v, u, h0, m, self.clock.dt,
-                           a_first)
+            return rk4_zoh(self._rk4, q, v, u, h0, m, a_first)
         schedule, stage, step = self.schedule, self.schedule.stage, self.mujoco_model.step
         for j in range(m):
             i = stage(h0 + 2 * j)
