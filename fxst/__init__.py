@@ -8,7 +8,7 @@ Observer for Uncertain Manipulators* (Sensors 2025) on Pinocchio models.
 >>> result.metrics.accuracy_rad                                        # doctest: +SKIP
 
 A batch's OpenMP threads are the cores not busy with other work when it starts
-(:mod:`fxst.loop.threads`), so a busy machine costs a fair share, not a multiple.
+(:mod:`fxst.threads`), so a busy machine costs a fair share, not a multiple.
 """
 
 from importlib.metadata import PackageNotFoundError, version

@@ -26,8 +26,9 @@ MOVED: dict[str, str] = {
     "fxst.joint_limits": "fxst.robots.joint_limits",
     "fxst.dynamics": "fxst.robots.dynamics",
     "fxst.urdf_check": "fxst.robots.urdf_check",
-    "fxst.identified": "fxst.robots.identified",
     # the plant's parts
+    "fxst.identified": "fxst.plants.identified",
+    "fxst.integrator": "fxst.plants.integrator",
     "fxst.plant": "fxst.plants.plant",
     "fxst.mujoco_plant": "fxst.plants.mujoco_plant",
     "fxst.plant_urdf": "fxst.plants.plant_urdf",
@@ -37,19 +38,14 @@ MOVED: dict[str, str] = {
     "fxst.joint_friction": "fxst.plants.joint_friction",
     "fxst.perturbation": "fxst.plants.perturbation",
     "fxst.disturbance": "fxst.plants.disturbance",
-    "fxst.schedule": "fxst.plants.schedule",
     # the paper's building blocks
     "fxst.sliding": "fxst.blocks.sliding",
     "fxst.super_twisting": "fxst.blocks.super_twisting",
     "fxst.observer": "fxst.blocks.observer",
     # the loop's parts
-    "fxst.engine": "fxst.loop.engine",
-    "fxst.clock": "fxst.loop.clock",
-    "fxst.integrator": "fxst.loop.integrator",
     "fxst.recorder": "fxst.loop.recorder",
     "fxst.failures": "fxst.loop.failures",
     "fxst.timeout": "fxst.loop.timeout",
-    "fxst.threads": "fxst.loop.threads",
     # the measures
     "fxst.metrics": "fxst.measures.metrics",
     "fxst.running_metrics": "fxst.measures.running_metrics",
@@ -58,7 +54,7 @@ MOVED: dict[str, str] = {
     # the bench: what is run, the runs, the verdict's statistics, the board drawn
     "fxst.bench.suite": "fxst.bench.tasks.suite",
     "fxst.bench.ladders": "fxst.bench.tasks.ladders",
-    "fxst.bench.version": "fxst.bench.tasks.version",
+    "fxst.bench.version": "fxst.bench.verdict.version",
     "fxst.bench.runner": "fxst.bench.runs.runner",
     "fxst.bench.store": "fxst.bench.runs.store",
     "fxst.bench.tuned": "fxst.bench.runs.tuned",

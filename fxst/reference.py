@@ -15,7 +15,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from fxst.plants.schedule import Sinusoid
+from fxst.schedule import Sinusoid
 
 __all__ = ["Reference", "JointReference", "section51"]
 

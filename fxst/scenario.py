@@ -15,12 +15,12 @@ from typing import Any, TypeVar
 import numpy as np
 import pinocchio as pin
 
+from fxst.clock import control_ticks, steps_per_period
 from fxst.controllers.base import default_params, get_controller, set_params
 from fxst.controllers.plugins import canonical_spec
 from fxst.errors import ScenarioError
 from fxst.families.push import Push
 from fxst.families.registry import AnyReference, reference_from_dict
-from fxst.loop.clock import control_ticks, steps_per_period
 from fxst.loop.recorder import check_memory
 from fxst.plants import disturbance as dist_mod
 from fxst.plants import perturbation as pert_mod

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fxst.loop.engine import run_batch
+from fxst.engine import run_batch
 from fxst.measures.metrics import Metrics
 from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve

@@ -257,10 +257,10 @@ def sweep_command(args: argparse.Namespace) -> int:
     """``fxst sweep``: 0 when every run is ok, 1 when some failed (bad input raises)."""
     import sys
 
-    from fxst.loop.threads import available_cores
     from fxst.sweep.runner import run_sweep
     from fxst.sweep.spec import plan
     from fxst.sweep.store import SweepDir, start_afresh
+    from fxst.threads import available_cores
 
     spec = spec_from_args(args)
     for name in ("workers", "threads", "dask_workers"):

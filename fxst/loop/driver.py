@@ -1,6 +1,6 @@
 """The fixed-step closed loop, as a short driver over named parts.
 
-At each control tick ``k`` (time ``t_k = k T_c``, :class:`fxst.loop.clock.Clock`):
+At each control tick ``k`` (time ``t_k = k T_c``, :class:`fxst.clock.Clock`):
 
 1. the reference gives ``(q_ref, v_ref, a_ref)(t_k)``; the true error is ``e = q ⊖ q_ref``;
 2. the sensor (:mod:`fxst.plants.sensors`, optional) gives the measured state the controller sees;
@@ -12,7 +12,7 @@ At each control tick ``k`` (time ``t_k = k T_c``, :class:`fxst.loop.clock.Clock`
 6. the controller's state advances by explicit Euler, ``x ← x + T_c ẋ`` (``ẋ`` from its
    ``derivative``, told its own command ``u`` clipped at its effort limits: never the torque
    after delay or lag), and the plant (:mod:`fxst.plants.plant`) by ``m`` RK4 steps under the held
-   applied torque (:mod:`fxst.loop.integrator`);
+   applied torque (:mod:`fxst.plants.integrator`);
 7. the failure tracker (:mod:`fxst.loop.failures`) freezes a column whose controller failed or whose
    state diverged (non-finite, or ``|v| > v_max``); the others go on.
 
@@ -30,7 +30,7 @@ at tick ``k``).
 
 The recorded ``η = a_true(q, v, u) − aba_nominal(q, v, u)`` is the lumped uncertainty of (2),
 at the true state. The entry that builds these parts from a scenario is
-:func:`fxst.loop.engine.run_batch`.
+:func:`fxst.engine.run_batch`.
 """
 
 from __future__ import annotations
@@ -43,9 +43,9 @@ from typing import TypeVar
 import numpy as np
 import pinocchio as pin
 
+from fxst.clock import Clock
 from fxst.controllers.base import Controller, ControlOutput
 from fxst.errors import FxstError
-from fxst.loop.clock import Clock
 from fxst.loop.failures import CONTROLLER_ERROR, DIVERGED, ControllerRefusal, FailureTracker
 from fxst.loop.recorder import Recorder
 from fxst.measures.running_metrics import RunningMetrics
@@ -82,7 +82,7 @@ Guarded = tuple[R | None, Columns, Raising]
 @dataclass(frozen=True)
 class LoopParts:
     """The parts of a closed loop of ``N`` columns (the module docstring), built from a
-    scenario by :func:`fxst.loop.engine.run_batch`.
+    scenario by :func:`fxst.engine.run_batch`.
 
     Attributes:
         nominal: the controller's model (what ``controller.reset`` is given).

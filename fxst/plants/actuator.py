@@ -6,7 +6,7 @@ The command a controller returns is checked by the loop first (shape, finiteness
 torque is what the plant integrates, what the metrics and the recorded ``u`` see, and what the
 controller's ``derivative`` is told.
 
-Stages, in the order the engine chains them (:func:`fxst.loop.engine.run_batch`): a transport
+Stages, in the order the engine chains them (:func:`fxst.engine.run_batch`): a transport
 :class:`TransportDelay` of whole ticks (communication), then the motor's :class:`FirstOrderLag`,
 then the motor's :class:`TorqueNoiseStage` (torque ripple and current noise on what the motor
 delivers, ``TorqueNoise``), then :class:`Saturation` (clip at the URDF effort limits, time

@@ -7,7 +7,7 @@
 with ``b`` the viscous coefficients (N·m·s/rad; N·s/m for a prismatic joint), ``f_c`` the
 Coulomb levels (N·m) and ``v_s`` (rad/s) the velocity over which the Coulomb term rises from 0
 to ``±f_c`` (``tanh(1) = 76 %`` of it at ``v = v_s``). Optionally a sigmoid term, the friction
-model identified on a real Panda by Gaz et al. (2019, :mod:`fxst.robots.identified`; spec
+model identified on a real Panda by Gaz et al. (2019, :mod:`fxst.plants.identified`; spec
 ``gaz2019``):
 
     τ_f(v) −= φ1 ⊙ (σ(φ2 ⊙ (v + φ3)) − σ(φ2 ⊙ φ3)),   σ(x) = 1 / (1 + e^(−x)) = (1 + tanh(x/2)) / 2
@@ -49,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import ScenarioError
-from fxst.robots.identified import GAZ2019_PHI1_NM, GAZ2019_PHI2_S_RAD, GAZ2019_PHI3_RAD_S
+from fxst.plants.identified import GAZ2019_PHI1_NM, GAZ2019_PHI2_S_RAD, GAZ2019_PHI3_RAD_S
 
 __all__ = ["JointFriction", "DEFAULT_V_SMOOTH_RAD_S", "FRICTION_SPECS", "friction_from_spec",
            "with_armature", "armature_from_spec", "friction_rate_s_inv", "check_rk4_step",
@@ -252,7 +252,7 @@ def friction_from_spec(spec: str, model: pin.Model, *,
     """The friction of ``fxst run --friction SPEC`` for ``model`` (None for ``none``).
 
     Accepted (:data:`FRICTION_SPECS`): ``none``; ``urdf``; ``urdf*K`` (also ``×K``, ``xK``);
-    ``gaz2019`` (``*K``: the Panda's identified sigmoid friction, :mod:`fxst.robots.identified`);
+    ``gaz2019`` (``*K``: the Panda's identified sigmoid friction, :mod:`fxst.plants.identified`);
     ``B,F`` with ``B`` and ``F`` a number or one per joint joined by ``/``
     (``10/10/5/5/5/2/2,1``); ``B,F*K`` scales them. ScenarioError names a bad value.
     """

@@ -41,9 +41,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from fxst.clock import Clock
 from fxst.errors import MissingExtraError, RobotError
-from fxst.loop.clock import Clock
-from fxst.loop.integrator import Accel, RK4Plant, rk4_zoh
+from fxst.plants.integrator import Accel, RK4Plant, rk4_zoh
 from fxst.plants.joint_friction import with_armature
 from fxst.plants.plant import (
     PlantParts,
@@ -427,7 +427,8 @@ class MujocoPlant:
             tree (``--plant-urdf``; None: ``robot.model``).
 
     Attributes:
-        stage_accel: the :data:`fxst.loop.integrator.Accel` that :meth:`accel` calls and the RK4 of
+        stage_accel: the :data:`fxst.plants.integrator.Accel` that :meth:`accel` calls and the RK4
+        of
             ``native=False`` integrates.
     """
 

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import ScenarioError
-from fxst.plants.schedule import Sinusoid
+from fxst.schedule import Sinusoid
 
 __all__ = ["LinkPerturbation", "Perturbation", "PerturbedModel", "table1", "NO_PERTURBATION",
            "sinusoidal", "constant", "seeded_random", "from_spec", "PRESETS"]
@@ -258,7 +258,7 @@ class PerturbedModel:
 
     def lightest(self) -> pin.Model:
         """A new copy of the model with every link at its smallest inertials over all times
-        (each schedule at :attr:`fxst.plants.schedule.Sinusoid.minimum`): the smallest mass matrix
+        (each schedule at :attr:`fxst.schedule.Sinusoid.minimum`): the smallest mass matrix
         the plant can have at any configuration, so the fastest rate a damping gives it."""
         out = pin.Model(self.model)
         for jid, _, mass, inertia, m0, i0 in self._items:

@@ -5,7 +5,7 @@ one control period under a held torque (:meth:`Plant.advance`). :class:`Pinocchi
 perturbed copy of the nominal Pinocchio model (link inertials scaled by a schedule,
 :mod:`fxst.plants.perturbation`) driven by the applied torque plus the disturbance ``d(t)``
 (:mod:`fxst.plants.disturbance`), integrated by RK4 under a zero-order hold
-(:mod:`fxst.loop.integrator`):
+(:mod:`fxst.plants.integrator`):
 
     a = aba_true(q, v, τ + d(t) + τ_f(v))
 
@@ -37,10 +37,10 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 
+from fxst.clock import Clock
 from fxst.errors import ScenarioError
-from fxst.loop.clock import Clock
-from fxst.loop.integrator import Accel, RK4Plant, rk4_zoh
 from fxst.plants.disturbance import Disturbance
+from fxst.plants.integrator import Accel, RK4Plant, rk4_zoh
 from fxst.plants.joint_friction import JointFriction, check_rk4_step, with_armature
 from fxst.plants.payload import Payload, ScheduledInertials
 from fxst.plants.perturbation import Perturbation, PerturbedModel
@@ -192,7 +192,7 @@ class PlantSchedule:
 def staged_accel(schedule: PlantSchedule, forward: ForwardDynamics,
                  friction: JointFriction | None, external: ExternalTorque | None = None
                  ) -> Accel:
-    """The plant's :data:`fxst.loop.integrator.Accel`: at stage ``h``,
+    """The plant's :data:`fxst.plants.integrator.Accel`: at stage ``h``,
     ``forward(q, v, τ + d(t_h) + τ_f(v) + τ_ext(t_h, q))`` after ``schedule.stage(h)`` — the
     one expression of the torque a plant applies, for every plant and backend (so a column gets
     the same bits alone or in a batch). ``friction`` None: no ``τ_f``; ``external`` None: no
@@ -258,9 +258,9 @@ class PinocchioPlant:
             (:func:`check_friction_step`) runs at them (None: no check).
 
     Attributes:
-        stage_accel: the backend's :data:`fxst.loop.integrator.Accel`, chosen once here; what
+        stage_accel: the backend's :data:`fxst.plants.integrator.Accel`, chosen once here; what
             :meth:`accel` calls and :meth:`advance` integrates.
-        rk4: what :meth:`advance` integrates (:class:`fxst.loop.integrator.RK4Plant`).
+        rk4: what :meth:`advance` integrates (:class:`fxst.plants.integrator.RK4Plant`).
     """
 
     def __init__(self, model: pin.Model, parts: PlantParts, clock: Clock, *, n_runs: int,

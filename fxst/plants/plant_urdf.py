@@ -4,7 +4,7 @@
 
 The controller keeps the robot's URDF (its nominal model); the plant takes its inertials (and
 its ``<dynamics>``, for ``--friction urdf``) from another file describing the same arm — one
-identified on the real robot, say (``panda_identified``: :mod:`fxst.robots.identified`). The two
+identified on the real robot, say (``panda_identified``: :mod:`fxst.plants.identified`). The two
 files must describe the same tree, checked joint by joint in the robot's file order
 (:func:`check_same_tree`): the same joint names, types, parent and child links, axes and
 origins (within :data:`ORIGIN_TOL_M` m and :data:`ROTATION_TOL` on the rotation matrix's

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from fxst.blocks.sliding import surface_and_psi
+from fxst.clock import control_ticks
 from fxst.controllers import FixTC
-from fxst.loop.clock import control_ticks
 from fxst.plants.perturbation import PerturbedModel
 from fxst.robots.dynamics import Dynamics
 from fxst.robots.robot import Robot

@@ -12,15 +12,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from fxst.blocks.sliding import lemma3_bound
-from fxst.loop.engine import run_batch
+from fxst.engine import run_batch
 from fxst.plants.disturbance import Disturbance, DisturbanceTerm
 from fxst.plants.perturbation import NO_PERTURBATION
-from fxst.plants.schedule import Sinusoid
 from fxst.plants.sensors import SensorModel
 from fxst.reference import Reference
 from fxst.reproduce.runs import run_many
 from fxst.robots.robot import Robot
 from fxst.scenario import Scenario, resolve
+from fxst.schedule import Sinusoid
 from fxst.simulation import RunResult
 
 __all__ = ["StudySizes", "ABLATIONS", "ablations", "observer_quality", "fixed_time_claim",

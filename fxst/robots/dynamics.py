@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from fxst.loop.threads import available_cores
+from fxst.threads import available_cores
 
 __all__ = ["Dynamics", "PoolDynamics", "default_threads", "ABA_CONVENTION"]
 
@@ -30,7 +30,7 @@ ABA_CONVENTION = pin.Convention.WORLD
 
 def default_threads() -> int:
     """OpenMP threads of a :class:`PoolDynamics` built without a count: the cores this process
-    may run on (:func:`fxst.loop.threads.available_cores`)."""
+    may run on (:func:`fxst.threads.available_cores`)."""
     return available_cores()
 
 

@@ -26,8 +26,8 @@ import numpy as np
 import pinocchio as pin
 
 from fxst.errors import ScenarioError
-from fxst.plants.schedule import Sinusoid
 from fxst.reference import Reference
+from fxst.schedule import Sinusoid
 
 __all__ = ["TangentLimits", "tangent_limits", "home_tangent", "default_reference",
            "default_initial_offset", "reference_violations", "with_sinusoids"]

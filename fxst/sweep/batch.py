@@ -1,6 +1,6 @@
 """The batched engine on scenarios: ``N`` runs that differ only in their initial state and
 their plant (:data:`PLANT_FIELDS`), in lock-step through one call of
-:func:`fxst.loop.engine.run_batch` (plant and nominal dynamics through Pinocchio's ``ModelPool``
+:func:`fxst.engine.run_batch` (plant and nominal dynamics through Pinocchio's ``ModelPool``
 batch calls; consecutive runs of one plant share it, each plant on its own columns:
 :class:`fxst.plants.plant.PlantStack`), with metrics accumulated online.
 
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxst.engine import Backend, run_batch
 from fxst.errors import ScenarioError
-from fxst.loop.engine import Backend, run_batch
 from fxst.measures.metrics import Metrics
 from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
@@ -101,7 +101,7 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
         scenarios: scenarios of ``robot`` (resolved or not: the first is resolved once).
         threads: OpenMP threads of the batch calls (default: the cores this process may use).
         record_every: keep every k-th control tick of the trajectories (None: keep none).
-        backend: the name of a :class:`fxst.loop.engine.Backend` (``"auto"``: ``ModelPool`` calls
+        backend: the name of a :class:`fxst.engine.Backend` (``"auto"``: ``ModelPool`` calls
             for N > 1).
         progress: called now and then with the fraction of the batch done since the last
             call (summing to 1).
@@ -146,7 +146,7 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
 def _plant_blocks(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
                   ) -> list[tuple[ResolvedRun, int]] | None:
     """The ``(run, columns)`` of each block of consecutive scenarios with one plant, for
-    :func:`fxst.loop.engine.run_batch` (None: one plant, ``run``'s, for all)."""
+    :func:`fxst.engine.run_batch` (None: one plant, ``run``'s, for all)."""
     keys = [plant_key(s) for s in full]
     if all(k == keys[0] for k in keys):
         return None

@@ -41,7 +41,7 @@ parent after :func:`hard_limit_s` and handled as a death: a run killed so each t
 computed alone fails as ``timed_out``. :func:`simulate_chunk` is one batch under these rules,
 for callers outside a sweep.
 
-Threads (:mod:`fxst.loop.threads`): a batch in this process gets the cores not busy with other work
+Threads (:mod:`fxst.threads`): a batch in this process gets the cores not busy with other work
 when it starts, so a busy machine costs a fair share, not a multiple. Threads are never
 oversubscribed: ``workers × threads ≤
 cores`` locally (default: one single-threaded worker process per core when there are at least as
@@ -243,7 +243,7 @@ def local_layout(n_chunks: int, workers: int | None = None, threads: int | None 
 
     Default: as many single-threaded workers as cores when there are that many chunks; with
     fewer chunks, one worker per chunk and the cores shared among them. ``workers = 1`` runs in
-    this process, with threads ``None``: :func:`fxst.loop.threads.batch_threads` (the cores free of
+    this process, with threads ``None``: :func:`fxst.threads.batch_threads` (the cores free of
     other work, at most one per 128 runs). Values given are kept (``workers × threads`` may
     exceed the cores).
 

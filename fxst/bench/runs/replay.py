@@ -3,7 +3,7 @@
 The run is simulated again with :func:`fxst.simulate` (every control tick recorded); its
 metrics are accumulated tick by tick as in the batch
 (:class:`fxst.measures.running_metrics.RunningMetrics`) and a batch column and the same run alone
-are the same computation (:mod:`fxst.loop.engine`; sensor noise is one draw per tick shared by a
+are the same computation (:mod:`fxst.engine`; sensor noise is one draw per tick shared by a
 batch's columns), so they equal the row's bit for bit; for a bench row the scores, the failure kind,
 the cost and the velocity-limit violation time are recomputed too.
 
@@ -30,8 +30,8 @@ from fxst.bench.runs.runner import record_every, row_failure_kind, velocity_viol
 from fxst.bench.runs.store import is_bench_dir, read_bench_runs
 from fxst.bench.tasks.suite import effort_limits, velocity_limits
 from fxst.bench.verdict.scores import run_scores
+from fxst.engine import run_batch
 from fxst.errors import UsageError
-from fxst.loop.engine import run_batch
 from fxst.measures.cost import run_cost
 from fxst.measures.metrics import Metrics
 from fxst.measures.tolerance import Verdict, compare, relative_difference, worst

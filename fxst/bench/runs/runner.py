@@ -15,7 +15,7 @@ reason. A plug-in runs in a child process, also with one worker
 written, and their chunk is computed again on the next resume.
 
 Velocity-limit violations: the engine has no per-joint velocity counter, so the runner records
-``v`` every :data:`VELOCITY_SAMPLE_S` (the recorder of :func:`fxst.loop.engine.run_batch`, which
+``v`` every :data:`VELOCITY_SAMPLE_S` (the recorder of :func:`fxst.engine.run_batch`, which
 does not change the numbers) and counts the samples with any ``|v_i|`` above the URDF limit.
 """
 

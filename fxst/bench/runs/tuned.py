@@ -57,8 +57,8 @@ from fxst.bench.verdict.aggregate import board_score
 from fxst.controllers.base import get_controller
 from fxst.controllers.columns import column_params, supports_column_gains
 from fxst.controllers.params import GainRange, default_params, gain_ranges
+from fxst.engine import Backend, EngineResult, run_batch
 from fxst.errors import ControllerError
-from fxst.loop.engine import Backend, EngineResult, run_batch
 from fxst.loop.failures import CONTROLLER_ERROR, TIMED_OUT
 from fxst.loop.timeout import RunTimeout, time_limit
 from fxst.measures.cost import converged, run_cost

@@ -54,10 +54,10 @@ from fxst.bench.tasks.tables import table_value
 from fxst.errors import FxstError
 from fxst.plants.actuator import TorqueNoise
 from fxst.plants.perturbation import NO_PERTURBATION, LinkPerturbation, Perturbation
-from fxst.plants.schedule import Sinusoid
 from fxst.plants.sensors import SensorModel
 from fxst.robots.robot import Robot
 from fxst.scenario import Scenario
+from fxst.schedule import Sinusoid
 
 __all__ = ["LADDER_KINDS", "UNITS", "DEFAULT_PASS_RATE", "LadderError", "LadderSpec", "Ladders",
            "Rung", "parse_ladders", "ladder_tasks", "apply_rung", "ladder_columns"]

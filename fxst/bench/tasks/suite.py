@@ -622,10 +622,10 @@ def _robot_fingerprint(name: str) -> str:
 def suite_hash(suite: Suite, data: dict[str, Any]) -> str:
     """SHA-256 (16 hex digits) over everything that defines a score: the suite file's
     content ``data`` (with the seed used), the default gains of the two reference controllers,
-    :data:`fxst.bench.tasks.version.SCORING_VERSION`, and each robot's fingerprint (joints, effort
+    :data:`fxst.bench.verdict.version.SCORING_VERSION`, and each robot's fingerprint (joints, effort
     and velocity limits, position limits, default reference, perturbation and disturbance), and
     the content of any condition's ``plant_urdf`` file."""
-    from fxst.bench.tasks.version import SCORING_VERSION
+    from fxst.bench.verdict.version import SCORING_VERSION
     from fxst.controllers.base import get_controller
     from fxst.controllers.params import default_params, params_to_dict
     from fxst.controllers.plugins import canonical_spec

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from fxst.bench.tasks.version import SCORING_VERSION  # the version of these definitions (hashed)
+from fxst.bench.verdict.version import SCORING_VERSION  # the version of these definitions (hashed)
 from fxst.measures.metrics import Metrics
 
 __all__ = ["RUN_SCORES", "PRIMARY_COSTS", "SCORING_VERSION", "CLIP_L", "FAIL_SCORE",

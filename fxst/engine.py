@@ -18,12 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from fxst.clock import Clock
 from fxst.controllers.base import Controller
 from fxst.errors import ScenarioError
-from fxst.loop.clock import Clock
 from fxst.loop.driver import LoopOutcome, LoopParts, OnTick, run_loop
 from fxst.loop.recorder import Recorder, check_memory
-from fxst.loop.threads import batch_threads
 from fxst.measures.metrics import Metrics
 from fxst.measures.running_metrics import RunningMetrics
 from fxst.plants.actuator import (
@@ -39,6 +38,7 @@ from fxst.plants.plant import PinocchioPlant, Plant, PlantParts, PlantStack
 from fxst.plants.sensors import Sensor
 from fxst.robots.dynamics import Dynamics, PoolDynamics
 from fxst.scenario import ResolvedRun, Scenario
+from fxst.threads import batch_threads
 
 __all__ = ["EngineResult", "Backend", "run_batch", "BACKENDS"]
 
@@ -54,7 +54,7 @@ class Backend:
             ``"pool"`` (Pinocchio's ``ModelPool`` batch calls), ``"auto"`` (serial for
             ``N = 1``, pool for ``N > 1``).
         threads: OpenMP threads of the pool backend (None: the cores not busy with other
-            work, at most one per 128 columns: :func:`fxst.loop.threads.batch_threads`).
+            work, at most one per 128 columns: :func:`fxst.threads.batch_threads`).
     """
 
     name: str = "auto"

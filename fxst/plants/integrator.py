@@ -2,7 +2,7 @@
 
 Over one control period the torque ``u`` is held while the plant is advanced by ``m`` RK4 steps
 of ``dt``; the acceleration is evaluated at each stage's time (stage index ``h``, see
-:mod:`fxst.loop.clock`) and configurations are advanced with ``integrate`` (``pin.integrate``; plain
+:mod:`fxst.clock`) and configurations are advanced with ``integrate`` (``pin.integrate``; plain
 addition on a vector space).
 """
 
