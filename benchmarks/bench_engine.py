@@ -36,7 +36,7 @@ import numpy as np
 from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
-from fxst.loop.engine import Backend, run_batch
+from fxst.engine import Backend, run_batch
 from fxst.robots.dynamics import default_threads
 from fxst.scenario import resolve
 

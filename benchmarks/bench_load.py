@@ -1,5 +1,5 @@
 """Time one sweep batch on a quiet machine and beside one busy process, with fxst's default
-threads (the cores free of other work when the batch starts, :mod:`fxst.loop.threads`), with the
+threads (the cores free of other work when the batch starts, :mod:`fxst.threads`), with the
 old default (2 spinning threads whatever the load) and with 2 sleeping threads
 (``OMP_WAIT_POLICY=passive``), and print the slow-down each suffers under load.
 

@@ -25,7 +25,7 @@ from tabulate import tabulate
 
 from fxst import Scenario, load_robot, simulate
 from fxst.controllers import ControlOutput
-from fxst.loop.engine import run_batch
+from fxst.engine import run_batch
 from fxst.plants.payload import Payload
 from fxst.scenario import resolve
 from fxst.sweep.batch import simulate_batch

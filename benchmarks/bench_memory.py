@@ -22,7 +22,7 @@ import time
 def child(duration: float, record_every: int | None) -> None:
     """One run; prints peak RSS (MB) and wall time (s) as JSON."""
     from fxst import Scenario, load_robot
-    from fxst.loop.engine import run_batch
+    from fxst.engine import run_batch
     from fxst.scenario import resolve
 
     robot = load_robot("two_link")

@@ -54,7 +54,7 @@ MOVED: dict[str, str] = {
     # the bench: what is run, the runs, the verdict's statistics, the board drawn
     "fxst.bench.suite": "fxst.bench.tasks.suite",
     "fxst.bench.ladders": "fxst.bench.tasks.ladders",
-    "fxst.bench.version": "fxst.bench.verdict.version",
+    "fxst.bench.version": "fxst.bench.tasks.version",
     "fxst.bench.runner": "fxst.bench.runs.runner",
     "fxst.bench.store": "fxst.bench.runs.store",
     "fxst.bench.tuned": "fxst.bench.runs.tuned",

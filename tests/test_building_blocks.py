@@ -14,8 +14,8 @@ from fxst.measures.metrics import convergence_time
 from fxst.plants.disturbance import Disturbance, DisturbanceTerm
 from fxst.plants.disturbance import table1 as table1_disturbance
 from fxst.plants.perturbation import NO_PERTURBATION, PerturbedModel, table1
-from fxst.plants.schedule import Sinusoid
 from fxst.reference import Reference, section51
+from fxst.schedule import Sinusoid
 
 
 def test_surface_fixed_time_below_lemma3_bound():

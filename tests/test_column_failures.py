@@ -14,8 +14,8 @@ import pytest
 from fxst import Scenario, simulate
 from fxst.cli import main
 from fxst.controllers.base import ControlOutput
+from fxst.engine import Backend, run_batch
 from fxst.errors import ScenarioError
-from fxst.loop.engine import Backend, run_batch
 from fxst.loop.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
 from fxst.measures.metrics import compute_metrics
 from fxst.measures.running_metrics import RunningMetrics
@@ -150,7 +150,7 @@ def _boom(*args, **kwargs):
 def test_an_error_of_fxst_itself_propagates(two_link, monkeypatch, part):
     """Only the controller's own calls are guarded: the sensor, the plant, the actuator, the
     recorder and the ABA of the recorded η raise through (not a failed run)."""
-    import fxst.loop.engine
+    import fxst.engine
     import fxst.loop.recorder
     import fxst.robots.dynamics
     from fxst.plants.actuator import Actuator
@@ -166,7 +166,7 @@ def test_an_error_of_fxst_itself_propagates(two_link, monkeypatch, part):
     elif part == "dynamics":  # pid never calls its model: the loop's η does
         monkeypatch.setattr(fxst.robots.dynamics.Dynamics, "aba", _boom)
     else:
-        make = fxst.loop.engine._plant
+        make = fxst.engine._plant
 
         class BrokenPlant:
             def __init__(self, plant):
@@ -178,7 +178,7 @@ def test_an_error_of_fxst_itself_propagates(two_link, monkeypatch, part):
             def advance(self, *args):
                 raise Boom("a bug in fxst")
 
-        monkeypatch.setattr(fxst.loop.engine, "_plant", lambda *a, **k: BrokenPlant(make(*a, **k)))
+        monkeypatch.setattr(fxst.engine, "_plant", lambda *a, **k: BrokenPlant(make(*a, **k)))
     with pytest.raises(Boom, match="a bug in fxst"):
         simulate(s, two_link)
 

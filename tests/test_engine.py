@@ -16,7 +16,7 @@ import pytest
 
 from fxst import Scenario, simulate
 from fxst.controllers.base import ControlOutput
-from fxst.loop.engine import Backend, run_batch
+from fxst.engine import Backend, run_batch
 from fxst.measures.metrics import Metrics, compute_metrics
 from fxst.measures.running_metrics import RunningMetrics
 from fxst.robots.dynamics import PoolDynamics

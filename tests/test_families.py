@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from fxst.engine import run_batch
 from fxst.errors import ScenarioError
 from fxst.families import ee_figures as ee
 from fxst.families.cartesian_path import CartesianPath, JointSpline, path_reference
@@ -25,7 +26,6 @@ from fxst.families.point_to_point import (
 from fxst.families.push import Push, PushTorque
 from fxst.families.registry import family_changes, family_task, reference_from_dict
 from fxst.families.speed import at_speed
-from fxst.loop.engine import run_batch
 from fxst.plants.disturbance import zero
 from fxst.plants.payload import Payload, end_effector_frame
 from fxst.plants.perturbation import from_spec

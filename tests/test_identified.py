@@ -20,9 +20,7 @@ from fxst import load_robot
 from fxst.bench.tasks.suite import BenchError, load_suite, plan_tasks
 from fxst.cli import main
 from fxst.errors import ScenarioError
-from fxst.plants.joint_friction import JointFriction, friction_from_spec
-from fxst.plants.plant_urdf import check_same_tree, load_plant_model, plant_urdf_path
-from fxst.robots.identified import (
+from fxst.plants.identified import (
     GAZ2019_COM_M,
     GAZ2019_INERTIA_KGM2,
     GAZ2019_MASS_KG,
@@ -31,6 +29,8 @@ from fxst.robots.identified import (
     gaz2019_friction_Nm,
     identified_panda_urdf,
 )
+from fxst.plants.joint_friction import JointFriction, friction_from_spec
+from fxst.plants.plant_urdf import check_same_tree, load_plant_model, plant_urdf_path
 from fxst.scenario import Scenario, resolve
 from fxst.simulation import simulate
 

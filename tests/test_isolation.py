@@ -26,7 +26,7 @@ import pandas as pd
 import pytest
 
 from fxst.bench.runs.store import read_bench_runs
-from fxst.loop.engine import run_batch
+from fxst.engine import run_batch
 from fxst.loop.failures import CONTROLLER_ERROR, CRASHED, ControllerRefusal
 from fxst.scenario import Scenario, resolve
 from fxst.sweep import SweepOptions, SweepSpec, read_runs, run_sweep

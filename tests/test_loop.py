@@ -10,8 +10,8 @@ import pytest
 
 from fxst import Scenario, simulate
 from fxst.controllers.base import ControlOutput
+from fxst.engine import run_batch
 from fxst.errors import ScenarioError
-from fxst.loop.engine import run_batch
 from fxst.plants.perturbation import NO_PERTURBATION
 from fxst.scenario import resolve
 

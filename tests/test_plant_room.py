@@ -11,8 +11,8 @@ import pinocchio as pin
 import pytest
 
 from fxst import Scenario, load_robot
+from fxst.clock import Clock
 from fxst.errors import ScenarioError
-from fxst.loop.clock import Clock
 from fxst.plants.disturbance import zero
 from fxst.plants.joint_friction import JointFriction, check_rk4_step, friction_rate_s_inv
 from fxst.plants.payload import Payload, ScheduledInertials
@@ -71,7 +71,7 @@ def test_a_nan_or_huge_torque_fails_its_column_under_mujoco_native(bad, tmp_path
     (MuJoCo would reset its data to qpos0 and go on: the run scored "ok"); the other column of
     the batch is untouched."""
     pytest.importorskip("mujoco")
-    from fxst.loop.engine import run_batch
+    from fxst.engine import run_batch
     from fxst.scenario import resolve
 
     monkeypatch.chdir(tmp_path)  # MuJoCo's warning goes to ./MUJOCO_LOG.TXT
@@ -222,7 +222,7 @@ def test_the_rk4_stiffness_check_runs_at_the_initial_states():
     """Friction that passes the check at panda's home is too stiff for RK4 at a run's real
     initial state (where ``M(q)`` is lighter: rate x1.46): refused before it diverges, alone
     or as one column of a batch."""
-    from fxst.loop.engine import run_batch
+    from fxst.engine import run_batch
     from fxst.scenario import resolve
 
     panda = load_robot("panda")
@@ -243,7 +243,7 @@ def test_the_rk4_stiffness_check_runs_at_the_initial_states():
 def test_the_rk4_stiffness_check_takes_the_lightest_perturbed_plant(two_link):
     """At home, friction that passes on the nominal model is too stiff on the plant whose
     links a perturbation makes 60 % lighter (a sinusoid at its minimum counts)."""
-    from fxst.loop.engine import run_batch
+    from fxst.engine import run_batch
     from fxst.scenario import resolve
 
     fr, spec = stiff_friction(two_link, 1e-4, 0.7)

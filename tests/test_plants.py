@@ -312,7 +312,7 @@ class OpenLoop:
 
 def test_delay_in_the_loop_shifts_the_applied_torque_by_k_ticks():
     from fxst import Scenario
-    from fxst.loop.engine import run_batch
+    from fxst.engine import run_batch
     from fxst.scenario import resolve
 
     base = Scenario(duration_s=0.01, control_period_s=1e-3)
@@ -488,7 +488,7 @@ def test_torque_noise_statistics_match_the_setting():
 
 def test_torque_noise_is_deterministic_and_equal_alone_or_in_a_batch(two_link):
     from fxst import Scenario, simulate
-    from fxst.loop.engine import run_batch
+    from fxst.engine import run_batch
     from fxst.plants.actuator import TorqueNoise
     from fxst.scenario import resolve
     from fxst.sweep.batch import simulate_batch

@@ -9,8 +9,8 @@ import pytest
 
 from fxst import Scenario, load_robot, simulate
 from fxst.controllers.base import ControlOutput
+from fxst.engine import run_batch
 from fxst.errors import ScenarioError
-from fxst.loop.engine import run_batch
 from fxst.plants.sensors import SensorModel
 from fxst.scenario import resolve
 

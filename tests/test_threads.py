@@ -6,7 +6,7 @@ import subprocess
 import sys
 import time
 
-import fxst.loop.threads as threads
+import fxst.threads as threads
 
 
 def test_a_busy_neighbour_takes_a_core(monkeypatch):

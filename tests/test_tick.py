@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 
 from fxst import load_robot
-from fxst.loop.clock import Clock
+from fxst.clock import Clock
 from fxst.plants.disturbance import zero as zero_disturbance
 from fxst.plants.perturbation import PerturbedModel, from_spec
 from fxst.plants.plant import PinocchioPlant, PlantParts

@@ -75,9 +75,11 @@ __all__ = ["BenchError", "Condition", "RobotEntry", "Mode", "Margin", "Suite", "
            "parse_families",
            "SkippedTask", "load_suite", "DEFAULT_SUITE", "plan_tasks", "task_scenarios",
            "scenario_fields", "plant_draws", "is_random", "task_seed", "suite_hash",
-           "effort_limits", "velocity_limits", "check_limits", "UNLIMITED"]
+           "effort_limits", "velocity_limits", "check_limits", "UNLIMITED", "PRIMARY_COSTS"]
 
 #: the suite shipped with fxst
+#: the run scores a suite may rank by (``primary``; :mod:`fxst.bench.verdict.scores`)
+PRIMARY_COSTS = ("iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_norm_rad")
 DEFAULT_SUITE = "fxst-bench"
 #: the word a condition that does not clip the torques must have in its name and ``about``
 UNLIMITED = "unlimited"
@@ -474,7 +476,6 @@ def _check_suite(suite: Suite) -> None:
             suite.robot(r)
         if any(not (f > 0) for f in margin.factors + margin.quick_factors):
             raise BenchError(f"suite [margin]: factors {list(margin.factors)} must be > 0")
-    from fxst.bench.verdict.scores import PRIMARY_COSTS  # the costs a suite may rank by
 
     if suite.primary not in PRIMARY_COSTS:
         raise BenchError(f"suite [suite]: primary = {suite.primary!r}; accepted: "
@@ -622,10 +623,10 @@ def _robot_fingerprint(name: str) -> str:
 def suite_hash(suite: Suite, data: dict[str, Any]) -> str:
     """SHA-256 (16 hex digits) over everything that defines a score: the suite file's
     content ``data`` (with the seed used), the default gains of the two reference controllers,
-    :data:`fxst.bench.verdict.version.SCORING_VERSION`, and each robot's fingerprint (joints, effort
+    :data:`fxst.bench.tasks.version.SCORING_VERSION`, and each robot's fingerprint (joints, effort
     and velocity limits, position limits, default reference, perturbation and disturbance), and
     the content of any condition's ``plant_urdf`` file."""
-    from fxst.bench.verdict.version import SCORING_VERSION
+    from fxst.bench.tasks.version import SCORING_VERSION
     from fxst.controllers.base import get_controller
     from fxst.controllers.params import default_params, params_to_dict
     from fxst.controllers.plugins import canonical_spec

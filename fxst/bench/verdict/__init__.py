@@ -4,5 +4,4 @@
 (:mod:`~fxst.bench.verdict.pairwise`); the rows read (:mod:`~fxst.bench.verdict.rows`), the
 board's numbers built from them (:mod:`~fxst.bench.verdict.board`, into the dataclasses of
 :mod:`~fxst.bench.verdict.data`), per task family (:mod:`~fxst.bench.verdict.families`) and
-the robustness ladders' (:mod:`~fxst.bench.verdict.ladders`); the scoring version
-(:mod:`~fxst.bench.verdict.version`, part of every suite hash)."""
+the robustness ladders' (:mod:`~fxst.bench.verdict.ladders`)."""

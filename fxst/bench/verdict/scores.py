@@ -30,7 +30,8 @@ import math
 
 import numpy as np
 
-from fxst.bench.verdict.version import SCORING_VERSION  # the version of these definitions (hashed)
+from fxst.bench.tasks.suite import PRIMARY_COSTS
+from fxst.bench.tasks.version import SCORING_VERSION  # the version of these definitions (hashed)
 from fxst.measures.metrics import Metrics
 
 __all__ = ["RUN_SCORES", "PRIMARY_COSTS", "SCORING_VERSION", "CLIP_L", "FAIL_SCORE",
@@ -56,8 +57,6 @@ RUN_SCORES = {
     "settling_time_s": "max_i settling time (s)", "peak_torque_Nm": "max_i |u_i| (N·m)",
     "energy_N2m2s": "Σ_i ∫u_i²dt (N²·m²·s)", "total_variation_Nm": "Σ_i Σ|Δu_i| (N·m)",
 }
-#: the scores a suite may rank by (``primary``)
-PRIMARY_COSTS = ("iae_norm_rad_s", "ise_norm_rad2_s", "itae_norm_rad_s2", "rmse_norm_rad")
 CVAR_FRACTION = 0.10
 
 
