@@ -1,13 +1,12 @@
 """fxst's layout as docs/modules.md states it: every module sits in a floor of the page's table,
-imports point down (a module imports only modules of its own floor or below), no import cycle,
-and the flat layout's old paths still import (``fxst.moved``)."""
+imports point down (a module imports only modules of its own floor or below; import cycles:
+``tests/test_lint.py``), and the flat layout's old paths still import (``fxst.moved``)."""
 
 from __future__ import annotations
 
 import ast
 import importlib
 import re
-import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -122,15 +121,6 @@ def test_the_floor_check_sees_an_upward_import(tmp_path: Path) -> None:
                  "    from fxst.scenario import Scenario\n")
     assert [n for _, n in runtime_imports(f)] == ["fxst.loop.driver.run_loop"]
     assert resolve("fxst.loop.driver.run_loop") == "fxst/loop/driver.py"
-
-
-def test_no_import_cycle() -> None:
-    tool = ROOT.parent / "shared" / "tools" / "import_cycles.py"
-    if not tool.is_file():
-        pytest.skip("the import-cycle tool is not on this machine")
-    out = subprocess.run([sys.executable, str(tool), "fxst"], cwd=ROOT, capture_output=True,
-                         text=True, check=True).stdout
-    assert re.search(r"\b0 import cycles\b", out), out
 
 
 def test_old_paths_give_the_module_at_its_new_path() -> None:
