@@ -428,3 +428,38 @@ def test_a_study_of_the_former_bench_aggregate_is_not_resumed(tmp_path):
     with pytest.raises(OutDirError, match="differs in objective"):
         prepare_study_dir(out, cfg)
     assert "aggregate" not in json.loads((out / "tune.json").read_text())["objective"]
+
+
+def test_a_table_created_by_another_process_is_a_race_to_retry(tmp_path, monkeypatch):
+    """Two processes creating a PostgreSQL study at once: psycopg's DuplicateObject (the enum
+    type ``studydirection``) is retried like SQLite's IntegrityError; another database error
+    is not."""
+    import optuna
+    import sqlalchemy.exc
+
+    from fxst.tune.study import creation_race, open_storage
+
+    class DuplicateObject(Exception):
+        pass
+
+    race = sqlalchemy.exc.ProgrammingError("CREATE TYPE studydirection", {},
+                                           DuplicateObject('type "studydirection" exists'))
+    other = sqlalchemy.exc.ProgrammingError("SELECT", {}, ValueError("syntax error"))
+    assert creation_race(race) and not creation_race(other)
+    calls = []
+
+    def flaky(url, **kw):
+        calls.append(url)
+        if len(calls) == 1:
+            raise race
+        return "storage"
+
+    monkeypatch.setattr(optuna.storages, "RDBStorage", flaky)
+    assert open_storage(tmp_path, "postgresql+psycopg://x@/y") == "storage"
+    assert len(calls) == 2
+    calls.clear()
+    monkeypatch.setattr(optuna.storages, "RDBStorage",
+                        lambda url, **kw: (_ for _ in ()).throw(other))
+    from fxst.errors import UsageError
+    with pytest.raises(UsageError, match="cannot open the database: .*syntax error"):
+        open_storage(tmp_path, "postgresql+psycopg://x@/y")

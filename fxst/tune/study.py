@@ -43,7 +43,7 @@ from fxst.tune.objective import Objective, RunCosts, effort_scales, run_costs
 from fxst.tune.sets import EvalSet, check_disjoint_sets, parse_conditions
 
 __all__ = ["TuneConfig", "SetScore", "STUDY_NAME", "base_run", "evaluate", "open_study",
-           "open_storage",
+           "open_storage", "creation_race", "RACE_ERRORS",
            "run_worker", "completed_trials", "config_path", "storage_url"]
 
 STUDY_NAME = "fxst-tune"
@@ -248,11 +248,25 @@ def _sampler(config: TuneConfig, offset: int) -> Any:
                                       multivariate=True)
 
 
+#: what the database driver raises when another process created the same object first
+#: (psycopg 3: an enum type such as ``studydirection``, a table, a unique row)
+RACE_ERRORS = ("DuplicateObject", "DuplicateTable", "UniqueViolation")
+
+
+def creation_race(exc: BaseException) -> bool:
+    """Whether opening a storage failed because another process was creating its tables at
+    the same time: SQLAlchemy's ``IntegrityError``, or an error whose driver cause
+    (``exc.orig``) is one of :data:`RACE_ERRORS`."""
+    return type(exc).__name__ == "IntegrityError" \
+        or type(getattr(exc, "orig", None)).__name__ in RACE_ERRORS
+
+
 def open_storage(out_dir: Path, url: str | None = None) -> Any:
     """The Optuna storage at ``url`` (an RDB URL, e.g. PostgreSQL through psycopg 3), or of
     ``DIR/study.db`` (SQLite, waiting up to 60 s for a lock). Opening a new database creates
-    its tables; two processes doing so at once make one fail (``IntegrityError`` on Optuna's
-    version row): that one tries again.
+    its tables; two processes doing so at once make one fail (:func:`creation_race`: an
+    ``IntegrityError`` on Optuna's version row, or on PostgreSQL a type or table the other
+    just created): that one tries again.
 
     Raises:
         MissingExtraError: the URL's database driver is not installed.
@@ -266,7 +280,7 @@ def open_storage(out_dir: Path, url: str | None = None) -> Any:
                 return optuna.storages.RDBStorage(
                     storage_url(out_dir), engine_kwargs={"connect_args": {"timeout": 60}})
             except Exception as exc:
-                if type(exc).__name__ != "IntegrityError" or attempt == 4:
+                if not creation_race(exc) or attempt == 4:
                     raise
                 time.sleep(0.2 * (attempt + 1))
         raise AssertionError("unreachable")
@@ -275,7 +289,7 @@ def open_storage(out_dir: Path, url: str | None = None) -> Any:
             try:
                 return optuna.storages.RDBStorage(url, engine_kwargs={"pool_pre_ping": True})
             except Exception as exc:
-                if type(exc).__name__ != "IntegrityError" or attempt == 4:
+                if not creation_race(exc) or attempt == 4:
                     raise
                 time.sleep(0.2 * (attempt + 1))
         raise AssertionError("unreachable")
