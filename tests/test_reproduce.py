@@ -6,6 +6,7 @@ import csv
 import json
 import struct
 
+import numpy as np
 import pytest
 
 from fxst.cli import main
@@ -89,3 +90,37 @@ def test_refuses_file_and_non_empty_folder(tmp_path, capsys):
     assert "not empty" in err and len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file.txt", "full"]
     assert [p.name for p in d.iterdir()] == ["mine.txt"]
+
+
+def _surface_job(path, scale):
+    from fxst.reproduce.figures import fig_surface
+    t = np.linspace(0.0, 1.0, 200)
+    e = scale * np.exp(-3 * t)[:, None] * np.array([1.0, -1.0, 0.5, -0.5])
+    return fig_surface, (t, e, [scale, -scale, scale / 2, -scale / 2], [0.5] * 4, 0.8, path)
+
+
+def _broken(path):
+    raise ValueError(f"no figure at {path.name}")
+
+
+def test_figures_drawn_in_two_processes_are_the_same_bytes(tmp_path):
+    """draw_all's second process writes the same files as drawing all of them here."""
+    from fxst.reproduce.figures import draw_all
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir(), two.mkdir()
+    names = [f"f{i}.png" for i in range(4)]
+    draw_all([_surface_job(one / n, i + 1.0) for i, n in enumerate(names)], [], processes=1)
+    jobs = [_surface_job(two / n, i + 1.0) for i, n in enumerate(names)]
+    draw_all(jobs[:2], jobs[2:], processes=2)
+    for n in names:
+        assert (two / n).read_bytes() == (one / n).read_bytes(), n
+    assert len({(one / n).read_bytes() for n in names}) == 4  # the jobs did differ
+
+
+def test_a_figure_failing_in_the_second_process_raises_here(tmp_path):
+    """A job that fails in the child is drawn again in this process: its own error, here."""
+    from fxst.reproduce.figures import draw_all
+    here = [_surface_job(tmp_path / "ok.png", 1.0)]
+    with pytest.raises(ValueError, match="no figure at bad.png"):
+        draw_all(here, [(_broken, (tmp_path / "bad.png",))], processes=2)
+    assert (tmp_path / "ok.png").is_file()

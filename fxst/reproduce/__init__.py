@@ -23,6 +23,7 @@ from fxst.reproduce import analysis, figures, plants_study, studies
 from fxst.reproduce.paper import FIGURES, PEAK_TORQUE_NM, TABLE3
 from fxst.reproduce.paper_runs import ACCURACY_STEPS, PaperRuns, paper_runs
 from fxst.reproduce.report import write_report
+from fxst.reproduce.runs import default_workers
 from fxst.reproduce.table3 import table3_rows, write_table3
 from fxst.robots.catalog import load_robot
 from fxst.robots.robot import Robot
@@ -87,7 +88,7 @@ def reproduce(out: str | Path, *, duration_s: float = 5.0, studies_on: bool = Tr
     runs = paper_runs(duration_s, workers, progress)
     summary.update(_runs_summary(runs))
     clock.done("paper runs")
-    summary.update(_paper_figures(runs, out))
+    summary.update(_paper_figures(runs, out, workers or default_workers()))
     clock.done("figures 2-13")
     summary["disagreements"] = _disagreements_summary(runs, robot)
     clock.done("disagreements")
@@ -140,24 +141,33 @@ def _runs_summary(runs: PaperRuns) -> dict[str, Any]:
                                for k, v in runs.by_initial_state.items()}}
 
 
-def _paper_figures(runs: PaperRuns, out: Path) -> dict[str, Any]:
-    """Write Figures 2–13 and Table 3 into ``out``; their numbers (``surface``, ``table3``)."""
+def _paper_figures(runs: PaperRuns, out: Path, processes: int) -> dict[str, Any]:
+    """Write Figures 2–13 and Table 3 into ``out`` (with ``processes ≥ 2``, Figures 8–13 in a
+    second process: :func:`fxst.reproduce.figures.draw_all`); their numbers (``surface``,
+    ``table3``)."""
     F = {n: out / f for n, (f, _) in FIGURES.items()}
     cap = {n: f"Fig. {n} — {c}" for n, (_, c) in FIGURES.items()}
-    surface = _surface_figure(F[2])
     paper, by_ic = runs.paper, runs.by_initial_state
+    surface: dict[str, Any] = {}
     fix = {"fixtc": paper["fixtc"]}
-    figures.fig_tracking(fix, F[3], cap[3])
-    figures.fig_error(fix, F[4], cap[4])
-    figures.fig_sliding(fix, F[5], cap[5])
-    figures.fig_control(fix, F[6], cap[6])
-    figures.fig_tracking(paper, F[7], cap[7])
-    figures.fig_error(paper, F[8], cap[8])
-    figures.fig_sliding({k: paper[k] for k in ("finitetc", "fixtc")}, F[9], cap[9])
-    figures.fig_control(paper, F[10], cap[10])
-    figures.fig_by_initial_state(by_ic, "e", F[11], cap[11])
-    figures.fig_by_initial_state(by_ic, "s", F[12], cap[12])
-    figures.fig_by_initial_state(by_ic, "u", F[13], cap[13])
+    # Figure 2 (its own simulation) and 3–7 here, 8–13 in a second process: ~ half the time each
+    here: list[figures.FigureJob] = [
+        (lambda: surface.update(_surface_figure(F[2])), ()),
+        (figures.fig_tracking, (fix, F[3], cap[3])),
+        (figures.fig_error, (fix, F[4], cap[4])),
+        (figures.fig_sliding, (fix, F[5], cap[5])),
+        (figures.fig_control, (fix, F[6], cap[6])),
+        (figures.fig_tracking, (paper, F[7], cap[7])),
+    ]
+    there: list[figures.FigureJob] = [
+        (figures.fig_error, (paper, F[8], cap[8])),
+        (figures.fig_sliding, ({k: paper[k] for k in ("finitetc", "fixtc")}, F[9], cap[9])),
+        (figures.fig_control, (paper, F[10], cap[10])),
+        (figures.fig_by_initial_state, (by_ic, "e", F[11], cap[11])),
+        (figures.fig_by_initial_state, (by_ic, "s", F[12], cap[12])),
+        (figures.fig_by_initial_state, (by_ic, "u", F[13], cap[13])),
+    ]
+    figures.draw_all(here, there, processes=processes)
     write_table3(paper, out)
     return {"surface": surface, "table3": table3_rows(paper)}
 

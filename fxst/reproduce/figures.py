@@ -8,9 +8,11 @@ differ by five orders of magnitude).
 
 from __future__ import annotations
 
+import multiprocessing
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -22,7 +24,13 @@ from fxst.reproduce.paper import CONTROLLERS  # noqa: E402
 from fxst.simulation import RunResult  # noqa: E402
 
 __all__ = ["FIG_SIZE_IN", "DPI", "fig_surface", "fig_tracking", "fig_error", "fig_sliding",
-           "fig_control", "fig_by_initial_state", "save"]
+           "fig_control", "fig_by_initial_state", "save", "FigureJob", "draw_all",
+           "CHILD_TIMEOUT_S"]
+
+#: a figure to draw: a function of this module and its arguments (it writes its own file)
+FigureJob = tuple[Callable[..., Any], tuple[Any, ...]]
+#: how long the second process may take to draw its figures before this one draws them, s
+CHILD_TIMEOUT_S = 600.0
 
 FIG_SIZE_IN = (10.0, 6.0)
 DPI = 100
@@ -42,6 +50,34 @@ def save(fig: plt.Figure, path: Path) -> Path:
         plt.close(fig)
         tmp.unlink(missing_ok=True)
     return path
+
+
+def draw_all(here: Sequence[FigureJob], there: Sequence[FigureJob], *, processes: int) -> None:
+    """Draw the jobs ``here`` in this process and ``there`` in one forked child at the same
+    time (all of them here when ``processes < 2`` or without ``fork``). A figure's file is the
+    same bytes either way. The child only draws (no simulation, so no OpenMP call after the
+    fork); if it fails or takes over :data:`CHILD_TIMEOUT_S`, this process draws ``there``
+    again, so a figure's error is raised here, with its traceback."""
+    if processes < 2 or not there or "fork" not in multiprocessing.get_all_start_methods():
+        _draw([*here, *there])
+        return
+    child = multiprocessing.get_context("fork").Process(target=_draw, args=(there,),
+                                                        daemon=True)
+    child.start()
+    try:
+        _draw(here)
+    finally:
+        child.join(CHILD_TIMEOUT_S)
+        if child.is_alive():
+            child.kill()
+            child.join()
+    if child.exitcode != 0:
+        _draw(there)
+
+
+def _draw(jobs: Sequence[FigureJob]) -> None:
+    for fn, args in jobs:
+        fn(*args)
 
 
 def _figure(nrows: int, ncols: int, title: str) -> tuple[plt.Figure, np.ndarray]:
