@@ -26,16 +26,16 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ROOT / "tests" / "data" / "bench_tiny_suite.toml"
 
-#: columns and keys that differ between two runs of the same command (wall time, host, paths)
-VOLATILE = ("wall", "elapsed", "seconds", "_s_wall", "time_s_per", "timestamp", "created", "host",
-            "provenance", "manifest", "python", "platform", "cpu", "commit", "version_fxst",
-            "started", "finished", "datetime", "path", "out", "pid", "duration_wall", "source")
+#: the keys and columns that differ between two runs of the same command: the machine, the
+#: commit, process ids, output paths; and every wall time (a name with ``wall`` in it)
+VOLATILE = frozenset({"commit", "cpu", "cpu_count", "manifest", "manifest_last_session", "pid",
+                      "platform", "python", "provenance", "host", "timestamp", "created",
+                      "source", "sources", "suite_source"})
 
 
 def volatile(key: str) -> bool:
     """Whether a column / key is one that changes between two runs of one command."""
-    k = key.lower()
-    return any(v in k for v in VOLATILE)
+    return key in VOLATILE or "wall" in key.lower()
 
 
 def commands(out: Path) -> list[tuple[str, list[str]]]:
