@@ -111,7 +111,7 @@ def test_figures_drawn_in_two_processes_are_the_same_bytes(tmp_path):
     names = [f"f{i}.png" for i in range(4)]
     draw_all([_surface_job(one / n, i + 1.0) for i, n in enumerate(names)], [], processes=1)
     jobs = [_surface_job(two / n, i + 1.0) for i, n in enumerate(names)]
-    draw_all(jobs[:2], jobs[2:], processes=2)
+    assert draw_all(jobs[:2], jobs[2:], processes=2) == [two / names[0], two / names[1]]
     for n in names:
         assert (two / n).read_bytes() == (one / n).read_bytes(), n
     assert len({(one / n).read_bytes() for n in names}) == 4  # the jobs did differ

@@ -148,11 +148,10 @@ def _paper_figures(runs: PaperRuns, out: Path, processes: int) -> dict[str, Any]
     F = {n: out / f for n, (f, _) in FIGURES.items()}
     cap = {n: f"Fig. {n} — {c}" for n, (_, c) in FIGURES.items()}
     paper, by_ic = runs.paper, runs.by_initial_state
-    surface: dict[str, Any] = {}
     fix = {"fixtc": paper["fixtc"]}
     # Figure 2 (its own simulation) and 3–7 here, 8–13 in a second process: ~ half the time each
     here: list[figures.FigureJob] = [
-        (lambda: surface.update(_surface_figure(F[2])), ()),
+        (_surface_figure, (F[2],)),
         (figures.fig_tracking, (fix, F[3], cap[3])),
         (figures.fig_error, (fix, F[4], cap[4])),
         (figures.fig_sliding, (fix, F[5], cap[5])),
@@ -167,7 +166,7 @@ def _paper_figures(runs: PaperRuns, out: Path, processes: int) -> dict[str, Any]
         (figures.fig_by_initial_state, (by_ic, "s", F[12], cap[12])),
         (figures.fig_by_initial_state, (by_ic, "u", F[13], cap[13])),
     ]
-    figures.draw_all(here, there, processes=processes)
+    surface = figures.draw_all(here, there, processes=processes)[0]
     write_table3(paper, out)
     return {"surface": surface, "table3": table3_rows(paper)}
 

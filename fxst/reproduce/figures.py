@@ -52,20 +52,23 @@ def save(fig: plt.Figure, path: Path) -> Path:
     return path
 
 
-def draw_all(here: Sequence[FigureJob], there: Sequence[FigureJob], *, processes: int) -> None:
+def draw_all(here: Sequence[FigureJob], there: Sequence[FigureJob], *,
+             processes: int) -> list[Any]:
     """Draw the jobs ``here`` in this process and ``there`` in one forked child at the same
-    time (all of them here when ``processes < 2`` or without ``fork``). A figure's file is the
-    same bytes either way. The child only draws (no simulation, so no OpenMP call after the
-    fork); if it fails or takes over :data:`CHILD_TIMEOUT_S`, this process draws ``there``
-    again, so a figure's error is raised here, with its traceback."""
+    time (all of them here when ``processes < 2`` or without ``fork``); returns what the jobs
+    ``here`` returned, in order. A figure's file is the same bytes either way. The child only
+    draws (no simulation, so no OpenMP call after the fork); if it fails or takes over
+    :data:`CHILD_TIMEOUT_S`, this process draws ``there`` again, so a figure's error is raised
+    here, with its traceback."""
     if processes < 2 or not there or "fork" not in multiprocessing.get_all_start_methods():
-        _draw([*here, *there])
-        return
+        results = _draw(here)
+        _draw(there)
+        return results
     child = multiprocessing.get_context("fork").Process(target=_draw, args=(there,),
                                                         daemon=True)
     child.start()
     try:
-        _draw(here)
+        results = _draw(here)
     finally:
         child.join(CHILD_TIMEOUT_S)
         if child.is_alive():
@@ -73,11 +76,11 @@ def draw_all(here: Sequence[FigureJob], there: Sequence[FigureJob], *, processes
             child.join()
     if child.exitcode != 0:
         _draw(there)
+    return results
 
 
-def _draw(jobs: Sequence[FigureJob]) -> None:
-    for fn, args in jobs:
-        fn(*args)
+def _draw(jobs: Sequence[FigureJob]) -> list[Any]:
+    return [fn(*args) for fn, args in jobs]
 
 
 def _figure(nrows: int, ncols: int, title: str) -> tuple[plt.Figure, np.ndarray]:
