@@ -546,3 +546,30 @@ def test_config_with_a_bad_reference_kind_is_one_line(tmp_path, capsys):
     assert main(["run", "--config", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "unknown reference kind 'bezier'" in err and len(err.strip().splitlines()) == 1
+
+
+def _brute_point_to_polyline(p: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """The distance of each point to every segment of ``line``, the least kept (the
+    definition, O(K·M))."""
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    len2 = np.einsum("ij,ij->i", ab, ab)
+    ap = p[:, None, :] - a[None]
+    s = np.where(len2 > 0, np.einsum("kij,ij->ki", ap, ab) / np.where(len2 > 0, len2, 1.0), 0.0)
+    closest = a[None] + np.clip(s, 0.0, 1.0)[:, :, None] * ab[None]
+    return np.linalg.norm(p[:, None, :] - closest, axis=2).min(axis=1)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_path_accuracy_prunes_no_nearer_segment(seed):
+    """The distance to a polyline (holds at both ends, a corner, uneven segments, points near
+    and far) is the least over all its segments, bit for bit."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(20, 300))
+    t = np.sort(rng.uniform(0.0, 1.0, n))
+    line = np.stack([np.minimum(t, 0.6), np.maximum(t - 0.6, 0.0), 0.1 * np.sin(7 * t)], 1)
+    line = np.concatenate([np.repeat(line[:1], 30, 0), line, np.repeat(line[-1:], 40, 0)])
+    p = line[rng.integers(0, len(line), 500)] + rng.normal(0.0, [1e-4, 1e-2, 0.3][seed % 3],
+                                                           (500, 3))
+    got = ee._point_to_polyline(p, line)
+    assert np.array_equal(got, _brute_point_to_polyline(p, line))

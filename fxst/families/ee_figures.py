@@ -106,22 +106,53 @@ def time_outside_band_s(t: np.ndarray, dist_m: np.ndarray, band_m: float, t_from
 
 def _point_to_polyline(p: np.ndarray, line: np.ndarray) -> np.ndarray:
     """Distance (m, ``(K,)``) of each point ``p`` ``(K, 3)`` from the polyline ``line``
-    ``(M, 3)`` (its segments; a single point if ``M == 1``)."""
+    ``(M, 3)`` (its segments; a single point if ``M == 1``): for each point, the least of its
+    distances to the segments (each computed as :func:`_segment_distances` does) that can be
+    nearest (:func:`_candidate_segments`), which is the least over all of them."""
     if len(line) == 1:
         return np.linalg.norm(p - line[0], axis=1)
     a, b = line[:-1], line[1:]
+    keep = np.ones(len(a), dtype=bool)  # a run of one repeated segment (a hold) counts once
+    keep[1:] = (a[1:] != a[:-1]).any(axis=1) | (b[1:] != b[:-1]).any(axis=1)
+    a, b = a[keep], b[keep]
+    point, seg = _candidate_segments(p, a, b)
+    d = _segment_distances(p[point], a[seg], b[seg])
+    best = np.full(len(p), np.inf)
+    np.minimum.at(best, point, d)
+    return best
+
+
+def _candidate_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """The (point, segment) pairs, as two index arrays, whose segment ``a→b`` may be the
+    nearest to the point: those with an end within ``r = d_v + L/2`` of it (``d_v`` its distance
+    to the nearest end of any segment, which bounds its distance to the polyline; every point
+    of a segment of length ``≤ L`` is within ``L/2`` of one of its ends), ``r`` widened by a
+    relative 1e-9 for rounding."""
+    from scipy.spatial import cKDTree
+
+    ends = np.concatenate([a, b])
+    tree = cKDTree(ends)
+    d_v, _ = tree.query(p)
+    half = 0.5 * float(np.sqrt(np.einsum("ij,ij->i", b - a, b - a).max()))
+    radius = (d_v + half) * (1.0 + 1e-9) + 1e-15
+    near = tree.query_ball_point(p, radius)
+    counts = np.fromiter((len(n) for n in near), dtype=np.intp, count=len(p))
+    point = np.repeat(np.arange(len(p)), counts)
+    seg = np.concatenate([np.asarray(n, dtype=np.intp) for n in near]) % len(a)
+    return point, seg
+
+
+def _segment_distances(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance (m, ``(n,)``) of each point ``p`` ``(n, 3)`` from its segment ``a→b``
+    (``(n, 3)`` each; a segment of length 0 is its point)."""
     ab = b - a
     len2 = np.einsum("ij,ij->i", ab, ab)
-    best = np.full(len(p), np.inf)
-    for start in range(0, len(p), 256):  # (256, M) blocks: bounded memory
-        pk = p[start:start + 256]
-        ap = pk[:, None, :] - a[None]
-        s = np.where(len2 > 0, np.einsum("kij,ij->ki", ap, ab) / np.where(len2 > 0, len2, 1.0),
-                     0.0)
-        s = np.clip(s, 0.0, 1.0)
-        closest = a[None] + s[:, :, None] * ab[None]
-        best[start:start + 256] = np.linalg.norm(pk[:, None, :] - closest, axis=2).min(axis=1)
-    return best
+    ap = p - a
+    s = np.where(len2 > 0, np.einsum("ij,ij->i", ap, ab) / np.where(len2 > 0, len2, 1.0), 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    closest = a + s[:, None] * ab
+    return np.linalg.norm(p - closest, axis=1)
 
 
 def path_accuracy_mm(p: np.ndarray, p_cmd: np.ndarray) -> float:
