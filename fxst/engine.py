@@ -21,7 +21,7 @@ import pinocchio as pin
 from fxst.clock import Clock
 from fxst.controllers.base import Controller
 from fxst.errors import ScenarioError
-from fxst.loop.driver import LoopOutcome, LoopParts, OnTick, run_loop
+from fxst.loop.driver import ControllerGroups, LoopOutcome, LoopParts, OnTick, run_loop
 from fxst.loop.recorder import Recorder, check_memory
 from fxst.measures.metrics import Metrics
 from fxst.measures.running_metrics import RunningMetrics
@@ -88,7 +88,9 @@ class EngineResult:
 def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
               controller: Controller | None = None, record_every: int | None = None,
               on_tick: OnTick | None = None, backend: Backend | None = None,
-              plants: Sequence[tuple[ResolvedRun, int]] | None = None) -> EngineResult:
+              plants: Sequence[tuple[ResolvedRun, int]] | None = None,
+              controllers: Sequence[tuple[ResolvedRun, Sequence[int]]] | None = None
+              ) -> EngineResult:
     """Simulate ``run`` from ``N`` initial states in lock-step.
 
     Args:
@@ -109,10 +111,16 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             columns only (:class:`fxst.plants.plant.PlantStack`,
             :class:`fxst.plants.actuator.ActuatorStack`): a column's numbers are those of its
             block's run alone.
+        controllers: the controller of each group of columns, as ``(run, columns)`` pairs
+            whose columns are every column once, each group increasing (None: ``run``'s
+            controller for every column). Each group's controller is built from its own run
+            (its ``controller`` and ``gains``; every other part of the loop is ``run``'s) and
+            called on its columns only (:class:`fxst.loop.driver.ControllerGroups`): a column's
+            numbers are those of its group's run alone.
 
     Raises:
-        ScenarioError: a bad backend, an initial state of another shape (e.g. ``(N, nv)``), or a
-            record that cannot fit in memory.
+        ScenarioError: a bad backend, an initial state of another shape (e.g. ``(N, nv)``), a
+            record that cannot fit in memory, or both ``controller`` and ``controllers``.
     """
     s, robot = run.scenario, run.robot
     x0, v0 = _initial_states(run, x0, v0)
@@ -136,12 +144,28 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     recorder = Recorder(robot.model.nq, robot.nv, n_runs, clock.n_ticks, record_every)
     metrics = RunningMetrics(robot.nv, n_runs, s.duration_s, s.convergence_tol_rad,
                              s.accuracy_window_fraction)
-    parts = LoopParts(nominal=nominal, controller=controller or run.make_controller(),
+    parts = LoopParts(nominal=nominal, controller=_batch_controller(run, controller, controllers),
                       plant=plant, actuator=actuator, sensor=sensor, reference=run.reference,
                       clock=clock, recorder=recorder, metrics=metrics)
     out = run_loop(parts, q0, v0, v_max=s.v_max_rad_s, on_tick=on_tick,
                    effort_limit_Nm=None if saturation is None else saturation.limit[:, 0])
     return _result(run, parts, out)
+
+
+def _batch_controller(run: ResolvedRun, controller: Controller | None,
+                      controllers: Sequence[tuple[ResolvedRun, Sequence[int]]] | None
+                      ) -> Controller | ControllerGroups:
+    """The batch's controller: ``controller``, ``run``'s, or one of each group's run on its
+    columns (ScenarioError when both ``controller`` and ``controllers`` are given)."""
+    if controllers is None:
+        return controller or run.make_controller()
+    if controller is not None:
+        raise ScenarioError("run_batch takes a controller instance or controller groups, "
+                            "not both")
+    if len(controllers) == 1:
+        return controllers[0][0].make_controller()
+    return ControllerGroups(tuple(r.make_controller() for r, _ in controllers),
+                            tuple(tuple(int(j) for j in cols) for _, cols in controllers))
 
 
 def _initial_states(run: ResolvedRun, x0: np.ndarray | None, v0: np.ndarray | None

@@ -50,29 +50,69 @@ def _plan(path: Path, controllers: list[str]):
     return st, plan_chunks(st, specs, tasks, robots, quick=False), robots
 
 
-def test_plan_batches_groups_plants_of_one_loop_and_nothing_else(wide_suite):
-    st, chunks, _ = _plan(wide_suite, ["fixtc"])
+def test_plan_batches_groups_plants_and_controllers_of_one_loop_and_nothing_else(wide_suite):
+    from fxst.sweep.batch import plant_key
+
+    st, chunks, _ = _plan(wide_suite, ["fixtc", "pid"])
     batches = plan_batches(chunks)
     assert sorted(i for b in batches for i in b) == [c.chunk_id for c in chunks]
     for b in batches:
-        assert len({chunks[i].controller for i in b}) == 1
         assert len({chunks[i].scenarios[0].sensors for i in b}) == 1
-    by_task = {(chunks[b[0]].controller, chunks[i].task.task_id): b for b in batches for i in b}
-    # per controller: inertial, nominal, both draws of random20, payload and the delayed,
-    # lagged actuator share one batch
-    for ctrl in ("fixtc", "ctc"):
-        shared = by_task[ctrl, "two_link/inertial"]
-        assert {chunks[i].task.task_id for i in shared} == {
-            "two_link/inertial", "two_link/nominal", "two_link/random20", "two_link/payload",
-            "two_link/actuator"}
-        assert sorted(chunks[i].plant_draw for i in shared
-                      if chunks[i].task.task_id == "two_link/random20") == [0, 1]
-        assert by_task[ctrl, "two_link/sensors"] != shared  # another sensor: another loop
+        plants = [plant_key(chunks[i].scenarios[0]) for i in b]
+        # the chunks of one plant next to each other (one block of the plant stack)
+        assert len([p for j, p in enumerate(plants) if j == 0 or p != plants[j - 1]]) == \
+            len(set(plants))
+    by_task = {(chunks[i].controller, chunks[i].task.task_id): b for b in batches for i in b}
+    # inertial, nominal, both draws of random20, payload and the delayed, lagged actuator share
+    # one batch, with every controller (fixtc, pid and the two references)
+    shared = by_task["fixtc", "two_link/inertial"]
+    assert {chunks[i].task.task_id for i in shared} == {
+        "two_link/inertial", "two_link/nominal", "two_link/random20", "two_link/payload",
+        "two_link/actuator"}
+    assert {chunks[i].controller for i in shared} == {"fixtc", "pid", "ctc",
+                                                      "fxst.bench.pd_gravity:PDGravity"}
+    assert sorted(chunks[i].plant_draw for i in shared
+                  if chunks[i].task.task_id == "two_link/random20"
+                  and chunks[i].controller == "pid") == [0, 1]
+    assert by_task["fixtc", "two_link/sensors"] != shared  # another sensor: another loop
+    assert by_task["pid", "two_link/sensors"] == by_task["fixtc", "two_link/sensors"]
     # the column cap: never more runs than asked, no chunk split
     for cap in (4, 6):
         for b in plan_batches(chunks, cap):
             assert sum(len(chunks[i].run_ids) for i in b) <= cap
     assert max(len(b) for b in plan_batches(chunks, 4)) == 2  # 2-run chunks, 2 at most
+
+
+PD_PLUGIN = """
+import numpy as np
+from fxst.controllers import ControllerBase, ControlOutput
+
+
+class GoodPD(ControllerBase):
+    name = "good_pd"
+
+    def reset(self, nominal, q, v, e, de):
+        return np.zeros((0, e.shape[1]))
+
+    def law(self, t, q, v, e, de, a_ref, x):
+        return ControlOutput(u=-100.0 * e - 20.0 * de)
+
+    def derivative(self, t, q, v, e, de, u, x, out):
+        return x
+"""
+
+
+def test_a_plugin_shares_a_batch_with_itself_only(wide_suite, tmp_path):
+    """A plug-in's chunks run in a child process of their own: never in a batch with another
+    controller's; fxst's own (the ``fxst.…:Class`` reference among them) share batches."""
+    (tmp_path / "good.py").write_text(PD_PLUGIN)
+    st, chunks, _ = _plan(wide_suite, ["fixtc", f"{tmp_path / 'good.py'}:GoodPD"])
+    spec = next(c.controller for c in chunks if c.controller.endswith(":GoodPD"))
+    for b in plan_batches(chunks):
+        owners = {chunks[i].controller == spec for i in b}
+        assert len(owners) == 1
+    assert any({"fixtc", "fxst.bench.pd_gravity:PDGravity"} <= {chunks[i].controller for i in b}
+               for b in plan_batches(chunks))
 
 
 def test_bench_rows_equal_each_chunk_alone(wide_suite, tmp_path):
@@ -136,7 +176,7 @@ def test_a_batch_refuses_runs_of_another_loop_and_a_bad_split():
 
     robot = load_robot("two_link")
     s = Scenario(robot="two_link", duration_s=0.01)
-    with pytest.raises(ScenarioError, match="differ only in x0, v0 and their plant"):
+    with pytest.raises(ScenarioError, match="differ only in x0, v0, their plant"):
         simulate_batch([s, s.replace(duration_s=0.02)], robot, threads=1)
     res = simulate_batch([s, s], robot, threads=1)
     with pytest.raises(ValueError, match=r"blocks of \[1, 2\] runs do not split a batch of 2"):

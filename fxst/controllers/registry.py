@@ -14,7 +14,8 @@ from fxst.controllers import plugins
 from fxst.controllers.protocol import Controller
 from fxst.errors import ControllerError
 
-__all__ = ["register", "get_controller", "controller_names", "make_controller"]
+__all__ = ["register", "get_controller", "controller_names", "make_controller",
+           "is_plugin"]
 
 _REGISTRY: dict[str, type] = {}
 
@@ -56,3 +57,16 @@ def make_controller(name: str, **gains: Any) -> Controller:
     """An instance of the controller ``name`` with ``gains`` overriding its defaults."""
     instance: Controller = get_controller(name)(**gains)
     return instance
+
+
+def is_plugin(spec: str) -> bool:
+    """True when the controller ``spec`` is code from outside fxst: a ``path/to/file.py:Class``,
+    a ``module:Class`` of another package than ``fxst``, or an installed entry point whose class
+    is not fxst's. Such a controller runs in a child process of its own
+    (:func:`fxst.sweep.execute.isolated`) and shares a batch with no other controller."""
+    if plugins.is_spec(spec):
+        where = spec.rpartition(":")[0].strip()
+        return where.endswith(".py") or where.split(".")[0] != "fxst"
+    if spec not in plugins.plugin_entry_points():
+        return False
+    return not getattr(get_controller(spec), "__module__", "").startswith("fxst.")

@@ -16,17 +16,19 @@ At each control tick ``k`` (time ``t_k = k T_c``, :class:`fxst.clock.Clock`):
 7. the failure tracker (:mod:`fxst.loop.failures`) freezes a column whose controller failed or whose
    state diverged (non-finite, or ``|v| > v_max``); the others go on.
 
-Everything is column-batched: ``N`` runs advance in lock-step (``N = 1`` for one run). When the
+Everything is column-batched: ``N`` runs advance in lock-step (``N = 1`` for one run). Several
+controllers may step one plant (:class:`ControllerGroups`): each is called on its own columns
+only, as in a batch of those columns alone, and the loop's other parts are shared. When a
 controller's ``reset``, ``law`` or ``derivative`` raises (or returns a bad shape), the columns
-that raise are found by calling it again on halves of the columns (bisection; the calls are
-column-wise, see :mod:`fxst.controllers.protocol`): only those fail, the others go on with the
-values computed for them, and the controller is called on them alone from then on. A ``reset``
-raising an :class:`fxst.errors.FxstError` on every state alone is a refusal (bad input:
-:class:`fxst.loop.failures.ControllerRefusal`), not failed runs. Only the
-controller's own calls are guarded: an exception of fxst's own parts (sensor, plant, actuator,
-recorder, metrics) propagates with its traceback. A failed column is frozen at the state of the
-tick it failed at and stamped with that tick's time (a divergence over period ``k`` freezes it
-at tick ``k``).
+that raise are found by calling it again on halves of the columns (bisection,
+:mod:`fxst.loop.calls`; the calls are column-wise, see :mod:`fxst.controllers.protocol`): only
+those fail, the others go on with the values computed for them, and the controller is called
+on them alone from then on. A ``reset`` raising an :class:`fxst.errors.FxstError` on every
+state alone is a refusal (bad input: :class:`fxst.loop.failures.ControllerRefusal`), not
+failed runs. Only the controller's own calls are guarded: an exception of fxst's own parts
+(sensor, plant, actuator, recorder, metrics) propagates with its traceback. A failed column is
+frozen at the state of the tick it failed at and stamped with that tick's time (a divergence
+over period ``k`` freezes it at tick ``k``).
 
 The recorded ``η = a_true(q, v, u) − aba_nominal(q, v, u)`` is the lumped uncertainty of (2),
 at the true state. The entry that builds these parts from a scenario is
@@ -35,18 +37,26 @@ at the true state. The entry that builds these parts from a scenario is
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from math import isfinite
-from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
 
 from fxst.clock import Clock
 from fxst.controllers.base import Controller, ControlOutput
-from fxst.errors import FxstError
-from fxst.loop.failures import CONTROLLER_ERROR, DIVERGED, ControllerRefusal, FailureTracker
+from fxst.loop.calls import (
+    ALL_COLUMNS,
+    Columns,
+    ControllerCalls,
+    Guarded,
+    Raising,
+    put_columns,
+    reset_controller,
+    tell_limits,
+)
+from fxst.loop.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
 from fxst.loop.recorder import Recorder
 from fxst.measures.running_metrics import RunningMetrics
 from fxst.plants.actuator import Actuator
@@ -55,28 +65,38 @@ from fxst.plants.sensors import Sensor
 from fxst.reference import JointReference
 from fxst.robots.dynamics import Dynamics
 
-__all__ = ["LoopParts", "LoopOutcome", "run_loop", "REFERENCE_BLOCK_TICKS", "ALL_COLUMNS",
-           "Columns", "OnTick"]
+__all__ = ["LoopParts", "LoopOutcome", "ControllerGroups", "run_loop", "REFERENCE_BLOCK_TICKS",
+           "ALL_COLUMNS", "Columns", "OnTick"]
 
 #: Control ticks of the reference sampled at once.
 REFERENCE_BLOCK_TICKS = 2048
-#: Every column of the batch, the one value that means it (``a[:, ALL_COLUMNS]`` is all of
-#: ``a``; the loop passes ``a`` itself).
-ALL_COLUMNS = slice(None)
-#: Columns of a batch: an int index array, or :data:`ALL_COLUMNS`.
-Columns = np.ndarray | slice
 #: ``on_tick(k, t, e, u)``: tick ``k`` at ``t`` (s), the true error ``e`` (rad) and the applied
 #: torque ``u`` (N·m), ``(nv, N)`` each.
 OnTick = Callable[[int, float, np.ndarray, np.ndarray], None]
-#: The columns a controller call raised on alone, each with its exception.
-Raising = tuple[tuple[int, BaseException], ...]
 _NO_COLUMN = np.zeros(1, dtype=bool)  # the mask of no column (a finite torque sum)
 
-R = TypeVar("R")
-#: A guarded controller call (:func:`_call_guarded`): ``(value, columns, raising)``, its result
-#: on ``columns`` (None: on no column) and the columns on which it raised alone. A plain tuple:
-#: two are built at every tick of the hot path.
-Guarded = tuple[R | None, Columns, Raising]
+
+@dataclass(frozen=True)
+class ControllerGroups:
+    """Several controllers stepping one plant: controller ``i`` on the columns ``columns[i]``.
+
+    Attributes:
+        controllers: the controllers, ``G`` of them.
+        columns: per controller, its columns of the batch (increasing ints); together they are
+            every column ``0 … N−1`` once.
+    """
+
+    controllers: tuple[Controller, ...]
+    columns: tuple[tuple[int, ...], ...]
+
+    def check(self, n_runs: int) -> None:
+        """ValueError unless the groups are every column of ``n_runs`` once, each increasing."""
+        flat = [j for cols in self.columns for j in cols]
+        if (len(self.controllers) != len(self.columns) or sorted(flat) != list(range(n_runs))
+                or any(list(c) != sorted(c) or not c for c in self.columns)):
+            raise ValueError(f"controller groups {[list(c) for c in self.columns]} of "
+                             f"{len(self.controllers)} controllers are not the columns "
+                             f"0..{n_runs - 1} once each, increasing, none empty")
 
 
 @dataclass(frozen=True)
@@ -86,7 +106,8 @@ class LoopParts:
 
     Attributes:
         nominal: the controller's model (what ``controller.reset`` is given).
-        controller: the controller (:mod:`fxst.controllers`).
+        controller: the controller (:mod:`fxst.controllers`), or several, each on its columns
+            (:class:`ControllerGroups`).
         plant: the true plant (:class:`fxst.plants.plant.Plant`).
         actuator: the command → the applied torque (:class:`fxst.plants.actuator.Actuator`).
         sensor: the true state → the measured one (None: the controller sees the true state).
@@ -97,7 +118,7 @@ class LoopParts:
     """
 
     nominal: Dynamics
-    controller: Controller
+    controller: Controller | ControllerGroups
     plant: Plant
     actuator: Actuator
     sensor: Sensor | None
@@ -123,7 +144,6 @@ class LoopOutcome:
     kinds: tuple[str, ...]
 
 
-
 def run_loop(parts: LoopParts, q0: np.ndarray, v0: np.ndarray, *, v_max: float,
              on_tick: OnTick | None = None, effort_limit_Nm: np.ndarray | None = None
              ) -> LoopOutcome:
@@ -137,15 +157,16 @@ def run_loop(parts: LoopParts, q0: np.ndarray, v0: np.ndarray, *, v_max: float,
         v_max: a column with ``max |v|`` above this (rad/s) is marked diverged.
         on_tick: called at every tick ``k`` (time ``t`` s) as ``on_tick(k, t, e, u)``, with the
             true error ``e`` (rad) and the applied torque ``u`` (N·m), ``(nv, N)`` each.
-        effort_limit_Nm: ``(nv,)`` the torque limits the controller is told (N·m, ``inf`` for
-            a joint without one; None: the run does not saturate). Set as the controller's
+        effort_limit_Nm: ``(nv,)`` the torque limits the controllers are told (N·m, ``inf``
+            for a joint without one; None: the run does not saturate). Set as each controller's
             ``effort_limit_Nm`` before ``reset``; its ``derivative`` gets its command clipped at
             them. The actuator applies its own saturation to the plant's torque.
 
     Raises:
-        ControllerRefusal: the controller's ``reset`` raised an FxstError on every initial state
-            alone (a setting it rejects: bad input, not failed runs). A ``reset`` that raises on
-            some states only fails those runs (``controller_error``, at ``t = 0``).
+        ControllerRefusal: a controller's ``reset`` raised an FxstError on every initial state
+            of its columns alone (a setting it rejects: bad input, not failed runs). A ``reset``
+            that raises on some states only fails those runs (``controller_error``, at
+            ``t = 0``).
     """
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _Loop(parts, v0.shape, v_max, effort_limit_Nm).run(q0, v0, on_tick)
@@ -174,6 +195,66 @@ class _ReferenceSamples:
         return self.q[i], self.v[i], self.a[i]
 
 
+class _Group:
+    """One controller of the batch on its columns (``cols``: :data:`ALL_COLUMNS` for the only
+    one, else an int array): its guarded calls, its state ``x`` ``(m, n)`` and the columns of
+    its own it is still called on (``running``)."""
+
+    def __init__(self, controller: Controller, cols: Columns, n: int, nv: int,
+                 limit: np.ndarray | None, told_is_applied: bool) -> None:
+        self.controller, self.cols, self.n = controller, cols, n
+        self.name = getattr(controller, "name", type(controller).__name__)
+        self.calls = ControllerCalls(controller, nv, n, limit, told_is_applied)
+        self.zeros = np.zeros((nv, n))  # the torque of a failed law; the signal a law lacks
+        self.zeros.setflags(write=False)
+        self.x = self.zeros
+        self.running: Columns = ALL_COLUMNS
+
+    def take(self, a: np.ndarray) -> np.ndarray:
+        """The group's columns of ``a`` ``(·, N)`` (a copy; ``a`` itself for the only group)."""
+        return a if self.cols is ALL_COLUMNS else a[:, self.cols]
+
+    def take_each(self, arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+        """The group's columns of each of ``arrays``."""
+        return arrays if self.cols is ALL_COLUMNS else tuple(a[:, self.cols] for a in arrays)
+
+    def column(self, j: int) -> int:
+        """The batch's column of the group's column ``j``."""
+        return j if self.cols is ALL_COLUMNS else int(self.cols[j])
+
+    def torque(self, law: Guarded[ControlOutput]) -> np.ndarray:
+        """The law's torque on the group's columns (N·m, ``(nv, n)``; zero where the law was
+        not computed)."""
+        out, cols, _ = law
+        return (self.zeros if out is None else out.u if cols is ALL_COLUMNS
+                else put_columns(self.zeros, cols, out.u))
+
+
+def _groups(parts: LoopParts, n_runs: int, nv: int, limit_Nm: np.ndarray | None,
+            clip: np.ndarray | None) -> tuple[tuple[_Group, ...], np.ndarray | None]:
+    """The controllers' groups, each told the limits ``limit_Nm`` ((nv,) N·m or None), and the
+    ``(nv, 1)`` limit their command is clipped at when told (None: none); ``clip`` the
+    actuator's own clip limit, if it is one saturation."""
+    c = parts.controller
+    pairs: Sequence[tuple[Controller, Columns]]
+    if isinstance(c, ControllerGroups):
+        c.check(n_runs)
+        pairs = [(ctrl, np.array(cols, dtype=np.intp))
+                 for ctrl, cols in zip(c.controllers, c.columns, strict=True)]
+        if len(pairs) == 1:
+            pairs = [(pairs[0][0], ALL_COLUMNS)]
+    else:
+        pairs = [(c, ALL_COLUMNS)]
+    limit = None
+    for ctrl, _ in pairs:
+        limit = tell_limits(ctrl, limit_Nm, nv)
+    # the applied torque is the command as told (clipped at the limit)
+    told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
+    groups = tuple(_Group(ctrl, cols, n_runs if cols is ALL_COLUMNS else len(cols), nv, limit,
+                          told_is_applied) for ctrl, cols in pairs)
+    return groups, limit
+
+
 class _Loop:
     """``N`` runs of :class:`LoopParts` (:func:`run_loop`): what is fixed over the runs, the
     driver (:meth:`run`) and the steps of a tick."""
@@ -181,19 +262,14 @@ class _Loop:
     def __init__(self, parts: LoopParts, shape: tuple[int, int], v_max: float,
                  effort_limit_Nm: np.ndarray | None) -> None:
         nv, n_runs = shape
-        self.parts, self.n_runs, self.v_max = parts, n_runs, v_max
+        self.parts, self.nv, self.n_runs, self.v_max = parts, nv, n_runs, v_max
         self.reference = _ReferenceSamples(parts.reference, parts.clock, parts.nominal)
         self.failures = FailureTracker(n_runs)
-        self.name = getattr(parts.controller, "name", type(parts.controller).__name__)
-        self.zeros = np.zeros((nv, n_runs))  # the torque of a failed law; the signal a law lacks
-        self.zeros.setflags(write=False)
         actuator = parts.actuator
         self.ideal, self.clip_cols = actuator.ideal, actuator.clip_columns
         actuator.reset(nv, n_runs, parts.clock.control_period)
-        limit = _tell_limits(parts.controller, effort_limit_Nm, nv)
-        clip = actuator.clip_limit  # the applied torque is the command as told (clipped at limit)
-        told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
-        self.calls = _ControllerCalls(parts.controller, nv, n_runs, limit, told_is_applied)
+        self.groups, _ = _groups(parts, n_runs, nv, effort_limit_Nm, actuator.clip_limit)
+        self.single = self.groups[0].cols is ALL_COLUMNS
         self.e0 = np.full((nv, n_runs), np.nan)
         # what the steps of every tick call, bound once
         self.ref_at, self.sensor = self.reference.at, parts.sensor
@@ -202,16 +278,12 @@ class _Loop:
 
     def run(self, q: np.ndarray, v: np.ndarray, on_tick: OnTick | None) -> LoopOutcome:
         """The driver: from ``(q, v)``, the steps of each tick in the module docstring's order."""
-        p, calls, failures = self.parts, self.calls, self.failures
+        p, groups, failures = self.parts, self.groups, self.failures
         plant, metrics, recorder = p.plant, p.metrics, p.recorder
-        m, n_ticks, period = p.clock.m, p.clock.n_ticks, p.clock.control_period
-        half_dt, v_max, apply = p.clock.dt / 2.0, self.v_max, self.apply
+        m, n_ticks, half_dt = p.clock.m, p.clock.n_ticks, p.clock.dt / 2.0
+        v_max, apply, law_of, step = self.v_max, self.apply, self.law, self.step
         ref_at, difference, sensor, plant_advance = (self.ref_at, self.difference, self.sensor,
                                                      self.plant_advance)
-        # the columns the controller is called on: all but those whose call raised (a frozen
-        # column's law is computed, on its frozen state, and not used)
-        running: Columns = ALL_COLUMNS
-        x = self.zeros
         for k in range(n_ticks + 1):
             h0 = 2 * k * m              # clock.tick_stage(k)
             t = h0 * half_dt            # clock.stage_time(h0)
@@ -219,29 +291,22 @@ class _Loop:
             e = difference(ref[0], q)   # the true error, and what the controller sees
             measured = (q, v, e, v - ref[1]) if sensor is None else self.measure(ref, q, v)
             if k == 0:
-                x, running = self.reset(t, q, v, e, measured)
+                self.reset(t, q, v, e, measured)
                 if not failures.alive.any():
                     return self.outcome()
-            law = calls.law_on(running, t, measured, ref[2], x)
-            out, _, raising = law
-            if raising:
-                running = self.fail_raising(raising, running, t, q, v)
-            u, bad = apply(k, t, q, v, law)
+            laws = [law_of(g, t, q, v, measured, ref[2]) for g in groups]
+            u, bad = apply(k, t, q, v, laws)
             a1 = plant.accel(h0, q, v, u)
             metrics.update(k, t, e, u)
             if on_tick is not None:
                 on_tick(k, t, e, u)
             if recorder.wants(k):
-                self.record(t, q, v, ref, e, u, law, a1)
+                self.record(t, q, v, ref, e, u, laws, a1)
             if k == n_ticks:
                 break
-            if out is not None:
-                x_dot, stepped, raising = calls.derivative_on(law, u, bad)
-                if raising:
-                    running = self.fail_raising(raising, running, t, q, v)
-                if x_dot is not None:  # explicit Euler on the columns it was computed on
-                    x = (x + period * x_dot if stepped is ALL_COLUMNS
-                         else _put(x, stepped, x[:, stepped] + period * x_dot))
+            for g, law in zip(groups, laws, strict=True):
+                if law[0] is not None:
+                    step(g, law, t, q, v, u, bad)
             q_prev, v_prev = q, v
             q, v = plant_advance(q, v, u, h0, m, a1)  # m RK4 steps under the held torque
             if not np.abs(v).max() < v_max:
@@ -264,39 +329,75 @@ class _Loop:
         return qm, vm, self.difference(qr, qm), vm - vr
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray, e: np.ndarray,
-              measured: tuple[np.ndarray, ...]) -> tuple[np.ndarray, Columns]:
-        """Tick 0: keep the initial true error ``e``; the controller's ``reset`` on the measured
-        states (:func:`_reset`): its state ``x`` ``(m, N)`` and the columns it is called on from
-        then on (a column whose reset raised fails, frozen at ``(q, v)``)."""
+              measured: tuple[np.ndarray, ...]) -> None:
+        """Tick 0: keep the initial true error ``e``; each controller's ``reset`` on its
+        measured states (:func:`fxst.loop.calls.reset_controller`): its state ``x`` ``(m, n)``
+        and the columns it is called on from then on (a column whose reset raised fails,
+        frozen at ``(q, v)``)."""
         self.e0 = e.copy()
-        x, raising = _reset(self.parts.controller, self.parts.nominal, measured, self.name)
-        if not raising:
-            return x, ALL_COLUMNS
-        return x, self.fail_raising(raising, ALL_COLUMNS, t, q, v, " in reset")
+        for g in self.groups:
+            g.x, raising = reset_controller(g.controller, self.parts.nominal,
+                                            g.take_each(measured), g.name)
+            if raising:
+                g.running = self.fail_raising(g, raising, t, q, v, " in reset")
 
-    def fail_raising(self, raising: Raising, running: Columns, t: float, q: np.ndarray,
+    def law(self, g: _Group, t: float, q: np.ndarray, v: np.ndarray,
+            measured: tuple[np.ndarray, ...], a_ref: np.ndarray) -> Guarded[ControlOutput]:
+        """The group's guarded ``law`` at ``t`` (s) on its running columns; the columns on
+        which it raised fail, frozen at ``(q, v)``."""
+        law = g.calls.law_on(g.running, t, g.take_each(measured), a_ref, g.x)
+        if law[2]:
+            g.running = self.fail_raising(g, law[2], t, q, v)
+        return law
+
+    def step(self, g: _Group, law: Guarded[ControlOutput], t: float, q: np.ndarray,
+             v: np.ndarray, u: np.ndarray, bad: np.ndarray | None) -> None:
+        """The group's state by explicit Euler over a period, ``ẋ`` from its guarded
+        ``derivative`` on the columns of its ``law`` (told the applied torque ``u`` and the
+        ``(1, N)`` mask ``bad`` of the columns whose command was not finite)."""
+        x_dot, stepped, raising = g.calls.derivative_on(
+            law, g.take(u), None if bad is None else g.take(bad))
+        if raising:
+            g.running = self.fail_raising(g, raising, t, q, v)
+        if x_dot is not None:
+            period = self.parts.clock.control_period
+            g.x = (g.x + period * x_dot if stepped is ALL_COLUMNS
+                   else put_columns(g.x, stepped, g.x[:, stepped] + period * x_dot))
+
+    def fail_raising(self, g: _Group, raising: Raising, t: float, q: np.ndarray,
                      v: np.ndarray, where: str = "") -> Columns:
-        """Fail each column of ``raising`` at ``t`` (s), frozen at ``(q, v)``; the columns of
-        ``running`` left."""
-        keep = np.zeros(self.n_runs, dtype=bool)
-        keep[running] = True
+        """Fail each column of ``raising`` (the group's) at ``t`` (s), frozen at ``(q, v)``;
+        the group's running columns left."""
+        keep = np.zeros(g.n, dtype=bool)
+        keep[g.running] = True
         for j, exc in raising:
             col = np.zeros(self.n_runs, dtype=bool)
-            col[j] = True
+            col[g.column(j)] = True
             keep[j] = False
-            self.failures.fail(col, f"controller {self.name!r} raised {type(exc).__name__}"
+            self.failures.fail(col, f"controller {g.name!r} raised {type(exc).__name__}"
                                f"{where}: {exc}", t, q, v, CONTROLLER_ERROR)
         return np.flatnonzero(keep)
 
+    def fail_each(self, mask: np.ndarray, what: str, t: float, q: np.ndarray, v: np.ndarray
+                  ) -> None:
+        """Fail the columns of the ``(N,)`` mask (``controller_error``), each with the message
+        ``"controller 'NAME' " + what`` of its group's controller, frozen at ``(q, v)``."""
+        for g in self.groups:
+            cols = mask if g.cols is ALL_COLUMNS else _on(mask, g.cols)
+            self.failures.fail(cols, f"controller {g.name!r} {what}", t, q, v, CONTROLLER_ERROR)
+
     def apply(self, k: int, t: float, q: np.ndarray, v: np.ndarray,
-              law: Guarded[ControlOutput]) -> tuple[np.ndarray, np.ndarray | None]:
-        """The torque applied at tick ``k`` (N·m, ``(nv, N)``: zero where the law was not
+              laws: list[Guarded[ControlOutput]]) -> tuple[np.ndarray, np.ndarray | None]:
+        """The torque applied at tick ``k`` (N·m, ``(nv, N)``: zero where a law was not
         computed) and the ``(1, N)`` mask of the columns whose command was not finite (None:
         none, or an ideal actuator); those fail, frozen at ``(q, v)``, their command zeroed
         (an actuator would hide it)."""
-        out, cols, _ = law
-        u_law = (self.zeros if out is None else out.u if cols is ALL_COLUMNS
-                 else _put(self.zeros, cols, out.u))
+        if self.single:
+            u_law = self.groups[0].torque(laws[0])
+        else:
+            u_law = np.empty((self.nv, self.n_runs))
+            for g, law in zip(self.groups, laws, strict=True):
+                u_law[:, g.cols] = g.torque(law)
         if self.ideal:
             return u_law, None
         # a finite sum: every torque is finite (the mask only when it is not)
@@ -304,37 +405,56 @@ class _Loop:
                else np.asarray(~np.isfinite(u_law).all(axis=0)))
         if not bad.any():
             return self.parts.actuator(k, u_law), None
-        self.failures.fail(bad, f"controller {self.name!r} returned a non-finite torque", t, q,
-                           v, CONTROLLER_ERROR)
+        self.fail_each(bad, "returned a non-finite torque", t, q, v)
         return self.parts.actuator(k, np.where(bad, 0.0, u_law)), bad[None]
 
     def record(self, t: float, q: np.ndarray, v: np.ndarray,
                ref: tuple[np.ndarray, np.ndarray, np.ndarray], e: np.ndarray, u: np.ndarray,
-               law: Guarded[ControlOutput], a1: np.ndarray) -> None:
-        """Keep the tick at ``t`` (s): the law's ``s`` and ``η̂`` (zero where it gives none or
+               laws: list[Guarded[ControlOutput]], a1: np.ndarray) -> None:
+        """Keep the tick at ``t`` (s): each law's ``s`` and ``η̂`` (zero where it gives none or
         was not computed) and ``η = a1 − a_nominal`` at the true state (``a1`` the plant's)."""
-        (out, cols, _), zeros = law, self.zeros
+        if self.single:
+            s_rec, eta_rec, a_nom = self.recorded(self.groups[0], q, v, u, laws[0],
+                                                  u is laws[0][0].u if laws[0][0] else False)
+        else:
+            s_rec, eta_rec, a_nom = (np.empty((self.nv, self.n_runs)) for _ in range(3))
+            for g, law in zip(self.groups, laws, strict=True):
+                s_rec[:, g.cols], eta_rec[:, g.cols], a_nom[:, g.cols] = self.recorded(
+                    g, g.take(q), g.take(v), g.take(u), law, self.ideal)
+        qr, vr, _ = ref
+        self.parts.recorder.record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
+
+    def recorded(self, g: _Group, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                 law: Guarded[ControlOutput], applied_is_command: bool
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The group's ``(s, η̂, a_nominal)`` on its columns of the true ``(q, v)`` and the
+        applied ``u``; ``applied_is_command``: ``u`` is the law's command as it is."""
+        (out, cols, _), zeros = law, g.zeros
         s_rec = eta_rec = zeros
         a_nom = None
         if out is not None and cols is ALL_COLUMNS:  # the hot path: no copy
             s_rec = zeros if out.s is None else out.s
             eta_rec = zeros if out.eta_hat is None else out.eta_hat
             if self.sensor is None:
-                a_nom = out.a_cmd if u is out.u else self.commanded_accel(q, v, u, out)
+                a_nom = (out.a_cmd if applied_is_command
+                         else self.commanded_accel(g, q, v, u, out))
         elif out is not None:
-            s_rec, eta_rec = _put(zeros, cols, out.s), _put(zeros, cols, out.eta_hat)
+            s_rec = put_columns(zeros, cols, out.s)
+            eta_rec = put_columns(zeros, cols, out.eta_hat)
         if a_nom is None:
             a_nom = self.nominal_aba(q, v, u)
-        qr, vr, _ = ref
-        self.parts.recorder.record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
+        return s_rec, eta_rec, a_nom
 
-    def commanded_accel(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, out: ControlOutput
-                        ) -> np.ndarray | None:
+    def commanded_accel(self, g: _Group, q: np.ndarray, v: np.ndarray, u: np.ndarray,
+                        out: ControlOutput) -> np.ndarray | None:
         """``aba_nominal(q, v, u)`` (rad/s²) from the law's ``a_cmd`` where it is that (``u =
         rnea_nominal(q, v, a_cmd)`` at the true state) and ``u`` is not the command itself:
         per column, as alone, where a saturation left the command as is; None: not known."""
-        if self.clip_cols is not None and out.a_cmd is not None:
-            return np.where((u == out.u).all(axis=0) & self.clip_cols, out.a_cmd,
+        clip = self.clip_cols
+        if clip is not None and out.a_cmd is not None:
+            if clip.ndim and g.cols is not ALL_COLUMNS:
+                clip = clip[g.cols]
+            return np.where((u == out.u).all(axis=0) & clip, out.a_cmd,
                             self.nominal_aba(q, v, u))
         return None
 
@@ -349,8 +469,7 @@ class _Loop:
             return
         bad_u = diverged & ~np.isfinite(u).all(axis=0)
         if bad_u.any():
-            failures.fail(bad_u, f"controller {self.name!r} returned a non-finite torque", t,
-                          q, v, CONTROLLER_ERROR)
+            self.fail_each(bad_u, "returned a non-finite torque", t, q, v)
         failures.fail(diverged, f"state diverged (|v| > {v_max:g} rad/s or not finite)", t, q,
                       v, DIVERGED)
 
@@ -360,201 +479,8 @@ class _Loop:
         return LoopOutcome(tuple(f.reasons), f.t_fail, self.e0, tuple(f.kinds))
 
 
-def _tell_limits(controller: Controller, effort_limit_Nm: np.ndarray | None, nv: int
-                 ) -> np.ndarray | None:
-    """Set the controller's ``effort_limit_Nm`` (``(nv,)`` N·m, read-only; None: no limit)
-    before its reset (a plug-in that takes no attribute is told nothing); the ``(nv, 1)``
-    limit its command is clipped at when told (None: none)."""
-    told = limit = None
-    if effort_limit_Nm is not None:
-        told = np.array(effort_limit_Nm, dtype=float).reshape(nv)
-        told.setflags(write=False)
-        limit = told.reshape(nv, 1)
-    try:
-        controller.effort_limit_Nm = told  # type: ignore[attr-defined]
-    except AttributeError:  # a plug-in object that takes no attribute (slots, frozen)
-        pass
-    return limit
-
-
-def _columns_that_raise(call: Callable[[np.ndarray], object], cols: np.ndarray,
-                        exc: BaseException) -> list[tuple[int, BaseException]]:
-    """The columns of ``cols`` on which ``call`` raises alone, each with its exception, found by
-    bisection (``call(cols)`` raised ``exc``): at most ``2 f log2 N`` calls for ``f`` raising
-    columns among ``N``."""
-    if len(cols) == 1:
-        return [(int(cols[0]), exc)]
-    found: list[tuple[int, BaseException]] = []
-    mid = len(cols) // 2
-    for half in (cols[:mid], cols[mid:]):
-        try:
-            call(half)
-        except (Exception, SystemExit) as sub:  # user code may raise anything
-            found += _columns_that_raise(call, half, sub)
-    return found
-
-
-def _call_guarded(call: Callable[[Columns], R], cols: Columns, n_runs: int) -> Guarded[R]:
-    """``call(cols)``, a controller call on the columns ``cols`` of ``n_runs``, guarded. On an
-    exception: the columns that raise alone (:func:`_columns_that_raise`) with their
-    exceptions, and the result of ``call`` on the others (none when the calls are not
-    column-wise and the others raise too)."""
-    try:
-        return call(cols), cols, ()
-    except (Exception, SystemExit) as exc:  # user code may raise anything
-        return _after_raise(call, cols, n_runs, exc)
-
-
-def _after_raise(call: Callable[[Columns], R], cols: Columns, n_runs: int,
-                 first: BaseException) -> Guarded[R]:
-    """What :func:`_call_guarded` gives once ``call(cols)`` has raised ``first``."""
-    cand = cols if isinstance(cols, np.ndarray) else np.arange(n_runs)
-    raising = _columns_that_raise(call, cand, first)
-    good = np.setdiff1d(cand, np.array([j for j, _ in raising], dtype=int))
-    if good.size:
-        try:
-            return call(good), good, tuple(raising)
-        except (Exception, SystemExit) as exc:  # not column-wise: every column fails
-            raising += [(int(j), exc) for j in good]
-    return None, good[:0], tuple(raising)
-
-
-def _reset(controller: Controller, nominal: Dynamics, measured: tuple[np.ndarray, ...],
-           name: str) -> tuple[np.ndarray, Raising]:
-    """The controller's ``reset`` on the ``N`` measured initial states ``(q, v, e, ė)``
-    (``(nq, N)``, ``(nv, N)``...): ``(x, raising)``, its state ``x`` ``(m, N)`` (zero in the
-    columns that raised) and the columns on which it raises alone, each with its exception,
-    found by bisection as for ``law`` (any exception, :class:`fxst.errors.FxstError` included:
-    one bad state fails its run only).
-
-    Raises:
-        ControllerRefusal: every column alone raised an FxstError (the controller refuses this
-            robot or setting: bad input, one line).
-    """
-    n_runs = measured[1].shape[1]
-
-    def call(cols: Columns) -> np.ndarray:
-        return np.asarray(controller.reset(nominal, *_take_each(measured, cols)))
-
-    x, done, raising = _call_guarded(call, ALL_COLUMNS, n_runs)
-    if not raising:
-        assert x is not None
-        return x, raising
-    if len(raising) == n_runs and all(isinstance(exc, FxstError) for _, exc in raising):
-        first = raising[0][1]
-        raise ControllerRefusal(f"controller {name!r} cannot run: {first}") from first
-    if x is None or not isinstance(done, np.ndarray) or not done.size:
-        return np.zeros((0, n_runs)), raising
-    return _put(np.zeros((x.shape[0], n_runs)), done, x), raising
-
-
-class _ControllerCalls:
-    """The controller's ``law`` and ``derivative`` at one tick, on any :data:`Columns`, their
-    outputs checked and every call guarded (:func:`_call_guarded`)."""
-
-    def __init__(self, controller: Controller, nv: int, n_runs: int, limit: np.ndarray | None,
-                 told_is_applied: bool) -> None:
-        self.controller, self.nv, self.n_runs, self.limit = controller, nv, n_runs, limit
-        self.told_is_applied = told_is_applied  # the applied torque is the command as told
-        self.measured: tuple[np.ndarray, ...] = ()
-        self.out: ControlOutput | None = None   # the law's output on the columns `called`
-        self.called: Columns = ALL_COLUMNS
-        self.u = np.zeros((nv, n_runs))        # the applied torque (N·m, (nv, N))
-        self.bad: np.ndarray | None = None      # (1, N): the columns whose torque was not finite
-
-    def law_on(self, cols: Columns, t: float, measured: tuple[np.ndarray, ...],
-               a_ref: np.ndarray, x: np.ndarray) -> Guarded[ControlOutput]:
-        """``law`` at ``t`` (s) on the columns ``cols`` of the tick's measured ``(q, v, e, ė)``
-        (``(nq, N)``, ``(nv, N)``...), ``a_ref`` (rad/s²) and the state ``x`` ``(m, N)``."""
-        self.t, self.measured, self.a_ref, self.x = t, measured, a_ref, x
-        try:  # _call_guarded, without its frame: the hot path
-            return self.law(cols), cols, ()
-        except (Exception, SystemExit) as exc:  # user code may raise anything
-            return _after_raise(self.law, cols, self.n_runs, exc)
-
-    def derivative_on(self, law: Guarded[ControlOutput], u: np.ndarray, bad: np.ndarray | None
-                      ) -> Guarded[np.ndarray]:
-        """``derivative`` on the columns of ``law`` (the tick's, :meth:`law_on`), told the
-        command: ``u`` the applied torque (N·m, ``(nv, N)``), ``bad`` the ``(1, N)`` mask of
-        the columns whose command was not finite (None: none)."""
-        self.out, self.called, _ = law
-        self.u, self.bad = u, bad
-        try:  # _call_guarded, without its frame: the hot path
-            return self.derivative(self.called), self.called, ()
-        except (Exception, SystemExit) as exc:  # user code may raise anything
-            return _after_raise(self.derivative, self.called, self.n_runs, exc)
-
-    def law(self, cols: Columns) -> ControlOutput:
-        """``law`` on the columns ``cols``; ValueError for a torque of another shape."""
-        if cols is ALL_COLUMNS:  # the hot path: the arrays themselves
-            q, v, e, de = self.measured
-            out = self.controller.law(self.t, q, v, e, de, self.a_ref, self.x)
-            _check_torque(out, self.nv, self.n_runs)
-            return out
-        assert isinstance(cols, np.ndarray)
-        q, v, e, de = (a[:, cols] for a in self.measured)
-        out = self.controller.law(self.t, q, v, e, de, self.a_ref, self.x[:, cols])
-        _check_torque(out, self.nv, len(cols))
-        return out
-
-    def derivative(self, cols: Columns) -> np.ndarray:
-        """``derivative`` on the columns ``cols`` (the law is called again on another set of
-        columns than the tick's); ValueError for an ``ẋ`` of another shape than ``x``."""
-        o = self.out if cols is self.called and self.out is not None else self.law(cols)
-        if cols is ALL_COLUMNS:  # the hot path: the arrays themselves
-            q, v, e, de = self.measured
-            x = self.x
-            told = (o.u if self.limit is None and self.bad is None
-                    else self.u if self.told_is_applied else _told(o.u, cols, self.bad, self.limit))
-        else:
-            q, v, e, de = (a[:, cols] for a in self.measured)
-            x = self.x[:, cols]
-            told = _told(o.u, cols, self.bad, self.limit)
-        x_dot = self.controller.derivative(self.t, q, v, e, de, told, x, o)
-        _check_x_dot(x_dot, x)
-        return x_dot
-
-
-def _check_torque(out: ControlOutput, nv: int, n: int) -> None:
-    """ValueError unless the law's torque is ``(nv, n)``."""
-    if getattr(out.u, "shape", None) != (nv, n):
-        raise ValueError(f"torque has shape {getattr(out.u, 'shape', None)}, expected "
-                         f"{(nv, n)}")
-
-
-def _check_x_dot(x_dot: np.ndarray, x: np.ndarray) -> None:
-    """ValueError unless ``ẋ`` has the shape of ``x``."""
-    if getattr(x_dot, "shape", None) != x.shape:
-        raise ValueError(f"derivative has shape {getattr(x_dot, 'shape', None)}, expected "
-                         f"{x.shape}")
-
-
-def _told(u: np.ndarray, cols: Columns, bad: np.ndarray | None, limit: np.ndarray | None
-          ) -> np.ndarray:
-    """The command ``u`` (N·m) of the columns ``cols`` as the controller may know it: zero in
-    the columns of the ``(1, N)`` mask ``bad`` (not finite), clipped at the ``(nv, 1)`` limits
-    it was told; ``u`` itself if neither changes it."""
-    if bad is not None:
-        u = np.where(_take(bad, cols), 0.0, u)
-    if limit is not None and (np.abs(u) > limit).any():
-        u = np.clip(u, -limit, limit)
-    return u
-
-
-def _take(a: np.ndarray, cols: Columns) -> np.ndarray:
-    """The columns ``cols`` of ``a`` (``a`` itself for :data:`ALL_COLUMNS`)."""
-    return a if cols is ALL_COLUMNS else a[:, cols]
-
-
-def _take_each(arrays: tuple[np.ndarray, ...], cols: Columns) -> tuple[np.ndarray, ...]:
-    """The columns ``cols`` of each of ``arrays`` (``arrays`` itself for :data:`ALL_COLUMNS`)."""
-    return arrays if cols is ALL_COLUMNS else tuple(a[:, cols] for a in arrays)
-
-
-def _put(full: np.ndarray, cols: Columns, part: np.ndarray | None) -> np.ndarray:
-    """``full`` (not changed) with its columns ``cols`` replaced by ``part`` (None: zeros)."""
-    if cols is ALL_COLUMNS:
-        return full if part is None else part
-    out = np.array(full)
-    out[:, cols] = 0.0 if part is None else part
+def _on(mask: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """The ``(N,)`` mask restricted to the columns ``cols``."""
+    out = np.zeros_like(mask)
+    out[cols] = mask[cols]
     return out

@@ -1,8 +1,9 @@
-"""The batched engine on scenarios: ``N`` runs that differ only in their initial state and
-their plant (:data:`PLANT_FIELDS`), in lock-step through one call of
-:func:`fxst.engine.run_batch` (plant and nominal dynamics through Pinocchio's ``ModelPool``
-batch calls; consecutive runs of one plant share it, each plant on its own columns:
-:class:`fxst.plants.plant.PlantStack`), with metrics accumulated online.
+"""The batched engine on scenarios: ``N`` runs that differ only in their initial state, their
+plant (:data:`PLANT_FIELDS`) and their controller (:data:`CONTROLLER_FIELDS`), in lock-step
+through one call of :func:`fxst.engine.run_batch` (plant and nominal dynamics through
+Pinocchio's ``ModelPool`` batch calls; consecutive runs of one plant share it, each plant on its
+own columns: :class:`fxst.plants.plant.PlantStack`; each controller is called on its own
+columns: :class:`fxst.loop.driver.ControllerGroups`), with metrics accumulated online.
 
 :func:`simulate_batch` is to a batch what :func:`fxst.simulate` is to one run: each column's
 metrics are those ``simulate`` gives for the same scenario, bit for bit (tested), whatever
@@ -19,14 +20,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fxst.controllers.registry import is_plugin
 from fxst.engine import Backend, run_batch
 from fxst.errors import ScenarioError
 from fxst.measures.metrics import Metrics
 from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 
-__all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key", "PLANT_FIELDS",
-           "ACTUATOR_FIELDS", "split_result"]
+__all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key",
+           "controller_key", "PLANT_FIELDS", "ACTUATOR_FIELDS", "CONTROLLER_FIELDS",
+           "split_result"]
 
 #: The scenario fields that only the plant reads: runs differing in them (and in ``x0``,
 #: ``v0``) still share one loop (one controller, actuator, sensor and clock). The friction
@@ -38,6 +41,11 @@ _FRICTION_FIELDS = ("friction", "friction_v_smooth_rad_s")
 #: share the loop too (each block of runs its own actuator,
 #: :class:`fxst.plants.actuator.ActuatorStack`).
 ACTUATOR_FIELDS = ("actuator_delay_ticks", "actuator_bandwidth_hz", "torque_noise")
+#: The fields of the controller: runs of fxst's own controllers differing in them share a loop
+#: too, each controller on its own columns. A plug-in
+#: (:func:`fxst.controllers.registry.is_plugin`) shares a loop only with runs of itself: it runs
+#: in a child process of its own.
+CONTROLLER_FIELDS = ("controller", "gains")
 
 
 @dataclass(frozen=True)
@@ -74,9 +82,11 @@ def batch_key(s: Scenario) -> str:
 
 def loop_key(s: Scenario) -> str:
     """What runs must share to be simulated in one batch: the scenario without its initial
-    state and its :data:`PLANT_FIELDS` (JSON)."""
+    state, its :data:`PLANT_FIELDS` and (but for a plug-in's,
+    :func:`fxst.controllers.registry.is_plugin`) its :data:`CONTROLLER_FIELDS` (JSON)."""
     d = s.to_dict()
-    for k in ("x0", "v0") + PLANT_FIELDS + (ACTUATOR_FIELDS if s.saturate else ()):
+    own = () if is_plugin(s.controller) else CONTROLLER_FIELDS
+    for k in ("x0", "v0") + PLANT_FIELDS + own + (ACTUATOR_FIELDS if s.saturate else ()):
         if not (s.nominal_friction and k in _FRICTION_FIELDS):
             d.pop(k, None)
     return json.dumps(d, sort_keys=True, default=str)
@@ -90,12 +100,21 @@ def plant_key(s: Scenario) -> str:
                       default=str)
 
 
+def controller_key(s: Scenario) -> str:
+    """The scenario's :data:`CONTROLLER_FIELDS` (JSON): runs of one batch with equal keys share a
+    controller."""
+    d = s.to_dict()
+    return json.dumps({k: d.get(k) for k in CONTROLLER_FIELDS}, sort_keys=True, default=str)
+
+
 def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | None = None,
                    record_every: int | None = None, backend: str = "auto",
                    progress: Callable[[float], None] | None = None) -> BatchResult:
-    """Simulate scenarios of ``robot`` that differ only in ``x0`` / ``v0`` and their plant
-    (:data:`PLANT_FIELDS`, :func:`loop_key`), as one batch: each run of consecutive runs with
-    one plant (:func:`plant_key`) computed as in a batch of those runs alone.
+    """Simulate scenarios of ``robot`` that differ only in ``x0`` / ``v0``, their plant
+    (:data:`PLANT_FIELDS`) and their controller (:data:`CONTROLLER_FIELDS`; :func:`loop_key`),
+    as one batch: each run of consecutive runs with one plant (:func:`plant_key`), and of the
+    runs with one controller (:func:`controller_key`), computed as in a batch of those runs
+    alone.
 
     Args:
         scenarios: scenarios of ``robot`` (resolved or not: the first is resolved once).
@@ -108,7 +127,7 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
 
     Raises:
         ScenarioError: no scenario, or scenarios that differ in more than their initial state
-            and plant.
+            plant and controller.
     """
     if not scenarios:
         raise ScenarioError("simulate_batch needs at least one scenario")
@@ -117,9 +136,11 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
                              for s in scenarios[1:]]
     key = loop_key(run.scenario)
     if any(loop_key(s) != key for s in full[1:]):
-        raise ScenarioError("a batch holds runs that differ only in x0, v0 and their plant "
-                            f"({', '.join(PLANT_FIELDS)}); split the others")
+        raise ScenarioError("a batch holds runs that differ only in x0, v0, their plant "
+                            f"({', '.join(PLANT_FIELDS)}) and their controller; split the "
+                            "others")
     plants = _plant_blocks(run, full, robot)
+    controllers = _controller_groups(run, full, robot)
     n_ticks = run.n_ticks
     step = max(1, n_ticks // 100)
     done = [0]
@@ -135,7 +156,8 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
     t0 = time.perf_counter()
     res = run_batch(run, x0=x0, v0=v0, record_every=record_every,
                     backend=Backend(backend, threads),
-                    on_tick=on_tick if progress is not None else None, plants=plants)
+                    on_tick=on_tick if progress is not None else None, plants=plants,
+                    controllers=controllers)
     wall = time.perf_counter() - t0
     if progress is not None and done[0] < n_ticks:
         progress((n_ticks - done[0]) / n_ticks)
@@ -157,6 +179,19 @@ def _plant_blocks(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
         else:
             blocks.append((run if j == 0 else resolve(full[j], robot), 1))
     return blocks
+
+
+def _controller_groups(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
+                       ) -> list[tuple[ResolvedRun, list[int]]] | None:
+    """The ``(run, columns)`` of each controller of the scenarios (in the order of their first
+    run), for :func:`fxst.engine.run_batch` (None: one controller, ``run``'s, for all)."""
+    groups: dict[str, list[int]] = {}
+    for j, s in enumerate(full):
+        groups.setdefault(controller_key(s), []).append(j)
+    if len(groups) == 1:
+        return None
+    return [(run if cols[0] == 0 else resolve(full[cols[0]], robot), cols)
+            for cols in groups.values()]
 
 
 def split_result(result: BatchResult, counts: Sequence[int]) -> list[BatchResult]:

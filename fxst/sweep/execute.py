@@ -69,8 +69,7 @@ from typing import Any
 
 import numpy as np
 
-from fxst.controllers.plugins import is_spec, plugin_entry_points
-from fxst.controllers.registry import get_controller
+from fxst.controllers.registry import is_plugin
 from fxst.errors import FxstError, MissingExtraError, SweepError
 from fxst.loop.failures import (
     CONTROLLER_ERROR,
@@ -84,7 +83,7 @@ from fxst.measures.metrics import Metrics
 from fxst.robots.dynamics import default_threads
 from fxst.robots.robot import Robot
 from fxst.scenario import Scenario
-from fxst.sweep.batch import BatchResult, simulate_batch
+from fxst.sweep.batch import BatchResult, controller_key, simulate_batch, split_result
 
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
@@ -131,9 +130,34 @@ def run_task(task: ChunkTask, progress: Callable[[float], None] | None = None
         return task.chunk_id, simulate_limited(task.scenarios, task.robot, task.run_timeout_s,
                                                task.threads, task.record_every, progress)
     except ControllerRefusal as exc:
+        groups = _controller_columns(task.scenarios)
+        if len(groups) > 1:  # one controller refused its runs: each computed as if alone
+            return task.chunk_id, _by_controller(task, groups, progress)
         if not task.refusal_fails:
             raise
         return task.chunk_id, _refused(task, exc)
+
+
+def _controller_columns(scenarios: Sequence[Scenario]) -> list[list[int]]:
+    """The runs of each controller (:func:`fxst.sweep.batch.controller_key`), in the order of
+    their first run."""
+    groups: dict[str, list[int]] = {}
+    for j, s in enumerate(scenarios):
+        groups.setdefault(controller_key(s), []).append(j)
+    return list(groups.values())
+
+
+def _by_controller(task: ChunkTask, groups: Sequence[Sequence[int]],
+                   progress: Callable[[float], None] | None) -> BatchResult:
+    """``task`` computed one controller's runs (``groups``: their indices) at a time, each as a
+    chunk of its own (a refusal failing or raising as there), in the runs' order."""
+    t0 = time.perf_counter()
+    runs: dict[int, BatchResult] = {}
+    for cols in groups:
+        sub = dataclasses.replace(task, scenarios=tuple(task.scenarios[j] for j in cols))
+        _, res = run_task(sub, progress)
+        runs.update(zip(cols, split_result(res, [1] * len(cols)), strict=True))
+    return _joined([runs[j] for j in range(len(task.scenarios))], time.perf_counter() - t0)
 
 
 def _refused(task: ChunkTask, exc: ControllerRefusal) -> BatchResult:
@@ -613,15 +637,13 @@ def _print_event(message: str) -> None:
 
 
 def isolated(spec: str) -> bool:
-    """True when the controller ``spec`` is a plug-in (``module:Class``, ``file.py:Class``, an
-    installed entry point): its chunks run in a child process even with one worker, so that
-    its death (``os._exit``, a segfault) cannot take fxst with it. fxst's own controllers (and
-    classes :func:`fxst.controllers.register`-ed in this process) run here."""
-    if is_spec(spec):
-        return True
-    if spec not in plugin_entry_points():
-        return False
-    return not getattr(get_controller(spec), "__module__", "").startswith("fxst.")
+    """True when the controller ``spec`` is a plug-in (:func:`fxst.controllers.registry.is_plugin`:
+    ``file.py:Class``, another package's ``module:Class``, an installed entry point of another
+    package): its chunks run in a child process even with one worker, so that its death
+    (``os._exit``, a segfault) cannot take fxst with it. fxst's own controllers (their names,
+    ``fxst.…:Class`` specs, and classes :func:`fxst.controllers.register`-ed in this process)
+    run here."""
+    return is_plugin(spec)
 
 
 def run_local(tasks: Sequence[ChunkTask], workers: int,

@@ -64,7 +64,7 @@ from fxst.robots.catalog import load_robot
 from fxst.robots.dynamics import Dynamics
 from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
-from fxst.sweep.batch import BatchResult, loop_key, split_result
+from fxst.sweep.batch import BatchResult, loop_key, plant_key, split_result
 from fxst.sweep.execute import (
     ChunkTask,
     check_dask_address,
@@ -180,11 +180,13 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
 def plan_batches(chunks: Sequence[BenchChunk], max_columns: int = MAX_BATCH_COLUMNS
                  ) -> list[tuple[int, ...]]:
     """The chunks simulated together, as tuples of chunk ids: chunks of one robot and one
-    track whose runs share a loop (:func:`fxst.sweep.batch.loop_key`: the same controller and
-    gains, clock, actuator, sensor; plants that differ only in
-    :data:`fxst.sweep.batch.PLANT_FIELDS`, such as a task's plant draws) go in one batch, in
-    chunk order, up to ``max_columns`` runs (a chunk is never split; a chunk with a
-    ``setup_error`` is in none). Each run's numbers are those of its chunk alone (tested)."""
+    track whose runs share a loop (:func:`fxst.sweep.batch.loop_key`: the same clock, sensor,
+    reference and actuator; plants that differ only in :data:`fxst.sweep.batch.PLANT_FIELDS`,
+    such as a task's plant draws; fxst's own controllers, each on its own columns) go in one
+    batch, up to ``max_columns`` runs (a chunk is never split; a chunk with a ``setup_error``
+    is in none). In a batch, chunks of one plant are next to each other (they share it: one
+    block of :class:`fxst.plants.plant.PlantStack`), else in chunk order. Each run's numbers
+    are those of its chunk alone (tested)."""
     open_batches: dict[tuple[str, str, str], list[int]] = {}
     columns: dict[tuple[str, str, str], int] = {}
     batches: list[list[int]] = []
@@ -200,7 +202,16 @@ def plan_batches(chunks: Sequence[BenchChunk], max_columns: int = MAX_BATCH_COLU
             batch = [c.chunk_id]
             batches.append(batch)
             open_batches[key], columns[key] = batch, n
-    return [tuple(b) for b in batches]
+    by_id = {c.chunk_id: c for c in chunks}
+    return [_plants_together(b, by_id) for b in batches]
+
+
+def _plants_together(batch: Sequence[int], by_id: dict[int, BenchChunk]) -> tuple[int, ...]:
+    """The chunk ids of ``batch``, those of one plant (:func:`fxst.sweep.batch.plant_key`)
+    next to each other in the order of the plants' first chunks, chunk order within one."""
+    first: dict[str, int] = {}
+    keys = {i: first.setdefault(plant_key(by_id[i].scenarios[0]), len(first)) for i in batch}
+    return tuple(sorted(batch, key=lambda i: (keys[i], i)))
 
 
 def _reset_refusal(runs: Sequence[ResolvedRun]) -> str:
