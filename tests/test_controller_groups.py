@@ -79,7 +79,7 @@ def _runs(base: Scenario, controllers: list[tuple[str, dict]]) -> list[Scenario]
     """The runs of each controller, interleaved: run j of controller i at column
     ``j * len(controllers) + i`` (no group is contiguous)."""
     out = []
-    for j, x0 in enumerate(X0):
+    for x0 in X0:
         for name, gains in controllers:
             out.append(base.replace(controller=name, gains=gains, x0=x0))
     return out
@@ -119,7 +119,7 @@ def test_each_controller_of_a_batch_equals_its_runs_alone(breaks, setting):
     assert len({loop_key(s) for s in runs}) == 1  # one loop: the controllers share it
     batch = simulate_batch(runs, robot, threads=1, record_every=3)
     kinds = set()
-    for i, (name, gains) in enumerate(controllers):
+    for i in range(len(controllers)):
         cols = list(range(i, len(runs), len(controllers)))
         alone = simulate_batch([runs[j] for j in cols], robot, threads=1, record_every=3,
                                backend="pool")
@@ -131,7 +131,8 @@ def test_each_controller_of_a_batch_equals_its_runs_alone(breaks, setting):
     # the controllers do differ: one state under each gives other torques (saturated at the
     # limits from these far states, they are all the limits)
     u = batch.trajectory["u"]
-    assert setting == "saturated" or all(not np.array_equal(u[..., i], u[..., j]) for i, j in ((0, 2), (0, 4), (2, 6)))
+    assert setting == "saturated" or all(not np.array_equal(u[..., i], u[..., j])
+                                         for i, j in ((0, 2), (0, 4), (2, 6)))
 
 
 def test_a_controller_refusing_in_a_batch_fails_alone(breaks):

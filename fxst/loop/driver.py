@@ -220,7 +220,7 @@ class _Group:
 
     def column(self, j: int) -> int:
         """The batch's column of the group's column ``j``."""
-        return j if self.cols is ALL_COLUMNS else int(self.cols[j])
+        return int(self.cols[j]) if isinstance(self.cols, np.ndarray) else j
 
     def torque(self, law: Guarded[ControlOutput]) -> np.ndarray:
         """The law's torque on the group's columns (N·m, ``(nv, n)``; zero where the law was
@@ -250,8 +250,8 @@ def _groups(parts: LoopParts, n_runs: int, nv: int, limit_Nm: np.ndarray | None,
         limit = tell_limits(ctrl, limit_Nm, nv)
     # the applied torque is the command as told (clipped at the limit)
     told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
-    groups = tuple(_Group(ctrl, cols, n_runs if cols is ALL_COLUMNS else len(cols), nv, limit,
-                          told_is_applied) for ctrl, cols in pairs)
+    groups = tuple(_Group(ctrl, cols, len(cols) if isinstance(cols, np.ndarray) else n_runs,
+                          nv, limit, told_is_applied) for ctrl, cols in pairs)
     return groups, limit
 
 
@@ -383,7 +383,7 @@ class _Loop:
         """Fail the columns of the ``(N,)`` mask (``controller_error``), each with the message
         ``"controller 'NAME' " + what`` of its group's controller, frozen at ``(q, v)``."""
         for g in self.groups:
-            cols = mask if g.cols is ALL_COLUMNS else _on(mask, g.cols)
+            cols = _on(mask, g.cols) if isinstance(g.cols, np.ndarray) else mask
             self.failures.fail(cols, f"controller {g.name!r} {what}", t, q, v, CONTROLLER_ERROR)
 
     def apply(self, k: int, t: float, q: np.ndarray, v: np.ndarray,
