@@ -64,6 +64,8 @@ def is_plugin(spec: str) -> bool:
     a ``module:Class`` of another package than ``fxst``, or an installed entry point whose class
     is not fxst's. Such a controller runs in a child process of its own
     (:func:`fxst.sweep.execute.isolated`) and shares a batch with no other controller."""
+    if getattr(_REGISTRY.get(spec), "__module__", "").startswith("fxst."):
+        return False  # fxst's own, registered: what get_controller gives (no entry point read)
     if plugins.is_spec(spec):
         where = spec.rpartition(":")[0].strip()
         return where.endswith(".py") or where.split(".")[0] != "fxst"

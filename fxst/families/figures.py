@@ -65,6 +65,29 @@ def event_band_m(t: np.ndarray, dev_m: np.ndarray, t_event: float) -> float:
     return max(BAND_MM * 1e-3, 2.0 * lag)
 
 
+#: the commanded poses last computed (:func:`_commanded_poses`), at most _POSES_KEPT of them
+_POSES: dict[tuple[int, str, bytes], tuple[pin.Model, np.ndarray, np.ndarray]] = {}
+_POSES_KEPT = 8
+
+
+def _commanded_poses(model: pin.Model, frame: str, q_ref: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`fxst.families.ee_figures.ee_poses` of ``q_ref`` ``(K, nq)``, kept for the next
+    runs of the same reference (every controller's and state's of a task: one forward
+    kinematics pass per task instead of one per run; read-only arrays)."""
+    q_ref = np.ascontiguousarray(q_ref, dtype=float)
+    key = (id(model), frame, q_ref.shape[0].to_bytes(8, "little") + q_ref.tobytes())
+    got = _POSES.get(key)  # the model is kept with its poses: its id is not reused meanwhile
+    if got is None:
+        if len(_POSES) >= _POSES_KEPT:
+            _POSES.pop(next(iter(_POSES)))
+        pos, rot = ee.ee_poses(model, frame, q_ref)
+        pos.setflags(write=False)
+        rot.setflags(write=False)
+        got = _POSES[key] = (model, pos, rot)
+    return got[1], got[2]
+
+
 def run_figures(family: str, scenario: Scenario, model: pin.Model, t: np.ndarray,
                 q: np.ndarray, q_ref: np.ndarray) -> dict[str, float]:
     """The figure columns of one run of ``family`` (module docstring): ``scenario`` the run's
@@ -76,7 +99,7 @@ def run_figures(family: str, scenario: Scenario, model: pin.Model, t: np.ndarray
         return out
     frame = end_effector_frame(model)
     p, rot = ee.ee_poses(model, frame, q)
-    pc, rc = ee.ee_poses(model, frame, q_ref)
+    pc, rc = _commanded_poses(model, frame, q_ref)
     dev = ee.deviation_m(p, pc)
     band = BAND_MM * 1e-3
     pos_err, rot_err = ee.final_pose_error(p, rot, pc, rc)
