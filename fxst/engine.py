@@ -22,7 +22,7 @@ from fxst.clock import Clock
 from fxst.controllers.base import Controller
 from fxst.errors import ScenarioError
 from fxst.loop.driver import ControllerGroups, LoopOutcome, LoopParts, OnTick, run_loop
-from fxst.loop.recorder import Recorder, check_memory
+from fxst.loop.recorder import RECORDED, Recorder, check_memory
 from fxst.measures.metrics import Metrics
 from fxst.measures.running_metrics import RunningMetrics
 from fxst.plants.actuator import (
@@ -89,8 +89,8 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
               controller: Controller | None = None, record_every: int | None = None,
               on_tick: OnTick | None = None, backend: Backend | None = None,
               plants: Sequence[tuple[ResolvedRun, int]] | None = None,
-              controllers: Sequence[tuple[ResolvedRun, Sequence[int]]] | None = None
-              ) -> EngineResult:
+              controllers: Sequence[tuple[ResolvedRun, Sequence[int]]] | None = None,
+              record_signals: tuple[str, ...] = RECORDED) -> EngineResult:
     """Simulate ``run`` from ``N`` initial states in lock-step.
 
     Args:
@@ -101,6 +101,8 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             scenario's.
         controller: a controller instance to use instead of the scenario's (tests, baselines).
         record_every: keep every k-th control tick of the trajectory (None: keep none).
+        record_signals: the signals kept (:data:`fxst.loop.recorder.RECORDED`, the default:
+            every one; those not kept are not computed).
         on_tick: called at every control tick as ``on_tick(k, t, e, u)`` (``(nv, N)`` each).
         backend: how the dynamics are computed (:class:`Backend`; None: ``Backend()``, the
             ``"auto"`` backend).
@@ -130,7 +132,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
         raise ScenarioError(f"backend {backend.name!r} is not one of {', '.join(BACKENDS)}")
     clock = Clock(s.dt_s, run.steps_per_period, run.n_ticks)
     check_memory(clock.n_ticks, record_every, robot.model.nq, robot.nv, n_runs,
-                 clock.control_period)
+                 clock.control_period, signals=record_signals)
     use_pool = backend.name == "pool" or (backend.name == "auto" and n_runs > 1)
     threads = backend.threads
     if use_pool and threads is None:
@@ -141,7 +143,8 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     actuator, saturation = _batch_actuator(run, plants, clock)
     sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
               else None)
-    recorder = Recorder(robot.model.nq, robot.nv, n_runs, clock.n_ticks, record_every)
+    recorder = Recorder(robot.model.nq, robot.nv, n_runs, clock.n_ticks, record_every,
+                        record_signals)
     metrics = RunningMetrics(robot.nv, n_runs, s.duration_s, s.convergence_tol_rad,
                              s.accuracy_window_fraction)
     parts = LoopParts(nominal=nominal, controller=_batch_controller(run, controller, controllers),

@@ -157,3 +157,33 @@ def test_controller_groups_must_cover_each_column_once():
         with pytest.raises(ValueError, match="are not the columns 0..2 once each"):
             ControllerGroups((PID(), PID()), cols).check(3)
     ControllerGroups((PID(), PID()), ((0, 2), (1,))).check(3)
+
+
+def test_a_recorder_of_some_signals_keeps_their_values_and_computes_no_other(monkeypatch):
+    """A batch recording ``q, v, q_ref`` only (the bench's rows) keeps those arrays as a full
+    record has them, keeps nothing else, sizes its memory by them, and never asks for the
+    nominal ``aba`` of ``η``; an unknown signal is a bug (ValueError)."""
+    from fxst.loop import recorder
+    from fxst.robots.dynamics import PoolDynamics
+
+    robot = load_robot("two_link")
+    runs = _runs(Scenario(robot="two_link", duration_s=0.02, dt_s=2e-4, saturate=True),
+                 [("pid", {}), ("ctc", {})])
+    full = simulate_batch(runs, robot, threads=1, record_every=2)
+    calls = []
+    aba = PoolDynamics.aba
+    monkeypatch.setattr(PoolDynamics, "aba", lambda self, *a: calls.append(1) or aba(self, *a))
+    some = simulate_batch(runs, robot, threads=1, record_every=2,
+                          record_signals=("v", "q", "q_ref"))
+    n_plant_calls = len(calls)
+    calls.clear()
+    simulate_batch(runs, robot, threads=1, record_every=2)
+    assert len(calls) > n_plant_calls  # the full record computes aba_nominal for η
+    assert tuple(some.trajectory) == ("q", "v", "q_ref")
+    for k, arr in some.trajectory.items():
+        assert np.array_equal(arr, full.trajectory[k]), k
+    assert some.metrics == full.metrics
+    args = (100, 2, 7, 7, 4)
+    assert recorder.record_bytes(*args, ("q", "v")) < recorder.record_bytes(*args)
+    with pytest.raises(ValueError, match=r"\['tau'\] are not among"):
+        recorder.Recorder(2, 2, 1, 10, 1, ("q", "tau"))

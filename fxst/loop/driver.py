@@ -412,7 +412,13 @@ class _Loop:
                ref: tuple[np.ndarray, np.ndarray, np.ndarray], e: np.ndarray, u: np.ndarray,
                laws: list[Guarded[ControlOutput]], a1: np.ndarray) -> None:
         """Keep the tick at ``t`` (s): each law's ``s`` and ``η̂`` (zero where it gives none or
-        was not computed) and ``η = a1 − a_nominal`` at the true state (``a1`` the plant's)."""
+        was not computed) and ``η = a1 − a_nominal`` at the true state (``a1`` the plant's),
+        those three only when the recorder keeps any of them."""
+        qr, vr, _ = ref
+        recorder = self.parts.recorder
+        if not recorder.keeps_law:
+            recorder.record(t, q, v, qr, vr, e, u, None, None, None)
+            return
         if self.single:
             s_rec, eta_rec, a_nom = self.recorded(self.groups[0], q, v, u, laws[0],
                                                   u is laws[0][0].u if laws[0][0] else False)
@@ -421,8 +427,7 @@ class _Loop:
             for g, law in zip(self.groups, laws, strict=True):
                 s_rec[:, g.cols], eta_rec[:, g.cols], a_nom[:, g.cols] = self.recorded(
                     g, g.take(q), g.take(v), g.take(u), law, self.ideal)
-        qr, vr, _ = ref
-        self.parts.recorder.record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
+        recorder.record(t, q, v, qr, vr, e, u, s_rec, eta_rec, a1 - a_nom)
 
     def recorded(self, g: _Group, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                  law: Guarded[ControlOutput], applied_is_command: bool

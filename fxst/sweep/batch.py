@@ -23,6 +23,7 @@ import numpy as np
 from fxst.controllers.registry import is_plugin
 from fxst.engine import Backend, run_batch
 from fxst.errors import ScenarioError
+from fxst.loop.recorder import RECORDED
 from fxst.measures.metrics import Metrics
 from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
@@ -109,7 +110,8 @@ def controller_key(s: Scenario) -> str:
 
 def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | None = None,
                    record_every: int | None = None, backend: str = "auto",
-                   progress: Callable[[float], None] | None = None) -> BatchResult:
+                   progress: Callable[[float], None] | None = None, *,
+                   record_signals: tuple[str, ...] = RECORDED) -> BatchResult:
     """Simulate scenarios of ``robot`` that differ only in ``x0`` / ``v0``, their plant
     (:data:`PLANT_FIELDS`) and their controller (:data:`CONTROLLER_FIELDS`; :func:`loop_key`),
     as one batch: each run of consecutive runs with one plant (:func:`plant_key`), and of the
@@ -124,6 +126,8 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
             for N > 1).
         progress: called now and then with the fraction of the batch done since the last
             call (summing to 1).
+        record_signals: the recorded signals kept (:data:`fxst.loop.recorder.RECORDED`, the
+            default: every one).
 
     Raises:
         ScenarioError: no scenario, or scenarios that differ in more than their initial state
@@ -157,7 +161,7 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
     res = run_batch(run, x0=x0, v0=v0, record_every=record_every,
                     backend=Backend(backend, threads),
                     on_tick=on_tick if progress is not None else None, plants=plants,
-                    controllers=controllers)
+                    controllers=controllers, record_signals=record_signals)
     wall = time.perf_counter() - t0
     if progress is not None and done[0] < n_ticks:
         progress((n_ticks - done[0]) / n_ticks)

@@ -78,6 +78,7 @@ from fxst.loop.failures import (
     TIMED_OUT,
     ControllerRefusal,
 )
+from fxst.loop.recorder import RECORDED
 from fxst.loop.timeout import RunTimeout, can_limit, time_limit
 from fxst.measures.metrics import Metrics
 from fxst.robots.dynamics import default_threads
@@ -109,7 +110,8 @@ class ChunkTask:
     controller refusing every run in ``reset`` gives
     (:class:`fxst.loop.failures.ControllerRefusal`): raised (``refusal_fails`` False: bad input,
     ``fxst sweep``), or every run failed with kind ``controller_error`` and its message (True:
-    ``fxst bench``'s "cannot run" rows)."""
+    ``fxst bench``'s "cannot run" rows); the recorded signals kept (``record_signals``: every
+    one of :data:`fxst.loop.recorder.RECORDED` by default)."""
 
     chunk_id: int
     robot: Robot
@@ -118,6 +120,7 @@ class ChunkTask:
     record_every: int | None = None
     run_timeout_s: float | None = None
     refusal_fails: bool = False
+    record_signals: tuple[str, ...] = RECORDED
 
 
 def run_task(task: ChunkTask, progress: Callable[[float], None] | None = None
@@ -126,9 +129,11 @@ def run_task(task: ChunkTask, progress: Callable[[float], None] | None = None
     try:
         if task.run_timeout_s is None:
             return task.chunk_id, simulate_batch(task.scenarios, task.robot, task.threads,
-                                                 task.record_every, progress=progress)
+                                                 task.record_every, progress=progress,
+                                                 record_signals=task.record_signals)
         return task.chunk_id, simulate_limited(task.scenarios, task.robot, task.run_timeout_s,
-                                               task.threads, task.record_every, progress)
+                                               task.threads, task.record_every, progress,
+                                               record_signals=task.record_signals)
     except ControllerRefusal as exc:
         groups = _controller_columns(task.scenarios)
         if len(groups) > 1:  # one controller refused its runs: each computed as if alone
@@ -169,18 +174,20 @@ def _refused(task: ChunkTask, exc: ControllerRefusal) -> BatchResult:
 
 
 def _alone(scenario: Scenario, robot: Robot, run_timeout_s: float,
-           record_every: int | None) -> BatchResult:
+           record_every: int | None, record_signals: tuple[str, ...] = RECORDED) -> BatchResult:
     """One run of a chunk that passed its limit, again alone within it; a refusal of its state
     in ``reset`` fails it (the chunk as a whole was not refused)."""
     try:
-        return simulate_limited([scenario], robot, run_timeout_s, 1, record_every)
+        return simulate_limited([scenario], robot, run_timeout_s, 1, record_every,
+                                record_signals=record_signals)
     except ControllerRefusal as exc:
         return _refused(ChunkTask(0, robot, (scenario,)), exc)
 
 
 def simulate_limited(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s: float,
                      threads: int | None = None, record_every: int | None = None,
-                     progress: Callable[[float], None] | None = None) -> BatchResult:
+                     progress: Callable[[float], None] | None = None, *,
+                     record_signals: tuple[str, ...] = RECORDED) -> BatchResult:
     """:func:`fxst.sweep.batch.simulate_batch` with a wall-time limit of ``run_timeout_s`` s
     per run (see the module docstring): the batch within the limit, or every run again alone
     within it, those that pass it again failed with kind ``timed_out``.
@@ -193,13 +200,15 @@ def simulate_limited(scenarios: Sequence[Scenario], robot: Robot, run_timeout_s:
     try:
         with time_limit(run_timeout_s):
             res: BatchResult | None = simulate_batch(scenarios, robot, threads, record_every,
-                                                     progress=progress)
+                                                     progress=progress,
+                                                     record_signals=record_signals)
     except RunTimeout as exc:  # it passed in fxst's code, not in the controller's
         res, reason = None, f"the run did not finish: {exc}"
     if res is not None and TIMED_OUT not in res.failure_kind:
         return res
     if len(scenarios) > 1:
-        parts = [_alone(s, robot, run_timeout_s, record_every) for s in scenarios]
+        parts = [_alone(s, robot, run_timeout_s, record_every, record_signals)
+                 for s in scenarios]
         return _joined(parts, time.perf_counter() - t0)
     if res is not None:
         return res

@@ -80,7 +80,7 @@ if TYPE_CHECKING:
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
            "chunk_rows", "run_bench", "BenchOptions", "MAX_JOINTS", "NOT_CONVERGED",
            "ROW_FAILURE_KINDS", "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s",
-           "record_every", "plan_batches", "MAX_BATCH_COLUMNS"]
+           "record_every", "plan_batches", "MAX_BATCH_COLUMNS", "ROW_SIGNALS"]
 
 #: a run that ended with ``max_i`` accuracy over the final window above the suite's band
 NOT_CONVERGED = "not_converged"
@@ -88,6 +88,9 @@ NOT_CONVERGED = "not_converged"
 ROW_FAILURE_KINDS = FAILURE_KINDS + (NOT_CONVERGED,)
 #: the sampling period of the velocity-limit check (s; every control tick when longer)
 VELOCITY_SAMPLE_S = 1e-3
+#: the recorded signals a row is computed from: ``v`` (the velocity-limit check), ``q`` and
+#: ``q_ref`` (the end-effector figures); the others are not computed
+ROW_SIGNALS = ("q", "v", "q_ref")
 #: the most runs :func:`plan_batches` puts in one batch (wider batches gain little: the per-tick
 #: Python work is already shared, and the plants' dynamics grow with the runs)
 MAX_BATCH_COLUMNS = 64
@@ -588,14 +591,14 @@ def _chunk_tasks(plan: _BenchPlan, chunks: Sequence[BenchChunk],
                  batches: dict[int, tuple[int, ...]], run_timeout_s: float | None
                  ) -> list[ChunkTask]:
     """One :class:`fxst.sweep.execute.ChunkTask` per batch (by the id of its first chunk):
-    the batch's scenarios in chunk order, ``v`` recorded for the velocity-limit check."""
+    the batch's scenarios in its order, :data:`ROW_SIGNALS` recorded."""
     out = []
     for first, ids in batches.items():
         c = chunks[first]
         out.append(ChunkTask(first, plan.robots[c.task.robot],
                              tuple(s for i in ids for s in chunks[i].scenarios), 1,
                              record_every(c.scenarios[0].control_period_s or plan.suite.dt_s),
-                             run_timeout_s, refusal_fails=True))
+                             run_timeout_s, refusal_fails=True, record_signals=ROW_SIGNALS))
     return out
 
 
