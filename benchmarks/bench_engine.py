@@ -14,11 +14,12 @@ Usage: ``python benchmarks/bench_engine.py [--duration 0.2] [--repeat 3] [--size
 [--memory-duration 5] [--no-memory]``.
 
 ``--chunks``: the bench's batches instead (the shipped suite's quick mode, ur5, clipped at its
-limits, dt 4e-4 s, one thread, ``--duration`` s of each run): µs per run-step of one bench
-chunk alone (the 4 runs of a task), of the wide batch the bench runs it in
-(:func:`fxst.bench.runs.runner.plan_batches`: the robot's tasks that differ only in the plant), and
-of 64 runs of one plant; the figure is the ratio to the 64-run rate (target: the bench's batch
-within 1.5×).
+limits, dt 4e-4 s, one thread, ``--duration`` s of each run), for the batch of a tracking task
+(``ur5/inertial``: the tasks that differ only in the plant) and of a family's
+(``ur5/line``), each holding every controller (:func:`fxst.bench.runs.runner.plan_batches`):
+µs per run-step of the batch's chunks each alone (4 runs: the bench before its batches), of the
+batch, and of the same runs at each controller's own 64-run rate (64 runs of its task's first
+chunk); the figures are the ratios to that (target: the bench's batch within 1.5×).
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ def time_batch(robot, s: Scenario, n: int, threads: int, repeat: int) -> float:
     return best
 
 
-def chunk_table(duration: float, repeat: int, controllers: list[str]) -> None:
+def chunk_table(duration: float, repeat: int, controllers: list[str],
+                tasks: tuple[str, ...] = ("ur5/inertial", "ur5/line")) -> None:
     """Print the bench-batch table of ``--chunks`` (see the module docstring)."""
     from fxst.bench import load_suite
     from fxst.bench.runs.runner import controller_specs, plan_batches, plan_chunks
@@ -64,36 +66,45 @@ def chunk_table(duration: float, repeat: int, controllers: list[str]) -> None:
 
     suite = load_suite()
     robot = load_robot("ur5")
-    tasks = [t for t in plan_tasks(suite, quick=True)[0] if t.robot == "ur5"]
+    ur5 = [t for t in plan_tasks(suite, quick=True)[0] if t.robot == "ur5"]
     specs = controller_specs(controllers, suite)
-    chunks = plan_chunks(suite, specs, tasks, {"ur5": robot}, quick=True)
+    chunks = plan_chunks(suite, specs, ur5, {"ur5": robot}, quick=True)
     batches = plan_batches(chunks)
-    rows = []
-    for ctrl in controllers:
-        short = [[s.replace(duration_s=duration) for s in c.scenarios] for c in chunks]
-        first = next(c for c in chunks if c.controller == ctrl
-                     and c.task.task_id == "ur5/inertial")
+    short = [[s.replace(duration_s=duration) for s in c.scenarios] for c in chunks]
+
+    def rate(runs) -> float:  # µs per run-step, best of `repeat`
+        best = min(_timed(lambda: simulate_batch(runs, robot, threads=1)) for _ in range(repeat))
+        return best / round(duration / runs[0].dt_s) / len(runs) * 1e6
+
+    rows, worst = [], 0.0
+    for task in tasks:
+        first = next(c for c in chunks if c.task.task_id == task)
         wide = next(b for b in batches if first.chunk_id in b)
-        one = short[first.chunk_id]
         batch = [s for i in wide for s in short[i]]
-        many = [one[j % len(one)].replace(x0=tuple(x + 1e-3 * (j // len(one))
-                                                  for x in one[j % len(one)].x0))
-                for j in range(64)]
-        steps = round(duration / one[0].dt_s)
-        rates = {}
-        for name, runs in (("chunk", one), ("batch", batch), ("64", many)):
-            best = min(_timed(lambda r=runs: simulate_batch(r, robot, threads=1))
-                       for _ in range(repeat))
-            rates[name] = best / steps / len(runs) * 1e6
-        rows.append([ctrl, len(one), rates["chunk"], rates["chunk"] / rates["64"], len(batch),
-                     len(wide), rates["batch"], rates["batch"] / rates["64"], rates["64"]])
+        per_ctrl: dict[str, list] = {}
+        for i in wide:
+            per_ctrl.setdefault(chunks[i].controller, []).extend(short[i])
+        # each controller's runs at its own N = 64 rate, and its task's chunk alone
+        at64 = chunk = 0.0
+        for ctrl, runs in per_ctrl.items():
+            one = short[next(c.chunk_id for c in chunks if c.controller == ctrl
+                             and c.task.task_id == task)]
+            many = [one[j % len(one)].replace(x0=tuple(x + 1e-3 * (j // len(one))
+                                                      for x in one[j % len(one)].x0))
+                    for j in range(64)]
+            at64 += len(runs) * rate(many)
+            chunk += len(runs) * rate(one)
+        at64, chunk = at64 / len(batch), chunk / len(batch)
+        got = rate(batch)
+        worst = max(worst, got / at64)
+        rows.append([task, len(batch), len(per_ctrl), len(wide), chunk, chunk / at64, got,
+                     got / at64, at64])
     load = os.getloadavg()
     print(f"ur5 quick bench batches, clipped, dt 4e-4 s, {duration:g} s per run, 1 thread, best "
           f"of {repeat}; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print(tabulate(rows, headers=["controller", "chunk runs", "µs/run-step", "× N=64",
-                                  "batch runs", "chunks", "µs/run-step", "× N=64",
-                                  "N=64 µs/run-step"], floatfmt=".2f"))
-    worst = max(r[7] for r in rows)
+    print(tabulate(rows, headers=["batch of", "runs", "controllers", "chunks",
+                                  "chunks alone µs/run-step", "× N=64", "batch µs/run-step",
+                                  "× N=64", "N=64 µs/run-step"], floatfmt=".2f"))
     print(f"the bench's batch within {worst:.2f}× of N = 64 (target <= 1.5): "
           f"{'met' if worst <= 1.5 else 'NOT met'}")
 
@@ -131,7 +142,8 @@ def main() -> None:
     ap.add_argument("--no-memory", action="store_true")
     ap.add_argument("--memory-child", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--chunks", action="store_true", help="the bench-batch table instead")
-    ap.add_argument("--controllers", default="ctc,fixtc", help="of --chunks, comma-separated")
+    ap.add_argument("--controllers", default="all", help="of --chunks, comma-separated (the "
+                    "suite's references are added)")
     args = ap.parse_args()
     if args.chunks:
         chunk_table(args.duration, args.repeat, args.controllers.split(","))

@@ -75,14 +75,22 @@ def breaks(monkeypatch):
 X0 = [(1.5, 0.2), (-1.0, 2.0), (0.3, -2.4), (1.2, 0.5), (-2.0, -2.5)]
 
 
-def _runs(base: Scenario, controllers: list[tuple[str, dict]]) -> list[Scenario]:
-    """The runs of each controller, interleaved: run j of controller i at column
-    ``j * len(controllers) + i`` (no group is contiguous)."""
-    out = []
-    for x0 in X0:
-        for name, gains in controllers:
-            out.append(base.replace(controller=name, gains=gains, x0=x0))
-    return out
+def _runs(base: Scenario, controllers: list[tuple[str, dict]], blocks: bool = False
+          ) -> list[Scenario]:
+    """The runs of each controller, interleaved (run j of controller i at column
+    ``j * len(controllers) + i``: no group is consecutive) or in ``blocks`` (controller i's
+    runs at ``i * len(X0) …``: each group consecutive)."""
+    if blocks:
+        return [base.replace(controller=name, gains=gains, x0=x0)
+                for name, gains in controllers for x0 in X0]
+    return [base.replace(controller=name, gains=gains, x0=x0)
+            for x0 in X0 for name, gains in controllers]
+
+
+def _cols(i: int, n_ctrl: int, blocks: bool) -> list[int]:
+    """The columns of controller ``i`` of ``n_ctrl`` in :func:`_runs`'s layout."""
+    return (list(range(i * len(X0), (i + 1) * len(X0))) if blocks
+            else list(range(i, len(X0) * n_ctrl, n_ctrl)))
 
 
 def _assert_same(part, alone) -> None:
@@ -105,8 +113,9 @@ def _columns(result, cols):
         trajectory={k: a[..., cols] for k, a in result.trajectory.items()})
 
 
+@pytest.mark.parametrize("blocks", [False, True], ids=["interleaved", "blocks"])
 @pytest.mark.parametrize("setting", ["ideal", "saturated", "sensors"])
-def test_each_controller_of_a_batch_equals_its_runs_alone(breaks, setting):
+def test_each_controller_of_a_batch_equals_its_runs_alone(breaks, setting, blocks):
     robot = load_robot("two_link")
     base = Scenario(robot="two_link", duration_s=0.03, dt_s=2e-4, v_max_rad_s=200.0,
                     saturate=setting == "saturated",
@@ -115,12 +124,12 @@ def test_each_controller_of_a_batch_equals_its_runs_alone(breaks, setting):
     controllers = [("fixtc", {}), ("breaks", {}), ("pid", {}),
                    ("breaks_nan", {}), ("fixtc", {"ks1": 300.0}),
                    ("breaks_huge", {}), ("ctc", {})]
-    runs = _runs(base, controllers)
+    runs = _runs(base, controllers, blocks)
     assert len({loop_key(s) for s in runs}) == 1  # one loop: the controllers share it
     batch = simulate_batch(runs, robot, threads=1, record_every=3)
     kinds = set()
     for i in range(len(controllers)):
-        cols = list(range(i, len(runs), len(controllers)))
+        cols = _cols(i, len(controllers), blocks)
         alone = simulate_batch([runs[j] for j in cols], robot, threads=1, record_every=3,
                                backend="pool")
         _assert_same(_columns(batch, cols), alone)
@@ -131,8 +140,9 @@ def test_each_controller_of_a_batch_equals_its_runs_alone(breaks, setting):
     # the controllers do differ: one state under each gives other torques (saturated at the
     # limits from these far states, they are all the limits)
     u = batch.trajectory["u"]
-    assert setting == "saturated" or all(not np.array_equal(u[..., i], u[..., j])
-                                         for i, j in ((0, 2), (0, 4), (2, 6)))
+    first = [_cols(i, len(controllers), blocks)[0] for i in (0, 2, 4, 6)]
+    assert setting == "saturated" or all(not np.array_equal(u[..., first[i]], u[..., first[j]])
+                                         for i, j in ((0, 1), (0, 2), (1, 3)))
 
 
 def test_a_controller_refusing_in_a_batch_fails_alone(breaks):

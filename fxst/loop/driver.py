@@ -197,12 +197,14 @@ class _ReferenceSamples:
 
 class _Group:
     """One controller of the batch on its columns (``cols``: :data:`ALL_COLUMNS` for the only
-    one, else an int array): its guarded calls, its state ``x`` ``(m, n)`` and the columns of
-    its own it is still called on (``running``)."""
+    one, a ``slice`` for consecutive columns, else their int array ``index``): its guarded
+    calls, its state ``x`` ``(m, n)`` and the columns of its own it is still called on
+    (``running``)."""
 
-    def __init__(self, controller: Controller, cols: Columns, n: int, nv: int,
-                 limit: np.ndarray | None, told_is_applied: bool) -> None:
-        self.controller, self.cols, self.n = controller, cols, n
+    def __init__(self, controller: Controller, cols: slice | np.ndarray,
+                 index: np.ndarray | None, n: int, nv: int, limit: np.ndarray | None,
+                 told_is_applied: bool) -> None:
+        self.controller, self.cols, self.index, self.n = controller, cols, index, n
         self.name = getattr(controller, "name", type(controller).__name__)
         self.calls = ControllerCalls(controller, nv, n, limit, told_is_applied)
         self.zeros = np.zeros((nv, n))  # the torque of a failed law; the signal a law lacks
@@ -211,7 +213,8 @@ class _Group:
         self.running: Columns = ALL_COLUMNS
 
     def take(self, a: np.ndarray) -> np.ndarray:
-        """The group's columns of ``a`` ``(·, N)`` (a copy; ``a`` itself for the only group)."""
+        """The group's columns of ``a`` ``(·, N)`` (a view of consecutive columns, else a copy;
+        ``a`` itself for the only group)."""
         return a if self.cols is ALL_COLUMNS else a[:, self.cols]
 
     def take_each(self, arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
@@ -220,7 +223,7 @@ class _Group:
 
     def column(self, j: int) -> int:
         """The batch's column of the group's column ``j``."""
-        return int(self.cols[j]) if isinstance(self.cols, np.ndarray) else j
+        return j if self.index is None else int(self.index[j])
 
     def torque(self, law: Guarded[ControlOutput]) -> np.ndarray:
         """The law's torque on the group's columns (N·m, ``(nv, n)``; zero where the law was
@@ -236,23 +239,35 @@ def _groups(parts: LoopParts, n_runs: int, nv: int, limit_Nm: np.ndarray | None,
     ``(nv, 1)`` limit their command is clipped at when told (None: none); ``clip`` the
     actuator's own clip limit, if it is one saturation."""
     c = parts.controller
-    pairs: Sequence[tuple[Controller, Columns]]
-    if isinstance(c, ControllerGroups):
+    pairs: Sequence[tuple[Controller, np.ndarray | None]]
+    if isinstance(c, ControllerGroups) and len(c.controllers) > 1:
         c.check(n_runs)
         pairs = [(ctrl, np.array(cols, dtype=np.intp))
                  for ctrl, cols in zip(c.controllers, c.columns, strict=True)]
-        if len(pairs) == 1:
-            pairs = [(pairs[0][0], ALL_COLUMNS)]
+    elif isinstance(c, ControllerGroups):
+        c.check(n_runs)
+        pairs = [(c.controllers[0], None)]
     else:
-        pairs = [(c, ALL_COLUMNS)]
+        pairs = [(c, None)]
     limit = None
     for ctrl, _ in pairs:
         limit = tell_limits(ctrl, limit_Nm, nv)
     # the applied torque is the command as told (clipped at the limit)
     told_is_applied = limit is not None and clip is not None and np.array_equal(clip, limit)
-    groups = tuple(_Group(ctrl, cols, len(cols) if isinstance(cols, np.ndarray) else n_runs,
-                          nv, limit, told_is_applied) for ctrl, cols in pairs)
+    groups = tuple(_Group(ctrl, _selector(index), index,
+                          n_runs if index is None else len(index), nv, limit, told_is_applied)
+                   for ctrl, index in pairs)
     return groups, limit
+
+
+def _selector(index: np.ndarray | None) -> slice | np.ndarray:
+    """How a group takes its columns ``index`` of an array: :data:`ALL_COLUMNS` (None: every
+    column), a slice when they are consecutive (a view), else the index (a copy)."""
+    if index is None:
+        return ALL_COLUMNS
+    if index[-1] - index[0] + 1 == len(index):
+        return slice(int(index[0]), int(index[-1]) + 1)
+    return index
 
 
 class _Loop:
@@ -275,6 +290,7 @@ class _Loop:
         self.ref_at, self.sensor = self.reference.at, parts.sensor
         self.difference, self.nominal_aba = parts.nominal.difference, parts.nominal.aba
         self.plant_advance = parts.plant.advance
+        self.period = parts.clock.control_period
 
     def run(self, q: np.ndarray, v: np.ndarray, on_tick: OnTick | None) -> LoopOutcome:
         """The driver: from ``(q, v)``, the steps of each tick in the module docstring's order."""
@@ -360,7 +376,7 @@ class _Loop:
         if raising:
             g.running = self.fail_raising(g, raising, t, q, v)
         if x_dot is not None:
-            period = self.parts.clock.control_period
+            period = self.period
             g.x = (g.x + period * x_dot if stepped is ALL_COLUMNS
                    else put_columns(g.x, stepped, g.x[:, stepped] + period * x_dot))
 
@@ -383,7 +399,7 @@ class _Loop:
         """Fail the columns of the ``(N,)`` mask (``controller_error``), each with the message
         ``"controller 'NAME' " + what`` of its group's controller, frozen at ``(q, v)``."""
         for g in self.groups:
-            cols = _on(mask, g.cols) if isinstance(g.cols, np.ndarray) else mask
+            cols = mask if g.index is None else _on(mask, g.cols)
             self.failures.fail(cols, f"controller {g.name!r} {what}", t, q, v, CONTROLLER_ERROR)
 
     def apply(self, k: int, t: float, q: np.ndarray, v: np.ndarray,
@@ -484,7 +500,7 @@ class _Loop:
         return LoopOutcome(tuple(f.reasons), f.t_fail, self.e0, tuple(f.kinds))
 
 
-def _on(mask: np.ndarray, cols: np.ndarray) -> np.ndarray:
+def _on(mask: np.ndarray, cols: slice | np.ndarray) -> np.ndarray:
     """The ``(N,)`` mask restricted to the columns ``cols``."""
     out = np.zeros_like(mask)
     out[cols] = mask[cols]

@@ -320,7 +320,8 @@ class PlantStack:
     robot that differ only in perturbation, disturbance or payload).
 
     Every plant computes its own columns exactly as it would alone, in a batch of its own
-    columns only: it is given contiguous copies of them (the same memory layout as alone).
+    columns only: it is given views of them (elementwise arithmetic and Pinocchio's calls give
+    each column the same bits in any layout: tested).
     When every plant is a :class:`PinocchioPlant`, :meth:`advance` runs one RK4 over all the
     columns (elementwise, so each column's bits are those of its plant's own RK4) whose stage
     accelerations are the plants' :attr:`PinocchioPlant.stage_accel` on their blocks; otherwise
@@ -346,13 +347,11 @@ class PlantStack:
             self.clock = first.clock
             pairs = list(zip((p.stage_accel for p in pin_plants), self.blocks, strict=True))
             nv, n = self.nv, self.n_runs
-            contiguous = np.ascontiguousarray
 
             def accel(h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
                 out = np.empty((nv, n))
                 for stage_accel, b in pairs:
-                    out[:, b] = stage_accel(h, contiguous(q[:, b]), contiguous(v[:, b]),
-                                            contiguous(tau[:, b]))
+                    out[:, b] = stage_accel(h, q[:, b], v[:, b], tau[:, b])
                 return out
 
             self.stage_accel: Accel = accel
