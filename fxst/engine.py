@@ -86,7 +86,8 @@ class EngineResult:
 
 
 def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray | None = None,
-              controller: Controller | None = None, record_every: int | None = None,
+              controller: Controller | ControllerGroups | None = None,
+              record_every: int | None = None,
               on_tick: OnTick | None = None, backend: Backend | None = None,
               plants: Sequence[tuple[ResolvedRun, int]] | None = None,
               controllers: Sequence[tuple[ResolvedRun, Sequence[int]]] | None = None,
@@ -99,7 +100,9 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             scenario's. A square ``(nv, nv)`` array is ``(nv, N)``: one column per run.
         v0: initial velocities (rad/s), ``(nv, N)``, ``(nv, 1)`` or ``(nv,)``; default the
             scenario's.
-        controller: a controller instance to use instead of the scenario's (tests, baselines).
+        controller: a controller instance to use instead of the scenario's (tests, baselines,
+            gains per column), or several, each on its columns
+            (:class:`fxst.loop.driver.ControllerGroups`: a tuning's studies in one batch).
         record_every: keep every k-th control tick of the trajectory (None: keep none).
         record_signals: the signals kept (:data:`fxst.loop.recorder.RECORDED`, the default:
             every one; those not kept are not computed).
@@ -155,7 +158,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     return _result(run, parts, out)
 
 
-def _batch_controller(run: ResolvedRun, controller: Controller | None,
+def _batch_controller(run: ResolvedRun, controller: Controller | ControllerGroups | None,
                       controllers: Sequence[tuple[ResolvedRun, Sequence[int]]] | None
                       ) -> Controller | ControllerGroups:
     """The batch's controller: ``controller``, ``run``'s, or one of each group's run on its

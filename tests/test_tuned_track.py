@@ -285,10 +285,10 @@ def test_tuned_rows_carry_the_stored_gains_and_replay_bit_for_bit(tuned_dir):
 
 
 def test_stored_gains_are_reused(tuned_dir, suite_file, tmp_path, monkeypatch):
-    def no_study(job):
-        raise AssertionError(f"tuned {job.label} again")
+    def no_study(jobs):
+        raise AssertionError(f"tuned {', '.join(j.label for j in jobs)} again")
 
-    monkeypatch.setattr(tuned_mod, "tune_pair", no_study)
+    monkeypatch.setattr(tuned_mod, "tune_together", no_study)
     out = tmp_path / "again"
     run_bench(suite_file, out, _options(tuned=4, gains_dir=tuned_dir / "gains"))
     a = read_bench_runs(tuned_dir)
@@ -296,7 +296,7 @@ def test_stored_gains_are_reused(tuned_dir, suite_file, tmp_path, monkeypatch):
     cols = ["run_id", "track", "iae_norm_rad_s", "cost", "scenario"]
     assert a[cols].equals(b[cols])
     # another budget is another study
-    with pytest.raises(AssertionError, match="tuned pid again"):
+    with pytest.raises(AssertionError, match="tuned .*pid.* again"):
         run_bench(suite_file, tmp_path / "other",
                   _options(tuned=5, gains_dir=tuned_dir / "gains"))
 
@@ -539,3 +539,51 @@ def test_plan_tuning_reads_its_budget_and_ranges_from_the_bench_options(suite_fi
     assert {k["mode"] for k in plan.keys} == {"full"} and plan.identity["budget"] == 3
     with pytest.raises(ValueError, match="options.tuned"):
         tuned_mod.plan_tuning(st, chunks, robots, labels, BenchOptions())
+
+
+def test_studies_in_lockstep_find_what_each_finds_alone(tmp_path, monkeypatch):
+    """Several controllers' studies of one robot run together (their trials in shared batches,
+    each controller on its own columns) give every study the gains, value, best trial and
+    pruned count it gives alone; the shared batches do happen (fewer engine calls)."""
+    suite_file = tmp_path / "wide.toml"
+    suite_file.write_text(SUITE.replace("not_converged_band_rad = 0.1",
+                                        "not_converged_band_rad = 10.0"))
+    st, chunks, robots, labels = _plan(suite_file, ("pid", "fixtc", "stsmc"))
+    plan = tuned_mod.plan_tuning(st, chunks, robots, labels, _tuning(6), trials_per_batch=3)
+    jobs = sorted(plan.jobs, key=lambda j: j.label)
+    assert [j.label for j in jobs] == ["ctc", "fixtc", "pd_gravity", "pid", "stsmc"]
+    calls = []
+    real = tuned_mod.run_batch
+    monkeypatch.setattr(tuned_mod, "run_batch", lambda *a, **k: calls.append(1) or real(*a, **k))
+    together = tuned_mod.tune_together(jobs)
+    n_together = len(calls)
+    calls.clear()
+    alone = [tuned_mod.tune_pair(j) for j in jobs]
+    assert n_together < len(calls) / 2  # five studies a batch instead of one
+    for a, b in zip(together, alone, strict=True):
+        assert (a.label, a.gains, a.value, a.best_trial, a.complete, a.pruned) == \
+            (b.label, b.gains, b.value, b.best_trial, b.complete, b.pruned)
+    assert sum(a.pruned for a in alone) >= 1  # pruning did happen
+    # a batch with a controller error is recomputed study by study: the same costs
+    sets = [[{r.name: float(r.default) for r in j.search}] * 2 for j in jobs]
+    sets[3] = [{**sets[3][0], "kp": -1.0}, sets[3][0]]  # pid refuses kp < 0: failed alone
+    got = tuned_mod.trials_costs_together(list(zip(jobs, sets, strict=True)), 0)
+    for job, g, costs in zip(jobs, sets, got, strict=True):
+        for (c1, f1), (c2, f2) in zip(costs, tuned_mod.trial_costs(job, g, 0), strict=True):
+            np.testing.assert_array_equal(c1, c2)
+            np.testing.assert_array_equal(f1, f2)
+    assert got[3][0][1].all()
+
+
+def test_study_groups_split_a_robot_for_the_workers_and_keep_every_job():
+    from types import SimpleNamespace
+
+    def job(robot, nv):
+        return SimpleNamespace(robot=SimpleNamespace(name=robot, nv=nv))
+
+    jobs = [job("a", 2)] * 5 + [job("b", 7)] * 4
+    groups = tuned_mod.study_groups(jobs, 2)
+    assert sorted(i for g in groups for i in g) == list(range(9))
+    assert all(len({jobs[i].robot.name for i in g}) == 1 for g in groups)
+    assert len(groups) == 4 and groups[0] == [5, 6]  # b's halves first: the dearest
+    assert tuned_mod.study_groups(jobs, 1) == [[5, 6, 7, 8], [0, 1, 2, 3, 4]]

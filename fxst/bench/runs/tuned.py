@@ -3,8 +3,10 @@ the same budget per robot on the board's own aggregate, then benched with its tu
 beside its shipped ones (rows with ``track = "tuned"``; the references' shipped-gains rows stay
 the board's).
 
-Per (controller, robot) one Optuna study (:func:`tune_pair`, one task for a local worker or
-Dask; seeded, in batches of a fixed size, so its gains are the same wherever it runs):
+Per (controller, robot) one Optuna study (:func:`tune_pair`; seeded, in batches of a fixed
+size, so its gains are the same wherever it runs; the studies of one robot run in lockstep,
+their trials in shared batches, each study's gains those it finds alone:
+:func:`tune_together`, one task per :func:`study_groups` group for a local worker or Dask):
 
 - **training set**: the robot's scored tasks of the bench, drawn with the *training seed*
   (:func:`training_seed`, derived from the suite's seed): other initial states, other random
@@ -59,6 +61,7 @@ from fxst.controllers.columns import column_params, supports_column_gains
 from fxst.controllers.params import GainRange, default_params, gain_ranges
 from fxst.engine import Backend, EngineResult, run_batch
 from fxst.errors import ControllerError
+from fxst.loop.driver import ControllerGroups
 from fxst.loop.failures import CONTROLLER_ERROR, TIMED_OUT
 from fxst.loop.timeout import RunTimeout, time_limit
 from fxst.measures.cost import converged, run_cost
@@ -66,7 +69,7 @@ from fxst.measures.metrics import Metrics
 from fxst.robots.robot import Robot
 from fxst.rundir import atomic_write_text
 from fxst.scenario import ResolvedRun, Scenario, resolve
-from fxst.sweep.batch import BatchResult, batch_key, simulate_batch
+from fxst.sweep.batch import BatchResult, batch_key, loop_key, plant_key, simulate_batch
 from fxst.sweep.execute import isolated, simulate_chunk
 from fxst.tune.objective import effort_scales
 
@@ -75,7 +78,8 @@ __all__ = ["FIDELITIES", "TunedGains", "TuningJob", "training_seed", "training_s
            "run_failed", "tuned_gains", "tuned_scenarios", "TuningPlan",
            "plan_tuning", "tuned_chunks", "batch_costs", "evaluate", "level_tasks",
            "task_costs", "trial_costs", "trial_values", "board_costs", "track_identity",
-           "TRIALS_PER_BATCH", "sampler_settings"]
+           "TRIALS_PER_BATCH", "sampler_settings", "tune_together", "trials_costs_together",
+           "study_groups"]
 
 #: the fidelities a trial is evaluated at: (fraction of the training tasks, Optuna step);
 #: each level adds the tasks :func:`level_tasks` gives it, every run at the bench's horizon
@@ -327,6 +331,139 @@ def trial_costs(job: TuningJob, gains: Sequence[dict[str, float]], index: int
     return out
 
 
+def trials_costs_together(pairs: Sequence[tuple[TuningJob, Sequence[dict[str, float]]]],
+                          index: int) -> list[list[tuple[np.ndarray, np.ndarray]]]:
+    """Training task ``index`` of several studies of one robot, each with its gain sets: per
+    study what :func:`trial_costs` gives it, bit for bit. The studies whose controller takes
+    gains per column and whose task ``index`` shares one loop (:func:`_shared`) are simulated
+    as one batch per plant draw, each controller on its own columns
+    (:class:`fxst.loop.driver.ControllerGroups`, its sets as gains per column); a batch in
+    which a controller call raised or a run passed the time limit, and every other study, are
+    computed study by study (:func:`trial_costs`)."""
+    together = _shared(pairs, index) if len(pairs) > 1 else []
+    out: list[list[tuple[np.ndarray, np.ndarray]] | None] = [None] * len(pairs)
+    if len(together) > 1:
+        got = _together(pairs, together, index)
+        if got is not None:
+            for k, costs in zip(together, got, strict=True):
+                out[k] = costs
+    return [trial_costs(job, gains, index) if o is None else o
+            for (job, gains), o in zip(pairs, out, strict=True)]
+
+
+def _shared(pairs: Sequence[tuple[TuningJob, Sequence[dict[str, float]]]], index: int
+            ) -> list[int]:
+    """The studies of ``pairs`` (indices) that may share a batch on task ``index`` with the
+    first such one: fxst's own controller taking gains per column, every searched gain one it
+    declares, the same run time limit, task and runs but for the controller and gains (one loop
+    and plant per run: :func:`fxst.sweep.batch.loop_key`, ``plant_key``)."""
+    def key(job: TuningJob) -> tuple:
+        runs = job.training[index][1]
+        return (job.robot.name, job.run_timeout_s, job.training[index][0],
+                tuple(loop_key(r) for r in runs), tuple(plant_key(r) for r in runs))
+
+    ok = []
+    for k, (job, _) in enumerate(pairs):
+        cls = get_controller(job.controller)
+        declared = gain_ranges(cls)
+        if (supports_column_gains(cls) and not isolated(job.controller)
+                and all(r.name in declared for r in job.search)):
+            ok.append(k)
+    if not ok:
+        return []
+    first = key(pairs[ok[0]][0])
+    return [k for k in ok if key(pairs[k][0]) == first]
+
+
+def _together(pairs: Sequence[tuple[TuningJob, Sequence[dict[str, float]]]],
+              together: Sequence[int], index: int
+              ) -> list[list[tuple[np.ndarray, np.ndarray]]] | None:
+    """The studies ``together`` of ``pairs`` on task ``index``, one batch per plant draw (None:
+    a batch to recompute study by study)."""
+    n = len(pairs[together[0]][0].training[index][1])
+    out: list[list[tuple[np.ndarray, np.ndarray]]] = []
+    entries: list[_Entry] = []  # the studies with a gain set their controller accepts
+    for p, k in enumerate(together):
+        job, gains = pairs[k]
+        sets: list[tuple[ResolvedRun, ...] | None] = []
+        for g in gains:
+            try:
+                sets.append(tuple(resolve(s.replace(gains=dict(g)), job.robot)
+                                  for s in job.training[index][1]))
+            except ControllerError:  # gains the controller refuses: every run failed
+                sets.append(None)
+        out.append([_refused(n) if r is None else (np.empty(n), np.empty(n, dtype=bool))
+                    for r in sets])
+        kept = [i for i, r in enumerate(sets) if r is not None]
+        if kept:
+            entries.append(_Entry(p, job, [r for r in sets if r is not None], kept))
+    for idx in _groups(pairs[together[0]][0].training[index][1]) if entries else ():
+        got = _stacked_batch(entries, idx)
+        if got is None:
+            return None
+        for e, costs in zip(entries, got, strict=True):
+            for i, (c, f) in zip(e.kept, costs, strict=True):
+                out[e.study][i][0][idx], out[e.study][i][1][idx] = c, f
+    return out
+
+
+@dataclass(frozen=True)
+class _Entry:
+    """A study in a shared batch: its position among the studies, its job, the runs of each
+    gain set it accepts and those sets' positions among its gain sets."""
+
+    study: int
+    job: TuningJob
+    runs: list[tuple[ResolvedRun, ...]]
+    kept: list[int]
+
+
+def _stacked_batch(entries: Sequence[_Entry], idx: list[int]
+                   ) -> list[list[tuple[np.ndarray, np.ndarray]]] | None:
+    """The runs ``idx`` (one plant draw) of every gain set of every entry as one batch: each
+    entry's controller on its ``sets × len(idx)`` columns, its sets as gains per column (as
+    :func:`_columns_batch` for one study). Per entry and set ``(cost, failed)``; None when the
+    batch must be recomputed study by study (a controller call raised, or a run passed the time
+    limit)."""
+    robot = entries[0].job.robot
+    controllers: list = []
+    columns: list[tuple[int, ...]] = []
+    x0: list[Any] = []
+    v0: list[Any] = []
+    for e in entries:
+        first = e.runs[0][idx[0]]
+        params = column_params(first.controller_cls, [r[idx[0]].params for r in e.runs],
+                               [len(idx)] * len(e.runs), robot.nv)
+        controllers.append(first.controller_cls(params))
+        lo = len(x0)
+        x0 += [r[j].scenario.x0 for r in e.runs for j in idx]
+        v0 += [r[j].scenario.v0 for r in e.runs for j in idx]
+        columns.append(tuple(range(lo, len(x0))))
+    base = entries[0].runs[0][idx[0]]
+    try:
+        with time_limit(entries[0].job.run_timeout_s):
+            res: EngineResult = run_batch(
+                base, x0=np.array(x0, dtype=float).T, v0=np.array(v0, dtype=float).T,
+                controller=ControllerGroups(tuple(controllers), tuple(columns)),
+                backend=Backend(threads=1))
+    except RunTimeout:
+        return None
+    if {CONTROLLER_ERROR, TIMED_OUT} & set(res.failure_kind):
+        return None
+    out = []
+    n = len(idx)
+    for e, cols in zip(entries, columns, strict=True):
+        per_set = []
+        for k, r in enumerate(e.runs):
+            sl = slice(cols[0] + k * n, cols[0] + (k + 1) * n)
+            part = dataclasses.replace(res, metrics=res.metrics[sl], failure=res.failure[sl],
+                                       e0=res.e0[sl])
+            per_set.append(batch_costs(part, [r[j].scenario for j in idx], e.job.robot,
+                                       e.job.band_rad, e.job.effort_weight))
+        out.append(per_set)
+    return out
+
+
 def board_costs(cost: np.ndarray, failed: np.ndarray) -> np.ndarray:
     """Run costs as the board scores them: ``+inf`` where failed, ``(N,)``."""
     return np.where(np.asarray(failed, dtype=bool), np.inf, np.asarray(cost, dtype=float))
@@ -356,6 +493,17 @@ def sampler_settings(budget: int, trials_per_batch: int = TRIALS_PER_BATCH) -> d
 
 def tune_pair(job: TuningJob) -> TunedGains:
     """Run the study of one (controller, robot) in this process (see the module docstring)."""
+    return tune_together([job])[0]
+
+
+def tune_together(jobs: Sequence[TuningJob]) -> list[TunedGains]:
+    """Run several studies in this process in lockstep: each study asks, reports, prunes and
+    tells exactly as it would alone (:func:`tune_pair`: its trials in batches, each fidelity
+    level's tasks in order), and the trials of every study still running are evaluated
+    together, one batch per training task and plant draw (:func:`trials_costs_together`: each
+    study's controller on its own columns, its trials as gains per column). Each study's gains
+    are those it finds alone, bit for bit (tested). ``cpu_s`` is the whole CPU time shared
+    evenly among the studies."""
     import time
     import warnings
 
@@ -364,58 +512,120 @@ def tune_pair(job: TuningJob) -> TunedGains:
     cpu0 = time.process_time()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-    settings = sampler_settings(job.budget, job.trials_per_batch)
-    sampler = optuna.samplers.TPESampler(seed=job.seed,
-                                         n_startup_trials=settings["n_startup_trials"],
-                                         multivariate=True, constant_liar=True)
-    pruner = optuna.pruners.SuccessiveHalvingPruner(min_resource=1, reduction_factor=2)
-    study = optuna.create_study(direction="minimize", sampler=sampler, pruner=pruner)
-    shipped = {r.name: float(r.default) for r in job.search
-               if isinstance(r.default, int | float) and r.low <= r.default <= r.high}
-    if shipped:  # trial 0: the shipped gains (the scalar ones in range), fully evaluated
-        study.enqueue_trial(shipped)
-    n_tasks = len(job.training)
-    asked = 0
-    while asked < job.budget:
-        k = min(max(1, job.trials_per_batch), job.budget - asked)
-        trials = [study.ask() for _ in range(k)]
-        asked += k
-        gains = [{r.name: t.suggest_float(r.name, r.low, r.high, log=r.log)
-                  for r in job.search} for t in trials]
-        costs: list[list[np.ndarray]] = [[] for _ in trials]
-        values = [math.inf] * k
-        active = list(range(k))
-        pruned: set[int] = set()
-        for level, (_, step) in enumerate(FIDELITIES):  # each level adds tasks: no rerun
-            for i in level_tasks(n_tasks, level):
-                for a, cf in zip(active, trial_costs(job, [gains[a] for a in active], i),
-                                 strict=True):
-                    costs[a].append(board_costs(*cf))
-            for a in list(active):
-                values[a] = trial_values(costs[a])
-                trials[a].report(values[a], step)
-                if level < len(FIDELITIES) - 1 and trials[a].should_prune():
-                    pruned.add(a)
-                    active.remove(a)
-            if not active:
-                break
-        for a, t in enumerate(trials):
-            if a in pruned:
-                study.tell(t, state=optuna.trial.TrialState.PRUNED)
+    studies = [_Study(job) for job in jobs]
+    while live := [st for st in studies if st.open]:
+        for st in live:
+            st.ask()
+        for level in range(len(FIDELITIES)):  # each level adds tasks: no rerun
+            running = [st for st in live if st.active]
+            for i in sorted({i for st in running for i in st.level_tasks(level)}):
+                here = [st for st in running if i in st.level_tasks(level)]
+                got = trials_costs_together([(st.job, st.active_gains()) for st in here], i)
+                for st, costs in zip(here, got, strict=True):
+                    st.add(costs)
+            for st in running:
+                st.report(level)
+        for st in live:
+            st.tell()
+    cpu_s = round((time.process_time() - cpu0) / max(1, len(jobs)), 3)
+    return [st.result(cpu_s) for st in studies]
+
+
+class _Study:
+    """One (controller, robot) study stepped by :func:`tune_together`: TPE (multivariate,
+    ``constant_liar``, seeded) under a successive-halving pruner, trial 0 the shipped gains;
+    the trials of the batch last asked, their costs so far, values, and which are still
+    evaluated (``active``)."""
+
+    def __init__(self, job: TuningJob) -> None:
+        import optuna
+
+        settings = sampler_settings(job.budget, job.trials_per_batch)
+        sampler = optuna.samplers.TPESampler(seed=job.seed,
+                                             n_startup_trials=settings["n_startup_trials"],
+                                             multivariate=True, constant_liar=True)
+        pruner = optuna.pruners.SuccessiveHalvingPruner(min_resource=1, reduction_factor=2)
+        self.study = optuna.create_study(direction="minimize", sampler=sampler, pruner=pruner)
+        shipped = {r.name: float(r.default) for r in job.search
+                   if isinstance(r.default, int | float) and r.low <= r.default <= r.high}
+        if shipped:  # trial 0: the shipped gains (the scalar ones in range), fully evaluated
+            self.study.enqueue_trial(shipped)
+        self.job, self.asked = job, 0
+        self.trials: list[Any] = []
+        self.gains: list[dict[str, float]] = []
+        self.costs: list[list[np.ndarray]] = []
+        self.values: list[float] = []
+        self.active: list[int] = []
+        self.pruned: set[int] = set()
+
+    @property
+    def open(self) -> bool:
+        """True while trials of the budget are left to ask."""
+        return self.asked < self.job.budget
+
+    def level_tasks(self, level: int) -> list[int]:
+        """The training tasks fidelity ``level`` adds (:func:`level_tasks`)."""
+        return level_tasks(len(self.job.training), level)
+
+    def ask(self) -> None:
+        """Ask the next batch of trials (``trials_per_batch``, fewer at the budget's end)."""
+        job = self.job
+        k = min(max(1, job.trials_per_batch), job.budget - self.asked)
+        self.trials = [self.study.ask() for _ in range(k)]
+        self.asked += k
+        self.gains = [{r.name: t.suggest_float(r.name, r.low, r.high, log=r.log)
+                       for r in job.search} for t in self.trials]
+        self.costs = [[] for _ in self.trials]
+        self.values = [math.inf] * k
+        self.active = list(range(k))
+        self.pruned = set()
+
+    def active_gains(self) -> list[dict[str, float]]:
+        """The gains of the trials still evaluated."""
+        return [self.gains[a] for a in self.active]
+
+    def add(self, costs: Sequence[tuple[np.ndarray, np.ndarray]]) -> None:
+        """One training task's ``(cost, failed)`` per active trial, in order."""
+        for a, cf in zip(self.active, costs, strict=True):
+            self.costs[a].append(board_costs(*cf))
+
+    def report(self, level: int) -> None:
+        """Report each active trial's value at ``level``'s step; prune those the pruner stops
+        (never at the last level)."""
+        step = FIDELITIES[level][1]
+        for a in list(self.active):
+            self.values[a] = trial_values(self.costs[a])
+            self.trials[a].report(self.values[a], step)
+            if level < len(FIDELITIES) - 1 and self.trials[a].should_prune():
+                self.pruned.add(a)
+                self.active.remove(a)
+
+    def tell(self) -> None:
+        """Tell the batch's trials: pruned, or their final value."""
+        import optuna
+
+        for a, t in enumerate(self.trials):
+            if a in self.pruned:
+                self.study.tell(t, state=optuna.trial.TrialState.PRUNED)
             else:
-                study.tell(t, values[a])
-    states = optuna.trial.TrialState
-    complete = study.get_trials(deepcopy=False, states=(states.COMPLETE,))
+                self.study.tell(t, self.values[a])
 
-    def final(t: Any) -> float:
-        return float(t.value) if t.value is not None else math.inf
+    def result(self, cpu_s: float) -> TunedGains:
+        """The best complete trial's gains."""
+        import optuna
 
-    best = min(complete, key=lambda t: (final(t), t.number))
-    n_pruned = len(study.get_trials(deepcopy=False, states=(states.PRUNED,)))
-    return TunedGains(job.controller, job.label, job.robot.name,
-                      {k: float(v) for k, v in best.params.items()}, final(best),
-                      best.number, len(complete), n_pruned, {}, len(job.search),
-                      round(time.process_time() - cpu0, 3))
+        states = optuna.trial.TrialState
+        complete = self.study.get_trials(deepcopy=False, states=(states.COMPLETE,))
+
+        def final(t: Any) -> float:
+            return float(t.value) if t.value is not None else math.inf
+
+        best = min(complete, key=lambda t: (final(t), t.number))
+        n_pruned = len(self.study.get_trials(deepcopy=False, states=(states.PRUNED,)))
+        job = self.job
+        return TunedGains(job.controller, job.label, job.robot.name,
+                          {k: float(v) for k, v in best.params.items()}, final(best),
+                          best.number, len(complete), n_pruned, {}, len(job.search), cpu_s)
 
 
 def gains_path(gains_dir: Path, label: str, robot: str) -> Path:
@@ -498,26 +708,55 @@ def tuned_gains(jobs: Sequence[TuningJob], keys: Sequence[dict[str, Any]], gains
 
 def _run_jobs(jobs: list[TuningJob], workers: int | None, dask: str | None, dask_workers: int
               ) -> list[TunedGains]:
+    """Every job's study, in order: the studies of one robot in lockstep
+    (:func:`tune_together`, one task per group of :func:`study_groups`) here, in ``workers``
+    local processes or on Dask."""
+    import os
+
+    n_workers = dask_workers if dask is not None else (
+        workers if workers is not None else (os.cpu_count() or 1))
+    groups = study_groups(jobs, n_workers)
+    batches = [[jobs[i] for i in g] for g in groups]
     if dask is not None:
         from fxst.sweep.execute import connect_dask
 
         conn = connect_dask(dask, dask_workers)
         try:
-            futures = [conn.client.submit(tune_pair, j, pure=False) for j in jobs]
-            return [f.result() for f in futures]
+            futures = [conn.client.submit(tune_together, b, pure=False) for b in batches]
+            results = [f.result() for f in futures]
         finally:
             conn.close()
-    import os
+    elif n_workers <= 1 or len(batches) == 1:
+        results = [tune_together(b) for b in batches]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
 
-    workers = workers if workers is not None else (os.cpu_count() or 1)
-    if workers <= 1 or len(jobs) == 1:
-        return [tune_pair(j) for j in jobs]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=min(n_workers, len(batches)),
+                                 mp_context=ctx) as pool:
+            results = list(pool.map(tune_together, batches))
+    out: list[TunedGains | None] = [None] * len(jobs)
+    for g, res in zip(groups, results, strict=True):
+        for i, r in zip(g, res, strict=True):
+            out[i] = r
+    return [r for r in out if r is not None]
 
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=ctx) as pool:
-        return list(pool.map(tune_pair, jobs))
+
+def study_groups(jobs: Sequence[TuningJob], workers: int) -> list[list[int]]:
+    """The jobs (indices) whose studies run in lockstep: one robot's, split into groups of
+    near-equal size when there are fewer robots than twice the ``workers`` (so that every
+    worker has work), the dearest group first. A study's gains do not depend on its group."""
+    by_robot: dict[str, list[int]] = {}
+    for i, job in enumerate(jobs):
+        by_robot.setdefault(job.robot.name, []).append(i)
+    parts = math.ceil(2 * max(1, workers) / len(by_robot)) if by_robot else 1
+    out = []
+    for ids in by_robot.values():
+        size = math.ceil(len(ids) / min(parts, len(ids)))
+        out += [ids[lo:lo + size] for lo in range(0, len(ids), size)]
+    # the dearest first (joints × studies), so that the workers end together
+    return sorted(out, key=lambda g: -jobs[g[0]].robot.nv * len(g))
 
 
 def tuned_scenarios(scenarios: Sequence[Scenario], gains: dict[str, float]
