@@ -289,8 +289,11 @@ def test_resume_after_kill_9_loses_and_repeats_no_trial(tmp_path):
     stale = [t for t in after if t.number == cut[0].number][0]
     assert stale.state.name == "FAIL"
     retries = [t for t in after if t.user_attrs.get("retry_of") == stale.number]
-    if stale.params:  # killed while it ran: run again once, with its gains
-        assert len(retries) == 1 and retries[0].params == stale.params
+    if stale.params:  # killed while it ran: run again once, with the gains it had drawn (a
+        # kill between two draws leaves some undrawn: the retry draws those)
+        assert len(retries) == 1
+        assert {k: retries[0].params[k] for k in stale.params} == stale.params
+        assert set(retries[0].params) == set(finished[0].params)
         assert retries[0].state.name in ("COMPLETE", "PRUNED")
     else:  # killed between asking and tagging it (no gains drawn yet): failed, not retried
         assert retries == []
