@@ -205,6 +205,7 @@ class _Group:
                  index: np.ndarray | None, n: int, nv: int, limit: np.ndarray | None,
                  told_is_applied: bool) -> None:
         self.controller, self.cols, self.index, self.n = controller, cols, index, n
+        self.whole = cols is ALL_COLUMNS  # the only group: the arrays themselves
         self.name = getattr(controller, "name", type(controller).__name__)
         self.calls = ControllerCalls(controller, nv, n, limit, told_is_applied)
         self.zeros = np.zeros((nv, n))  # the torque of a failed law; the signal a law lacks
@@ -297,7 +298,8 @@ class _Loop:
         p, groups, failures = self.parts, self.groups, self.failures
         plant, metrics, recorder = p.plant, p.metrics, p.recorder
         m, n_ticks, half_dt = p.clock.m, p.clock.n_ticks, p.clock.dt / 2.0
-        v_max, apply, law_of, step = self.v_max, self.apply, self.law, self.step
+        v_max, apply, law_of, step, single = (self.v_max, self.apply, self.law, self.step,
+                                              self.single)
         ref_at, difference, sensor, plant_advance = (self.ref_at, self.difference, self.sensor,
                                                      self.plant_advance)
         for k in range(n_ticks + 1):
@@ -310,7 +312,8 @@ class _Loop:
                 self.reset(t, q, v, e, measured)
                 if not failures.alive.any():
                     return self.outcome()
-            laws = [law_of(g, t, q, v, measured, ref[2]) for g in groups]
+            laws = ([law_of(groups[0], t, q, v, measured, ref[2])] if single
+                    else [law_of(g, t, q, v, measured, ref[2]) for g in groups])
             u, bad = apply(k, t, q, v, laws)
             a1 = plant.accel(h0, q, v, u)
             metrics.update(k, t, e, u)
@@ -361,7 +364,8 @@ class _Loop:
             measured: tuple[np.ndarray, ...], a_ref: np.ndarray) -> Guarded[ControlOutput]:
         """The group's guarded ``law`` at ``t`` (s) on its running columns; the columns on
         which it raised fail, frozen at ``(q, v)``."""
-        law = g.calls.law_on(g.running, t, g.take_each(measured), a_ref, g.x)
+        law = g.calls.law_on(g.running, t, measured if g.whole else g.take_each(measured),
+                             a_ref, g.x)
         if law[2]:
             g.running = self.fail_raising(g, law[2], t, q, v)
         return law
@@ -371,8 +375,9 @@ class _Loop:
         """The group's state by explicit Euler over a period, ``ẋ`` from its guarded
         ``derivative`` on the columns of its ``law`` (told the applied torque ``u`` and the
         ``(1, N)`` mask ``bad`` of the columns whose command was not finite)."""
-        x_dot, stepped, raising = g.calls.derivative_on(
-            law, g.take(u), None if bad is None else g.take(bad))
+        if not g.whole:
+            u, bad = g.take(u), None if bad is None else g.take(bad)
+        x_dot, stepped, raising = g.calls.derivative_on(law, u, bad)
         if raising:
             g.running = self.fail_raising(g, raising, t, q, v)
         if x_dot is not None:
