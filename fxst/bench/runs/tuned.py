@@ -266,32 +266,12 @@ def task_costs(job: TuningJob, gains: dict[str, float], index: int
 def _columns_batch(job: TuningJob, runs: Sequence[Sequence[ResolvedRun]], idx: list[int]
                    ) -> list[tuple[np.ndarray, np.ndarray]] | None:
     """The runs ``idx`` (one plant draw) of every trial of ``runs`` as one batch of
-    ``K × len(idx)`` columns (gains per column); None when it must be rerun trial by trial (a
-    controller call raised, or a run passed the time limit)."""
-    first = runs[0][idx[0]]
-    nv = job.robot.nv
-    params = column_params(first.controller_cls, [r[idx[0]].params for r in runs],
-                           [len(idx)] * len(runs), nv)
-    x0 = np.array([r[j].scenario.x0 for r in runs for j in idx], dtype=float).T
-    v0 = np.array([r[j].scenario.v0 for r in runs for j in idx], dtype=float).T
-    try:
-        with time_limit(job.run_timeout_s):
-            res: EngineResult = run_batch(first, x0=x0, v0=v0,
-                                          controller=first.controller_cls(params),
-                                          backend=Backend(threads=1))
-    except RunTimeout:
-        return None
-    if {CONTROLLER_ERROR, TIMED_OUT} & set(res.failure_kind):
-        return None
-    out = []
-    n = len(idx)
-    for k, r in enumerate(runs):
-        cols = slice(k * n, (k + 1) * n)
-        part = dataclasses.replace(res, metrics=res.metrics[cols], failure=res.failure[cols],
-                                   e0=res.e0[cols])
-        out.append(batch_costs(part, [r[j].scenario for j in idx], job.robot, job.band_rad,
-                               job.effort_weight))
-    return out
+    ``K × len(idx)`` columns (gains per column): :func:`_stacked_batch` of this one study; None
+    when it must be rerun trial by trial (a controller call raised, or a run passed the time
+    limit)."""
+    got = _stacked_batch([_Entry(0, job, [tuple(r) for r in runs], list(range(len(runs))))],
+                         idx)
+    return None if got is None else got[0]
 
 
 def trial_costs(job: TuningJob, gains: Sequence[dict[str, float]], index: int
@@ -421,10 +401,9 @@ class _Entry:
 def _stacked_batch(entries: Sequence[_Entry], idx: list[int]
                    ) -> list[list[tuple[np.ndarray, np.ndarray]]] | None:
     """The runs ``idx`` (one plant draw) of every gain set of every entry as one batch: each
-    entry's controller on its ``sets × len(idx)`` columns, its sets as gains per column (as
-    :func:`_columns_batch` for one study). Per entry and set ``(cost, failed)``; None when the
-    batch must be recomputed study by study (a controller call raised, or a run passed the time
-    limit)."""
+    entry's controller on its ``sets × len(idx)`` columns, its sets as gains per column (one
+    entry: the only controller). Per entry and set ``(cost, failed)``; None when the batch must
+    be recomputed study by study (a controller call raised, or a run passed the time limit)."""
     robot = entries[0].job.robot
     controllers: list = []
     columns: list[tuple[int, ...]] = []
