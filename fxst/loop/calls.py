@@ -23,7 +23,7 @@ from fxst.loop.failures import ControllerRefusal
 from fxst.robots.dynamics import Dynamics
 
 __all__ = ["ALL_COLUMNS", "Columns", "Raising", "Guarded", "ControllerCalls", "call_guarded",
-           "reset_controller", "tell_limits", "put_columns"]
+           "reset_controller", "tell_limits", "put_columns", "take_columns", "take_each"]
 
 #: Every column of the batch, the one value that means it (``a[:, ALL_COLUMNS]`` is all of
 #: ``a``; the loop passes ``a`` itself).
@@ -114,7 +114,7 @@ def reset_controller(controller: Controller, nominal: Dynamics, measured: tuple[
     n_runs = measured[1].shape[1]
 
     def call(cols: Columns) -> np.ndarray:
-        return np.asarray(controller.reset(nominal, *_take_each(measured, cols)))
+        return np.asarray(controller.reset(nominal, *take_each(measured, cols)))
 
     x, done, raising = call_guarded(call, ALL_COLUMNS, n_runs)
     if not raising:
@@ -215,18 +215,18 @@ def _told(u: np.ndarray, cols: Columns, bad: np.ndarray | None, limit: np.ndarra
     the columns of the ``(1, N)`` mask ``bad`` (not finite), clipped at the ``(nv, 1)`` limits
     it was told; ``u`` itself if neither changes it."""
     if bad is not None:
-        u = np.where(_take(bad, cols), 0.0, u)
+        u = np.where(take_columns(bad, cols), 0.0, u)
     if limit is not None and (np.abs(u) > limit).any():
         u = np.clip(u, -limit, limit)
     return u
 
 
-def _take(a: np.ndarray, cols: Columns) -> np.ndarray:
+def take_columns(a: np.ndarray, cols: Columns) -> np.ndarray:
     """The columns ``cols`` of ``a`` (``a`` itself for :data:`ALL_COLUMNS`)."""
     return a if cols is ALL_COLUMNS else a[:, cols]
 
 
-def _take_each(arrays: tuple[np.ndarray, ...], cols: Columns) -> tuple[np.ndarray, ...]:
+def take_each(arrays: tuple[np.ndarray, ...], cols: Columns) -> tuple[np.ndarray, ...]:
     """The columns ``cols`` of each of ``arrays`` (``arrays`` itself for :data:`ALL_COLUMNS`)."""
     return arrays if cols is ALL_COLUMNS else tuple(a[:, cols] for a in arrays)
 

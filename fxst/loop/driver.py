@@ -54,6 +54,8 @@ from fxst.loop.calls import (
     Raising,
     put_columns,
     reset_controller,
+    take_columns,
+    take_each,
     tell_limits,
 )
 from fxst.loop.failures import CONTROLLER_ERROR, DIVERGED, FailureTracker
@@ -216,11 +218,7 @@ class _Group:
     def take(self, a: np.ndarray) -> np.ndarray:
         """The group's columns of ``a`` ``(·, N)`` (a view of consecutive columns, else a copy;
         ``a`` itself for the only group)."""
-        return a if self.cols is ALL_COLUMNS else a[:, self.cols]
-
-    def take_each(self, arrays: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
-        """The group's columns of each of ``arrays``."""
-        return arrays if self.cols is ALL_COLUMNS else tuple(a[:, self.cols] for a in arrays)
+        return take_columns(a, self.cols)
 
     def column(self, j: int) -> int:
         """The batch's column of the group's column ``j``."""
@@ -356,7 +354,7 @@ class _Loop:
         self.e0 = e.copy()
         for g in self.groups:
             g.x, raising = reset_controller(g.controller, self.parts.nominal,
-                                            g.take_each(measured), g.name)
+                                            take_each(measured, g.cols), g.name)
             if raising:
                 g.running = self.fail_raising(g, raising, t, q, v, " in reset")
 
@@ -364,7 +362,7 @@ class _Loop:
             measured: tuple[np.ndarray, ...], a_ref: np.ndarray) -> Guarded[ControlOutput]:
         """The group's guarded ``law`` at ``t`` (s) on its running columns; the columns on
         which it raised fail, frozen at ``(q, v)``."""
-        law = g.calls.law_on(g.running, t, measured if g.whole else g.take_each(measured),
+        law = g.calls.law_on(g.running, t, measured if g.whole else take_each(measured, g.cols),
                              a_ref, g.x)
         if law[2]:
             g.running = self.fail_raising(g, law[2], t, q, v)

@@ -29,8 +29,8 @@ from fxst.robots.robot import Robot
 from fxst.scenario import ResolvedRun, Scenario, resolve
 
 __all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key",
-           "controller_key", "PLANT_FIELDS", "ACTUATOR_FIELDS", "CONTROLLER_FIELDS",
-           "split_result"]
+           "controller_key", "controller_columns", "PLANT_FIELDS", "ACTUATOR_FIELDS",
+           "CONTROLLER_FIELDS", "split_result"]
 
 #: The scenario fields that only the plant reads: runs differing in them (and in ``x0``,
 #: ``v0``) still share one loop (one controller, actuator, sensor and clock). The friction
@@ -189,13 +189,19 @@ def _controller_groups(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
                        ) -> list[tuple[ResolvedRun, list[int]]] | None:
     """The ``(run, columns)`` of each controller of the scenarios (in the order of their first
     run), for :func:`fxst.engine.run_batch` (None: one controller, ``run``'s, for all)."""
-    groups: dict[str, list[int]] = {}
-    for j, s in enumerate(full):
-        groups.setdefault(controller_key(s), []).append(j)
+    groups = controller_columns(full)
     if len(groups) == 1:
         return None
-    return [(run if cols[0] == 0 else resolve(full[cols[0]], robot), cols)
-            for cols in groups.values()]
+    return [(run if cols[0] == 0 else resolve(full[cols[0]], robot), cols) for cols in groups]
+
+
+def controller_columns(scenarios: Sequence[Scenario]) -> list[list[int]]:
+    """The runs (indices) of each controller of ``scenarios`` (:func:`controller_key`), in the
+    order of their first run."""
+    groups: dict[str, list[int]] = {}
+    for j, s in enumerate(scenarios):
+        groups.setdefault(controller_key(s), []).append(j)
+    return list(groups.values())
 
 
 def split_result(result: BatchResult, counts: Sequence[int]) -> list[BatchResult]:

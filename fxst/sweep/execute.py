@@ -84,7 +84,7 @@ from fxst.measures.metrics import Metrics
 from fxst.robots.dynamics import default_threads
 from fxst.robots.robot import Robot
 from fxst.scenario import Scenario
-from fxst.sweep.batch import BatchResult, controller_key, simulate_batch, split_result
+from fxst.sweep.batch import BatchResult, controller_columns, simulate_batch, split_result
 
 __all__ = ["ChunkTask", "run_task", "local_layout", "run_local", "run_dask",
            "check_dask_address", "DaskConnection", "connect_dask", "lost_chunk_result",
@@ -135,21 +135,12 @@ def run_task(task: ChunkTask, progress: Callable[[float], None] | None = None
                                                task.threads, task.record_every, progress,
                                                record_signals=task.record_signals)
     except ControllerRefusal as exc:
-        groups = _controller_columns(task.scenarios)
+        groups = controller_columns(task.scenarios)
         if len(groups) > 1:  # one controller refused its runs: each computed as if alone
             return task.chunk_id, _by_controller(task, groups, progress)
         if not task.refusal_fails:
             raise
         return task.chunk_id, _refused(task, exc)
-
-
-def _controller_columns(scenarios: Sequence[Scenario]) -> list[list[int]]:
-    """The runs of each controller (:func:`fxst.sweep.batch.controller_key`), in the order of
-    their first run."""
-    groups: dict[str, list[int]] = {}
-    for j, s in enumerate(scenarios):
-        groups.setdefault(controller_key(s), []).append(j)
-    return list(groups.values())
 
 
 def _by_controller(task: ChunkTask, groups: Sequence[Sequence[int]],
