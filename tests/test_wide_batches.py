@@ -15,6 +15,7 @@ from fxst.bench import BenchOptions, load_suite, run_bench
 from fxst.bench.runs.runner import (
     chunk_rows,
     controller_specs,
+    order_batches,
     plan_batches,
     plan_chunks,
     record_every,
@@ -32,7 +33,9 @@ WIDE = (TINY.read_text().replace("duration_s = 0.5", "duration_s = 0.1")
         + '\n[[conditions]]\nname = "payload"\nrequires = "payload"\nperturbation = "default"\n'
         + 'scenario = { payload = { mass_kg = 1.0 } }\n'
         + '\n[[conditions]]\nname = "actuator"\nperturbation = "default"\n'
-        + 'scenario = { actuator_delay_ticks = 2, actuator_bandwidth_hz = 50.0 }\n')
+        + 'scenario = { actuator_delay_ticks = 2, actuator_bandwidth_hz = 50.0 }\n'
+        + '\n[[conditions]]\nname = "push"\nperturbation = "default"\n'
+        + 'scenario = { push = { impulse_Ns = 0.5, t0_s = 0.05 } }\n')
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +66,12 @@ def test_plan_batches_groups_plants_and_controllers_of_one_loop_and_nothing_else
         assert len([p for j, p in enumerate(plants) if j == 0 or p != plants[j - 1]]) == \
             len(set(plants))
     by_task = {(chunks[i].controller, chunks[i].task.task_id): b for b in batches for i in b}
-    # inertial, nominal, both draws of random20, payload and the delayed, lagged actuator share
-    # one batch, with every controller (fixtc, pid and the two references)
+    # inertial, nominal, both draws of random20, payload, the delayed, lagged actuator and the
+    # push share one batch, with every controller (fixtc, pid and the two references)
     shared = by_task["fixtc", "two_link/inertial"]
     assert {chunks[i].task.task_id for i in shared} == {
         "two_link/inertial", "two_link/nominal", "two_link/random20", "two_link/payload",
-        "two_link/actuator"}
+        "two_link/actuator", "two_link/push"}
     assert {chunks[i].controller for i in shared} == {"fixtc", "pid", "ctc",
                                                       "fxst.bench.pd_gravity:PDGravity"}
     assert sorted(chunks[i].plant_draw for i in shared
@@ -81,6 +84,34 @@ def test_plan_batches_groups_plants_and_controllers_of_one_loop_and_nothing_else
         for b in plan_batches(chunks, cap):
             assert sum(len(chunks[i].run_ids) for i in b) <= cap
     assert max(len(b) for b in plan_batches(chunks, 4)) == 2  # 2-run chunks, 2 at most
+
+
+def test_batches_run_a_robot_at_a_time_the_dearest_first(wide_suite):
+    """The bench hands its batches to the workers a robot at a time (in the order of their first
+    batches), each robot's by plant run-steps, the dearest first, ties in plan order."""
+    import dataclasses
+
+    st, chunks, _ = _plan(wide_suite, ["fixtc", "pid"])
+    # the second half of the chunks on another robot, so that two robots interleave
+    other = dataclasses.replace(chunks[0].task, robot="ur5")
+    chunks = [c if c.chunk_id % 2 else dataclasses.replace(c, task=other) for c in chunks]
+    batches = [(c.chunk_id,) for c in chunks] + [(0, 2), (1, 3, 5)]
+    ordered = order_batches(batches, chunks)
+    assert sorted(ordered) == sorted(batches)
+    robots = [chunks[b[0]].task.robot for b in ordered]
+    assert robots == sorted(robots, key=[chunks[b[0]].task.robot for b in batches].index)
+
+    def steps(b):
+        s = chunks[b[0]].scenarios[0]
+        return round(s.duration_s / s.dt_s) * sum(len(chunks[i].run_ids) for i in b)
+
+    for robot in set(robots):
+        mine = [b for b in ordered if chunks[b[0]].task.robot == robot]
+        assert [steps(b) for b in mine] == sorted((steps(b) for b in mine), reverse=True)
+        ties = [b for b in mine if steps(b) == steps(mine[-1])]
+        assert ties == [b for b in batches if b in ties]  # ties in plan order
+    assert ordered[0] == (0, 2)  # ur5's first (chunk 0), its two-chunk batch the dearest
+    assert next(b for b in ordered if robots[ordered.index(b)] == "two_link") == (1, 3, 5)
 
 
 PD_PLUGIN = """
@@ -140,10 +171,11 @@ def test_bench_rows_equal_each_chunk_alone(wide_suite, tmp_path):
 
 
 def test_a_batch_of_plants_equals_each_plant_alone():
-    """Five blocks of one batch (nominal, Table 1 perturbed, a payload, friction and armature;
-    a delayed and lagged actuator), one of one column: metrics, failures and every recorded signal
-    bit-equal alone."""
+    """Six blocks of one batch (nominal, Table 1 perturbed, a payload, friction and armature;
+    a delayed and lagged actuator; a push at the end-effector), one of one column: metrics,
+    failures and every recorded signal bit-equal alone."""
     from fxst import Scenario
+    from fxst.families.push import Push
     from fxst.plants.payload import Payload
     from fxst.plants.perturbation import Perturbation
 
@@ -152,9 +184,10 @@ def test_a_batch_of_plants_equals_each_plant_alone():
                     saturate=True)
     plants = [base.replace(perturbation=Perturbation()), base, base.replace(payload=Payload(1.0)),
               base.replace(friction="5,2", armature="0.05"),
-              base.replace(actuator_delay_ticks=2, actuator_bandwidth_hz=50.0)]
+              base.replace(actuator_delay_ticks=2, actuator_bandwidth_hz=50.0),
+              base.replace(push=Push(0.5, (0.0, 1.0, 0.0), t0_s=0.01, duration_s=0.02))]
     groups = [[p.replace(x0=(1.0 + 0.3 * j, 0.2 - 0.1 * j)) for j in range(n)]
-              for p, n in zip(plants, (2, 1, 3, 2, 2), strict=True)]
+              for p, n in zip(plants, (2, 1, 3, 2, 2, 2), strict=True)]
     batch = simulate_batch([s for g in groups for s in g], robot, threads=1, record_every=5)
     parts = split_result(batch, [len(g) for g in groups])
     for g, part in zip(groups, parts, strict=True):

@@ -34,9 +34,10 @@ __all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key"
 
 #: The scenario fields that only the plant reads: runs differing in them (and in ``x0``,
 #: ``v0``) still share one loop (one controller, actuator, sensor and clock). The friction
-#: fields are the plant's only without ``nominal_friction`` (else the controller's model has it).
+#: fields are the plant's only without ``nominal_friction`` (else the controller's model has it);
+#: ``push`` is the plant's external torque (:class:`fxst.families.push.PushTorque`).
 PLANT_FIELDS = ("perturbation", "disturbance", "payload", "armature", "friction",
-                "friction_v_smooth_rad_s")
+                "friction_v_smooth_rad_s", "push")
 _FRICTION_FIELDS = ("friction", "friction_v_smooth_rad_s")
 #: The fields of the actuator before its saturation: runs of a saturated loop differing in them
 #: share the loop too (each block of runs its own actuator,

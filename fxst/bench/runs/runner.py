@@ -80,7 +80,8 @@ if TYPE_CHECKING:
 __all__ = ["BenchChunk", "BenchOutcome", "controller_specs", "controller_label", "plan_chunks",
            "chunk_rows", "run_bench", "BenchOptions", "MAX_JOINTS", "NOT_CONVERGED",
            "ROW_FAILURE_KINDS", "VELOCITY_SAMPLE_S", "row_failure_kind", "velocity_violation_s",
-           "record_every", "plan_batches", "MAX_BATCH_COLUMNS", "ROW_SIGNALS"]
+           "record_every", "plan_batches", "order_batches", "MAX_BATCH_COLUMNS",
+           "ROW_SIGNALS"]
 
 #: a run that ended with ``max_i`` accuracy over the final window above the suite's band
 NOT_CONVERGED = "not_converged"
@@ -91,9 +92,10 @@ VELOCITY_SAMPLE_S = 1e-3
 #: the recorded signals a row is computed from: ``v`` (the velocity-limit check), ``q`` and
 #: ``q_ref`` (the end-effector figures); the others are not computed
 ROW_SIGNALS = ("q", "v", "q_ref")
-#: the most runs :func:`plan_batches` puts in one batch (wider batches gain little: the per-tick
-#: Python work is already shared, and the plants' dynamics grow with the runs)
-MAX_BATCH_COLUMNS = 64
+#: the most runs :func:`plan_batches` puts in one batch: every controller group and plant block
+#: of a loop costs its Python work once per tick whatever its columns, so a loop's chunks go in
+#: as few batches as this allows; it bounds a batch's memory (its recorded ``ROW_SIGNALS``)
+MAX_BATCH_COLUMNS = 512
 
 
 def controller_specs(names: Sequence[str], suite: Suite) -> tuple[str, ...]:
@@ -606,7 +608,8 @@ def _simulate(plan: _BenchPlan, options: BenchOptions, chunks: Sequence[BenchChu
               todo: Sequence[BenchChunk], bdir: BenchDir, bar: tqdm) -> _Session:
     """Simulate the ``todo`` chunks that could be set up, batched (:func:`plan_batches`), here,
     in local workers or on Dask, each chunk's rows written as its batch finishes."""
-    batches = {b[0]: b for b in plan_batches(todo)}  # by the id of the batch's first chunk
+    # by the id of the batch's first chunk, the dearest first (the workers then end together)
+    batches = {b[0]: b for b in order_batches(plan_batches(todo), chunks)}
     task_list = _chunk_tasks(plan, chunks, batches, options.run_timeout_s)
     if options.dask is not None:
         results = run_dask(task_list, options.dask, options.dask_workers)
@@ -628,6 +631,22 @@ def _simulate(plan: _BenchPlan, options: BenchOptions, chunks: Sequence[BenchChu
             computed += len(chunk.run_ids)
             bar.update(len(chunk.run_ids))
     return _Session(computed, run_steps, batch_wall)
+
+
+def order_batches(batches: Sequence[tuple[int, ...]], chunks: Sequence[BenchChunk]
+                   ) -> list[tuple[int, ...]]:
+    """``batches`` (chunk ids), a robot's together in the order of their first batches (a
+    worker keeps what it built for a robot: its models, a MuJoCo model), and each robot's by
+    their plant run-steps, the dearest first (ties in their order)."""
+    robots: dict[str, int] = {}
+
+    def key(batch: tuple[int, ...]) -> tuple[int, int]:
+        c = chunks[batch[0]]
+        s = c.scenarios[0]
+        steps = round(s.duration_s / s.dt_s) * sum(len(chunks[i].run_ids) for i in batch)
+        return robots.setdefault(c.task.robot, len(robots)), -steps
+
+    return sorted(batches, key=key)
 
 
 def _report(plan: _BenchPlan, options: BenchOptions, bdir: BenchDir, n_resumed: int,
