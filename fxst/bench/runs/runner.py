@@ -608,7 +608,7 @@ def _simulate(plan: _BenchPlan, options: BenchOptions, chunks: Sequence[BenchChu
               todo: Sequence[BenchChunk], bdir: BenchDir, bar: tqdm) -> _Session:
     """Simulate the ``todo`` chunks that could be set up, batched (:func:`plan_batches`), here,
     in local workers or on Dask, each chunk's rows written as its batch finishes."""
-    # by the id of the batch's first chunk, the dearest first (the workers then end together)
+    # by the id of the batch's first chunk, a robot at a time, the dearest first
     batches = {b[0]: b for b in order_batches(plan_batches(todo), chunks)}
     task_list = _chunk_tasks(plan, chunks, batches, options.run_timeout_s)
     if options.dask is not None:
@@ -635,9 +635,10 @@ def _simulate(plan: _BenchPlan, options: BenchOptions, chunks: Sequence[BenchChu
 
 def order_batches(batches: Sequence[tuple[int, ...]], chunks: Sequence[BenchChunk]
                    ) -> list[tuple[int, ...]]:
-    """``batches`` (chunk ids), a robot's together in the order of their first batches (a
-    worker keeps what it built for a robot: its models, a MuJoCo model), and each robot's by
-    their plant run-steps, the dearest first (ties in their order)."""
+    """``batches`` (chunk ids), a robot's together in the order of their first batches, and
+    each robot's by their plant run-steps, the dearest first (ties in their order), so that
+    the workers end together. (Robots interleaved cost the quick board more CPU time, measured
+    in docs/bench.md; why was not found.)"""
     robots: dict[str, int] = {}
 
     def key(batch: tuple[int, ...]) -> tuple[int, int]:
