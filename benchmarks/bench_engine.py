@@ -18,8 +18,10 @@ limits, dt 4e-4 s, one thread, ``--duration`` s of each run), for the batch of a
 (``ur5/inertial``: the tasks that differ only in the plant) and of a family's
 (``ur5/line``), each holding every controller (:func:`fxst.bench.runs.runner.plan_batches`):
 µs per run-step of the batch's chunks each alone (4 runs: the bench before its batches), of the
-batch, and of the same runs at each controller's own 64-run rate (64 runs of its task's first
-chunk); the figures are the ratios to that (target: the bench's batch within 1.5×).
+batch, and of the same runs at their own 64-run rate (each chunk's runs repeated to 64, from
+states 1e-3 rad apart: its controller on its task's plant, sensor and actuator, so that a
+MuJoCo plant's or a sensor's own cost is in the baseline too); the figures are the ratios to
+that (target: the bench's batch within 1.5×).
 """
 
 from __future__ import annotations
@@ -81,23 +83,20 @@ def chunk_table(duration: float, repeat: int, controllers: list[str],
         first = next(c for c in chunks if c.task.task_id == task)
         wide = next(b for b in batches if first.chunk_id in b)
         batch = [s for i in wide for s in short[i]]
-        per_ctrl: dict[str, list] = {}
-        for i in wide:
-            per_ctrl.setdefault(chunks[i].controller, []).extend(short[i])
-        # each controller's runs at its own N = 64 rate, and its task's chunk alone
+        # each chunk's runs at their own N = 64 rate, and the chunk alone
         at64 = chunk = 0.0
-        for ctrl, runs in per_ctrl.items():
-            one = short[next(c.chunk_id for c in chunks if c.controller == ctrl
-                             and c.task.task_id == task)]
+        for i in wide:
+            one = short[i]
             many = [one[j % len(one)].replace(x0=tuple(x + 1e-3 * (j // len(one))
                                                       for x in one[j % len(one)].x0))
                     for j in range(64)]
-            at64 += len(runs) * rate(many)
-            chunk += len(runs) * rate(one)
+            at64 += len(one) * rate(many)
+            chunk += len(one) * rate(one)
         at64, chunk = at64 / len(batch), chunk / len(batch)
+        controllers = {chunks[i].controller for i in wide}
         got = rate(batch)
         worst = max(worst, got / at64)
-        rows.append([task, len(batch), len(per_ctrl), len(wide), chunk, chunk / at64, got,
+        rows.append([task, len(batch), len(controllers), len(wide), chunk, chunk / at64, got,
                      got / at64, at64])
     load = os.getloadavg()
     print(f"ur5 quick bench batches, clipped, dt 4e-4 s, {duration:g} s per run, 1 thread, best "

@@ -35,7 +35,7 @@ from fxst.plants.actuator import (
 )
 from fxst.plants.joint_friction import JointFriction, NominalWithFriction
 from fxst.plants.plant import PinocchioPlant, Plant, PlantParts, PlantStack
-from fxst.plants.sensors import Sensor
+from fxst.plants.sensors import Sensor, SensorStack
 from fxst.robots.dynamics import Dynamics, PoolDynamics
 from fxst.scenario import ResolvedRun, Scenario
 from fxst.threads import batch_threads
@@ -111,10 +111,11 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
             ``"auto"`` backend).
         plants: the plant of each block of consecutive columns, as ``(run, columns)`` pairs
             whose columns sum to ``N`` (None: ``run``'s plant for every column). Each block's
-            plant and actuator are built from its own run (:data:`fxst.sweep.batch.PLANT_FIELDS`
-            and ``ACTUATOR_FIELDS``: every other part of the loop is ``run``'s), over its
-            columns only (:class:`fxst.plants.plant.PlantStack`,
-            :class:`fxst.plants.actuator.ActuatorStack`): a column's numbers are those of its
+            plant, actuator and sensor are built from its own run
+            (:data:`fxst.sweep.batch.PLANT_FIELDS`, ``ACTUATOR_FIELDS`` and ``SENSOR_FIELDS``:
+            every other part of the loop is ``run``'s), over its columns only
+            (:class:`fxst.plants.plant.PlantStack`, :class:`fxst.plants.actuator.ActuatorStack`,
+            :class:`fxst.plants.sensors.SensorStack`): a column's numbers are those of its
             block's run alone.
         controllers: the controller of each group of columns, as ``(run, columns)`` pairs
             whose columns are every column once, each group increasing (None: ``run``'s
@@ -144,8 +145,7 @@ def run_batch(run: ResolvedRun, *, x0: np.ndarray | None = None, v0: np.ndarray 
     q0 = nominal.integrate(np.repeat(pin.neutral(robot.model)[:, None], n_runs, axis=1), x0)
     plant = _batch_plant(run, plants, clock, use_pool, threads or 1, q0)
     actuator, saturation = _batch_actuator(run, plants, clock)
-    sensor = (Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal
-              else None)
+    sensor = _batch_sensor(run, plants, nominal)
     recorder = Recorder(robot.model.nq, robot.nv, n_runs, clock.n_ticks, record_every,
                         record_signals)
     metrics = RunningMetrics(robot.nv, n_runs, s.duration_s, s.convergence_tol_rad,
@@ -221,6 +221,22 @@ def _batch_actuator(run: ResolvedRun, plants: Sequence[tuple[ResolvedRun, int]] 
         except ValueError as exc:
             raise ScenarioError(f"the blocks of this batch cannot share a loop: {exc}") from None
     return actuator, saturation
+
+
+def _sensor(s: Scenario, nominal: Dynamics) -> Sensor | None:
+    """The scenario's sensor on the controller's model (None: it sees the true state)."""
+    return Sensor(s.sensors, nominal) if s.sensors is not None and not s.sensors.is_ideal \
+        else None
+
+
+def _batch_sensor(run: ResolvedRun, plants: Sequence[tuple[ResolvedRun, int]] | None,
+                  nominal: Dynamics) -> Sensor | SensorStack | None:
+    """The batch's sensor: ``run``'s, or a stack of the blocks' when they differ
+    (:data:`fxst.sweep.batch.SENSOR_FIELDS`)."""
+    if plants is None or len({repr(r.scenario.sensors) for r, _ in plants}) == 1:
+        return _sensor(run.scenario, nominal)
+    return SensorStack([_sensor(r.scenario, nominal) for r, _ in plants],
+                       [int(c) for _, c in plants])
 
 
 def _result(run: ResolvedRun, parts: LoopParts, out: LoopOutcome) -> EngineResult:

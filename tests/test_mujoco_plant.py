@@ -123,3 +123,55 @@ def test_native_mujoco_plant_runs_the_paper_scenario_with_exact_coulomb_friction
     assert np.all(np.isfinite(e_n))
     # a different integrator and friction model: close (both track), not equal
     assert 0 < np.abs(e_s - e_n).max() < 0.05
+
+
+@pytest.mark.parametrize("name", ["ur5", "two_link"])
+def test_native_step_in_fxst_coordinates_equals_the_mapped_step(name, monkeypatch, tmp_path):
+    """Where MuJoCo's coordinates are fxst's (ur5, two_link), :meth:`MujocoModel.step` copies the
+    columns in and out as they are; the same step through the joint maps (the path of a robot
+    whose coordinates differ, such as kinova's) gives the same bits, a NaN column included."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo's warning goes to ./MUJOCO_LOG.TXT
+    robot = load_robot(name)
+    fast, mapped = (MujocoModel(robot, damping_Nms_rad=np.full(robot.nv, 0.5),
+                                frictionloss_Nm=np.full(robot.nv, 0.2), timestep_s=4e-4)
+                    for _ in range(2))
+    assert fast._identity and fast._euclidean
+    mapped._identity = False
+    q, v, tau = _states(robot.model, 5, 1)
+    tau[:, 3] = np.nan  # a column MuJoCo finds bad comes back as NaN
+    for _ in range(3):
+        (qa, va), (qb, vb) = fast.step(q, v, tau, 2), mapped.step(q, v, tau, 2)
+        assert np.array_equal(qa, qb, equal_nan=True) and np.array_equal(va, vb, equal_nan=True)
+        assert np.isnan(qa[:, 3]).all() and np.isfinite(np.delete(qa, 3, axis=1)).all()
+        q, v = np.where(np.isnan(qa), q, qa), np.where(np.isnan(va), v, va)
+
+
+def test_the_native_plant_reuses_no_first_acceleration_and_its_run_is_the_same_without_it():
+    """The loop computes the plant's acceleration for the record of η, else only what the
+    plant's ``advance`` reuses: nothing for MuJoCo's integrator (its record of ``q`` and ``v``
+    is the same with and without η), the first RK4 stage for the RK4 on ``mj_forward``."""
+    from fxst import Scenario
+    from fxst.clock import Clock
+    from fxst.engine import run_batch
+    from fxst.plants.mujoco_plant import MujocoPlant
+    from fxst.plants.plant import PlantParts
+    from fxst.scenario import resolve
+
+    robot = load_robot("two_link")
+    native = resolve(Scenario(duration_s=0.05, friction="5,2", plant="mujoco-native"), robot)
+    x0 = np.array([[1.0, 0.8, 1.2], [0.2, 0.0, -0.2]])
+    full = run_batch(native, x0=x0, record_every=5)
+    qv = run_batch(native, x0=x0, record_every=5, record_signals=("q", "v"))
+    assert full.metrics == qv.metrics
+    for k in ("q", "v"):
+        assert np.array_equal(full.arrays[k], qv.arrays[k])
+    s = native.scenario
+    clock = Clock(s.dt_s, native.steps_per_period, native.n_ticks)
+    q, v, tau = _states(robot.model, 3, 2)
+    for is_native in (True, False):
+        plant = MujocoPlant(robot, PlantParts(s.perturbation, s.disturbance), clock, n_runs=3,
+                            native=is_native)
+        a = plant.first_accel(0, q, v, tau)
+        assert (a is None) == is_native
+        if a is not None:
+            assert np.array_equal(a, plant.accel(0, q, v, tau))

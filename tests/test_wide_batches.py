@@ -35,7 +35,11 @@ WIDE = (TINY.read_text().replace("duration_s = 0.5", "duration_s = 0.1")
         + '\n[[conditions]]\nname = "actuator"\nperturbation = "default"\n'
         + 'scenario = { actuator_delay_ticks = 2, actuator_bandwidth_hz = 50.0 }\n'
         + '\n[[conditions]]\nname = "push"\nperturbation = "default"\n'
-        + 'scenario = { push = { impulse_Ns = 0.5, t0_s = 0.05 } }\n')
+        + 'scenario = { push = { impulse_Ns = 0.5, t0_s = 0.05 } }\n'
+        + '\n[[conditions]]\nname = "friction"\nperturbation = "default"\n'
+        + 'scenario = { friction = "1.0,0.5", plant = "mujoco-native" }\n'
+        + '\n[[conditions]]\nname = "unlimited"\nabout = "unlimited torque"\n'
+        + 'perturbation = "default"\nsaturate = false\n')
 
 
 @pytest.fixture(scope="module")
@@ -60,25 +64,30 @@ def test_plan_batches_groups_plants_and_controllers_of_one_loop_and_nothing_else
     batches = plan_batches(chunks)
     assert sorted(i for b in batches for i in b) == [c.chunk_id for c in chunks]
     for b in batches:
-        assert len({chunks[i].scenarios[0].sensors for i in b}) == 1
+        assert len({chunks[i].scenarios[0].saturate for i in b}) == 1
         plants = [plant_key(chunks[i].scenarios[0]) for i in b]
-        # the chunks of one plant next to each other (one block of the plant stack)
+        # the chunks of one plant next to each other (one block of the plant stack), the
+        # Pinocchio plants first (one RK4 for them)
         assert len([p for j, p in enumerate(plants) if j == 0 or p != plants[j - 1]]) == \
             len(set(plants))
+        kinds = [chunks[i].scenarios[0].plant != "pinocchio" for i in b]
+        assert kinds == sorted(kinds)
     by_task = {(chunks[i].controller, chunks[i].task.task_id): b for b in batches for i in b}
-    # inertial, nominal, both draws of random20, payload, the delayed, lagged actuator and the
-    # push share one batch, with every controller (fixtc, pid and the two references)
+    # inertial, nominal, both draws of random20, payload, the delayed, lagged actuator, the
+    # push, the noisy sensors and MuJoCo's friction share one batch, with every controller
+    # (fixtc, pid and the two references)
     shared = by_task["fixtc", "two_link/inertial"]
     assert {chunks[i].task.task_id for i in shared} == {
         "two_link/inertial", "two_link/nominal", "two_link/random20", "two_link/payload",
-        "two_link/actuator", "two_link/push"}
+        "two_link/actuator", "two_link/push", "two_link/sensors", "two_link/friction"}
+    assert chunks[shared[-1]].task.task_id == "two_link/friction"  # MuJoCo's block last
     assert {chunks[i].controller for i in shared} == {"fixtc", "pid", "ctc",
                                                       "fxst.bench.pd_gravity:PDGravity"}
     assert sorted(chunks[i].plant_draw for i in shared
                   if chunks[i].task.task_id == "two_link/random20"
                   and chunks[i].controller == "pid") == [0, 1]
-    assert by_task["fixtc", "two_link/sensors"] != shared  # another sensor: another loop
-    assert by_task["pid", "two_link/sensors"] == by_task["fixtc", "two_link/sensors"]
+    assert by_task["fixtc", "two_link/unlimited"] != shared  # not clipped: another loop
+    assert by_task["pid", "two_link/unlimited"] == by_task["fixtc", "two_link/unlimited"]
     # the column cap: never more runs than asked, no chunk split
     for cap in (4, 6):
         for b in plan_batches(chunks, cap):
@@ -171,13 +180,15 @@ def test_bench_rows_equal_each_chunk_alone(wide_suite, tmp_path):
 
 
 def test_a_batch_of_plants_equals_each_plant_alone():
-    """Six blocks of one batch (nominal, Table 1 perturbed, a payload, friction and armature;
-    a delayed and lagged actuator; a push at the end-effector), one of one column: metrics,
+    """Eight blocks of one batch (nominal, Table 1 perturbed, a payload, friction and armature;
+    a delayed and lagged actuator; a push at the end-effector; MuJoCo's own integrator with
+    Coulomb friction between Pinocchio plants; noisy encoders), one of one column: metrics,
     failures and every recorded signal bit-equal alone."""
     from fxst import Scenario
     from fxst.families.push import Push
     from fxst.plants.payload import Payload
     from fxst.plants.perturbation import Perturbation
+    from fxst.plants.sensors import SensorModel
 
     robot = load_robot("two_link")
     base = Scenario(robot="two_link", controller="fixtc", duration_s=0.05, dt_s=2e-4,
@@ -185,9 +196,12 @@ def test_a_batch_of_plants_equals_each_plant_alone():
     plants = [base.replace(perturbation=Perturbation()), base, base.replace(payload=Payload(1.0)),
               base.replace(friction="5,2", armature="0.05"),
               base.replace(actuator_delay_ticks=2, actuator_bandwidth_hz=50.0),
-              base.replace(push=Push(0.5, (0.0, 1.0, 0.0), t0_s=0.01, duration_s=0.02))]
+              base.replace(push=Push(0.5, (0.0, 1.0, 0.0), t0_s=0.01, duration_s=0.02)),
+              base.replace(plant="mujoco-native", friction="5,2"),
+              base.replace(sensors=SensorModel(65536, 1e-5, 1e-3, seed=3))]
+    plants.insert(3, plants.pop(6))  # MuJoCo between Pinocchio plants
     groups = [[p.replace(x0=(1.0 + 0.3 * j, 0.2 - 0.1 * j)) for j in range(n)]
-              for p, n in zip(plants, (2, 1, 3, 2, 2, 2), strict=True)]
+              for p, n in zip(plants, (2, 1, 3, 2, 2, 2, 2, 3), strict=True)]
     batch = simulate_batch([s for g in groups for s in g], robot, threads=1, record_every=5)
     parts = split_result(batch, [len(g) for g in groups])
     for g, part in zip(groups, parts, strict=True):

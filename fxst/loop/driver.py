@@ -63,7 +63,7 @@ from fxst.loop.recorder import Recorder
 from fxst.measures.running_metrics import RunningMetrics
 from fxst.plants.actuator import Actuator
 from fxst.plants.plant import Plant
-from fxst.plants.sensors import Sensor
+from fxst.plants.sensors import Sensor, SensorStack
 from fxst.reference import JointReference
 from fxst.robots.dynamics import Dynamics
 
@@ -112,7 +112,8 @@ class LoopParts:
             (:class:`ControllerGroups`).
         plant: the true plant (:class:`fxst.plants.plant.Plant`).
         actuator: the command → the applied torque (:class:`fxst.plants.actuator.Actuator`).
-        sensor: the true state → the measured one (None: the controller sees the true state).
+        sensor: the true state → the measured one (None: the controller sees the true state;
+            a :class:`fxst.plants.sensors.SensorStack`: each block of columns by its own).
         reference: the reference trajectory.
         clock: the run's clock (ticks and stages).
         recorder: the trajectory record, filled in place.
@@ -123,7 +124,7 @@ class LoopParts:
     controller: Controller | ControllerGroups
     plant: Plant
     actuator: Actuator
-    sensor: Sensor | None
+    sensor: Sensor | SensorStack | None
     reference: JointReference
     clock: Clock
     recorder: Recorder
@@ -287,6 +288,10 @@ class _Loop:
         self.e0 = np.full((nv, n_runs), np.nan)
         # what the steps of every tick call, bound once
         self.ref_at, self.sensor = self.reference.at, parts.sensor
+        # the (N,) columns whose controller sees the true state (True: all; None: none)
+        # the (N,) columns whose controller sees the true state, when a sensor stack's only
+        self.true_columns = (parts.sensor.true_columns if isinstance(parts.sensor, SensorStack)
+                             else None)
         self.difference, self.nominal_aba = parts.nominal.difference, parts.nominal.aba
         self.plant_advance = parts.plant.advance
         self.period = parts.clock.control_period
@@ -300,6 +305,7 @@ class _Loop:
                                               self.single)
         ref_at, difference, sensor, plant_advance = (self.ref_at, self.difference, self.sensor,
                                                      self.plant_advance)
+        accel, first_accel, keeps_law = plant.accel, plant.first_accel, recorder.keeps_law
         for k in range(n_ticks + 1):
             h0 = 2 * k * m              # clock.tick_stage(k)
             t = h0 * half_dt            # clock.stage_time(h0)
@@ -313,7 +319,8 @@ class _Loop:
             laws = ([law_of(groups[0], t, q, v, measured, ref[2])] if single
                     else [law_of(g, t, q, v, measured, ref[2]) for g in groups])
             u, bad = apply(k, t, q, v, laws)
-            a1 = plant.accel(h0, q, v, u)
+            # the plant's acceleration: for the record of η, else what advance reuses
+            a1 = accel(h0, q, v, u) if keeps_law else first_accel(h0, q, v, u)
             metrics.update(k, t, e, u)
             if on_tick is not None:
                 on_tick(k, t, e, u)
@@ -429,7 +436,7 @@ class _Loop:
 
     def record(self, t: float, q: np.ndarray, v: np.ndarray,
                ref: tuple[np.ndarray, np.ndarray, np.ndarray], e: np.ndarray, u: np.ndarray,
-               laws: list[Guarded[ControlOutput]], a1: np.ndarray) -> None:
+               laws: list[Guarded[ControlOutput]], a1: np.ndarray | None) -> None:
         """Keep the tick at ``t`` (s): each law's ``s`` and ``η̂`` (zero where it gives none or
         was not computed) and ``η = a1 − a_nominal`` at the true state (``a1`` the plant's),
         those three only when the recorder keeps any of them."""
@@ -438,6 +445,7 @@ class _Loop:
         if not recorder.keeps_law:
             recorder.record(t, q, v, qr, vr, e, u, None, None, None)
             return
+        assert a1 is not None  # the plant's accel whenever the recorder keeps η
         if self.single:
             s_rec, eta_rec, a_nom = self.recorded(self.groups[0], q, v, u, laws[0],
                                                   u is laws[0][0].u if laws[0][0] else False)
@@ -459,9 +467,13 @@ class _Loop:
         if out is not None and cols is ALL_COLUMNS:  # the hot path: no copy
             s_rec = zeros if out.s is None else out.s
             eta_rec = zeros if out.eta_hat is None else out.eta_hat
-            if self.sensor is None:
+            true = self.true_columns
+            if self.sensor is None or true is not None:  # the law saw the true state
                 a_nom = (out.a_cmd if applied_is_command
                          else self.commanded_accel(g, q, v, u, out))
+                if a_nom is not None and true is not None:  # a sensor stack's: there only
+                    a_nom = np.where(true if g.cols is ALL_COLUMNS else true[g.cols], a_nom,
+                                     self.nominal_aba(q, v, u))
         elif out is not None:
             s_rec = put_columns(zeros, cols, out.s)
             eta_rec = put_columns(zeros, cols, out.eta_hat)

@@ -295,19 +295,19 @@ class MujocoModel:
         ``dof_invweight0``, which scales the friction-loss constraint: as if MuJoCo had
         compiled the model with them)."""
         m, mujoco = self.model, self.mujoco
-        ids = self.body_of_joint if joint_ids is None else joint_ids
+        ids = list(self.body_of_joint if joint_ids is None else joint_ids)
+        bodies = [self.body_of_joint[jid] for jid in ids]
+        inertias = [model.inertias[jid] for jid in ids]
+        # every body's principal moments and axes at once (LAPACK per matrix, as one by one)
+        moments, axes = np.linalg.eigh(np.array([i.inertia for i in inertias]))
+        axes[np.linalg.det(axes) < 0, :, 2] *= -1.0  # right-handed
         quat = np.zeros(4)
-        for jid in ids:
-            b = self.body_of_joint[jid]
-            inertia = model.inertias[jid]
-            moments, axes = np.linalg.eigh(inertia.inertia)
-            if np.linalg.det(axes) < 0:
-                axes[:, 2] = -axes[:, 2]
-            mujoco.mju_mat2Quat(quat, np.ascontiguousarray(axes).ravel())
+        for b, inertia, moment, axis in zip(bodies, inertias, moments, axes, strict=True):
+            mujoco.mju_mat2Quat(quat, np.ascontiguousarray(axis).ravel())
             m.body_mass[b] = inertia.mass
             m.body_ipos[b] = inertia.lever
             m.body_iquat[b] = quat
-            m.body_inertia[b] = moments
+            m.body_inertia[b] = moment
         mujoco.mj_setConst(m, self._const_data)
 
     def qpos(self, q: np.ndarray) -> np.ndarray:
@@ -371,12 +371,16 @@ class MujocoModel:
         sin_idx = idx[angle] + 1
         pos, vel, acc = self._bad_state
         warnings, warned = self._warnings, self._warned
+        mj_step, same = mujoco.mj_step, self._identity and self._euclidean
         for j, d in enumerate(self._datas):
-            d.qpos[self.qpos_adr] = self.qpos(q[:, j])
-            d.qvel[self.dof_adr] = v[:, j]
-            d.qfrc_applied[self.dof_adr] = tau[:, j]
+            if same:  # MuJoCo's coordinates are fxst's: the columns as they are
+                d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q[:, j], v[:, j], tau[:, j]
+            else:
+                d.qpos[self.qpos_adr] = self.qpos(q[:, j])
+                d.qvel[self.dof_adr] = v[:, j]
+                d.qfrc_applied[self.dof_adr] = tau[:, j]
             for _ in range(n_steps):
-                mujoco.mj_step(m, d)
+                mj_step(m, d)
             counts = warnings[j]
             seen = int(counts[pos] + counts[vel] + counts[acc])
             if seen != warned[j]:
@@ -386,6 +390,9 @@ class MujocoModel:
                 mujoco.mj_resetData(m, d)
                 counts[:] = kept  # MuJoCo prints a warning the first time only
                 warned[j] = seen
+                continue
+            if same:
+                q_out[:, j], v_out[:, j] = d.qpos, d.qvel
                 continue
             th = d.qpos[self.qpos_adr]
             qj = q_out[:, j]
@@ -470,6 +477,12 @@ class MujocoPlant:
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h`` under the applied ``tau``."""
         return self.stage_accel(h, q, v, tau)
+
+    def first_accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+                    ) -> np.ndarray | None:
+        """:meth:`accel` for the RK4 of ``native=False``; None with MuJoCo's own integrator,
+        which reuses none."""
+        return None if self.native else self.stage_accel(h, q, v, tau)
 
     def integrate(self, q: np.ndarray, dv: np.ndarray) -> np.ndarray:
         """``q ⊕ dv`` (``pin.integrate``), ``(nq, N)``."""

@@ -83,6 +83,12 @@ class Plant(Protocol):
         """True acceleration (rad/s²) at stage ``h`` under the applied torque ``tau`` (N·m)."""
         ...
 
+    def first_accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+                    ) -> np.ndarray | None:
+        """What :meth:`advance` reuses as ``a_first`` from stage ``h``: :meth:`accel` (NaN in
+        the columns that reuse none), or None when no column reuses it (MuJoCo's integrator)."""
+        ...
+
     def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
                 a_first: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``m`` plant steps from stage ``h0`` under the held torque ``u``; the new ``(q, v)``."""
@@ -304,6 +310,11 @@ class PinocchioPlant:
         applied torque ``tau`` (N·m)."""
         return self.stage_accel(h, q, v, tau)
 
+    def first_accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+                    ) -> np.ndarray | None:
+        """:meth:`accel`: the first RK4 stage of :meth:`advance`."""
+        return self.stage_accel(h, q, v, tau)
+
     def integrate(self, q: np.ndarray, dv: np.ndarray) -> np.ndarray:
         """``q ⊕ dv`` on the plant's configuration space."""
         return self.dynamics.integrate(q, dv)
@@ -325,7 +336,8 @@ class PlantStack:
     When every plant is a :class:`PinocchioPlant`, :meth:`advance` runs one RK4 over all the
     columns (elementwise, so each column's bits are those of its plant's own RK4) whose stage
     accelerations are the plants' :attr:`PinocchioPlant.stage_accel` on their blocks; otherwise
-    each plant advances its own block.
+    each run of consecutive Pinocchio plants is such a stack (one RK4) and every other plant (a
+    MuJoCo one) advances its own block.
 
     Args:
         plants: the plants, in column order.
@@ -356,15 +368,33 @@ class PlantStack:
 
             self.stage_accel: Accel = accel
             self._rk4 = RK4Plant(accel, first.rk4.integrate, first.clock.dt)
+        else:  # each run of consecutive Pinocchio plants one stack (one RK4), the others alone
+            self._parts = _runs_of_pinocchio_plants(self.plants, self.blocks)
 
     def accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """True acceleration (rad/s², ``(nv, N)``) at stage ``h``, each block by its plant."""
         if self._one_rk4:
             return self.stage_accel(h, q, v, tau)
         out = np.empty((self.nv, self.n_runs))
-        for p, b in zip(self.plants, self.blocks, strict=True):
+        for p, b in self._parts:
             out[:, b] = p.accel(h, np.ascontiguousarray(q[:, b]), np.ascontiguousarray(v[:, b]),
                                 np.ascontiguousarray(tau[:, b]))
+        return out
+
+    def first_accel(self, h: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+                    ) -> np.ndarray | None:
+        """:meth:`accel` where a block's plant reuses it in :meth:`advance` (NaN elsewhere);
+        None when none does."""
+        if self._one_rk4:
+            return self.stage_accel(h, q, v, tau)
+        out = None
+        c = np.ascontiguousarray
+        for p, b in self._parts:
+            a = p.first_accel(h, c(q[:, b]), c(v[:, b]), c(tau[:, b]))
+            if a is not None:
+                if out is None:
+                    out = np.full((self.nv, self.n_runs), np.nan)
+                out[:, b] = a
         return out
 
     def advance(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, h0: int, m: int,
@@ -375,8 +405,30 @@ class PlantStack:
             return rk4_zoh(self._rk4, q, v, u, h0, m, a_first)
         q_out, v_out = np.empty_like(q), np.empty_like(v)
         c = np.ascontiguousarray
-        for p, b in zip(self.plants, self.blocks, strict=True):
+        for p, b in self._parts:
             q_out[:, b], v_out[:, b] = p.advance(
                 c(q[:, b]), c(v[:, b]), c(u[:, b]), h0, m,
                 None if a_first is None else c(a_first[:, b]))
         return q_out, v_out
+
+
+def _runs_of_pinocchio_plants(plants: list[Plant], blocks: list[slice]
+                              ) -> list[tuple[Plant, slice]]:
+    """The plants of a stack as ``(plant, columns)`` parts: each run of two or more consecutive
+    :class:`PinocchioPlant` one :class:`PlantStack` over their columns, every other plant its
+    own block."""
+    parts: list[tuple[Plant, slice]] = []
+    j = 0
+    while j < len(plants):
+        end = j + 1
+        if isinstance(plants[j], PinocchioPlant):
+            while end < len(plants) and isinstance(plants[end], PinocchioPlant):
+                end += 1
+        cols = slice(blocks[j].start, blocks[end - 1].stop)
+        if end - j == 1:
+            parts.append((plants[j], cols))
+        else:
+            parts.append((PlantStack(plants[j:end], [b.stop - b.start for b in blocks[j:end]]),
+                          cols))
+        j = end
+    return parts

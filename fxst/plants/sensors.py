@@ -9,7 +9,10 @@ the metrics and the recorded ``e`` use the true state. On a continuous joint (``
 neutral.
 
 Seeded, so runs are deterministic. One draw per tick is shared by the columns of a batch, so a
-run gives the same numbers alone or in a batch (the columns of a batch share the seed).
+run gives the same numbers alone or in a batch (the columns of a batch share the seed). A batch
+whose blocks of runs are measured differently (a bench's ``sensors`` task in the batch of its
+robot's tracking tasks) measures each block by its own sensor, or not at all:
+:class:`SensorStack`.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import numpy as np
 from fxst.errors import ScenarioError
 from fxst.robots.dynamics import Dynamics
 
-__all__ = ["SensorModel", "Sensor"]
+__all__ = ["SensorModel", "Sensor", "SensorStack"]
 
 
 @dataclass(frozen=True)
@@ -96,3 +99,39 @@ class Sensor:
         if self._neutral is None:
             return theta, vm
         return self.dynamics.integrate(np.repeat(self._neutral, q.shape[1], axis=1), theta), vm
+
+
+class SensorStack:
+    """Several measurements side by side, each on its own block of consecutive columns of one
+    batch: a block's :class:`Sensor` measures its columns as it would alone (its own noise
+    generator, one draw per tick for its columns), a block without one (``None``) passes the
+    true state through.
+
+    Args:
+        sensors: each block's sensor (None: the block's controller sees the true state), in
+            column order.
+        counts: the columns of each block (``counts[i] >= 1``).
+
+    Attributes:
+        true_columns: ``(N,)`` bool, the columns measured by no sensor.
+    """
+
+    def __init__(self, sensors: list[Sensor | None], counts: list[int]) -> None:
+        if len(sensors) != len(counts) or not sensors or min(counts) < 1:
+            raise ValueError(f"a sensor stack needs one count >= 1 per sensor, got {counts}")
+        edges = np.cumsum([0] + list(counts))
+        self.blocks = [(sensor, slice(int(a), int(b)))
+                       for sensor, a, b in zip(sensors, edges[:-1], edges[1:], strict=True)]
+        self.true_columns = np.zeros(int(edges[-1]), dtype=bool)
+        for sensor, cols in self.blocks:
+            self.true_columns[cols] = sensor is None
+
+    def measure(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The measured ``(q_m, v_m)`` of the true ``(q, v)`` (``(nq, N)``, ``(nv, N)``), each
+        block by its sensor."""
+        qm, vm = q.copy(), v.copy()
+        for sensor, cols in self.blocks:
+            if sensor is not None:
+                qm[:, cols], vm[:, cols] = sensor.measure(np.ascontiguousarray(q[:, cols]),
+                                                          np.ascontiguousarray(v[:, cols]))
+        return qm, vm

@@ -1,5 +1,6 @@
 """The batched engine on scenarios: ``N`` runs that differ only in their initial state, their
-plant (:data:`PLANT_FIELDS`) and their controller (:data:`CONTROLLER_FIELDS`), in lock-step
+plant (:data:`PLANT_FIELDS`), actuator (:data:`ACTUATOR_FIELDS`, when saturated), sensor
+(:data:`SENSOR_FIELDS`) and controller (:data:`CONTROLLER_FIELDS`), in lock-step
 through one call of :func:`fxst.engine.run_batch` (plant and nominal dynamics through
 Pinocchio's ``ModelPool`` batch calls; consecutive runs of one plant share it, each plant on its
 own columns: :class:`fxst.plants.plant.PlantStack`; each controller is called on its own
@@ -30,19 +31,23 @@ from fxst.scenario import ResolvedRun, Scenario, resolve
 
 __all__ = ["BatchResult", "simulate_batch", "batch_key", "loop_key", "plant_key",
            "controller_key", "controller_columns", "PLANT_FIELDS", "ACTUATOR_FIELDS",
-           "CONTROLLER_FIELDS", "split_result"]
+           "SENSOR_FIELDS", "CONTROLLER_FIELDS", "split_result"]
 
 #: The scenario fields that only the plant reads: runs differing in them (and in ``x0``,
 #: ``v0``) still share one loop (one controller, actuator, sensor and clock). The friction
 #: fields are the plant's only without ``nominal_friction`` (else the controller's model has it);
-#: ``push`` is the plant's external torque (:class:`fxst.families.push.PushTorque`).
+#: ``push`` is the plant's external torque (:class:`fxst.families.push.PushTorque`); ``plant``
+#: the library that simulates it (a MuJoCo block of :class:`fxst.plants.plant.PlantStack`).
 PLANT_FIELDS = ("perturbation", "disturbance", "payload", "armature", "friction",
-                "friction_v_smooth_rad_s", "push")
+                "friction_v_smooth_rad_s", "push", "plant")
 _FRICTION_FIELDS = ("friction", "friction_v_smooth_rad_s")
 #: The fields of the actuator before its saturation: runs of a saturated loop differing in them
 #: share the loop too (each block of runs its own actuator,
 #: :class:`fxst.plants.actuator.ActuatorStack`).
 ACTUATOR_FIELDS = ("actuator_delay_ticks", "actuator_bandwidth_hz", "torque_noise")
+#: The fields of the measurement: runs differing in them share the loop too, each block of runs
+#: measured by its own sensor (:class:`fxst.plants.sensors.SensorStack`).
+SENSOR_FIELDS = ("sensors",)
 #: The fields of the controller: runs of fxst's own controllers differing in them share a loop
 #: too, each controller on its own columns. A plug-in
 #: (:func:`fxst.controllers.registry.is_plugin`) shares a loop only with runs of itself: it runs
@@ -84,29 +89,38 @@ def batch_key(s: Scenario) -> str:
 
 def loop_key(s: Scenario) -> str:
     """What runs must share to be simulated in one batch: the scenario without its initial
-    state, its :data:`PLANT_FIELDS` and (but for a plug-in's,
-    :func:`fxst.controllers.registry.is_plugin`) its :data:`CONTROLLER_FIELDS` (JSON)."""
-    d = s.to_dict()
-    own = () if is_plugin(s.controller) else CONTROLLER_FIELDS
-    for k in ("x0", "v0") + PLANT_FIELDS + own + (ACTUATOR_FIELDS if s.saturate else ()):
-        if not (s.nominal_friction and k in _FRICTION_FIELDS):
-            d.pop(k, None)
-    return json.dumps(d, sort_keys=True, default=str)
+    state, its :data:`PLANT_FIELDS`, :data:`SENSOR_FIELDS`, :data:`ACTUATOR_FIELDS` (when it
+    saturates) and (but for a plug-in's, :func:`fxst.controllers.registry.is_plugin`) its
+    :data:`CONTROLLER_FIELDS` (JSON)."""
+    return _keys(s)[0]
 
 
 def plant_key(s: Scenario) -> str:
-    """The scenario's :data:`PLANT_FIELDS` and :data:`ACTUATOR_FIELDS` (JSON): runs of one batch
-    with equal keys share a plant and an actuator."""
-    d = s.to_dict()
-    return json.dumps({k: d.get(k) for k in PLANT_FIELDS + ACTUATOR_FIELDS}, sort_keys=True,
-                      default=str)
+    """The scenario's :data:`PLANT_FIELDS`, :data:`ACTUATOR_FIELDS` and :data:`SENSOR_FIELDS`
+    (JSON): runs of one batch with equal keys share a plant, an actuator and a sensor."""
+    return _keys(s)[1]
 
 
 def controller_key(s: Scenario) -> str:
     """The scenario's :data:`CONTROLLER_FIELDS` (JSON): runs of one batch with equal keys share a
     controller."""
+    return _keys(s)[2]
+
+
+def _keys(s: Scenario) -> tuple[str, str, str]:
+    """:func:`loop_key`, :func:`plant_key` and :func:`controller_key` of ``s``, from one
+    ``to_dict``."""
     d = s.to_dict()
-    return json.dumps({k: d.get(k) for k in CONTROLLER_FIELDS}, sort_keys=True, default=str)
+    dump = json.dumps
+    plant = dump({k: d.get(k) for k in PLANT_FIELDS + ACTUATOR_FIELDS + SENSOR_FIELDS},
+                 sort_keys=True, default=str)
+    controller = dump({k: d.get(k) for k in CONTROLLER_FIELDS}, sort_keys=True, default=str)
+    own = () if is_plugin(s.controller) else CONTROLLER_FIELDS
+    for k in (("x0", "v0") + PLANT_FIELDS + SENSOR_FIELDS + own
+              + (ACTUATOR_FIELDS if s.saturate else ())):
+        if not (s.nominal_friction and k in _FRICTION_FIELDS):
+            d.pop(k, None)
+    return dump(d, sort_keys=True, default=str), plant, controller
 
 
 def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | None = None,
@@ -139,13 +153,13 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
     run = resolve(scenarios[0], robot)
     full = [run.scenario] + [s if _is_resolved(s) else resolve(s, robot).scenario
                              for s in scenarios[1:]]
-    key = loop_key(run.scenario)
-    if any(loop_key(s) != key for s in full[1:]):
+    keys = [_keys(s) for s in full]  # (loop, plant, controller) of each run
+    if any(k[0] != keys[0][0] for k in keys[1:]):
         raise ScenarioError("a batch holds runs that differ only in x0, v0, their plant "
                             f"({', '.join(PLANT_FIELDS)}) and their controller; split the "
                             "others")
-    plants = _plant_blocks(run, full, robot)
-    controllers = _controller_groups(run, full, robot)
+    plants = _plant_blocks(run, full, robot, [k[1] for k in keys])
+    controllers = _controller_groups(run, full, robot, [k[2] for k in keys])
     n_ticks = run.n_ticks
     step = max(1, n_ticks // 100)
     done = [0]
@@ -170,11 +184,11 @@ def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | N
                        res.arrays if record_every is not None else {}, wall, res.failure_kind)
 
 
-def _plant_blocks(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
+def _plant_blocks(run: ResolvedRun, full: Sequence[Scenario], robot: Robot, keys: list[str]
                   ) -> list[tuple[ResolvedRun, int]] | None:
-    """The ``(run, columns)`` of each block of consecutive scenarios with one plant, for
-    :func:`fxst.engine.run_batch` (None: one plant, ``run``'s, for all)."""
-    keys = [plant_key(s) for s in full]
+    """The ``(run, columns)`` of each block of consecutive scenarios with one plant (their
+    :func:`plant_key` ``keys``), for :func:`fxst.engine.run_batch` (None: one plant, ``run``'s,
+    for all)."""
     if all(k == keys[0] for k in keys):
         return None
     blocks: list[tuple[ResolvedRun, int]] = []
@@ -186,11 +200,12 @@ def _plant_blocks(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
     return blocks
 
 
-def _controller_groups(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
-                       ) -> list[tuple[ResolvedRun, list[int]]] | None:
-    """The ``(run, columns)`` of each controller of the scenarios (in the order of their first
-    run), for :func:`fxst.engine.run_batch` (None: one controller, ``run``'s, for all)."""
-    groups = controller_columns(full)
+def _controller_groups(run: ResolvedRun, full: Sequence[Scenario], robot: Robot,
+                       keys: list[str]) -> list[tuple[ResolvedRun, list[int]]] | None:
+    """The ``(run, columns)`` of each controller of the scenarios (their
+    :func:`controller_key` ``keys``; in the order of their first run), for
+    :func:`fxst.engine.run_batch` (None: one controller, ``run``'s, for all)."""
+    groups = _columns_of(keys)
     if len(groups) == 1:
         return None
     return [(run if cols[0] == 0 else resolve(full[cols[0]], robot), cols) for cols in groups]
@@ -199,9 +214,14 @@ def _controller_groups(run: ResolvedRun, full: Sequence[Scenario], robot: Robot
 def controller_columns(scenarios: Sequence[Scenario]) -> list[list[int]]:
     """The runs (indices) of each controller of ``scenarios`` (:func:`controller_key`), in the
     order of their first run."""
+    return _columns_of([controller_key(s) for s in scenarios])
+
+
+def _columns_of(keys: Sequence[str]) -> list[list[int]]:
+    """The indices of each distinct key of ``keys``, in the order of their first index."""
     groups: dict[str, list[int]] = {}
-    for j, s in enumerate(scenarios):
-        groups.setdefault(controller_key(s), []).append(j)
+    for j, k in enumerate(keys):
+        groups.setdefault(k, []).append(j)
     return list(groups.values())
 
 

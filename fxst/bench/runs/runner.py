@@ -185,9 +185,10 @@ def plan_chunks(suite: Suite, controllers: Sequence[str], tasks: Sequence[Task],
 def plan_batches(chunks: Sequence[BenchChunk], max_columns: int = MAX_BATCH_COLUMNS
                  ) -> list[tuple[int, ...]]:
     """The chunks simulated together, as tuples of chunk ids: chunks of one robot and one
-    track whose runs share a loop (:func:`fxst.sweep.batch.loop_key`: the same clock, sensor,
-    reference and actuator; plants that differ only in :data:`fxst.sweep.batch.PLANT_FIELDS`,
-    such as a task's plant draws; fxst's own controllers, each on its own columns) go in one
+    track whose runs share a loop (:func:`fxst.sweep.batch.loop_key`: the same clock and
+    reference; plants, sensors and saturated actuators that differ only in
+    :data:`fxst.sweep.batch.PLANT_FIELDS`, ``SENSOR_FIELDS`` and ``ACTUATOR_FIELDS``, such as a
+    task's plant draws; fxst's own controllers, each on its own columns) go in one
     batch, up to ``max_columns`` runs (a chunk is never split; a chunk with a ``setup_error``
     is in none). In a batch, chunks of one plant are next to each other (they share it: one
     block of :class:`fxst.plants.plant.PlantStack`), else in chunk order. Each run's numbers
@@ -213,10 +214,12 @@ def plan_batches(chunks: Sequence[BenchChunk], max_columns: int = MAX_BATCH_COLU
 
 def _plants_together(batch: Sequence[int], by_id: dict[int, BenchChunk]) -> tuple[int, ...]:
     """The chunk ids of ``batch``, those of one plant (:func:`fxst.sweep.batch.plant_key`)
-    next to each other in the order of the plants' first chunks, chunk order within one."""
+    next to each other in the order of the plants' first chunks, the Pinocchio plants first
+    (one RK4 for them all: :class:`fxst.plants.plant.PlantStack`), chunk order within one."""
     first: dict[str, int] = {}
     keys = {i: first.setdefault(plant_key(by_id[i].scenarios[0]), len(first)) for i in batch}
-    return tuple(sorted(batch, key=lambda i: (keys[i], i)))
+    return tuple(sorted(batch, key=lambda i: (by_id[i].scenarios[0].plant != "pinocchio",
+                                              keys[i], i)))
 
 
 def _reset_refusal(runs: Sequence[ResolvedRun]) -> str:
