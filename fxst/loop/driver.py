@@ -288,7 +288,6 @@ class _Loop:
         self.e0 = np.full((nv, n_runs), np.nan)
         # what the steps of every tick call, bound once
         self.ref_at, self.sensor = self.reference.at, parts.sensor
-        # the (N,) columns whose controller sees the true state (True: all; None: none)
         # the (N,) columns whose controller sees the true state, when a sensor stack's only
         self.true_columns = (parts.sensor.true_columns if isinstance(parts.sensor, SensorStack)
                              else None)
