@@ -175,6 +175,9 @@ def test_an_error_of_fxst_itself_propagates(two_link, monkeypatch, part):
             def accel(self, *args):
                 return self.plant.accel(*args)
 
+            def first_accel(self, *args):
+                return self.plant.first_accel(*args)
+
             def advance(self, *args):
                 raise Boom("a bug in fxst")
 
