@@ -146,6 +146,35 @@ def test_native_step_in_fxst_coordinates_equals_the_mapped_step(name, monkeypatc
         q, v = np.where(np.isnan(qa), q, qa), np.where(np.isnan(va), v, va)
 
 
+def test_kinova_joint_map_gives_each_column_its_own_bits(monkeypatch, tmp_path):
+    """kinova's joint map (Pinocchio's ``(cos, sin)`` of a continuous joint to MuJoCo's angle and
+    back) is computed for every column at once: a batch's step and forward dynamics give each
+    column what it gets stepped alone, a NaN column included."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo's warning goes to ./MUJOCO_LOG.TXT
+    robot = load_robot("kinova")
+    assert robot.model.nq != robot.model.nv
+    batch, alone = (MujocoModel(robot, damping_Nms_rad=np.full(robot.nv, 0.5),
+                                frictionloss_Nm=np.full(robot.nv, 0.2), timestep_s=4e-4)
+                    for _ in range(2))
+    assert not batch._euclidean  # the joint map's path
+    q, v, tau = _states(robot.model, 4, 3)
+    tau[:, 2] = np.nan
+    qb, vb = batch.step(q, v, tau, 2)
+    assert np.isnan(qb[:, 2]).all() and np.isfinite(np.delete(qb, 2, axis=1)).all()
+    ab = batch.aba(q, v, np.nan_to_num(tau))
+    for j in range(4):
+        one = MujocoModel(robot, damping_Nms_rad=np.full(robot.nv, 0.5),
+                          frictionloss_Nm=np.full(robot.nv, 0.2), timestep_s=4e-4)
+        qa, va = one.step(q[:, j:j + 1], v[:, j:j + 1], tau[:, j:j + 1], 2)
+        assert np.array_equal(qa[:, 0], qb[:, j], equal_nan=True)
+        assert np.array_equal(va[:, 0], vb[:, j], equal_nan=True)
+        aa = alone.aba(q[:, j:j + 1], v[:, j:j + 1], np.nan_to_num(tau[:, j:j + 1]))
+        assert np.array_equal(aa[:, 0], ab[:, j])
+    # the angles MuJoCo is given are the configuration's: back through the map, q itself
+    assert np.allclose(np.cos(batch.qpos(q)[batch.angle]), q[batch._idx_cos[batch.angle]],
+                       atol=1e-12)
+
+
 def test_the_native_plant_reuses_no_first_acceleration_and_its_run_is_the_same_without_it():
     """The loop computes the plant's acceleration for the record of η, else only what the
     plant's ``advance`` reuses: nothing for MuJoCo's integrator (its record of ``q`` and ``v``

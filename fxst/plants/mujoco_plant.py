@@ -311,13 +311,16 @@ class MujocoModel:
         mujoco.mj_setConst(m, self._const_data)
 
     def qpos(self, q: np.ndarray) -> np.ndarray:
-        """MuJoCo's ``qpos`` ``(nv,)`` of one fxst configuration ``q`` ``(nq,)``."""
+        """MuJoCo's ``qpos`` of fxst configurations: ``(nv,)`` of one ``q`` ``(nq,)``, or
+        ``(nv, N)`` of ``(nq, N)`` columns (an angle from each ``(cos, sin)`` joint, elementwise:
+        a column gets the same bits alone or among others)."""
         if self._euclidean:
             return q
         idx = self._idx_cos
         cos = q[idx]
-        sin = q[np.minimum(idx + 1, q.size - 1)]
-        return np.where(self.angle, np.arctan2(sin, cos), cos)
+        sin = q[np.minimum(idx + 1, q.shape[0] - 1)]
+        angle = self.angle if q.ndim == 1 else self.angle[:, None]
+        return np.where(angle, np.arctan2(sin, cos), cos)
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """``qacc = f(q, v, τ)`` from ``mj_forward`` with every constraint disabled, in rad/s²,
@@ -328,24 +331,23 @@ class MujocoModel:
         forward, qpos = mujoco.mj_forward, self.qpos
         if self._identity:  # MuJoCo's coordinates are fxst's, in the same order
             dq, dv, df, da = d.qpos, d.qvel, d.qfrc_applied, d.qacc
+            pos = qpos(q)
             for j in range(tau.shape[1]):
-                dq[:] = qpos(q[:, j])
+                dq[:] = pos[:, j]
                 dv[:] = v[:, j]
                 df[:] = tau[:, j]
                 forward(m, d)
                 out[:, j] = da
             return out
+        pos = qpos(q)  # every column's angles at once
+        qpos_adr, dof_adr = self.qpos_adr, self.dof_adr
         for j in range(tau.shape[1]):
-            self._load(q[:, j], v[:, j], tau[:, j])
+            d.qpos[qpos_adr] = pos[:, j]
+            d.qvel[dof_adr] = v[:, j]
+            d.qfrc_applied[dof_adr] = tau[:, j]
             forward(m, d)
-            out[:, j] = d.qacc[self.dof_adr]
+            out[:, j] = d.qacc[dof_adr]
         return out
-
-    def _load(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
-        d = self.data
-        d.qpos[self.qpos_adr] = self.qpos(q)
-        d.qvel[self.dof_adr] = v
-        d.qfrc_applied[self.dof_adr] = tau
 
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, n_steps: int = 1
              ) -> tuple[np.ndarray, np.ndarray]:
@@ -367,25 +369,27 @@ class MujocoModel:
             self._warnings = [d.warning.number for d in self._datas]  # live views, (mjNWARNING,)
             self._warned = [0] * n  # bad-state warnings seen per column
         q_out, v_out = np.empty_like(q, dtype=float), np.empty_like(v, dtype=float)
-        idx, angle = self._idx_cos, self.angle
-        sin_idx = idx[angle] + 1
         pos, vel, acc = self._bad_state
         warnings, warned = self._warnings, self._warned
         mj_step, same = mujoco.mj_step, self._identity and self._euclidean
+        qpos_adr, dof_adr = self.qpos_adr, self.dof_adr
+        if not same:  # the joint map: every column's angles in, at once, and out after
+            pos_in = self.qpos(q)
+            th_out = np.zeros((self.nv, n))
+        bad = []
         for j, d in enumerate(self._datas):
             if same:  # MuJoCo's coordinates are fxst's: the columns as they are
                 d.qpos[:], d.qvel[:], d.qfrc_applied[:] = q[:, j], v[:, j], tau[:, j]
             else:
-                d.qpos[self.qpos_adr] = self.qpos(q[:, j])
-                d.qvel[self.dof_adr] = v[:, j]
-                d.qfrc_applied[self.dof_adr] = tau[:, j]
+                d.qpos[qpos_adr] = pos_in[:, j]
+                d.qvel[dof_adr] = v[:, j]
+                d.qfrc_applied[dof_adr] = tau[:, j]
             for _ in range(n_steps):
                 mj_step(m, d)
             counts = warnings[j]
             seen = int(counts[pos] + counts[vel] + counts[acc])
             if seen != warned[j]:
-                q_out[:, j] = np.nan
-                v_out[:, j] = np.nan
+                bad.append(j)
                 kept = counts.copy()
                 mujoco.mj_resetData(m, d)
                 counts[:] = kept  # MuJoCo prints a warning the first time only
@@ -394,11 +398,15 @@ class MujocoModel:
             if same:
                 q_out[:, j], v_out[:, j] = d.qpos, d.qvel
                 continue
-            th = d.qpos[self.qpos_adr]
-            qj = q_out[:, j]
-            qj[idx] = np.where(angle, np.cos(th), th)
-            qj[sin_idx] = np.sin(th[angle])
-            v_out[:, j] = d.qvel[self.dof_adr]
+            th_out[:, j] = d.qpos[qpos_adr]
+            v_out[:, j] = d.qvel[dof_adr]
+        if not same:
+            idx, angle = self._idx_cos, self.angle
+            q_out[idx] = np.where(angle[:, None], np.cos(th_out), th_out)
+            q_out[idx[angle] + 1] = np.sin(th_out[angle])
+        if bad:
+            q_out[:, bad] = np.nan
+            v_out[:, bad] = np.nan
         return q_out, v_out
 
 

@@ -20,12 +20,19 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from fxst.robots.configuration import ConfigurationSpace, space_like_pinocchio
 from fxst.threads import available_cores
 
-__all__ = ["Dynamics", "PoolDynamics", "default_threads", "ABA_CONVENTION"]
+__all__ = ["Dynamics", "PoolDynamics", "default_threads", "ABA_CONVENTION",
+           "SPACE_MIN_COLUMNS_INTEGRATE", "SPACE_MIN_COLUMNS_DIFFERENCE"]
 
 #: The ABA convention of every forward-dynamics call (that of ``pin.abaInParallel``).
 ABA_CONVENTION = pin.Convention.WORLD
+#: The fewest columns ``integrate`` / ``difference`` take to the configuration space (fewer:
+#: Pinocchio's call per column, cheaper there; the same bits either way where it is used:
+#: ``benchmarks/bench_configuration.py``).
+SPACE_MIN_COLUMNS_INTEGRATE = 16
+SPACE_MIN_COLUMNS_DIFFERENCE = 24
 
 
 def default_threads() -> int:
@@ -48,12 +55,19 @@ class Dynamics:
         self.nv = model.nv
         #: True when the configuration space is a vector space (``q ⊕ δ = q + δ``).
         self.euclidean = model.nq == model.nv
+        #: many columns at once (at least :data:`SPACE_MIN_COLUMNS_INTEGRATE` /
+        #: :data:`SPACE_MIN_COLUMNS_DIFFERENCE`; fewer: Pinocchio's call per column) where that
+        #: gives Pinocchio's bits, else None
+        #: (:func:`fxst.robots.configuration.space_like_pinocchio`)
+        self.space: ConfigurationSpace | None = space_like_pinocchio(model)
 
     # -- Lie-group operations --------------------------------------------------------------
     def integrate(self, q: np.ndarray, dv: np.ndarray) -> np.ndarray:
         """``q ⊕ dv`` (``pin.integrate``), shapes ``(nq, N)``, ``(nv, N)`` → ``(nq, N)``."""
         if self.euclidean:
             return q + dv
+        if self.space is not None and q.shape[1] >= SPACE_MIN_COLUMNS_INTEGRATE:
+            return self.space.integrate(q, dv)
         out = np.empty_like(q)
         for j in range(q.shape[1]):
             out[:, j] = pin.integrate(self.model, q[:, j], dv[:, j])
@@ -64,6 +78,8 @@ class Dynamics:
         if self.euclidean:
             return q1 - q0
         n0, n1 = q0.shape[1], q1.shape[1]  # one column broadcasts against N (the reference)
+        if self.space is not None and max(n0, n1) >= SPACE_MIN_COLUMNS_DIFFERENCE:
+            return self.space.difference(q0, q1)
         out = np.empty((self.nv, max(n0, n1)))
         for j in range(out.shape[1]):
             out[:, j] = pin.difference(self.model, q0[:, j if n0 > 1 else 0],

@@ -92,35 +92,48 @@ def loop_key(s: Scenario) -> str:
     state, its :data:`PLANT_FIELDS`, :data:`SENSOR_FIELDS`, :data:`ACTUATOR_FIELDS` (when it
     saturates) and (but for a plug-in's, :func:`fxst.controllers.registry.is_plugin`) its
     :data:`CONTROLLER_FIELDS` (JSON)."""
-    return _keys(s)[0]
+    return _loop_key(s, s.to_dict())
 
 
 def plant_key(s: Scenario) -> str:
     """The scenario's :data:`PLANT_FIELDS`, :data:`ACTUATOR_FIELDS` and :data:`SENSOR_FIELDS`
     (JSON): runs of one batch with equal keys share a plant, an actuator and a sensor."""
-    return _keys(s)[1]
+    return _plant_key(s.to_dict())
 
 
 def controller_key(s: Scenario) -> str:
     """The scenario's :data:`CONTROLLER_FIELDS` (JSON): runs of one batch with equal keys share a
     controller."""
-    return _keys(s)[2]
+    return _controller_key(s.to_dict())
 
 
 def _keys(s: Scenario) -> tuple[str, str, str]:
     """:func:`loop_key`, :func:`plant_key` and :func:`controller_key` of ``s``, from one
     ``to_dict``."""
     d = s.to_dict()
-    dump = json.dumps
-    plant = dump({k: d.get(k) for k in PLANT_FIELDS + ACTUATOR_FIELDS + SENSOR_FIELDS},
-                 sort_keys=True, default=str)
-    controller = dump({k: d.get(k) for k in CONTROLLER_FIELDS}, sort_keys=True, default=str)
+    plant, controller = _plant_key(d), _controller_key(d)  # before _loop_key empties d
+    return _loop_key(s, d), plant, controller
+
+
+def _plant_key(d: dict) -> str:
+    """:func:`plant_key` from ``d``, ``s.to_dict()``."""
+    return json.dumps({k: d.get(k) for k in PLANT_FIELDS + ACTUATOR_FIELDS + SENSOR_FIELDS},
+                      sort_keys=True, default=str)
+
+
+def _controller_key(d: dict) -> str:
+    """:func:`controller_key` from ``d``, ``s.to_dict()``."""
+    return json.dumps({k: d.get(k) for k in CONTROLLER_FIELDS}, sort_keys=True, default=str)
+
+
+def _loop_key(s: Scenario, d: dict) -> str:
+    """The loop key from ``d``, ``s.to_dict()`` (emptied of the fields left out: call last)."""
     own = () if is_plugin(s.controller) else CONTROLLER_FIELDS
     for k in (("x0", "v0") + PLANT_FIELDS + SENSOR_FIELDS + own
               + (ACTUATOR_FIELDS if s.saturate else ())):
         if not (s.nominal_friction and k in _FRICTION_FIELDS):
             d.pop(k, None)
-    return dump(d, sort_keys=True, default=str), plant, controller
+    return json.dumps(d, sort_keys=True, default=str)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], robot: Robot, threads: int | None = None,
