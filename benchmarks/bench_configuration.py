@@ -26,7 +26,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+from collections.abc import Callable
 from functools import partial
+from typing import Any
 from unittest import mock
 
 import numpy as np
@@ -88,21 +90,28 @@ def _modes() -> dict[str, object]:
     return {"per column": lambda _m: None, "vectorised": space_like_pinocchio}
 
 
+def _alternated(run: Callable[[], Any], repeat: int) -> tuple[dict[str, float], dict[str, Any]]:
+    """``run()`` in each of :func:`_modes`, alternated ``repeat`` times: the best wall time
+    (s) and the last result of each mode."""
+    times = dict.fromkeys(_modes(), np.inf)
+    results: dict[str, Any] = {}
+    for _ in range(repeat):
+        for mode, of in _modes().items():
+            with mock.patch("fxst.robots.dynamics.space_like_pinocchio", side_effect=of):
+                t0 = time.perf_counter()
+                results[mode] = run()
+                times[mode] = min(times[mode], time.perf_counter() - t0)
+    return times, results
+
+
 def single_row(robot_name: str, duration: float, repeat: int) -> None:
     """The robot's single run with and without the configuration space."""
     from fxst import Scenario, simulate
 
     robot = load_robot(robot_name)
     s = Scenario(robot=robot_name, duration_s=duration, dt_s=4e-4)
-    times = dict.fromkeys(_modes(), np.inf)
-    finals = {}
-    for _ in range(repeat):
-        for mode, of in _modes().items():
-            with mock.patch("fxst.robots.dynamics.space_like_pinocchio", side_effect=of):
-                t0 = time.perf_counter()
-                res = simulate(s, robot)
-                times[mode] = min(times[mode], time.perf_counter() - t0)
-            finals[mode] = res.trajectory.q
+    times, results = _alternated(partial(simulate, s, robot), repeat)
+    finals = {mode: res.trajectory.q for mode, res in results.items()}
     n_steps = round(duration / s.dt_s)
     print(f"\n{robot_name} single run, {duration:g} s at dt 4e-4 s, best of {repeat} alternated")
     print(tabulate([[m, t, t / n_steps * 1e6, t / times["per column"]] for m, t in times.items()],
@@ -124,14 +133,8 @@ def batch_row(robot_name: str, duration: float, repeat: int) -> None:
                          quick=True)
     batch = plan_batches(chunks)[0]
     runs = [s.replace(duration_s=duration) for i in batch for s in chunks[i].scenarios]
-    times = dict.fromkeys(_modes(), np.inf)
-    results = {}
-    for _ in range(repeat):
-        for mode, of in _modes().items():
-            with mock.patch("fxst.robots.dynamics.space_like_pinocchio", side_effect=of):
-                t0 = time.perf_counter()
-                results[mode] = simulate_batch(runs, robot, threads=1, record_every=10)
-                times[mode] = min(times[mode], time.perf_counter() - t0)
+    times, results = _alternated(
+        partial(simulate_batch, runs, robot, threads=1, record_every=10), repeat)
     a, b = results["per column"], results["vectorised"]
     same = a.failure == b.failure and all(
         np.array_equal(np.asarray(getattr(x, f.name), dtype=float),

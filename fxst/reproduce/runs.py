@@ -69,19 +69,19 @@ def _run(scenarios: list[Scenario]) -> list[RunResult]:
         return [simulate(scenarios[0])]
     first = scenarios[0]
     robot = load_robot(first.robot, first.package_dirs, first.joints)
+    full = [resolve(s, robot).scenario for s in scenarios]  # resolved once, here
     t0 = time.perf_counter()
-    res = simulate_batch(scenarios, robot, threads=1,
-                         record_every=resolve(first, robot).scenario.record_every)
-    share = (time.perf_counter() - t0) / len(scenarios)
+    res = simulate_batch(full, robot, threads=1, record_every=full[0].record_every)
+    share = (time.perf_counter() - t0) / len(full)
     out = []
-    for j, s in enumerate(scenarios):
+    for j, s in enumerate(full):
         if res.failure[j]:  # alone, a failed run's record ends where it failed: run it so
             out.append(simulate(s, robot))
             continue
         arrays = {k: v[:, :, j] for k, v in res.trajectory.items()}
         traj = Trajectory(t=res.t, joint_names=robot.joint_names, failure=res.failure[j],
                           **arrays)
-        out.append(RunResult(resolve(s, robot).scenario, traj, res.metrics[j], share))
+        out.append(RunResult(s, traj, res.metrics[j], share))
     return out
 
 
